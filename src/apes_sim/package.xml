@@ -1,0 +1,23 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>apes_sim</name>
+  <version>0.1.0</version>
+  <description>Simulated APES robot: pybullet scenes, camera and base; ground truth for evaluation.</description>
+  <maintainer email="developers@apes.invalid">APES developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <build_depend>message_generation</build_depend>
+  <depend>geometry_msgs</depend>
+  <depend>rospy</depend>
+  <depend>sensor_msgs</depend>
+  <depend>std_msgs</depend>
+  <exec_depend>message_runtime</exec_depend>
+  <exec_depend>apes_head</exec_depend>
+  <exec_depend>apes_arduino</exec_depend>
+  <exec_depend>attentive_robot</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <test_depend>rostest</test_depend>
+  <test_depend>python3-pytest</test_depend>
+</package>
