@@ -204,3 +204,10 @@ class HeadAngleHistory:
             self._pan[i - 1] + a * (self._pan[i] - self._pan[i - 1]),
             self._tilt[i - 1] + a * (self._tilt[i] - self._tilt[i - 1]),
         )
+
+
+def angle_between_vectors(a, b) -> float:
+    """Angle in radians between two 3-vectors (atan2 form, exact near 0 and pi)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    return float(math.atan2(np.linalg.norm(np.cross(a, b)), float(np.dot(a, b))))

@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+"""The `./apes` subcommands (DESIGN.md, "The ./apes CLI contract"). Each one is a thin call into a package library."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def emit(result: dict) -> int:
+    """The contract: the last stdout line is one JSON object."""
+    print(json.dumps(result), flush=True)
+    return 0
+
+
+class CliError(Exception):
+    """A bad argument or input: one line on stderr, exit 1."""
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    if args.what == "head":
+        from apes_arduino.bench import run_head_bench
+
+        return emit(run_head_bench())
+    if args.what == "sim":
+        from apes_sim.bench import run_render_bench
+
+        return emit(run_render_bench(seconds=args.seconds))
+    if args.what == "discovery":
+        from attentive_robot.discovery.bench import run_discovery_bench
+
+        return emit(run_discovery_bench(seconds=args.seconds))
+    raise CliError(f"unknown benchmark '{args.what}'")
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    if args.what == "discovery":
+        from attentive_robot.discovery import evaluation
+
+        if args.video:
+            return emit(evaluation.eval_video(args.video, pan_deg=args.pan_deg, tilt_deg=args.tilt_deg))
+        return emit(evaluation.eval_scene(args.scene or "lab", frames=args.frames))
+    if args.what == "exploration":
+        from attentive_robot.exploration.evaluation import eval_exploration
+
+        return emit(eval_exploration(args.scene or "lab"))
+    raise CliError(f"unknown evaluation '{args.what}'")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from apes_sim.demo import run_demo
+
+    return emit(run_demo(out_dir=Path(args.out), scene=args.scene))
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval}")
+
+    demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
+    demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
+    demo.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder")
+    demo.set_defaults(func=cmd_demo)
+
+    bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
+    bench.add_argument("what", choices=["head", "sim", "discovery"])
+    bench.add_argument("--seconds", type=float, default=10.0, help="measuring time per case")
+    bench.set_defaults(func=cmd_bench)
+
+    ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
+    ev.add_argument("what", choices=["discovery", "exploration"])
+    ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
+    ev.add_argument("--frames", type=int, default=200, help="frames to evaluate (discovery)")
+    ev.add_argument("--video", help="real video file instead of a scene (discovery)")
+    ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
+    ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")
+    ev.set_defaults(func=cmd_eval)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)  # unknown subcommands: usage on stderr, exit 2
+    try:
+        return args.func(args)
+    except (CliError, FileNotFoundError, ValueError) as err:
+        log(f"apes {args.command}: error: {str(err).splitlines()[0] if str(err) else type(err).__name__}")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
