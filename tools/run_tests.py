@@ -62,6 +62,7 @@ def firmware() -> tuple[int, int]:
 
 
 def rostests() -> tuple[int, int]:
+    """rostests through catkin; each unit test counts once (rosunit-*.xml), a launch that failed counts as failed."""
     results = BUILD / "test_results"
     shutil.rmtree(results, ignore_errors=True)
     run("catkin_make run_tests -j1 -DPYTHON_EXECUTABLE=" + str(ROOT / ".venv" / "bin" / "python") + " >>build.log 2>&1")
@@ -69,14 +70,20 @@ def rostests() -> tuple[int, int]:
         return 0, 1
     proc = run(["catkin_test_results", str(results), "--all"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     print(proc.stdout, end="")
-    m = re.search(r"Summary: (\d+) tests, (\d+) errors, (\d+) failures, (\d+) skipped", proc.stdout)
-    if not m:
-        return 0, 1
-    total, errors, failures, skipped = map(int, m.groups())
-    bad = errors + failures
-    if proc.returncode != 0 and bad == 0:
-        bad = 1
-    return total - skipped - bad, bad
+    passed = failed = 0
+    for report in sorted(results.rglob("*.xml")):
+        root = ET.parse(report).getroot()
+        suites = [root] if root.tag == "testsuite" else root.findall("testsuite")
+        bad = sum(int(s.get("failures", 0)) + int(s.get("errors", 0)) for s in suites)
+        if report.name.startswith("rosunit-"):
+            total = sum(int(s.get("tests", 0)) - int(s.get("skipped", 0) or 0) for s in suites)
+            passed += total - bad
+            failed += bad
+        elif bad:  # the launch itself failed (node crashed, test never reported)
+            failed += 1
+    if proc.returncode != 0 and failed == 0:
+        failed = 1
+    return passed, failed
 
 
 def main() -> int:

@@ -31,7 +31,8 @@ NUMERIC = {
 
 def _types_of(module_name):
     mod = importlib.import_module(module_name)
-    return [getattr(mod, n) for n in dir(mod) if isinstance(getattr(mod, n), type) and hasattr(getattr(mod, n), "_type")]
+    found = (getattr(mod, n) for n in dir(mod))
+    return [c for c in found if isinstance(c, type) and hasattr(c, "_type")]
 
 
 def message_classes():
@@ -52,7 +53,7 @@ def message_classes():
 
 def fill(msg, rng):
     """Random values in every field, recursively (arrays get 0-3 elements)."""
-    for name, typ in zip(msg.__slots__, msg._slot_types):
+    for name, typ in zip(msg.__slots__, msg._slot_types, strict=True):
         setattr(msg, name, _value(typ, rng))
     return msg
 
@@ -80,9 +81,17 @@ def _value(typ, rng):
 class MessageRoundTrip(unittest.TestCase):
     def test_every_type_serialises_and_deserialises_intact(self):
         classes = message_classes()
-        expected = {"attentive_robot/ObjectCandidate", "attentive_robot/Fixation", "object_recognition/LabelledCandidate",
-                    "spm/SceneGraph", "apes_head/LookAtAction", "apes_arduino/HeadTelemetry", "spm/ListPlacesResponse",
-                    "object_recognition/RecognizeImageRequest", "apes_sim/MoveToBasePointRequest"}
+        expected = {
+            "attentive_robot/ObjectCandidate",
+            "attentive_robot/Fixation",
+            "object_recognition/LabelledCandidate",
+            "spm/SceneGraph",
+            "apes_head/LookAtAction",
+            "apes_arduino/HeadTelemetry",
+            "spm/ListPlacesResponse",
+            "object_recognition/RecognizeImageRequest",
+            "apes_sim/MoveToBasePointRequest",
+        }
         self.assertTrue(expected <= {c._type for c in classes}, expected - {c._type for c in classes})
         rng = random.Random(11)
         for cls in classes:
