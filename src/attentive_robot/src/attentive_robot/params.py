@@ -1,0 +1,63 @@
+"""Node parameters: defaults merged with the ~private parameters, unknown keys and wrong types rejected.
+
+Every APES node resolves its parameters through here, so a typo in a YAML file is a one-line error naming the key
+instead of a silently ignored setting.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+
+class ParameterError(ValueError):
+    """A parameter that is unknown or has a value of the wrong kind."""
+
+
+def dataclass_defaults(cls) -> dict[str, Any]:
+    """The field defaults of a parameter dataclass, tuples as lists (as YAML gives them)."""
+    out = {}
+    for f in dataclasses.fields(cls):
+        v = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        out[f.name] = list(v) if isinstance(v, tuple) else v
+    return out
+
+
+def resolve_params(given: dict[str, Any], defaults: dict[str, Any], where: str) -> dict[str, Any]:
+    """defaults updated by given. Raises ParameterError for a key not in defaults or a value of another kind."""
+    out = dict(defaults)
+    for key, value in given.items():
+        if key not in defaults:
+            raise ParameterError(f"{where}: unknown parameter '{key}' (known: {', '.join(sorted(defaults))})")
+        out[key] = _checked(key, value, defaults[key], where)
+    return out
+
+
+def _checked(key: str, value: Any, default: Any, where: str) -> Any:
+    def bad(expected: str):
+        return ParameterError(f"{where}: parameter '{key}' must be {expected}, got {value!r}")
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if isinstance(default, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise bad("a finite number")
+        if isinstance(default, int) and not isinstance(default, bool) and not float(value).is_integer():
+            raise bad("an integer")
+        return type(default)(value)
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if isinstance(default, list):
+        if not isinstance(value, (list, tuple)) or (default and len(value) != len(default)):
+            raise bad(f"a list of {len(default)} values" if default else "a list")
+        if default and all(isinstance(d, (int, float)) for d in default):
+            return [
+                _checked(f"{key}[{i}]", v, float(d), where) for i, (v, d) in enumerate(zip(value, default, strict=True))
+            ]
+        return list(value)
+    return value
