@@ -1,0 +1,57 @@
+"""Conversions between the library's candidates and attentive_robot messages (message classes only, no rospy).
+
+The nodes' edge: discovery publishes candidates through here, exploration reads them back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from sensor_msgs.msg import Image, RegionOfInterest
+
+from attentive_robot.image_conversion import numpy_to_image
+from attentive_robot.msg import ObjectCandidate
+
+
+def image_msg(array: np.ndarray, encoding: str, stamp=None, frame_id: str = "") -> Image:
+    msg = Image(**dataclasses.asdict(numpy_to_image(array, encoding)))
+    if stamp is not None:
+        msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def candidate_msg(c, with_mask: bool = True) -> ObjectCandidate:
+    """An ObjectCandidate message of a discovery.pipeline.Candidate; the mask is cropped to the bbox."""
+    x, y, w, h = (int(v) for v in c.bbox)
+    msg = ObjectCandidate(
+        id=int(c.id),
+        pan=float(c.pan),
+        tilt=float(c.tilt),
+        angular_radius=float(c.angular_radius),
+        solid_angle=float(c.solid_angle),
+        area_px=int(c.area_px),
+        mean_rgb=[float(v) / 255.0 for v in c.mean_rgb],
+        lifespan=int(c.lifespan),
+        bbox=RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h),
+    )
+    if with_mask and w > 0 and h > 0:
+        crop = c.mask()[y : y + h, x : x + w]
+        msg.mask = image_msg(crop.astype(np.uint8) * 255, "mono8")
+    return msg
+
+
+@dataclasses.dataclass(frozen=True)
+class CandidateView:
+    """What exploration needs of a candidate message: direction, extent, identity."""
+
+    id: int
+    pan: float
+    tilt: float
+    angular_radius: float
+    solid_angle: float
+
+
+def candidate_views(msgs) -> list[CandidateView]:
+    return [CandidateView(m.id, m.pan, m.tilt, m.angular_radius, m.solid_angle) for m in msgs]
