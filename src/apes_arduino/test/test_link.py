@@ -1,0 +1,102 @@
+"""The serial link reconnects by path when the device behind it vanishes and comes back (pty pairs as devices)."""
+
+import os
+import time
+
+import pytest
+
+from apes_arduino.link import SerialLink
+
+
+class FakeDevice:
+    """A pty pair with a stable symlink, like /dev/serial/by-id/... in front of /dev/ttyACM0."""
+
+    def __init__(self, link_path):
+        self.link_path = str(link_path)
+        self.master = None
+        self.plug()
+
+    def plug(self):
+        self.master, slave = os.openpty()
+        name = os.ttyname(slave)
+        os.close(slave)
+        tmp = self.link_path + ".tmp"
+        os.symlink(name, tmp)
+        os.replace(tmp, self.link_path)
+
+    def unplug(self):
+        os.close(self.master)
+        os.unlink(self.link_path)
+        self.master = None
+
+    def send(self, data: bytes):
+        os.write(self.master, data)
+
+    def recv(self, n=4096, timeout=1.0):
+        deadline = time.monotonic() + timeout
+        out = b""
+        os.set_blocking(self.master, False)
+        while time.monotonic() < deadline:
+            try:
+                out += os.read(self.master, n)
+            except BlockingIOError:
+                if out:
+                    break
+                time.sleep(0.01)
+        return out
+
+
+def read_until(link, wanted: bytes, timeout=2.0):
+    got = b""
+    deadline = time.monotonic() + timeout
+    while wanted not in got and time.monotonic() < deadline:
+        got += link.read()
+    return got
+
+
+@pytest.fixture
+def device(tmp_path):
+    dev = FakeDevice(tmp_path / "ttyAPES")
+    yield dev
+    if dev.master is not None:
+        dev.unplug()
+
+
+def test_reads_and_writes_through_the_path(device):
+    link = SerialLink(device.link_path)
+    assert link.ensure_open() and link.connects == 1
+    device.send(b"$PTTEL*00\r\n")
+    assert b"$PTTEL*00" in read_until(link, b"\n")
+    assert link.write(b"$PTPING*00\r\n")
+    assert b"PING" in device.recv()
+
+
+def test_reconnects_within_a_second_after_the_device_comes_back(device):
+    link = SerialLink(device.link_path, retry_s=0.1)
+    assert link.ensure_open()
+    device.unplug()
+    # Reads notice the loss and return nothing; writes fail without raising.
+    deadline = time.monotonic() + 2.0
+    while link.is_open and time.monotonic() < deadline:
+        link.read()
+        link.write(b"x")
+    assert not link.is_open and link.last_error
+    assert link.read() == b"" and link.write(b"y") is False
+    device.plug()
+    t0 = time.monotonic()
+    got = b""
+    # The device streams (as the firmware's telemetry does); pyserial flushes input when it opens.
+    while b"hello" not in got and time.monotonic() - t0 < 3.0:
+        device.send(b"hello\n")
+        got += link.read()
+    assert b"hello" in got
+    assert time.monotonic() - t0 < 1.0
+    assert link.connects == 2
+
+
+def test_a_missing_port_is_retried_not_raised(tmp_path):
+    link = SerialLink(str(tmp_path / "nothing"), retry_s=0.05)
+    for _ in range(5):
+        assert link.read() == b""
+    assert not link.is_open
+    assert "nothing" in link.last_error or "No such file" in link.last_error
