@@ -7,6 +7,7 @@
   <arg name="head" default="simavr" doc="simavr | ideal"/>
   <arg name="rtf" default="1.0" doc="simavr real-time factor"/>
   <arg name="camera_rate" default="0.0" doc="camera rate in Hz; 0 = the scene's"/>
+  <arg name="camera_width" default="0" doc="image width (same optics); 0 = the scene's"/>
 
   <include file="$(find apes_head)/launch/head.launch">
     <arg name="head" value="$(arg head)"/>
@@ -18,6 +19,7 @@
     <param name="scene" value="$(arg scene)"/>
     <param name="base_point" value="$(arg base_point)"/>
     <param name="rate_hz" value="$(arg camera_rate)"/>
+    <param name="width" value="$(arg camera_width)"/>
   </node>
 
   <node if="$(arg gui)" pkg="rviz" type="rviz" name="rviz" args="-d $(find apes_sim)/rviz/apes.rviz"/>
