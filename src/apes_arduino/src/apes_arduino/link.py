@@ -7,6 +7,7 @@ port by its path on its own, at most every `retry_s` seconds.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Callable
 
@@ -34,6 +35,8 @@ class SerialLink:
         self.connects = 0  # successful opens (reconnects = connects - 1)
         self.last_error = ""
         self.down_since: float | None = clock()
+        # One reader thread and one writer thread may share the link; opening and closing are serialised.
+        self._lock = threading.RLock()
 
     @property
     def is_open(self) -> bool:
@@ -41,6 +44,10 @@ class SerialLink:
 
     def ensure_open(self) -> bool:
         """Open the port if it is closed and the retry interval has passed; True when open."""
+        with self._lock:
+            return self._ensure_open_locked()
+
+    def _ensure_open_locked(self) -> bool:
         if self._serial is not None:
             return True
         now = self._clock()
@@ -65,9 +72,10 @@ class SerialLink:
         if not self.ensure_open():
             time.sleep(min(self.read_timeout_s, self.retry_s))
             return b""
+        port = self._serial
         try:
-            data = self._serial.read(max(1, min(max_bytes, self._serial.in_waiting or 1)))
-        except (OSError, serial.SerialException, TypeError) as err:
+            data = port.read(max(1, min(max_bytes, port.in_waiting or 1)))
+        except (OSError, serial.SerialException, TypeError, AttributeError) as err:
             # pyserial reports a vanished pty/USB device as 'device reports readiness to read but returned no
             # data' or an OSError (EIO): either way the port is gone until it can be reopened.
             self.close(err)
@@ -77,14 +85,19 @@ class SerialLink:
     def write(self, data: bytes) -> bool:
         if not self.ensure_open():
             return False
+        port = self._serial
         try:
-            self._serial.write(data)
+            port.write(data)
             return True
-        except (OSError, serial.SerialException) as err:
+        except (OSError, serial.SerialException, AttributeError) as err:
             self.close(err)
             return False
 
     def close(self, reason: Exception | str | None = None) -> None:
+        with self._lock:
+            self._close_locked(reason)
+
+    def _close_locked(self, reason: Exception | str | None) -> None:
         if self._serial is not None:
             try:
                 self._serial.close()
