@@ -19,11 +19,12 @@ from apes_head.msg import LookAtAction, LookAtGoal
 
 
 class LookAt(unittest.TestCase):
-    def setUp(self):
-        self.client = actionlib.SimpleActionClient("look_at", LookAtAction)
-        self.assertTrue(self.client.wait_for_server(rospy.Duration(30.0)), "no look_at action server")
-        self.states = []
-        self.sub = rospy.Subscriber("joint_states", JointState, lambda m: self.states.append((time.time(), m)))
+    @classmethod
+    def setUpClass(cls):
+        cls.client = actionlib.SimpleActionClient("look_at", LookAtAction)
+        assert cls.client.wait_for_server(rospy.Duration(30.0)), "no look_at action server"
+        cls.states = []
+        cls.sub = rospy.Subscriber("joint_states", JointState, lambda m: cls.states.append((time.time(), m)))
 
     def look(self, pan_deg, tilt_deg, timeout=20.0):
         goal = LookAtGoal(pan=math.radians(pan_deg), tilt=math.radians(tilt_deg))

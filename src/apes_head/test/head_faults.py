@@ -1,0 +1,138 @@
+#!/usr/bin/env python3
+"""rostest, hardware in the loop (the real firmware in simavr): the head survives the faults of a real serial link.
+
+- killing the simulated Arduino (the harness process) makes apes_arduino reconnect, and the next goal succeeds;
+- garbage injected into the serial line does not disturb a running goal, and is counted as bad frames;
+- when the host goes silent, the firmware's watchdog acts within 500 ms (measured on the firmware's own clock).
+"""
+
+import math
+import os
+import signal
+import sys
+import threading
+import time
+import unittest
+
+import actionlib
+import rospy
+import rostest
+from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import Bool
+
+from apes_arduino.msg import HeadTelemetry
+from apes_head.msg import LookAtAction, LookAtGoal
+
+TOL = math.radians(0.5)
+
+
+class HeadFaults(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.client = actionlib.SimpleActionClient("look_at", LookAtAction)
+        assert cls.client.wait_for_server(rospy.Duration(30.0))
+        cls.telemetry = []
+        cls.diag = {}
+        rospy.Subscriber("head/telemetry", HeadTelemetry, lambda m: cls.telemetry.append((time.time(), m)))
+        rospy.Subscriber("/diagnostics", DiagnosticArray, cls.on_diag)
+        cls.mute = rospy.Publisher("head/mute", Bool, queue_size=1, latch=True)
+        deadline = time.time() + 30
+        while not cls.telemetry and time.time() < deadline:
+            time.sleep(0.1)
+
+    @classmethod
+    def on_diag(cls, msg):
+        for st in msg.status:
+            if st.name.startswith("apes_arduino"):
+                cls.diag = {kv.key: kv.value for kv in st.values}
+
+    def look(self, pan_deg, tilt_deg, timeout=30.0):
+        self.client.send_goal(LookAtGoal(pan=math.radians(pan_deg), tilt=math.radians(tilt_deg)))
+        self.assertTrue(self.client.wait_for_result(rospy.Duration(timeout)), "no result")
+        return self.client.get_result()
+
+    def wait_for(self, pred, timeout, what):
+        deadline = time.time() + timeout
+        while time.time() < deadline:
+            if pred():
+                return
+            time.sleep(0.02)
+        self.fail(f"timed out waiting for {what}")
+
+    def test_1_reconnects_after_the_arduino_resets(self):
+        res = self.look(20.0, 5.0)
+        self.assertTrue(res.settled, res.reason)
+        pid = rospy.get_param("/simavr_head/state/pid")
+        os.kill(pid, signal.SIGKILL)  # the simulated Arduino dies; simavr_head respawns a fresh one on a new pty
+        killed_at = time.time()
+        self.wait_for(lambda: rospy.get_param("/simavr_head/state/pid", pid) != pid, 30.0, "a new simulator")
+        restarted_at = time.time()
+        # Telemetry again from the new firmware: the bridge reopened the port by its stable link.
+        self.wait_for(lambda: self.telemetry[-1][0] > restarted_at, 10.0, "telemetry after the restart")
+        first = next(t for t, _ in self.telemetry if t > killed_at)
+        self.assertLess(first - restarted_at, 1.0 + 0.5, "reconnect took longer than 1 s after the port came back")
+        res = self.look(-30.0, 10.0)
+        self.assertTrue(res.reached and res.settled, res.reason)
+        self.assertLess(res.error, TOL)
+
+    def test_2_garbage_does_not_disturb_a_running_goal(self):
+        res = self.look(0.0, 0.0)
+        self.assertTrue(res.settled, res.reason)
+        self.wait_for(lambda: "frames_bad" in self.diag, 5.0, "diagnostics")
+        port = rospy.get_param("/arduino_bridge/port")
+        stop = threading.Event()
+
+        def inject():
+            fd = os.open(port, os.O_WRONLY | os.O_NOCTTY)
+            junk = [
+                b"$PTTGT,9000,9000*00\r\n",
+                b"\x00\xff$PT\r\n",
+                b"$PTTGT,1000",
+                b"$" + b"A" * 120 + b"\r\n",
+                b"*7\r\n$$$\r\n",
+            ]
+            i = 0
+            while not stop.is_set():
+                os.write(fd, junk[i % len(junk)])
+                i += 1
+                time.sleep(0.03)
+            os.close(fd)
+
+        injector = threading.Thread(target=inject, daemon=True)
+        injector.start()
+        res = self.look(30.0, -10.0)
+        stop.set()
+        injector.join()
+        self.assertTrue(res.reached and res.settled, res.reason)
+        self.assertLess(res.error, TOL)
+        # The garbage was rejected by the firmware (never acted on: the bad TGT to 90,90 never moved the head) ...
+        after = [m for t, m in self.telemetry[-50:]]
+        self.assertTrue(all(abs(m.target_pan - math.radians(30.0)) < 0.01 for m in after[-10:]))
+        time.sleep(1.5)
+        self.assertGreater(int(self.diag.get("mcu_rx_cksum", 0)) + int(self.diag.get("mcu_rx_trunc", 0)), 0)
+
+    def test_3_watchdog_acts_within_500_ms_of_host_silence(self):
+        res = self.look(10.0, 0.0)
+        self.assertTrue(res.settled, res.reason)
+        time.sleep(0.3)
+        self.assertFalse(self.telemetry[-1][1].watchdog)
+        self.mute.publish(Bool(True))
+        muted_at = time.time()
+        self.wait_for(lambda: self.telemetry[-1][1].watchdog, 5.0, "the watchdog flag")
+        # On the firmware's clock: the last telemetry before the host went silent vs the first with the flag.
+        before = [m for t, m in self.telemetry if t <= muted_at]
+        flagged = next(m for t, m in self.telemetry if t > muted_at and m.watchdog)
+        dt_ms = flagged.mcu_time_ms - before[-1].mcu_time_ms
+        self.assertLessEqual(dt_ms, 500 + 20 + 60)  # watchdog period + one telemetry period + message transit
+        self.assertGreaterEqual(dt_ms, 400)
+        # Holding: the head stays where it was.
+        self.assertAlmostEqual(flagged.pan, math.radians(10.0), delta=TOL)
+        self.mute.publish(Bool(False))
+        self.wait_for(lambda: not self.telemetry[-1][1].watchdog, 5.0, "the watchdog to clear")
+        res = self.look(0.0, 0.0)
+        self.assertTrue(res.settled, res.reason)
+
+
+if __name__ == "__main__":
+    rospy.init_node("head_faults")
+    rostest.rosrun("apes_head", "head_faults", HeadFaults, sys.argv)
