@@ -50,16 +50,17 @@ SIM="$BUILD/pantilt_sim"
 if "$HERE/build.sh" --sim-only >/dev/null && [[ -x "$SIM" ]]; then
   ok "simavr harness builds"
   fifo="$BUILD/smoke.out"
-  "$SIM" --elf "$ELF" --rtf 0 --duration 3 >"$fifo" 2>"$BUILD/smoke.err" &
+  # Generous limits: on a loaded 2-core machine the harness can take seconds to start.
+  "$SIM" --elf "$ELF" --rtf 1 --duration 60 >"$fifo" 2>"$BUILD/smoke.err" &
   simpid=$!
-  for _ in $(seq 50); do [[ -s "$fifo" ]] && break; sleep 0.1; done
+  for _ in $(seq 200); do [[ -s "$fifo" ]] && break; sleep 0.1; done
   pty="$(head -n 1 "$fifo" | sed -n 's/^PTY //p')"
   reply=""
   if [[ -n "$pty" && -e "$pty" ]]; then
     stty -F "$pty" raw -echo 115200 2>/dev/null
     exec 3<>"$pty"
     printf '$PTVER*45\r\n' >&3
-    reply="$(timeout 2 grep -a -m 1 -o '\$PTVER,[^*]*\*[0-9A-F][0-9A-F]' <&3)"
+    reply="$(timeout 10 grep -a -m 1 -o '\$PTVER,[^*]*\*[0-9A-F][0-9A-F]' <&3)"
     exec 3>&-
   fi
   kill "$simpid" 2>/dev/null; wait "$simpid" 2>/dev/null

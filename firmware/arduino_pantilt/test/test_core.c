@@ -759,24 +759,47 @@ static void test_closed_loop(void)
     CHECK(m.sse_deg <= 0.3);
 }
 
+/* A test case passes when every check in it passes; the summary counts test cases, the checks go to stderr. */
+static int g_cases_pass, g_cases_fail;
+static void run_case(const char *name, void (*fn)(void))
+{
+    int before = g_fail;
+    fn();
+    if (g_fail == before) {
+        g_cases_pass++;
+        printf("ok   %s\n", name);
+    } else {
+        g_cases_fail++;
+        printf("FAIL %s (%d checks failed)\n", name, g_fail - before);
+    }
+}
+
+static const char *g_vectors_path = "test_vectors.txt";
+static void test_shared_vectors(void) { test_vectors(g_vectors_path); }
+
+#define RUN(fn) run_case(#fn, fn)
+
 int main(int argc, char **argv)
 {
-    test_checksum();
-    test_fmt_int();
-    test_counts_to_cdeg();
-    test_clamp();
-    test_pd_proportional();
-    test_pd_derivative();
-    test_pd_feedforward();
-    test_velocity_limit();
-    test_watchdog();
-    test_overcurrent();
-    test_stop();
-    test_schedule_and_counters();
-    test_txq_overflow();
-    test_model_physics();
-    test_closed_loop();
-    test_vectors(argc > 1 ? argv[1] : "test_vectors.txt");
-    printf("core: %d passed, %d failed\n", g_pass, g_fail);
+    if (argc > 1)
+        g_vectors_path = argv[1];
+    RUN(test_checksum);
+    RUN(test_fmt_int);
+    RUN(test_counts_to_cdeg);
+    RUN(test_clamp);
+    RUN(test_pd_proportional);
+    RUN(test_pd_derivative);
+    RUN(test_pd_feedforward);
+    RUN(test_velocity_limit);
+    RUN(test_watchdog);
+    RUN(test_overcurrent);
+    RUN(test_stop);
+    RUN(test_schedule_and_counters);
+    RUN(test_txq_overflow);
+    RUN(test_model_physics);
+    RUN(test_closed_loop);
+    RUN(test_shared_vectors);
+    fprintf(stderr, "core: %d checks passed, %d failed\n", g_pass, g_fail);
+    printf("core: %d passed, %d failed\n", g_cases_pass, g_cases_fail);
     return g_fail ? 1 : 0;
 }
