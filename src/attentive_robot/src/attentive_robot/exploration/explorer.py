@@ -1,0 +1,282 @@
+"""The visual-exploration state machine of one base point (thesis ch. 2.2, DESIGN.md item 3).
+
+Per movement k: the candidates within inhibition_radius of any past fixation are inhibited (eq. 2.2); the APF of
+the rest (eq. 2.3) is climbed from the current gaze direction (eq. 2.1) and the critical point reached is the next
+fixation. When no candidate is left uninhibited, the head looks at the nearest part of the reachable field that no
+view has covered yet. The base point is done after max_movements fixations, or when the field is covered and
+nothing uninhibited remains.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from attentive_robot.exploration.apf import AscentResult, Candidates, PotentialField, inhibited_mask
+from attentive_robot.geometry import (
+    XTION_HEIGHT,
+    XTION_HFOV_DEG,
+    XTION_VFOV_DEG,
+    XTION_WIDTH,
+    PinholeCamera,
+    angular_distance,
+    directions_to_pixels,
+    wrap_angle,
+)
+
+
+@dataclass(frozen=True)
+class ExplorerParams:
+    """Exploration parameters; thesis values are the defaults (DESIGN.md parameter table). Angles in degrees."""
+
+    inhibition_radius_deg: float = 25.0  # epsilon, S^2 proximity threshold of inhibition of return
+    max_movements: int = 49  # fixations per base point (the thesis's experiment)
+    pan_limits_deg: tuple[float, float] = (-90.0, 90.0)  # reachable optical-axis pan (thesis F)
+    tilt_limits_deg: tuple[float, float] = (-90.0, 90.0)
+    hfov_deg: float = XTION_HFOV_DEG  # camera field of view, for the coverage of the field
+    vfov_deg: float = XTION_VFOV_DEG
+    gain: float = 1.0  # ascent gain (1 = full mean-shift step; see PotentialField.ascend)
+    max_step_deg: float = 10.0  # step bound per ascent iteration
+    tol_deg: float = 0.05  # the ascent stops when its step is shorter
+    max_iterations: int = 500  # ascent iteration bound
+    min_move_deg: float = 1.0  # an ascent ending closer than this to its start counts as "already there"
+    coverage_cell_deg: float = 5.0  # cell size of the coverage grid over the pan/tilt limits
+    scaled_ascent: bool = True  # False: plain gradient steps of eq. 2.1 (gain then in rad per unit gradient)
+
+    def __post_init__(self):
+        for name in (
+            "inhibition_radius_deg",
+            "hfov_deg",
+            "vfov_deg",
+            "gain",
+            "max_step_deg",
+            "tol_deg",
+            "coverage_cell_deg",
+        ):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if self.max_movements < 0 or self.max_iterations < 0 or self.min_move_deg < 0:
+            raise ValueError("max_movements, max_iterations and min_move_deg must be >= 0")
+        lo, hi = self.pan_limits_deg
+        if not (-180.0 <= lo < hi <= 180.0):
+            raise ValueError(f"pan_limits_deg must satisfy -180 <= lo < hi <= 180, got {self.pan_limits_deg}")
+        lo, hi = self.tilt_limits_deg
+        if not (-90.0 <= lo < hi <= 90.0):
+            raise ValueError(f"tilt_limits_deg must satisfy -90 <= lo < hi <= 90, got {self.tilt_limits_deg}")
+
+    @property
+    def pan_limits(self) -> tuple[float, float]:
+        return (math.radians(self.pan_limits_deg[0]), math.radians(self.pan_limits_deg[1]))
+
+    @property
+    def tilt_limits(self) -> tuple[float, float]:
+        return (math.radians(self.tilt_limits_deg[0]), math.radians(self.tilt_limits_deg[1]))
+
+
+@dataclass(frozen=True)
+class Fixation:
+    """The next gaze target.
+
+    source: 'apf' (the ascent from the current gaze), 'apf_alternative' (the ascent from the centroid of the
+    next best uninhibited candidate, when the first ended where the head already is or near a past fixation),
+    'centroid' (that candidate's centroid itself, when every ascent did), 'coverage' (nothing uninhibited: the
+    nearest unseen cell of the field). potential = phi at the target (0 for coverage); uninhibited_ids = the
+    candidates whose APF produced it (Fixation.msg).
+    """
+
+    pan: float
+    tilt: float
+    source: str
+    potential: float = 0.0
+    iterations: int = 0
+    uninhibited_ids: tuple[int, ...] = ()
+
+    @property
+    def direction(self) -> tuple[float, float]:
+        return (self.pan, self.tilt)
+
+
+class CoverageGrid:
+    """Which parts of the reachable field some view has seen: cells over the pan/tilt limits, a cell seen once
+    its centre falls inside the image of a view (the pinhole footprint, exact at any tilt)."""
+
+    def __init__(self, pan_limits, tilt_limits, cell: float, camera: PinholeCamera):
+        self.camera = camera
+        n_pan = max(1, math.ceil((pan_limits[1] - pan_limits[0]) / cell - 1e-9))
+        n_tilt = max(1, math.ceil((tilt_limits[1] - tilt_limits[0]) / cell - 1e-9))
+        pans = pan_limits[0] + (np.arange(n_pan) + 0.5) * (pan_limits[1] - pan_limits[0]) / n_pan
+        tilts = tilt_limits[0] + (np.arange(n_tilt) + 0.5) * (tilt_limits[1] - tilt_limits[0]) / n_tilt
+        tt, pp = np.meshgrid(tilts, pans, indexing="ij")
+        self.centres = np.stack([pp.reshape(-1), tt.reshape(-1)], axis=-1)  # (cells, 2) rad
+        self.seen = np.zeros(len(self.centres), dtype=bool)
+
+    def reset(self) -> None:
+        self.seen[:] = False
+
+    def mark_view(self, pan: float, tilt: float) -> None:
+        u, v, in_front = directions_to_pixels(self.camera, self.centres[:, 0], self.centres[:, 1], pan, tilt)
+        with np.errstate(invalid="ignore"):
+            inside = in_front & (u >= 0) & (u <= self.camera.width) & (v >= 0) & (v <= self.camera.height)
+        self.seen |= inside
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.seen.all())
+
+    @property
+    def fraction(self) -> float:
+        return float(self.seen.mean())
+
+    def nearest_unseen(self, pan: float, tilt: float) -> tuple[float, float] | None:
+        """The unseen cell centre nearest on S^2 (ties: the first in row order); None when all are seen."""
+        idx = np.flatnonzero(~self.seen)
+        if len(idx) == 0:
+            return None
+        c = self.centres[idx]
+        i = idx[int(np.argmin(angular_distance(pan, tilt, c[:, 0], c[:, 1])))]
+        return float(self.centres[i, 0]), float(self.centres[i, 1])
+
+
+class Explorer:
+    """The exploration of one base point. Call update_candidates() as candidates arrive, next_fixation() for the
+    next gaze target, and record_fixation() with the direction the head settled at."""
+
+    def __init__(self, params: ExplorerParams | None = None):
+        self.params = params or ExplorerParams()
+        p = self.params
+        self._eps = math.radians(p.inhibition_radius_deg)
+        self._min_move = math.radians(p.min_move_deg)
+        camera = PinholeCamera.from_fov(XTION_WIDTH, XTION_HEIGHT, p.hfov_deg, p.vfov_deg)
+        self.coverage = CoverageGrid(p.pan_limits, p.tilt_limits, math.radians(p.coverage_cell_deg), camera)
+        self._ascent = dict(
+            gain=p.gain,
+            max_step=math.radians(p.max_step_deg),
+            tol=math.radians(p.tol_deg),
+            max_iterations=p.max_iterations,
+            pan_limits=p.pan_limits,
+            tilt_limits=p.tilt_limits,
+            scaled=p.scaled_ascent,
+        )
+        self.reset()
+
+    # -- state --------------------------------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Start a new base point: no fixations, nothing seen, no candidates."""
+        self._fixations: list[tuple[float, float]] = []
+        self._candidates = Candidates.empty()
+        self.coverage.reset()
+
+    def update_candidates(self, candidates: Candidates | None) -> None:
+        """The latest candidate set (directions in the base frame); replaces the previous one."""
+        self._candidates = Candidates.empty() if candidates is None else candidates
+
+    def record_fixation(self, direction) -> None:
+        """The head settled at direction (pan, tilt) rad: one movement done; inhibits around it, marks it seen."""
+        pan, tilt = self._clip(direction)
+        self._fixations.append((pan, tilt))
+        self.coverage.mark_view(pan, tilt)
+
+    def record_view(self, direction) -> None:
+        """A view that is no fixation (e.g. passing frames): counts for coverage only."""
+        self.coverage.mark_view(*self._clip(direction))
+
+    @property
+    def fixations(self) -> list[tuple[float, float]]:
+        return list(self._fixations)
+
+    @property
+    def candidates(self) -> Candidates:
+        return self._candidates
+
+    def _inhibited(self) -> np.ndarray:
+        # A centroid outside the limits (seen at the image edge) is judged at its nearest reachable direction:
+        # the head can only fixate it from the limit, and it must still be inhibited after doing so.
+        d = self._candidates.directions
+        reachable = np.stack(
+            [np.clip(d[:, 0], *self.params.pan_limits), np.clip(d[:, 1], *self.params.tilt_limits)], axis=-1
+        )
+        return inhibited_mask(reachable, self._fixations, self._eps)
+
+    @property
+    def inhibited_ids(self) -> list[int]:
+        """Ids of the current candidates within inhibition_radius of a past fixation (eq. 2.2)."""
+        return [int(i) for i in self._candidates.ids[self._inhibited()]]
+
+    @property
+    def uninhibited_ids(self) -> list[int]:
+        return [int(i) for i in self._candidates.ids[~self._inhibited()]]
+
+    def potential_field(self) -> PotentialField:
+        """The APF of the uninhibited candidates: what the next movement climbs."""
+        return PotentialField(self._candidates.subset(~self._inhibited()))
+
+    @property
+    def done(self) -> bool:
+        if len(self._fixations) >= self.params.max_movements:
+            return True
+        return self.coverage.complete and not np.any(~self._inhibited())
+
+    # -- the decision -------------------------------------------------------------------------------------------
+    def next_fixation(self, current_direction) -> Fixation | None:
+        """The next gaze target from the current gaze direction (pan, tilt) rad, or None when the base point is
+        done. The current view counts as seen. Does not record the fixation: call record_fixation() once the
+        head has settled.
+
+        Order of choice: (1) the ascent of the uninhibited APF from the current direction; it is rejected when
+        it ends within min_move of the start (already at a maximum: no new view) or within inhibition_radius
+        of a past fixation (that region was looked at); then (2) the ascents from the centroids of the
+        uninhibited candidates, best phi at the centroid first, with the same test; then (3) the best
+        candidate's centroid itself (clipped to the limits), never inhibited and so always new; (4) with
+        nothing uninhibited, the nearest unseen cell of the coverage grid.
+        """
+        start = self._clip(current_direction)
+        self.coverage.mark_view(*start)
+        if self.done:
+            return None
+        field = self.potential_field()
+        ids = tuple(int(i) for i in field.candidates.ids)
+        if len(field) == 0:
+            target = self.coverage.nearest_unseen(*start)
+            return None if target is None else Fixation(target[0], target[1], "coverage")
+
+        result = field.ascend(start, **self._ascent)
+        if self._acceptable(result, start):
+            return self._fixation(result, "apf", ids)
+        mu = field.candidates.directions
+        order = np.argsort(-field.value(mu[:, 0], mu[:, 1]), kind="stable")
+        for i in order:
+            result = field.ascend(mu[i], **self._ascent)
+            if self._acceptable(result, start):
+                return self._fixation(result, "apf_alternative", ids)
+        best = self._clip(mu[order[0]])
+        return Fixation(best[0], best[1], "centroid", float(field.value(*best)), 0, ids)
+
+    def _acceptable(self, result: AscentResult, start: tuple[float, float]) -> bool:
+        if float(angular_distance(result.pan, result.tilt, *start)) < self._min_move:
+            return False
+        return not inhibited_mask([result.direction], self._fixations, self._eps)[0]
+
+    @staticmethod
+    def _fixation(result: AscentResult, source: str, ids: tuple[int, ...]) -> Fixation:
+        return Fixation(result.pan, result.tilt, source, result.value, result.iterations, ids)
+
+    def _clip(self, direction) -> tuple[float, float]:
+        pan = float(np.clip(wrap_angle(float(direction[0])), *self.params.pan_limits))
+        tilt = float(np.clip(float(direction[1]), *self.params.tilt_limits))
+        return pan, tilt
+
+    # -- visualisation ------------------------------------------------------------------------------------------
+    def apf_image(self, width: int, height: int) -> np.ndarray:
+        """phi of the uninhibited candidates over the field as a (height, width) float32 image in [0, 1]
+        (Fig. 2.3a). Pixel centres sample the pan/tilt limits as a viewer facing the field sees them:
+        column 0 = the left pan limit (pan positive left), row 0 = the top tilt limit."""
+        if width < 1 or height < 1:
+            raise ValueError(f"image size must be positive, got {width}x{height}")
+        (p0, p1), (t0, t1) = self.params.pan_limits, self.params.tilt_limits
+        pans = p1 - (np.arange(width) + 0.5) * (p1 - p0) / width
+        tilts = t1 - (np.arange(height) + 0.5) * (t1 - t0) / height
+        tt, pp = np.meshgrid(tilts, pans, indexing="ij")
+        return self.potential_field().value(pp, tt).astype(np.float32)
