@@ -1,0 +1,36 @@
+# attentive_robot/exploration parameters (angles in degrees). Thesis values (DESIGN.md table) where it gives one.
+# Explorer (attentive_robot.exploration.ExplorerParams)
+inhibition_radius_deg: 25.0   # epsilon: candidates this close to a past fixation are inhibited (eq. 2.2)
+max_movements: 49             # fixations per base point (the thesis's experiment)
+pan_limits_deg: [-90.0, 90.0] # reachable field F of the thesis (keep within the head's limits)
+tilt_limits_deg: [-90.0, 90.0]
+hfov_deg: 58.0                # camera field of view, for the coverage of the field
+vfov_deg: 45.0
+gain: 1.0                     # ascent gain (1 = full mean-shift step)
+max_step_deg: 10.0            # ascent step bound
+tol_deg: 0.05                 # the ascent stops when its step is shorter
+max_iterations: 500           # ascent iteration bound
+min_move_deg: 1.0             # an ascent ending closer than this to its start means "already there"
+coverage_cell_deg: 20.0       # coverage grid cell; with nothing uninhibited the head looks at the nearest unseen
+                              # cell (20, not the library's 5: fewer detours to the field's fringes, see
+                              # exploration/evaluation.py CONFIGURED)
+scaled_ascent: true           # false: plain gradient steps of eq. 2.1
+# node
+autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
+base_point: 0                 # base point of "start" without a number
+candidate_memory_s: 0.0       # > 0: the APF sees the candidates of the last N s, not only the latest frame's (0 =
+                              # thesis; finds objects sooner but lengthens the scanpath, see evaluation.py)
+dwell_s: 0.5                  # after settling, frames this long before the fixation's candidate set (5 at 10 Hz = coherence)
+start_wait_s: 3.0             # the first movement waits this long for the first candidates
+candidate_wait_s: 2.0         # after the dwell, wait this long for a fresh candidate set, then fixate without one
+look_at_timeout_s: 6.0        # LookAt goal timeout (0 = the head's default)
+look_at_tolerance_deg: 0.0    # LookAt tolerance (0 = the head's default)
+result_slack_s: 2.0           # a LookAt without a result this long after its timeout is cancelled
+image_match_s: 0.02           # the fixation's image: the buffered image within this of the candidates' stamp
+image_buffer: 30              # camera images kept for that match (3 s at 10 Hz)
+reset_discovery: true         # "start" also resets discovery's tracks (discovery/reset)
+frame_id: base_link           # frame of the fixations and markers
+head_height_m: 0.59           # head (pan and tilt axes) above base_link, the markers' sphere centre (apes.urdf)
+marker_radius_m: 1.0          # radius of the sphere the markers are drawn on
+apf_image_width: 180          # exploration/apf_image size (the field's pan by tilt)
+apf_image_height: 180

@@ -1,0 +1,138 @@
+"""Messages of the exploration node (message classes only, no rospy): candidates in, rviz markers out.
+
+The geometry (points on the viewing sphere, great-circle arcs, disc orientations) comes from
+exploration.evaluation, so rviz shows what the evaluation measures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from attentive_robot.exploration.apf import Candidates
+from attentive_robot.exploration.evaluation import great_circle_path, sphere_points, z_to_direction_quaternion
+from attentive_robot.geometry import direction_to_vector
+from attentive_robot.ros_msgs import candidate_views
+
+FIXATION_RGBA = (0.1, 0.3, 1.0, 1.0)  # blue, as the scanpath of Fig. 2.6
+TARGET_RGBA = (1.0, 0.0, 1.0, 1.0)
+INHIBITED_RGBA = (1.0, 0.35, 0.1, 0.18)  # translucent: the scene stays visible through the discs
+CANDIDATE_RGBA = (0.1, 0.9, 0.2, 1.0)  # green crosses of Fig. 2.4
+INHIBITED_CANDIDATE_RGBA = (0.55, 0.55, 0.55, 1.0)
+
+
+def candidates_from_msg(msg) -> Candidates:
+    """The APF's view of an ObjectCandidateArray (directions in the base frame). Candidates with a non-finite
+    direction or a non-positive extent are dropped: Candidates() would reject the whole set for one of them."""
+    views = [
+        v
+        for v in candidate_views(msg.candidates)
+        if math.isfinite(v.pan)
+        and math.isfinite(v.tilt)
+        and v.angular_radius > 0
+        and v.solid_angle > 0
+        and math.isfinite(v.angular_radius)
+        and math.isfinite(v.solid_angle)
+    ]
+    return Candidates(
+        np.array([(v.pan, v.tilt) for v in views], dtype=float).reshape(-1, 2),
+        np.array([v.angular_radius for v in views], dtype=float),
+        np.array([v.solid_angle for v in views], dtype=float),
+        np.array([v.id for v in views], dtype=np.int64),
+    )
+
+
+def _colour(rgba) -> ColorRGBA:
+    return ColorRGBA(*(float(c) for c in rgba))
+
+
+def _points(xyz) -> list[Point]:
+    return [Point(float(x), float(y), float(z)) for x, y, z in np.asarray(xyz, dtype=float).reshape(-1, 3)]
+
+
+def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, scale, rgba) -> Marker:
+    m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m.header.frame_id, m.header.stamp = frame_id, stamp
+    m.pose.orientation.w = 1.0
+    m.scale = Vector3(*(float(s) for s in scale))
+    m.color = _colour(rgba)
+    return m
+
+
+def exploration_markers(
+    frame_id: str,
+    stamp,
+    centre,
+    radius: float,
+    inhibition_radius: float,
+    fixations,
+    start=None,
+    target=None,
+    candidates: Candidates | None = None,
+    inhibited_ids=(),
+    clear: bool = False,
+) -> MarkerArray:
+    """The exploration of one base point on a sphere of `radius` m around the head at `centre` (base frame):
+    fixations (blue spheres, numbered), the scanpath from start through them (blue line strip along great
+    circles), the current target (magenta), the inhibited caps as translucent discs of inhibition_radius (rad)
+    and the latest candidates (green, grey when inhibited). clear prepends a DELETEALL (a new base point)."""
+    out = MarkerArray()
+    if clear:
+        out.markers.append(Marker(action=Marker.DELETEALL, ns=""))
+        out.markers[-1].header.frame_id, out.markers[-1].header.stamp = frame_id, stamp
+    fx = np.asarray(fixations, dtype=float).reshape(-1, 2)
+    dot = 0.04 * radius
+    if len(fx):
+        m = _marker("fixations", 0, Marker.SPHERE_LIST, frame_id, stamp, (dot, dot, dot), FIXATION_RGBA)
+        m.points = _points(sphere_points(fx, radius, centre))
+        out.markers.append(m)
+        for k, p in enumerate(sphere_points(fx, 1.08 * radius, centre)):
+            t = _marker(
+                "fixation_index",
+                k,
+                Marker.TEXT_VIEW_FACING,
+                frame_id,
+                stamp,
+                (0, 0, 0.05 * radius),
+                (1.0, 1.0, 1.0, 1.0),
+            )
+            t.pose.position = Point(*(float(c) for c in p))
+            t.text = str(k)
+            out.markers.append(t)
+        cap_r = radius * math.sin(inhibition_radius)
+        for k, (pan, tilt) in enumerate(fx):
+            d = Marker(ns="inhibited", id=k, type=Marker.CYLINDER, action=Marker.ADD)
+            d.header.frame_id, d.header.stamp = frame_id, stamp
+            # The cap's rim circle: inhibition_radius from the fixation on the sphere.
+            pos = np.asarray(centre, dtype=float) + radius * math.cos(inhibition_radius) * direction_to_vector(
+                pan, tilt
+            )
+            d.pose = Pose(Point(*(float(c) for c in pos)), Quaternion(*z_to_direction_quaternion(pan, tilt)))
+            d.scale = Vector3(2.0 * cap_r, 2.0 * cap_r, 0.005 * radius)
+            d.color = _colour(INHIBITED_RGBA)
+            out.markers.append(d)
+    path = fx if start is None else np.concatenate([np.asarray(start, dtype=float).reshape(1, 2), fx])
+    if len(path) >= 2:
+        m = _marker("scanpath", 0, Marker.LINE_STRIP, frame_id, stamp, (0.3 * dot, 0, 0), FIXATION_RGBA)
+        m.points = _points(sphere_points(great_circle_path(path), radius, centre))
+        out.markers.append(m)
+    if target is not None:
+        m = _marker("target", 0, Marker.SPHERE, frame_id, stamp, (2 * dot, 2 * dot, 2 * dot), TARGET_RGBA)
+        m.pose.position = _points(sphere_points([target], radius, centre))[0]
+        out.markers.append(m)
+    else:
+        out.markers.append(Marker(ns="target", id=0, action=Marker.DELETE))
+        out.markers[-1].header.frame_id, out.markers[-1].header.stamp = frame_id, stamp
+    if candidates is not None:
+        m = _marker("candidates", 0, Marker.SPHERE_LIST, frame_id, stamp, (0.6 * dot,) * 3, CANDIDATE_RGBA)
+        m.points = _points(sphere_points(candidates.directions, 0.98 * radius, centre))
+        inhibited = {int(i) for i in inhibited_ids}
+        m.colors = [
+            _colour(INHIBITED_CANDIDATE_RGBA if int(i) in inhibited else CANDIDATE_RGBA) for i in candidates.ids
+        ]
+        out.markers.append(m)
+    return out

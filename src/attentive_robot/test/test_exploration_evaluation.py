@@ -1,0 +1,199 @@
+"""The closed-loop exploration evaluation on a tiny scene, and the display geometry it shares with the node."""
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from attentive_robot.discovery.pipeline import DiscoveryParams
+from attentive_robot.exploration.apf import Candidates
+from attentive_robot.exploration.evaluation import (
+    CONFIGURED,
+    CandidateMemory,
+    LoopParams,
+    field_pixel,
+    great_circle_path,
+    main,
+    run_exploration,
+    sphere_points,
+    z_to_direction_quaternion,
+)
+from attentive_robot.exploration.explorer import Explorer, ExplorerParams
+from attentive_robot.exploration.scanpath import path_length
+from attentive_robot.geometry import angular_distance, direction_to_vector
+from attentive_robot.params import dataclass_defaults
+
+R = math.radians
+
+# Three big plain objects in front of the head, no textures: discovery finds them in a few frames at 160x120.
+TINY_SCENE = """
+name: tiny
+room: {size_m: [6.0, 6.0, 3.0], floor_texture: none, wall_texture: none,
+       floor_rgb: [0.5, 0.5, 0.5], wall_rgb: [0.85, 0.85, 0.8], ceiling_rgb: [0.95, 0.95, 0.95]}
+objects:
+  - {label: red, model: "builtin:plain_box", xyz: [2.5, 0.9, 0.5], size_m: [0.4, 0.8, 0.8], rgb: [0.9, 0.1, 0.1]}
+  - {label: blue, model: "builtin:plain_box", xyz: [2.5, -1.0, 0.3], size_m: [0.4, 0.9, 0.9], rgb: [0.1, 0.2, 0.9]}
+  - {label: green, model: "builtin:sphere", xyz: [2.2, 0.0, 1.3], size_m: [0.6, 0.6, 0.6], rgb: [0.1, 0.8, 0.2]}
+base_points: [[0.0, 0.0, 0]]
+camera: {width: 160, height: 120, hfov_deg: 58, vfov_deg: 45, rate_hz: 10}
+head: {height_m: 1.0, pan_limits_deg: [-60, 60], tilt_limits_deg: [-40, 40]}
+seed: 3
+"""
+
+
+def dist(a, b):
+    return float(angular_distance(a[0], a[1], b[0], b[1]))
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("exploration")
+    scene = folder / "tiny.yaml"
+    scene.write_text(TINY_SCENE)
+    # Segment at the camera's own size (below the default working size): a fast run.
+    params = DiscoveryParams(working_width=160, working_height=120)
+    run, figures = run_exploration(scene, out_dir=folder / "out", max_movements=6, discovery_params=params)
+    return run, figures, folder / "out"
+
+
+def test_the_loop_fixates_within_limits_and_reports_what_it_did(tiny_run):
+    run, fig, _ = tiny_run
+    assert fig["scene"] == "tiny"
+    assert fig["movements"] == len(run.fixations) == 6  # nothing ends a 6-movement run early here
+    assert fig["pan_limits_deg"] == [-60.0, 60.0] and fig["tilt_limits_deg"] == [-40.0, 40.0]
+    for pan, tilt in run.fixations:
+        assert -R(60) - 1e-9 <= pan <= R(60) + 1e-9 and -R(40) - 1e-9 <= tilt <= R(40) + 1e-9
+    # The head settles where it was sent (the ideal head, limits already respected by the explorer).
+    for f, t in zip(run.fixations, run.targets, strict=True):
+        assert dist(f, t) < R(1.0)
+    assert fig["look_failures"] == 0
+    # Discovery saw a video: the dwell frames at each fixation plus the frames of each movement.
+    assert fig["frames"] >= 6 * 5
+    # The first movement goes to a discovered candidate (an APF ascent), not to blank coverage.
+    assert run.sources[0].startswith("apf")
+    assert fig["fixations"] == [[round(math.degrees(a), 2), round(math.degrees(b), 2)] for a, b in run.fixations]
+
+
+def test_objects_found_matches_a_hand_check(tiny_run):
+    run, fig, _ = tiny_run
+    # Reachable field (+-60 pan, +-40 tilt): the three objects and the front wall; floor (-90 tilt), ceiling
+    # (+90), the side walls (+-90 pan) and the back wall (180) are outside.
+    labels = sorted(label for _, label, _ in run.objects)
+    assert labels == ["blue", "green", "red", "wall"]
+    assert fig["objects"] == 4
+    eps = R(25.0)
+    hit = [any(dist(d, f) <= eps for f in run.fixations) for _, _, d in run.objects]
+    assert fig["objects_found"] == pytest.approx(sum(hit) / 4)
+    assert sorted(fig["missed"]) == sorted(label for (_, label, _), h in zip(run.objects, hit, strict=True) if not h)
+    # The first two movements climb onto discovered objects (salient, near the start): at least those are found.
+    assert fig["objects_found"] >= 0.5
+    assert 0.0 <= fig["raster_objects_found"] <= 1.0 and 0.0 <= fig["random_objects_found"] <= 1.0
+
+
+def test_path_ratio_and_raster_ratio_are_what_they_say(tiny_run):
+    run, fig, _ = tiny_run
+    scan = run.scanpath
+    assert np.allclose(scan[0], (0.0, 0.0)) and len(scan) == 7
+    assert fig["path_length_deg"] == pytest.approx(math.degrees(path_length(scan)))
+    assert fig["path_ratio"] >= 1.0
+    assert fig["path_ratio"] == pytest.approx(fig["path_length_deg"] / fig["shortest_path_deg"])
+    order = fig["shortest_order"]
+    assert order[0] == 0 and sorted(order) == list(range(7))
+    assert fig["shortest_path_deg"] == pytest.approx(math.degrees(path_length(scan[order])), rel=1e-9)
+    assert fig["raster_ratio"] == pytest.approx(fig["movements_to_80"] / fig["raster_movements_to_80"])
+    assert 1 <= fig["movements_to_80"] <= 7 and 1 <= fig["raster_movements_to_80"] <= 7
+
+
+def test_out_dir_holds_the_panorama_and_the_fixation_list(tiny_run):
+    run, fig, out = tiny_run
+    saved = json.loads((out / "fixations.json").read_text())
+    assert saved["fixations"] == fig["fixations"] and saved["path_ratio"] == fig["path_ratio"]
+    img = cv2.imread(str(out / "panorama_scanpath.png"))
+    # Field +-60 x +-40 plus half a field of view each side, at 0.25 deg per pixel.
+    assert img.shape == (int(math.ceil((80 + 45) / 0.25)), int(math.ceil((120 + 58) / 0.25)), 3)
+    assert (img.reshape(-1, 3).max(axis=1) > 0).mean() > 0.3  # the views cover a good part of it
+    bgr = img.reshape(-1, 3).astype(int)
+    assert np.any((bgr[:, 0] > 200) & (bgr[:, 1] < 60) & (bgr[:, 2] < 60))  # the blue scanpath
+    assert sorted(f.name for f in out.iterdir()) == ["fixations.json", "panorama_scanpath.png"]  # no temporaries
+
+
+def test_cli_rejects_bad_arguments_with_one_line(capsys):
+    assert main(["--scene", "no_such_scene_here"]) == 2
+    err = capsys.readouterr()
+    assert err.out == "" and err.err.count("\n") == 1 and "no_such_scene_here" in err.err
+    assert main(["--max-movements", "0"]) == 2
+    assert main(["--set", "not_a_field=1"]) == 2
+    assert "not_a_field" in capsys.readouterr().err
+
+
+def test_the_evaluation_runs_the_node_as_configured():
+    """The loop's defaults and the explorer's are the node's config/exploration.yaml values (the limits and the
+    field of view excepted: the evaluation takes them from the scene's head and camera)."""
+    cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "exploration.yaml").read_text())
+    scene_given = {"pan_limits_deg", "tilt_limits_deg", "hfov_deg", "vfov_deg"}
+    for key, value in dataclass_defaults(ExplorerParams).items():
+        if key not in scene_given:
+            assert cfg[key] == CONFIGURED.get(key, value), key
+    loop = LoopParams()
+    assert (cfg["dwell_s"], cfg["start_wait_s"], cfg["candidate_memory_s"]) == (
+        loop.dwell_s,
+        loop.start_wait_s,
+        loop.candidate_memory_s,
+    )
+
+
+def test_candidate_memory_keeps_recent_tracks_at_their_latest_direction():
+    mem = CandidateMemory(max_age_s=3.0)
+    mem.update(Candidates(np.radians([[10.0, 0.0], [20.0, 5.0]]), [0.1, 0.1], [0.01, 0.02], ids=[1, 2]), 0.0)
+    out = mem.update(Candidates(np.radians([[12.0, 1.0]]), [0.2], [0.03], ids=[1]), 2.0)
+    assert sorted(out.ids) == [1, 2]
+    assert np.allclose(out.directions[list(out.ids).index(1)], np.radians([12.0, 1.0]))  # the latest observation
+    out = mem.update(Candidates.empty(), 4.0)  # track 2 (seen at 0 s) is now older than 3 s
+    assert list(out.ids) == [1]
+    mem.reset()
+    assert len(mem.update(Candidates.empty(), 5.0)) == 0
+    with pytest.raises(ValueError):
+        CandidateMemory(0.0)
+
+
+# --------------------------------------------------------------------------------------------- display geometry
+
+
+def test_great_circle_path_follows_the_arcs():
+    d = np.radians([[0.0, 0.0], [80.0, 30.0], [-40.0, 60.0]])
+    pts = great_circle_path(d, R(2.0))
+    assert np.allclose(pts[0], d[0]) and np.allclose(pts[-1], d[-1])
+    steps = angular_distance(pts[:-1, 0], pts[:-1, 1], pts[1:, 0], pts[1:, 1])
+    assert steps.max() <= R(2.0) + 1e-9
+    # Along great circles the interpolated path is exactly as long as the measured scanpath.
+    assert path_length(pts) == pytest.approx(path_length(d), rel=1e-9)
+    assert len(great_circle_path(d[:1])) == 1
+
+
+def test_disc_quaternion_turns_z_onto_the_direction():
+    for pan, tilt in ((0.0, 0.0), (R(70), R(-20)), (R(-120), R(45)), (0.3, R(89))):
+        x, y, z, w = z_to_direction_quaternion(pan, tilt)
+        assert x * x + y * y + z * z + w * w == pytest.approx(1.0)
+        rot = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        assert np.allclose(rot @ [0.0, 0.0, 1.0], direction_to_vector(pan, tilt), atol=1e-12)
+    assert np.allclose(sphere_points([(0.0, R(90))], 2.0, (1.0, 0.0, 0.5)), [[1.0, 0.0, 2.5]])
+
+
+def test_field_pixel_agrees_with_the_apf_image():
+    ex = Explorer(ExplorerParams(pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-40.0, 40.0)))
+    ex.update_candidates(Candidates(np.radians([[35.0, -12.0]]), [R(5.0)], [0.01]))
+    img = ex.apf_image(121, 81)
+    row, col = np.unravel_index(np.argmax(img), img.shape)
+    x, y = field_pixel(R(35.0), R(-12.0), ex.params.pan_limits, ex.params.tilt_limits, 121, 81)
+    assert (col, row) == (int(round(float(x))), int(round(float(y))))
+    assert col < 60  # pan positive left: a candidate at +35 deg is left of the centre column
