@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import socket
+import subprocess
 import sys
 from pathlib import Path
 
@@ -55,10 +58,42 @@ def cmd_eval(args: argparse.Namespace) -> int:
     raise CliError(f"unknown evaluation '{args.what}'")
 
 
-def cmd_demo(args: argparse.Namespace) -> int:
-    from apes_sim.demo import run_demo
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("localhost", 0))
+        return sock.getsockname()[1]
 
-    return emit(run_demo(out_dir=Path(args.out), scene=args.scene))
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    """The mission on the simulated robot, through roslaunch (a private master), outputs under --out."""
+    out = Path(args.out).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").unlink(missing_ok=True)  # a summary of an earlier run must not pass for this one's
+    port = _free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    cmd = [
+        "roslaunch",
+        "-p",
+        str(port),
+        "apes_sim",
+        "demo.launch",
+        f"scene:={args.scene}",
+        f"out_dir:={out}",
+        f"head:={args.head}",
+        f"base_points:={args.base_points}",
+        f"max_movements:={args.max_movements}",
+        f"camera_width:={args.camera_width}",
+    ]
+    log(f"apes demo: {' '.join(cmd)}")
+    try:
+        proc = subprocess.run(cmd, stdout=sys.stderr, stderr=sys.stderr, env=env, timeout=args.timeout)
+    except subprocess.TimeoutExpired:
+        raise CliError(f"the mission did not finish within {args.timeout:.0f} s") from None
+    summary = out / "summary.json"
+    if not summary.exists():
+        raise CliError(f"the mission ended (roslaunch exit {proc.returncode}) without writing {summary}")
+    log(f"apes demo: outputs in {out}")
+    return emit(json.loads(summary.read_text()))
 
 
 def parser() -> argparse.ArgumentParser:
@@ -68,6 +103,11 @@ def parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
     demo.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder")
+    demo.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
+    demo.add_argument("--base-points", default="[0]", help="base points to explore, e.g. [0,1]")
+    demo.add_argument("--max-movements", type=int, default=49, help="movements per base point")
+    demo.add_argument("--camera-width", type=int, default=0, help="camera image width; 0 = the scene's")
+    demo.add_argument("--timeout", type=float, default=1800.0, help="give up after this many seconds")
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")

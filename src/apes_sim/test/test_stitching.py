@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from apes_sim.scene import parse_scene
-from apes_sim.stitching import EquirectMosaic
+from apes_sim.stitching import EquirectMosaic, scanpath_figure
 from apes_sim.world import SimWorld
 from attentive_robot.geometry import PinholeCamera, angular_distance, pixels_to_directions
 
@@ -178,3 +178,15 @@ def test_save_round_trips_and_bad_input_is_refused(tmp_path):
         EquirectMosaic(tilt_range_deg=(-100, 10))
     with pytest.raises(ValueError):
         EquirectMosaic(deg_per_px=0)
+
+
+def test_scanpath_figure_draws_both_paths_on_a_copy():
+    m = EquirectMosaic((-60, 60), (-30, 30), 0.5, background=(10, 10, 10))
+    scan = np.radians([[0.0, 0.0], [40.0, 0.0], [-40.0, 0.0]])
+    fig = scanpath_figure(m, scan, [0, 2, 1])  # the shortest visits -40 first... from 0 either way: both are drawn
+    assert (m.image == 10).all()  # the mosaic itself is untouched
+    x, y = (int(round(c)) for c in m.direction_to_mosaic_px(np.radians(20.0), 0.0))
+    # Between 0 and 40 deg on the horizon both paths pass: blue (scanpath, drawn last) on top.
+    assert fig[y, x, 2] > 200 and fig[y, x, 0] < 100
+    x2, y2 = (int(round(c)) for c in m.direction_to_mosaic_px(np.radians(0.0), np.radians(20.0)))
+    assert (fig[y2, x2] == 10).all()  # nothing drawn away from the paths

@@ -8,6 +8,7 @@ geometry.directions_to_pixels where it falls in the frame, and cv2.remap samples
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import tempfile
@@ -78,6 +79,13 @@ class EquirectMosaic:
         pan = np.radians(self.pan_range_deg[1] - (np.asarray(x, dtype=float) + 0.5) * self.deg_per_px)
         tilt = np.radians(self.tilt_range_deg[1] - (np.asarray(y, dtype=float) + 0.5) * self.deg_per_px)
         return (float(pan), float(tilt)) if np.ndim(pan) == 0 else (pan, tilt)
+
+    def copy(self) -> EquirectMosaic:
+        """An independent copy (image and coverage), e.g. to draw on."""
+        out = copy.copy(self)
+        out._image = self._image.copy()
+        out._count = self._count.copy()
+        return out
 
     # -- content ------------------------------------------------------------------------------------------------
 
@@ -189,19 +197,54 @@ class EquirectMosaic:
 
     def save(self, path: str | Path) -> Path:
         """Write the mosaic to an image file (format from the suffix), atomically; returns the path."""
-        path = Path(path)
-        try:
-            ok, data = cv2.imencode(path.suffix or ".png", cv2.cvtColor(self._image, cv2.COLOR_RGB2BGR))
-        except cv2.error:
-            ok = False
-        if not ok:
-            raise ValueError(f"cannot encode a mosaic as {path.suffix!r}")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(data.tobytes())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
-        return path
+        return save_rgb(path, self._image)
+
+
+def write_atomic(path: str | Path, data: bytes) -> Path:
+    """Write data to a temporary beside path, then rename: never a half-written file under the final name."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def save_rgb(path: str | Path, rgb: np.ndarray) -> Path:
+    """Write an RGB uint8 image to a file (format from the suffix), atomically; returns the path."""
+    path = Path(path)
+    try:
+        ok, data = cv2.imencode(path.suffix or ".png", cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
+    except cv2.error:
+        ok = False
+    if not ok:
+        raise ValueError(f"cannot encode an image as {path.suffix!r}")
+    return write_atomic(path, data.tobytes())
+
+
+def scanpath_figure(mosaic: EquirectMosaic, scanpath, shortest_order) -> np.ndarray:
+    """An RGB copy of the mosaic with the shortest open path through the fixations in red and the scanpath in blue
+    over it (thesis Fig. 2.6), both along great circles; the start as a white ring, then fixations numbered from 0.
+
+    scanpath: (n, 2) directions in radians, the start first; shortest_order: the visiting order of the shortest path.
+    """
+    scan = np.asarray(scanpath, dtype=float).reshape(-1, 2)
+    figure = mosaic.copy()  # draw on a copy; the mosaic stays clean
+    thick = max(1, figure.width // 500)
+    if len(scan) > 1:
+        figure.draw_path(scan[list(shortest_order)], (255, 0, 0), thick)
+        figure.draw_path(scan, (0, 0, 255), thick, mark_radius=thick + 1)
+    img = figure._image
+    for k, (pan, tilt) in enumerate(scan):
+        x, y = (int(round(float(c))) for c in figure.direction_to_mosaic_px(pan, tilt))
+        if k == 0:
+            cv2.circle(img, (x, y), 4 * thick + 2, (255, 255, 255), thick, cv2.LINE_AA)
+        else:
+            cv2.putText(
+                img, str(k - 1), (x + 4, y - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.35 * thick, (255, 255, 0), 1, cv2.LINE_AA
+            )
+    return img

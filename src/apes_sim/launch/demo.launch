@@ -1,0 +1,29 @@
+<launch>
+  <!-- The APES mission on the simulated robot: sim + head (firmware in simavr) + discovery + exploration, driven by
+       demo_mission, which writes the results under out_dir and then ends the launch. `./apes demo` runs this. -->
+  <arg name="scene" default="lab"/>
+  <arg name="head" default="simavr" doc="simavr | ideal"/>
+  <arg name="out_dir" default="$(env PWD)/out/demo"/>
+  <arg name="base_points" default="[0]" doc="base points to explore, in order"/>
+  <arg name="camera_width" default="0" doc="image width; 0 = the scene's (640)"/>
+  <arg name="tilt_limits_deg" default="[-60.0, 60.0]" doc="exploration field: the bundled scenes' head limits"/>
+  <arg name="max_movements" default="49"/>
+  <arg name="gui" default="false"/>
+
+  <include file="$(find apes_sim)/launch/sim.launch">
+    <arg name="scene" value="$(arg scene)"/>
+    <arg name="head" value="$(arg head)"/>
+    <arg name="gui" value="$(arg gui)"/>
+    <arg name="camera_width" value="$(arg camera_width)"/>
+  </include>
+  <include file="$(find attentive_robot)/launch/discovery.launch"/>
+  <include file="$(find attentive_robot)/launch/exploration.launch"/>
+  <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
+  <param name="exploration/max_movements" value="$(arg max_movements)"/>
+
+  <node pkg="apes_sim" type="demo_mission" name="demo_mission" required="true" output="screen">
+    <param name="out_dir" value="$(arg out_dir)"/>
+    <param name="scene" value="$(arg scene)"/>
+    <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
+  </node>
+</launch>

@@ -1,0 +1,91 @@
+"""The outputs of a mission on the simulated robot: the stitched panorama, the scanpath against the shortest path
+through the same fixations (thesis Fig. 2.6), the fixation list, and figures against ground truth.
+
+Pure Python; the demo node feeds it what it recorded.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from apes_sim.stitching import EquirectMosaic, save_rgb, scanpath_figure, write_atomic
+from attentive_robot.exploration.baselines import objects_found
+from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
+from attentive_robot.geometry import angular_distance
+
+
+@dataclass
+class BasePointRecord:
+    """What one base point's exploration produced."""
+
+    base_point: int
+    mosaic: EquirectMosaic
+    start: tuple[float, float] = (0.0, 0.0)  # gaze direction when the exploration started, rad
+    fixations: list[tuple[float, float]] = field(default_factory=list)  # rad, in order
+    candidates: list[int] = field(default_factory=list)  # candidates in view at each fixation
+    objects: list[tuple[int, str, tuple[float, float]]] = field(default_factory=list)  # ground truth in the field
+
+    @property
+    def scanpath(self) -> np.ndarray:
+        return np.array([self.start, *self.fixations], dtype=float).reshape(-1, 2)
+
+
+def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> dict:
+    scan = rec.scanpath
+    fix = np.array(rec.fixations, dtype=float).reshape(-1, 2)
+    obj = np.array([d for _, _, d in rec.objects], dtype=float).reshape(-1, 2)
+    eps = math.radians(inhibition_radius_deg)
+    missed = sorted({label for _, label, d in rec.objects if len(fix) == 0 or not np.any(_dist(d, fix) <= eps)})
+    return {
+        "base_point": rec.base_point,
+        "movements": len(fix),
+        "path_ratio": path_ratio(scan) if len(scan) > 1 else 1.0,
+        "path_length_deg": math.degrees(path_length(scan)),
+        "objects": len(obj),
+        "objects_found": objects_found(fix, obj, eps) if len(obj) else 1.0,
+        "missed": missed,
+        "candidates_per_fixation": float(np.mean(rec.candidates)) if rec.candidates else 0.0,
+    }
+
+
+def _dist(d, fix):
+    return angular_distance(d[0], d[1], fix[:, 0], fix[:, 1])
+
+
+def write_report(
+    out_dir: Path, scene: str, records: list[BasePointRecord], inhibition_radius_deg: float, extra: dict | None = None
+) -> dict:
+    """Write, per base point b: panorama_b<b>.png, panorama_scanpath_b<b>.png (scanpath blue, shortest red),
+    fixations_b<b>.json; the first base point also as panorama.png / panorama_scanpath.png / fixations.json; and
+    summary.json. Every file is written whole or not at all. Returns the summary."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary: dict = {"scene": scene, "base_points": [], **(extra or {})}
+    for i, rec in enumerate(records):
+        scan = rec.scanpath
+        order, _ = shortest_open_path(scan, start_fixed=True) if len(scan) > 1 else ([0], 0.0)
+        names = [f"_b{rec.base_point}"] + ([""] if i == 0 else [])
+        fixations = {
+            "scene": scene,
+            "base_point": rec.base_point,
+            "start_deg": [round(math.degrees(a), 3) for a in rec.start],
+            "fixations_deg": [[round(math.degrees(p), 3), round(math.degrees(t), 3)] for p, t in rec.fixations],
+            "shortest_order": [int(k) for k in order],
+        }
+        figure = scanpath_figure(rec.mosaic, scan, order)
+        for suffix in names:
+            rec.mosaic.save(out_dir / f"panorama{suffix}.png")
+            save_rgb(out_dir / f"panorama_scanpath{suffix}.png", figure)
+            write_atomic(out_dir / f"fixations{suffix}.json", json.dumps(fixations, indent=1).encode())
+        summary["base_points"].append(base_point_figures(rec, inhibition_radius_deg))
+    if summary["base_points"]:
+        first = summary["base_points"][0]
+        summary.update({k: first[k] for k in ("movements", "path_ratio", "objects_found")})
+    summary["outputs"] = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith("."))
+    write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1).encode())
+    return summary

@@ -1,0 +1,57 @@
+"""System test on the simulator: `./apes demo` runs the whole mission (sim camera, head, discovery, exploration)
+through roslaunch and writes its outputs."""
+
+import json
+import math
+import subprocess
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_demo_explores_and_writes_the_panorama_and_fixations(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [
+            str(ROOT / "apes"),
+            "demo",
+            "--head",
+            "ideal",
+            "--max-movements",
+            "4",
+            "--camera-width",
+            "320",
+            "--out",
+            str(out),
+            "--timeout",
+            "240",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["scene"] == "lab" and summary["movements"] == 4
+    assert summary == json.loads((out / "summary.json").read_text())
+    fixations = json.loads((out / "fixations.json").read_text())["fixations_deg"]
+    assert len(fixations) == 4
+    assert all(-90 <= p <= 90 and -60 <= t <= 60 for p, t in fixations)
+    # Consecutive fixations are distinct places (inhibition of return): at least a few degrees apart.
+    for (p0, t0), (p1, t1) in zip(fixations, fixations[1:], strict=False):
+        assert math.hypot(p1 - p0, t1 - t0) > 2.0
+    assert summary["path_ratio"] >= 1.0 - 1e-9
+    assert 0.0 < summary["objects_found"] <= 1.0
+    pano = cv2.imread(str(out / "panorama.png"))
+    figure = cv2.imread(str(out / "panorama_scanpath.png"))
+    assert pano is not None and figure is not None and pano.shape == figure.shape
+    # The view of every fixation was stitched: the panorama has content at each fixated direction (0.25 deg/px over
+    # the field of +-90 x +-60 deg plus half the 58 x 45 deg field of view).
+    for p, t in fixations:
+        x, y = round((119.0 - p) / 0.25 - 0.5), round((82.5 - t) / 0.25 - 0.5)
+        assert pano[y, x].sum() > 0, (p, t)
+    assert (pano.sum(axis=2) > 0).mean() > 0.1
+    assert np.abs(figure.astype(int) - pano.astype(int)).sum() > 0  # the paths are drawn over it
