@@ -6,6 +6,7 @@ Conventions (DESIGN.md, "Frames, units, names"):
 - The optical centre of the camera lies on the pan and tilt axes, so every pixel of every frame is a direction on
   one viewing sphere centred at the camera (the thesis's S^2).
 - Camera optical frame: z forward, x right, y down (REP 103 optical convention).
+- Pixel coordinates (u, v) follow OpenCV and CameraInfo: integer coordinates are pixel centres.
 
 This module is the single owner of these conversions; every package imports it.
 """
@@ -38,7 +39,8 @@ class PinholeCamera:
 
     @classmethod
     def from_fov(cls, width: int, height: int, hfov_deg: float, vfov_deg: float) -> PinholeCamera:
-        """A camera whose image edges are at +-hfov/2 and +-vfov/2 from the optical axis."""
+        """A camera whose image edges (u = 0 and u = width, v = 0 and v = height) are at +-hfov/2 and +-vfov/2 from
+        the optical axis; the principal point is (width/2, height/2)."""
         fx = (width / 2.0) / math.tan(math.radians(hfov_deg) / 2.0)
         fy = (height / 2.0) / math.tan(math.radians(vfov_deg) / 2.0)
         return cls(width, height, fx, fy, width / 2.0, height / 2.0)
