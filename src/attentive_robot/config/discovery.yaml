@@ -1,18 +1,22 @@
-# attentive_robot/discovery parameters. Thesis values (DESIGN.md table) where the thesis gives one.
+# attentive_robot/discovery parameters. Thesis values (DESIGN.md table) where the thesis gives one; the additions
+# beyond the thesis are documented, with their measured effect, in attentive_robot.discovery.pipeline.DiscoveryParams.
 seg_sigma: 0.7              # Felzenszwalb sigma
 seg_k: 150.0                # Felzenszwalb k at 640x480 (thesis)
 seg_min_size: 1000          # min segment size in px at 640x480, scaled by area to the working resolution
 working_width: 256          # segmentation resolution (fps >= 20 on one core)
 working_height: 192
-seg_k_working: 400.0        # k at the working resolution (ROS parameters cannot be null: set it to seg_k for the thesis k); tuned on the simulated scenes
+seg_k_working: 600.0        # k at the working resolution, tuned on the simulated scenes (set it to seg_k for the thesis k)
 sig_weights: [0.8, 0.7, 0.5, 0.0]   # position, area, colour, edge weights of the signature distance
-seg_match_threshold: 0.25   # max signature distance of a valid match (tau_s as a match cost)
+seg_match_threshold: 0.5    # max signature distance of a valid match (tau_s as a match cost), tuned
 track_window: 10            # previous region graphs an unmatched segment is tried against (tau_w)
 coherence_lifespan: 5       # lifespan in frames at which a segment becomes a candidate (tau_s as lifespan)
 # position_scale_deg: 58.0  # position normalisation of the signature in deg; unset = the camera's horizontal FOV
-merge_delta_e: 6.0          # merge adjacent segments closer than this in CIELAB (0 = thesis behaviour)
+extra_levels: [[128, 96, 600.0, 2000], [128, 96, 200.0, 1000]]  # further levels (w, h, k, min_size@640x480); [] = none
+dedup_iou: 0.7              # a later level's candidate overlapping an earlier one's by more is dropped
+merge_sliver_ratio: 1.6     # merge one-pixel rims into their neighbour (0 = off)
+merge_delta_e: 0.0          # merge adjacent segments closer than this in CIELAB (0 = off, as measured best)
 merge_max_edge: 12.0        # ... unless their shared boundary is stronger than this
-min_candidate_frac: 0.0     # smallest candidate as a fraction of the image (0 = no filter)
+min_candidate_frac: 0.005   # smallest candidate as a fraction of the image (DESIGN's visibility threshold)
 # node
 publish_debug_image: true   # discovery/debug_image: candidates green, other segments red (Fig. 2.4)
 send_masks: true            # candidate masks (bbox crops) in the ObjectCandidate messages

@@ -14,13 +14,28 @@ class Example:
     name: str = "x"
     limits_deg: tuple[float, float] = (-90.0, 90.0)
     enabled: bool = True
+    levels: tuple[tuple[int, int], ...] = ((1, 2), (3, 4))
 
 
 DEFAULTS = dataclass_defaults(Example)
 
 
 def test_defaults_come_from_the_dataclass_with_lists():
-    assert DEFAULTS == {"rate_hz": 50.0, "window": 10, "name": "x", "limits_deg": [-90.0, 90.0], "enabled": True}
+    assert DEFAULTS == {
+        "rate_hz": 50.0,
+        "window": 10,
+        "name": "x",
+        "limits_deg": [-90.0, 90.0],
+        "enabled": True,
+        "levels": [(1, 2), (3, 4)],
+    }
+
+
+def test_lists_of_records_take_any_length():
+    assert resolve_params({"levels": []}, DEFAULTS, "n")["levels"] == []
+    assert resolve_params({"levels": [[5, 6], [7, 8], [9, 9]]}, DEFAULTS, "n")["levels"] == [[5, 6], [7, 8], [9, 9]]
+    with pytest.raises(ParameterError, match="'levels' must be a list of lists"):
+        resolve_params({"levels": [1, 2]}, DEFAULTS, "n")
 
 
 def test_given_values_override_and_are_typed():

@@ -53,6 +53,11 @@ def _checked(key: str, value: Any, default: Any, where: str) -> Any:
             raise bad("a string")
         return value
     if isinstance(default, list):
+        if default and all(isinstance(d, (list, tuple)) for d in default):
+            # A list of records (e.g. segmentation levels): any number of them, each checked by its consumer.
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, (list, tuple)) for v in value):
+                raise bad("a list of lists")
+            return [list(v) for v in value]
         if not isinstance(value, (list, tuple)) or (default and len(value) != len(default)):
             raise bad(f"a list of {len(default)} values" if default else "a list")
         if default and all(isinstance(d, (int, float)) for d in default):

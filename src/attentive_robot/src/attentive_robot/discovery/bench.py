@@ -1,0 +1,155 @@
+"""Discovery benchmark: the full per-frame pipeline against segmentation alone, on one core, in one run.
+
+Frames: 640x480 renders of the simulated lab along a pan sweep (apes_sim, rendered once before timing), or of the
+synthetic panorama room when apes_sim/pybullet are missing. Each frame is timed twice, interleaved so that both see
+the same machine load: segmentation alone (the GraphSegmentation calls of every level, on images already at their
+working resolutions) and the full pipeline (resize, segmentation, region graphs, merging, tracking, candidates).
+overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the same run is the literal thesis method
+(one segmentation at 640x480) on a few of the same frames.
+
+`python -m attentive_robot.discovery.bench [--seconds S]`: progress on stderr, JSON last on stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+
+import cv2
+import numpy as np
+
+from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
+from attentive_robot.geometry import PinholeCamera
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def bench_frames(
+    n: int = 24, step_deg: float = 2.0
+) -> tuple[list[np.ndarray], list[tuple[float, float]], PinholeCamera, str]:
+    """n frames at 640x480 along a pan sweep (the head moving step_deg per frame), and their head angles."""
+    pans = np.radians(-20.0 + step_deg * np.arange(n))
+    tilt = math.radians(-5.0)
+    try:
+        from apes_sim.scene import load_scene
+        from apes_sim.world import SimWorld
+
+        world = SimWorld(load_scene("lab"))
+        source = "apes_sim:lab"
+    except Exception as exc:  # no pybullet or no scene here: the synthetic room is the stand-in
+        from attentive_robot.discovery.evaluation import SyntheticWorld
+
+        _log(f"apes_sim unavailable ({type(exc).__name__}: {exc}); using the synthetic room")
+        world = SyntheticWorld()
+        source = "synthetic"
+    try:
+        frames, angles = [], []
+        camera = None
+        for pan in pans:
+            fr = world.render(float(pan), tilt)
+            frames.append(fr.rgb)
+            angles.append((fr.pan, fr.tilt))
+            camera = fr.camera
+    finally:
+        world.close()
+    if camera.width != 640 or camera.height != 480:
+        raise RuntimeError(f"the bench needs 640x480 frames, the world renders {camera.width}x{camera.height}")
+    return frames, angles, camera, source
+
+
+def run_discovery_bench(seconds: float = 20.0, params: DiscoveryParams | None = None, frames: int = 24,
+                        baseline_frames: int = 6) -> dict:
+    """Time the pipeline and segmentation alone on the same frames for about `seconds` (one core)."""
+    cv2.setNumThreads(1)
+    t_setup = time.perf_counter()
+    imgs, angles, camera, source = bench_frames(frames)
+    _log(f"bench: {len(imgs)} frames from {source} in {time.perf_counter() - t_setup:.1f} s")
+    pipe = DiscoveryPipeline(params, camera)
+    # Inputs of segmentation alone: each level's image at its working resolution, prepared outside the timing.
+    seg_inputs = []
+    for img in imgs:
+        base = pipe.levels[0].segmenter.resize(img)
+        seg_inputs.append([lv.segmenter.resize(base) for lv in pipe.levels])
+    for i in range(3):  # warm-up: caches, pixel grids, lazy imports
+        pipe.process(imgs[i], *angles[i])
+    pipe.reset()
+
+    seg_ms, pipe_ms, steps = [], [], []
+    deadline = time.perf_counter() + max(1.0, seconds)
+    k = 0
+    while time.perf_counter() < deadline or k < len(imgs):
+        i = k % len(imgs)
+        if i == 0 and k:
+            pipe.reset()  # replay the sweep as a new run (the head would not jump back)
+        t0 = time.perf_counter()
+        for lv, work in zip(pipe.levels, seg_inputs[i], strict=True):
+            lv.segmenter.segment_working(work)
+        t1 = time.perf_counter()
+        res = pipe.process(imgs[i], *angles[i], stamp=0.1 * k)
+        t2 = time.perf_counter()
+        seg_ms.append((t1 - t0) * 1e3)
+        pipe_ms.append((t2 - t1) * 1e3)
+        steps.append(res.timings)
+        k += 1
+
+    thesis = DiscoveryPipeline(DiscoveryParams.thesis(), camera)
+    base_ms = []
+    for i in range(min(baseline_frames, len(imgs))):
+        t0 = time.perf_counter()
+        thesis.process(imgs[i], *angles[i])
+        base_ms.append((time.perf_counter() - t0) * 1e3)
+
+    seg_mean, pipe_mean = float(np.mean(seg_ms)), float(np.mean(pipe_ms))
+    out = {
+        "fps": 1000.0 / pipe_mean,
+        "segmentation_fps": 1000.0 / seg_mean,
+        "overhead_pct": (pipe_mean - seg_mean) / pipe_mean * 100.0,
+        "width": int(camera.width),
+        "height": int(camera.height),
+        "pipeline_ms": pipe_mean,
+        "pipeline_ms_p50": float(np.median(pipe_ms)),
+        "pipeline_ms_p90": float(np.percentile(pipe_ms, 90)),
+        "segmentation_ms": seg_mean,
+        "steps_ms": {key: float(np.mean([s[key] for s in steps])) for key in steps[0]},
+        "levels": [f"{lv.segmenter.width}x{lv.segmenter.height}" for lv in pipe.levels],
+        "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles),
+        "frames_timed": len(pipe_ms),
+        "thesis_fps": 1000.0 / float(np.mean(base_ms)),
+        "speedup_vs_thesis": float(np.mean(base_ms)) / pipe_mean,
+        "threads": cv2.getNumThreads(),
+        "source": source,
+    }
+    return out
+
+
+def _candidates_per_frame(params, camera, imgs, angles) -> float:
+    """Candidates per frame over one pass of the sweep from a fresh pipeline (the first 4 frames have none)."""
+    pipe = DiscoveryPipeline(params, camera)
+    return float(np.mean([len(pipe.process(img, *a).candidates) for img, a in zip(imgs, angles, strict=True)]))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="attentive_robot.discovery.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=20.0, help="timing budget (default 20 s; the run stays < 60 s)")
+    args = ap.parse_args(argv)
+    if not (0 < args.seconds <= 50):
+        print(f"error: --seconds must be in (0, 50], got {args.seconds}", file=sys.stderr)
+        return 2
+    try:
+        out = run_discovery_bench(seconds=args.seconds)
+    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+    _log(f"pipeline {out['fps']:.1f} fps, segmentation alone {out['segmentation_fps']:.1f} fps, overhead "
+         f"{out['overhead_pct']:.1f} %, thesis method {out['thesis_fps']:.1f} fps")
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

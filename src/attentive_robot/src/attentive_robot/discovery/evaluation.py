@@ -1,0 +1,568 @@
+"""Scoring object discovery against ground truth, and the evaluation runners.
+
+Definitions (DESIGN.md, "Discovery", as in thesis Table 2.1):
+- per frame, a GT object is visible when its instance mask covers >= min_visible_frac (0.5%) of the image;
+- a candidate hits a GT object when IoU(candidate mask, object mask) >= 0.5 (walls, floor and ceiling are objects;
+  pixels with GT id < 0 belong to no object); a candidate may hit an object too small to count as visible;
+- recall = visible objects hit / visible objects, precision = candidates that hit / candidates;
+- a run reports the mean over frames of the per-frame recall (frames with a visible object) and precision (frames
+  with a candidate), the pooled ratios over all frames, and candidates per frame.
+
+Video stability (`eval_video`, a fixed head on a real video, no ground truth):
+- mean_lifespan: mean over candidate ids of the largest lifespan (frames observed) each reached;
+- id_switches_per_minute: an id switch is a candidate id reported for the first time at the place of a candidate
+  that stopped being reported within the last track_window frames and has not come back (their masks overlap by
+  at least half of the smaller; same segmentation level; each lost id replaced once), per minute of video
+  (frames / fps);
+- candidates_per_frame: mean number of candidates per frame.
+
+The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at tilt +30, 0 and -30 deg sweeping pan
+between +90 and -90 deg, joined by vertical moves, at 2 deg per frame (20 deg/s at 10 Hz); 300 frames cover it once.
+
+Run: `python -m attentive_robot.discovery.evaluation --scene lab [--frames N] [--thesis]` or
+`--video FILE [--pan-deg P --tilt-deg T]`: progress on stderr, the JSON figures as the last stdout line. `--thesis`
+runs the literal thesis method (one 640x480 segmentation, no additions) for comparison.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult
+from attentive_robot.geometry import PinholeCamera, pixels_to_directions
+
+# ---------------------------------------------------------------------------------------------------------- scoring
+
+@dataclass
+class FrameScore:
+    visible: int  # visible GT objects
+    visible_hit: int  # visible GT objects hit by a candidate
+    candidates: int
+    candidates_hit: int
+    hit_objects: list[int]  # GT ids hit (visible or not)
+
+    @property
+    def recall(self) -> float | None:
+        return self.visible_hit / self.visible if self.visible else None
+
+    @property
+    def precision(self) -> float | None:
+        return self.candidates_hit / self.candidates if self.candidates else None
+
+
+def score_frame(
+    candidate_masks, gt_instance: np.ndarray, min_visible_frac: float = 0.005, iou: float = 0.5
+) -> FrameScore:
+    """Score one frame's candidates against its GT instance image (H, W) int (-1: no object).
+
+    candidate_masks: a sequence of bool (H, W) masks, an (n, H, W) bool array, or an (H, W) int label image of
+    disjoint candidates (-1: none).
+    """
+    gt = np.asarray(gt_instance)
+    if gt.ndim != 2:
+        raise ValueError(f"gt_instance must be (H, W), got shape {gt.shape}")
+    ids, gt_idx = np.unique(gt, return_inverse=True)
+    gt_idx = gt_idx.reshape(gt.shape)
+    valid_obj = ids >= 0
+    gt_area = np.bincount(gt_idx.ravel(), minlength=ids.size)
+    visible = valid_obj & (gt_area >= min_visible_frac * gt.size)
+
+    masks = _as_masks(candidate_masks, gt.shape)
+    hit_any = np.zeros(ids.size, bool)
+    hits = 0
+    for m in masks:
+        area = int(m.sum())
+        if area == 0:
+            continue
+        inter = np.bincount(gt_idx[m], minlength=ids.size)
+        ratio = inter / (area + gt_area - inter)
+        ratio[~valid_obj] = 0.0
+        good = ratio >= iou
+        if good.any():
+            hits += 1
+            hit_any |= good
+    return FrameScore(
+        visible=int(visible.sum()),
+        visible_hit=int((visible & hit_any).sum()),
+        candidates=len(masks),
+        candidates_hit=hits,
+        hit_objects=[int(i) for i in ids[hit_any]],
+    )
+
+
+def _as_masks(candidate_masks, shape: tuple[int, int]) -> list[np.ndarray]:
+    if isinstance(candidate_masks, np.ndarray) and candidate_masks.ndim == 2 and candidate_masks.dtype != bool:
+        if candidate_masks.shape != shape:
+            raise ValueError(f"candidate label image {candidate_masks.shape} does not match GT {shape}")
+        labels = candidate_masks
+        return [labels == v for v in np.unique(labels) if v >= 0]
+    masks = [np.asarray(m, dtype=bool) for m in candidate_masks]
+    for m in masks:
+        if m.shape != shape:
+            raise ValueError(f"candidate mask {m.shape} does not match GT {shape}")
+    return masks
+
+
+def score_labels(candidate_labels: np.ndarray, gt_instance: np.ndarray, min_visible_frac: float = 0.005,
+                 iou: float = 0.5) -> FrameScore:
+    """score_frame for a label image of disjoint candidates (-1: none), in one contingency table."""
+    cand = np.asarray(candidate_labels)
+    values = np.unique(cand)
+    return score_regions([(cand, values[values >= 0])], gt_instance, min_visible_frac, iou)
+
+
+def score_regions(levels: Sequence[tuple[np.ndarray, np.ndarray]], gt_instance: np.ndarray,
+                  min_visible_frac: float = 0.005, iou: float = 0.5) -> FrameScore:
+    """score_frame for candidates given as labels of label images: [(label image (H, W), candidate labels), ...].
+
+    Candidates of different label images may overlap (segmentation levels); within one image they are disjoint,
+    so each image costs one contingency table instead of one pass per candidate.
+    """
+    gt = np.asarray(gt_instance)
+    gids, gi = np.unique(gt, return_inverse=True)
+    gi = gi.ravel()
+    gt_area = np.bincount(gi, minlength=gids.size)
+    visible = (gids >= 0) & (gt_area >= min_visible_frac * gt.size)
+    hit_any = np.zeros(gids.size, bool)
+    n_cand = n_hit = 0
+    for labels, chosen in levels:
+        labels = np.asarray(labels)
+        if labels.shape != gt.shape:
+            raise ValueError(f"candidate label image {labels.shape} does not match GT {gt.shape}")
+        chosen = np.asarray(chosen, dtype=np.int64)
+        if chosen.size == 0:
+            continue
+        cids, ci = np.unique(labels, return_inverse=True)
+        table = np.bincount(ci.ravel() * gids.size + gi, minlength=cids.size * gids.size).reshape(cids.size, gids.size)
+        rows = np.searchsorted(cids, chosen)
+        if np.any(rows >= cids.size) or np.any(cids[np.minimum(rows, cids.size - 1)] != chosen):
+            raise ValueError("a candidate label does not occur in its label image")
+        t = table[rows]
+        ratio = t / (t.sum(axis=1)[:, None] + gt_area[None, :] - t)
+        ratio[:, gids < 0] = 0.0
+        good = ratio >= iou
+        n_cand += chosen.size
+        n_hit += int(good.any(axis=1).sum())
+        hit_any |= good.any(axis=0)
+    return FrameScore(
+        visible=int(visible.sum()),
+        visible_hit=int((visible & hit_any).sum()),
+        candidates=n_cand,
+        candidates_hit=n_hit,
+        hit_objects=[int(i) for i in gids[hit_any]],
+    )
+
+
+def score_result(result: FrameResult, gt_instance: np.ndarray, min_visible_frac: float = 0.005,
+                 iou: float = 0.5) -> FrameScore:
+    """Score a pipeline FrameResult's candidates (all levels) against the GT instance image."""
+    levels = []
+    for level in range(len(result.levels)):
+        chosen = [c.label for c in result.candidates if c.level == level]
+        if chosen:
+            levels.append((result.levels[level].graph.label_image(), np.array(chosen)))
+    return score_regions(levels, gt_instance, min_visible_frac, iou)
+
+
+def summarise(scores: Sequence[FrameScore]) -> dict:
+    recalls = [s.recall for s in scores if s.recall is not None]
+    precisions = [s.precision for s in scores if s.precision is not None]
+    vis = sum(s.visible for s in scores)
+    cand = sum(s.candidates for s in scores)
+    return {
+        "recall": float(np.mean(recalls)) if recalls else 0.0,
+        "precision": float(np.mean(precisions)) if precisions else 0.0,
+        "recall_pooled": sum(s.visible_hit for s in scores) / vis if vis else 0.0,
+        "precision_pooled": sum(s.candidates_hit for s in scores) / cand if cand else 0.0,
+        "candidates_per_frame": cand / len(scores) if scores else 0.0,
+        "visible_per_frame": vis / len(scores) if scores else 0.0,
+        "frames": len(scores),
+    }
+
+
+# ---------------------------------------------------------------------------------------------- synthetic world
+
+@dataclass
+class SyntheticObject:
+    id: int
+    label: str
+    direction: tuple[float, float]  # (pan, tilt) rad of its centre
+
+
+@dataclass
+class SyntheticFrame:
+    rgb: np.ndarray
+    instance: np.ndarray
+    camera: PinholeCamera
+    pan: float
+    tilt: float
+
+
+class SyntheticWorld:
+    """A room painted on the viewing sphere (an equirectangular panorama), rendered through the pinhole camera.
+
+    Same interface as apes_sim's SimWorld (render, objects, close) for tests and benchmarks without pybullet. The
+    camera rotates about its optical centre, so the panorama is exact for a pan-tilt head. Floor (parquet planks),
+    ceiling and four walls with shading, and shaded, textured objects of random colours, sizes and shapes; each
+    region has a GT instance id. `hidden` ids are rendered as the background behind them.
+    """
+
+    def __init__(self, camera: PinholeCamera | None = None, n_objects: int = 14, seed: int = 0,
+                 resolution_deg: float = 0.1, pan_limit_deg: float = 130.0, tilt_limit_deg: float = 75.0,
+                 noise: float = 2.0,
+                 objects: Sequence[tuple[float, float, float, tuple[int, int, int], str]] | None = None):
+        self.camera = camera or PinholeCamera.xtion()
+        self.res = math.radians(resolution_deg)
+        self.pan_limit = math.radians(pan_limit_deg)
+        self.tilt_limit = math.radians(tilt_limit_deg)
+        self.noise = float(noise)
+        self.hidden: set[int] = set()
+        self._rng = np.random.default_rng(seed)
+        w = int(round(2 * self.pan_limit / self.res))
+        h = int(round(2 * self.tilt_limit / self.res))
+        self._pano_shape = (h, w)
+        self._objects: list[SyntheticObject] = []
+        self._bg_rgb, self._bg_inst = self._paint_room(h, w)
+        self._rgb = self._bg_rgb.copy()
+        self._inst = self._bg_inst.copy()
+        if objects is None:
+            objects = self._random_objects(n_objects)
+        for pan_deg, tilt_deg, size_deg, colour, shape in objects:
+            self._paint_object(pan_deg, tilt_deg, size_deg, colour, shape)
+        self._frame = 0
+
+    # panorama coordinates: x grows with decreasing pan (pan is positive to the left), y with decreasing tilt
+    def _to_px(self, pan, tilt):
+        return (self.pan_limit - np.asarray(pan)) / self.res, (self.tilt_limit - np.asarray(tilt)) / self.res
+
+    def _paint_room(self, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+        rng = self._rng
+        pan = self.pan_limit - (np.arange(w) + 0.5) * self.res
+        tilt = self.tilt_limit - (np.arange(h) + 0.5) * self.res
+        rgb = np.zeros((h, w, 3), np.float32)
+        inst = np.zeros((h, w), np.int32)
+        # Walls meet at these pans; the floor and ceiling edges bow like a room's would seen from inside.
+        corners = np.radians([-135.0, -70.0, 20.0, 95.0, 180.0])
+        wall_cols = [(170, 160, 140), (150, 170, 185), (185, 175, 150), (160, 150, 170)]
+        floor_edge = -np.radians(18.0) - np.radians(6.0) * np.abs(np.sin(pan * 2.0))
+        ceil_edge = np.radians(38.0) + np.radians(6.0) * np.abs(np.sin(pan * 2.0))
+        tilt_g = tilt[:, None]
+        for k, col in enumerate(wall_cols):
+            sel = (pan[None, :] >= corners[k]) & (pan[None, :] < corners[k + 1])
+            shade = 0.85 + 0.15 * np.cos(pan[None, :] - 0.5 * (corners[k] + corners[k + 1])) - 0.1 * tilt_g
+            m = np.broadcast_to(sel, (h, w)) & (tilt_g > floor_edge[None, :]) & (tilt_g < ceil_edge[None, :])
+            rgb[m] = (np.array(col, np.float32)[None, :] * np.broadcast_to(shade, (h, w))[m][:, None])
+            inst[m] = 2 + k
+        floor = tilt_g <= floor_edge[None, :]
+        plank = (np.floor((pan[None, :] * 4.0) + np.floor(tilt_g * 12.0) * 0.37) % 3).astype(np.float32)
+        floor_rgb = np.stack([120 + 8 * plank, 85 + 6 * plank, 55 + 4 * plank], axis=-1)
+        rgb[floor] = np.broadcast_to(floor_rgb, (h, w, 3))[floor]
+        inst[floor] = 0
+        ceil = tilt_g >= ceil_edge[None, :]
+        rgb[ceil] = (225, 225, 220)
+        inst[ceil] = 1
+        rgb += rng.normal(0.0, 3.0, rgb.shape).astype(np.float32)
+        for i, label in enumerate(["floor", "ceiling", "wall", "wall", "wall", "wall"]):
+            where = np.argwhere(inst == i)
+            yc, xc = where.mean(axis=0) if where.size else (h / 2, w / 2)
+            self._objects.append(SyntheticObject(i, label, (float(self.pan_limit - (xc + 0.5) * self.res),
+                                                            float(self.tilt_limit - (yc + 0.5) * self.res))))
+        return rgb, inst
+
+    def _random_objects(self, n: int):
+        rng = self._rng
+        out = []
+        placed: list[tuple[float, float, float]] = []
+        shapes = ["rect", "ellipse", "box"]
+        tries = 0
+        while len(out) < n and tries < 2000:
+            tries += 1
+            pan = rng.uniform(-110.0, 110.0)
+            tilt = rng.uniform(-40.0, 30.0)
+            size = rng.uniform(7.0, 18.0)
+            if any(math.hypot(pan - p, tilt - t) < 0.6 * (size + s) for p, t, s in placed):
+                continue
+            placed.append((pan, tilt, size))
+            colour = tuple(int(c) for c in rng.integers(20, 235, 3))
+            out.append((pan, tilt, size, colour, shapes[len(out) % 3]))
+        return out
+
+    def _paint_object(self, pan_deg, tilt_deg, size_deg, colour, shape) -> None:
+        oid = len(self._objects)
+        h, w = self._pano_shape
+        x, y = self._to_px(math.radians(pan_deg), math.radians(tilt_deg))
+        r = math.radians(size_deg) / 2.0 / self.res
+        mask = np.zeros((h, w), np.uint8)
+        if shape == "ellipse":
+            cv2.ellipse(mask, (int(x), int(y)), (int(r), int(r * 0.7)), 0.0, 0.0, 360.0, 1, -1)
+        elif shape == "box":
+            cv2.rectangle(mask, (int(x - r * 0.6), int(y - r)), (int(x + r * 0.6), int(y + r)), 1, -1)
+        else:
+            cv2.rectangle(mask, (int(x - r), int(y - r * 0.6)), (int(x + r), int(y + r * 0.6)), 1, -1)
+        m = mask.astype(bool)
+        yy, xx = np.nonzero(m)
+        # A gentle light gradient across the object plus fine texture: real objects are not flat colour.
+        shade = 1.05 - 0.13 * (yy - yy.min()) / max(1, yy.max() - yy.min())
+        col = np.array(colour, np.float32)[None, :] * shade[:, None]
+        col += self._rng.normal(0.0, 4.0, col.shape).astype(np.float32)
+        self._rgb[m] = col
+        self._inst[m] = oid
+        label = {"rect": "picture", "ellipse": "lamp", "box": "cabinet"}.get(shape, shape)
+        self._objects.append(SyntheticObject(oid, label, (math.radians(pan_deg), math.radians(tilt_deg))))
+
+    def objects(self) -> list[SyntheticObject]:
+        return list(self._objects)
+
+    def set_base_point(self, i: int) -> None:
+        if i != 0:
+            raise ValueError("the synthetic world has one base point")
+
+    def render(self, pan: float, tilt: float) -> SyntheticFrame:
+        cam = self.camera
+        uu, vv = np.meshgrid(np.arange(cam.width, dtype=np.float64), np.arange(cam.height, dtype=np.float64))
+        p, t = pixels_to_directions(cam, uu, vv, pan, tilt)
+        mx, my = self._to_px(p, t)
+        mx, my = (mx - 0.5).astype(np.float32), (my - 0.5).astype(np.float32)
+        rgb = cv2.remap(self._rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        ix = np.clip(np.rint(mx).astype(np.int64), 0, self._pano_shape[1] - 1)
+        iy = np.clip(np.rint(my).astype(np.int64), 0, self._pano_shape[0] - 1)
+        inst = self._inst[iy, ix]
+        if self.hidden:
+            hide = np.isin(inst, list(self.hidden))
+            if hide.any():
+                bg = cv2.remap(self._bg_rgb, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+                rgb[hide] = bg[hide]
+                inst = np.where(hide, self._bg_inst[iy, ix], inst)
+        if self.noise > 0:
+            rng = np.random.default_rng(self._frame)
+            rgb = rgb + rng.normal(0.0, self.noise, rgb.shape).astype(np.float32)
+        self._frame += 1
+        rgb8 = np.clip(rgb, 0, 255).astype(np.uint8)
+        return SyntheticFrame(rgb8, inst.astype(np.int32), cam, float(pan), float(tilt))
+
+    def close(self) -> None:
+        pass
+
+
+# --------------------------------------------------------------------------------------------------- runners
+
+def serpentine_path(frames: int, step_deg: float = 2.0, pan_deg: tuple[float, float] = (-90.0, 90.0),
+                    tilt_rows_deg: Sequence[float] = (30.0, 0.0, -30.0)) -> np.ndarray:
+    """(frames, 2) head angles (pan, tilt) in rad along a serpentine over the field, step_deg per frame.
+
+    Rows sweep pan from left to right and back at the given tilts, joined by vertical moves; a run longer than the
+    path goes back along it (ping-pong), so the head speed is constant and the motion smooth.
+    """
+    if frames < 1 or step_deg <= 0:
+        raise ValueError("frames and step_deg must be positive")
+    lo, hi = pan_deg
+    corners = []
+    for r, t in enumerate(tilt_rows_deg):
+        a, b = (hi, lo) if r % 2 == 0 else (lo, hi)
+        corners += [(a, t), (b, t)]
+    pts = np.array(corners, float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = cum[-1]
+    s = np.arange(frames) * step_deg
+    s = np.abs((s + total) % (2 * total) - total)  # ping-pong along the path
+    pan = np.interp(s, cum, pts[:, 0])
+    tilt = np.interp(s, cum, pts[:, 1])
+    return np.radians(np.stack([pan, tilt], axis=1))
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def open_world(scene: str):
+    """A world with SimWorld's interface: 'synthetic' or an apes_sim scene name/path."""
+    if scene == "synthetic":
+        return SyntheticWorld(), "synthetic"
+    from apes_sim.scene import load_scene
+    from apes_sim.world import SimWorld
+
+    sc = load_scene(scene)
+    return SimWorld(sc), str(getattr(sc, "name", scene))
+
+
+def eval_scene(scene, frames: int = 300, params: DiscoveryParams | None = None, base_point: int = 0,
+               step_deg: float = 2.0, progress: bool = False, world=None) -> dict:
+    """Run the look-around sweep in a simulated scene and score coherent candidates per frame.
+
+    scene: an apes_sim scene name or path, 'synthetic', or (with world=...) just a name for the report.
+    Returns {"recall", "precision", "candidates_per_frame", "frames", "scene", ...}.
+    """
+    own = world is None
+    name = str(scene)
+    if own:
+        world, name = open_world(scene)
+    try:
+        if hasattr(world, "set_base_point"):
+            world.set_base_point(base_point)
+        path = serpentine_path(frames, step_deg)
+        pipeline = None
+        scores: list[FrameScore] = []
+        ms: list[float] = []
+        t_start = time.perf_counter()
+        for i, (pan, tilt) in enumerate(path):
+            fr = world.render(float(pan), float(tilt))
+            if pipeline is None:
+                pipeline = DiscoveryPipeline(params, fr.camera)
+            res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1)
+            ms.append(res.timings["total"])
+            scores.append(score_result(res, fr.instance))
+            if progress and (i + 1) % 25 == 0:
+                s = summarise(scores)
+                _log(f"[{name}] frame {i + 1}/{frames}: recall {s['recall']:.3f} precision {s['precision']:.3f} "
+                     f"candidates/frame {s['candidates_per_frame']:.1f} ({time.perf_counter() - t_start:.0f} s)")
+    finally:
+        if own:
+            world.close()
+    out = summarise(scores)
+    out.update({"scene": name, "step_deg": step_deg, "pipeline_ms": float(np.mean(ms)) if ms else 0.0})
+    return out
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> float:
+    inter = np.count_nonzero(a & b)
+    return inter / max(1, min(np.count_nonzero(a), np.count_nonzero(b)))
+
+
+def eval_video(path: str, pan_deg: float = 0.0, tilt_deg: float = 0.0, params: DiscoveryParams | None = None,
+               max_frames: int | None = None, hfov_deg: float = 58.0, progress: bool = False) -> dict:
+    """Candidate stability on a real video with a fixed head (camera: hfov_deg, square pixels)."""
+    cap = cv2.VideoCapture(str(path))
+    if not cap.isOpened():
+        raise ValueError(f"cannot open video '{path}'")
+    fps = cap.get(cv2.CAP_PROP_FPS)
+    fps = fps if fps and math.isfinite(fps) and fps > 0 else 30.0
+    pan, tilt = math.radians(pan_deg), math.radians(tilt_deg)
+    pipeline = None
+    frames = 0
+    cands_total = 0
+    best_life: dict[int, int] = {}
+    counter: SwitchCounter | None = None
+    ms: list[float] = []
+    try:
+        while max_frames is None or frames < max_frames:
+            ok, bgr = cap.read()
+            if not ok:
+                break
+            rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+            if pipeline is None:
+                h, w = rgb.shape[:2]
+                vfov = 2.0 * math.degrees(math.atan(math.tan(math.radians(hfov_deg) / 2.0) * h / w))
+                pipeline = DiscoveryPipeline(params, PinholeCamera.from_fov(w, h, hfov_deg, vfov))
+                counter = SwitchCounter(pipeline.params.track_window)
+            res = pipeline.process(rgb, pan, tilt, stamp=frames / fps)
+            ms.append(res.timings["total"])
+            frames += 1
+            cands_total += len(res.candidates)
+            for c in res.candidates:
+                best_life[c.id] = max(best_life.get(c.id, 0), c.lifespan)
+            counter.update(res)
+            if progress and frames % 50 == 0:
+                _log(f"[video] frame {frames}: candidates/frame {cands_total / frames:.1f}, "
+                     f"switches {counter.switches}")
+    finally:
+        cap.release()
+    if frames == 0:
+        raise ValueError(f"no frames could be read from '{path}'")
+    minutes = frames / fps / 60.0
+    return {
+        "video": str(path),
+        "frames": frames,
+        "fps_video": fps,
+        "mean_lifespan": float(np.mean(list(best_life.values()))) if best_life else 0.0,
+        "id_switches": counter.switches,
+        "id_switches_per_minute": counter.switches / minutes,
+        "candidates_per_frame": cands_total / frames,
+        "candidate_ids": len(best_life),
+        "pipeline_ms": float(np.mean(ms)),
+    }
+
+
+class SwitchCounter:
+    """Counts candidate id switches: a candidate id reported for the first time whose mask overlaps, by at least half
+    of the smaller mask, the last mask of a candidate of the same level that stopped being reported within the last
+    `window` frames and has not come back. Each lost id is replaced at most once. Memory: the lost candidates of the
+    last `window` frames only.
+    """
+
+    def __init__(self, window: int):
+        self.window = window
+        self.frame = -1
+        self.switches = 0
+        self._reported: set[int] = set()  # ever reported (candidate ids never repeat once dropped from here)
+        self._last: dict[int, tuple[int, np.ndarray]] = {}  # id -> (level, working-res mask) of the last frame
+        self._lost: dict[int, tuple[int, np.ndarray, int]] = {}  # id -> (level, mask, frame it was lost)
+
+    def update(self, result: FrameResult) -> int:
+        self.frame += 1
+        now = {c.id: c for c in result.candidates}
+        for cid, (level, mask) in self._last.items():
+            if cid not in now:
+                self._lost[cid] = (level, mask, self.frame)
+        new = 0
+        for cid, c in now.items():
+            self._lost.pop(cid, None)  # back within the window: no switch
+            if cid in self._reported:
+                continue
+            self._reported.add(cid)
+            mask = c.graph.labels == c.label
+            for lid, (level, old, _) in list(self._lost.items()):
+                if level == c.level and _overlap(old, mask) >= 0.5:
+                    del self._lost[lid]
+                    new += 1
+                    break
+        self._last = {cid: (c.level, c.graph.labels == c.label) for cid, c in now.items()}
+        self._lost = {k: v for k, v in self._lost.items() if self.frame - v[2] < self.window}
+        self.switches += new
+        return new
+
+
+# ------------------------------------------------------------------------------------------------------ CLI
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="attentive_robot.discovery.evaluation", description=__doc__.split("\n")[0])
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scene", help="apes_sim scene name or path, or 'synthetic'")
+    src.add_argument("--video", help="a video file for the stability evaluation")
+    ap.add_argument("--frames", type=int, default=None,
+                    help="frames to run (scene: default 300, one sweep at 2 deg/frame; video: default all)")
+    ap.add_argument("--step-deg", type=float, default=2.0, help="head motion per frame along the sweep")
+    ap.add_argument("--pan-deg", type=float, default=0.0)
+    ap.add_argument("--tilt-deg", type=float, default=0.0)
+    ap.add_argument("--thesis", action="store_true", help="the literal thesis parameters (640x480, no merging)")
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    params = DiscoveryParams.thesis() if args.thesis else DiscoveryParams()
+    try:
+        if args.frames is not None and args.frames < 1:
+            raise ValueError(f"--frames must be >= 1, got {args.frames}")
+        if args.scene is not None:
+            out = eval_scene(args.scene, frames=args.frames or 300, params=params, step_deg=args.step_deg,
+                             progress=True)
+        else:
+            out = eval_video(args.video, args.pan_deg, args.tilt_deg, params=params, max_frames=args.frames,
+                             progress=True)
+    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    out["params"] = "thesis" if args.thesis else "default"
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

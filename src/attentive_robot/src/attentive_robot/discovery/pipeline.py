@@ -1,0 +1,364 @@
+"""Per-frame object discovery: RGB frame + camera + head angles -> spatio-temporally coherent object candidates.
+
+Steps (thesis App. B, Fig. B.1, with the additions listed in `DiscoveryParams`), for each segmentation level:
+resize to the level's resolution -> Felzenszwalb segmentation -> per-segment sums and adjacency -> merging of
+slivers (and optionally of similar neighbours) -> region adjacency graph with attributes as viewing directions ->
+graph matching against the level's window -> temporal coherence. Coherent segments of every level are the
+candidates, less those that duplicate a candidate of an earlier level.
+
+FrameResult.timings (ms): resize, segment (Felzenszwalb), rag (sums and adjacency), merge (merging and the graph's
+attributes), track (matching and coherence), dedup (across levels and building the outputs), total.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import time
+from dataclasses import dataclass, field, fields
+
+import cv2
+import numpy as np
+
+from attentive_robot.discovery.rag import (
+    PixelGrid,
+    RegionGraph,
+    RegionStats,
+    assemble,
+    edge_strengths,
+    merge_similar,
+    merge_slivers,
+    merge_stats,
+    region_stats,
+)
+from attentive_robot.discovery.segmentation import GraphSegmenter
+from attentive_robot.discovery.tracking import SegmentTracker
+from attentive_robot.geometry import PinholeCamera
+
+
+@dataclass
+class DiscoveryParams:
+    """Object-discovery parameters. Thesis values are the defaults where the thesis gives one (DESIGN.md table).
+
+    seg_sigma, seg_k, seg_min_size: Felzenszwalb sigma, k and minimum segment size (px) at the 640x480 reference; the
+        minimum size is scaled by area to the working resolution.
+    working_width, working_height: the segmentation resolution. At 256x192 Felzenszwalb costs ~18 ms a frame on one
+        core (640x480: ~130-160 ms) and still resolves objects of 1000 px at 640x480.
+    seg_k_working: k used at the working resolution; None keeps seg_k. Tuned on the simulated lab: 600 at 256x192
+        (fewer, object-sized segments; 400 and 1000 lose recall, as TOOLCHAIN's single-frame numbers suggest).
+    sig_weights: position, area, colour, edge weights of the signature distance (eq. B.1) on normalised attributes
+        (tracking.py defines the normalisation).
+    seg_match_threshold: largest signature distance of a valid match (the thesis's tau_s as a match cost). Tuned:
+        0.5 (lab, one level: 0.25 -> recall 0.62, 0.35 -> 0.65, 0.5 -> 0.68, 0.7 -> 0.68 with precision falling).
+        It lets a segment that enters the view grow by half its solid angle between frames, and keeps two different
+        neighbours apart unless they are alike in place, size and colour at once.
+    track_window: how many previous region graphs an unmatched segment is tried against (tau_w).
+    coherence_lifespan: lifespan (frames observed) at which a segment becomes an object candidate (tau_s).
+    position_scale_deg: position normalisation of the signature; None means the camera's horizontal FOV.
+
+    Beyond the thesis (measured on the simulated lab and lounge with evaluation.py's sweep):
+    extra_levels: further segmentation levels, each (width, height, k, min_size) with min_size at the 640x480
+        reference like seg_min_size, segmented from the working image and tracked on its own. Their coherent regions
+        are candidates too unless they duplicate a candidate of an earlier level. One Felzenszwalb setting cannot
+        fit small objects, large textured or shaded surfaces and objects next to similar colours at once: the
+        coarse level (k 600, min 2000) keeps shaded walls, sofas and shelves whole; the fine one (k 200, min 1000)
+        separates wooden furniture from a wooden floor. Each 128x96 level costs ~4 ms of segmentation and ~2 ms
+        more. Recall / per-frame precision, lab and lounge: one level 0.75 / 0.67 and 0.67 / 0.63; with the
+        coarse level 0.80 / 0.62 and 0.74 / 0.59; with both 0.83 / 0.59 and 0.77 / 0.55. () disables them.
+    dedup_iou: a candidate of a later level whose IoU with a candidate of an earlier level exceeds this is dropped.
+    merge_sliver_ratio: segments with fewer pixels per boundary pixel than this (one-pixel rims along strong edges,
+        left by smoothing and resizing) are merged into their most similar neighbour; 0 disables.
+    merge_delta_e, merge_max_edge: adjacent segments whose mean CIELAB colours differ by less than merge_delta_e
+        (CIE76) and whose shared boundary is weaker than merge_max_edge (mean grey-level gradient per pixel) are
+        merged. Off by default: on the lab every threshold tried (4 to 12) merged more distinct objects than it
+        reunited, lowering recall.
+    min_candidate_frac: segments covering less than this fraction of the image are not reported as candidates (they
+        are still tracked). 0.005, DESIGN's visibility threshold: on the lab only 16% of smaller candidates hit an
+        object; it raises precision by 0.02-0.03 at a recall cost below 0.005. 0 disables.
+    """
+
+    seg_sigma: float = 0.7
+    seg_k: float = 150.0
+    seg_min_size: int = 1000
+    working_width: int = 256
+    working_height: int = 192
+    seg_k_working: float | None = 600.0
+    sig_weights: tuple[float, float, float, float] = (0.8, 0.7, 0.5, 0.0)
+    seg_match_threshold: float = 0.5
+    track_window: int = 10
+    coherence_lifespan: int = 5
+    position_scale_deg: float | None = None
+    extra_levels: tuple[tuple[int, int, float, int], ...] = ((128, 96, 600.0, 2000), (128, 96, 200.0, 1000))
+    dedup_iou: float = 0.7
+    merge_sliver_ratio: float = 1.6
+    merge_delta_e: float = 0.0
+    merge_max_edge: float = 12.0
+    min_candidate_frac: float = 0.005
+
+    def __post_init__(self):
+        self.sig_weights = tuple(float(w) for w in self.sig_weights)
+        if len(self.sig_weights) != 4:
+            raise ValueError(f"sig_weights must have 4 entries, got {self.sig_weights}")
+        levels = []
+        for lv in self.extra_levels:  # ROS parameters arrive as lists
+            if len(lv) != 4:
+                raise ValueError(f"an extra level is (width, height, k, min_size), got {lv}")
+            w, h, k, m = int(lv[0]), int(lv[1]), float(lv[2]), int(lv[3])
+            if w <= 0 or h <= 0 or k <= 0 or m < 1:
+                raise ValueError(f"invalid extra level {lv}")
+            levels.append((w, h, k, m))
+        self.extra_levels = tuple(levels)
+
+    @classmethod
+    def thesis(cls, width: int = 640, height: int = 480) -> DiscoveryParams:
+        """The literal thesis method: one segmentation at full resolution with the thesis k, no additions."""
+        return cls(working_width=width, working_height=height, seg_k_working=None, extra_levels=(),
+                   merge_sliver_ratio=0.0, merge_delta_e=0.0, min_candidate_frac=0.0)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> DiscoveryParams:
+        """From a ROS parameter dict; unknown keys are an error naming the key."""
+        known = {f.name for f in fields(cls)}
+        for key in values:
+            if key not in known:
+                raise ValueError(f"unknown discovery parameter '{key}'")
+        return cls(**values)
+
+
+@dataclass
+class Candidate:
+    """A spatio-temporally coherent segment: an object candidate of one frame."""
+
+    id: int
+    pan: float  # rad, centroid direction
+    tilt: float  # rad
+    angular_radius: float  # rad, of the enclosing disk
+    solid_angle: float  # sr
+    area_px: int  # pixels at the input resolution
+    mean_rgb: tuple[float, float, float]
+    lifespan: int  # frames observed, >= coherence_lifespan
+    bbox: tuple[int, int, int, int]  # (x, y, w, h) at the input resolution
+    centroid_px: tuple[float, float]  # (u, v) at the input resolution
+    label: int  # node label in `graph.labels`
+    level: int  # 0: the working-resolution segmentation, 1...: params.extra_levels
+    graph: RegionGraph = field(repr=False)
+
+    def mask(self) -> np.ndarray:
+        """Bool (H, W) mask at the input resolution."""
+        return self.graph.mask(self.label)
+
+    def crop(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bbox crop of an input-resolution image and the candidate's mask within it."""
+        x, y, w, h = self.bbox
+        return rgb[y:y + h, x:x + w], self.mask()[y:y + h, x:x + w]
+
+
+@dataclass
+class Segment:
+    """A segment of one frame that is not (yet) coherent, for debug images."""
+
+    id: int
+    pan: float
+    tilt: float
+    centroid_px: tuple[float, float]
+    lifespan: int
+    level: int
+
+
+@dataclass
+class LevelResult:
+    """One segmentation level of a frame: its region graph and each node's track."""
+
+    graph: RegionGraph
+    track_ids: np.ndarray  # (n,) track of each node
+    lifespans: np.ndarray  # (n,)
+    reported: np.ndarray  # (n,) bool: the node is a candidate of this frame
+
+
+@dataclass
+class FrameResult:
+    candidates: list[Candidate]
+    segments: list[Segment]  # the non-coherent segments of this frame (all levels)
+    timings: dict[str, float]  # ms per step
+    levels: list[LevelResult]
+    stamp: float | None = None
+    head_pan: float = 0.0
+    head_tilt: float = 0.0
+
+    @property
+    def graph(self) -> RegionGraph:
+        """The working-resolution (level 0) region graph."""
+        return self.levels[0].graph
+
+    @property
+    def track_ids(self) -> np.ndarray:
+        return self.levels[0].track_ids
+
+    @property
+    def lifespans(self) -> np.ndarray:
+        return self.levels[0].lifespans
+
+
+class _Level:
+    def __init__(self, index: int, segmenter: GraphSegmenter, tracker: SegmentTracker):
+        self.index = index
+        self.segmenter = segmenter
+        self.tracker = tracker
+        self.grid: PixelGrid | None = None
+
+    def grid_for(self, camera: PinholeCamera) -> PixelGrid:
+        w, h = self.segmenter.width, self.segmenter.height
+        if self.grid is None or not self.grid.matches(camera, w, h):
+            self.grid = PixelGrid(camera, w, h)
+        return self.grid
+
+
+def level_overlap(a: RegionGraph, b: RegionGraph) -> np.ndarray:
+    """(n_a, n_b) IoU of the regions of two levels, measured on the smaller level's pixel grid (the larger one's
+    labels sampled at its pixel centres): approximate, and cheaper than at the larger resolution."""
+    if a.labels.size < b.labels.size:
+        return level_overlap(b, a).T
+    fh, fw = a.labels.shape
+    ch, cw = b.labels.shape
+    rows = ((2 * np.arange(ch) + 1) * fh) // (2 * ch)
+    cols = ((2 * np.arange(cw) + 1) * fw) // (2 * cw)
+    a_down = a.labels[rows[:, None], cols[None, :]].astype(np.int64)
+    na, nb = a.n, b.n
+    table = np.bincount((a_down * nb + b.labels).ravel(), minlength=na * nb).reshape(na, nb)
+    return table / np.maximum(table.sum(axis=1)[:, None] + table.sum(axis=0)[None, :] - table, 1)
+
+
+class DiscoveryPipeline:
+    """Stateful per-frame discovery. Not thread-safe: one instance per camera stream."""
+
+    def __init__(self, params: DiscoveryParams | None = None, camera: PinholeCamera | None = None):
+        self.params = params or DiscoveryParams()
+        self.camera = camera or PinholeCamera.xtion()
+        p = self.params
+        scale = self.camera.hfov if p.position_scale_deg is None else math.radians(p.position_scale_deg)
+        ids = itertools.count()
+
+        def tracker() -> SegmentTracker:
+            return SegmentTracker(p.sig_weights, p.seg_match_threshold, p.track_window, p.coherence_lifespan, scale,
+                                  ids)
+
+        self.levels = [_Level(0, GraphSegmenter(p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width,
+                                                p.working_height, p.seg_k_working), tracker())]
+        for i, (w, h, k, min_size) in enumerate(p.extra_levels, start=1):
+            self.levels.append(_Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker()))
+
+    @property
+    def segmenter(self) -> GraphSegmenter:
+        return self.levels[0].segmenter
+
+    @property
+    def tracker(self) -> SegmentTracker:
+        return self.levels[0].tracker
+
+    def reset(self) -> None:
+        """Forget all tracks (e.g. after the base moved)."""
+        for lv in self.levels:
+            lv.tracker.reset()
+
+    def segment(self, rgb: np.ndarray) -> list[np.ndarray]:
+        """The label images of every level (the segmentation step alone, for benchmarks)."""
+        base = self.levels[0].segmenter.resize(rgb)
+        return [lv.segmenter.segment_working(lv.segmenter.resize(base)) for lv in self.levels]
+
+    def process(self, rgb: np.ndarray, head_pan: float, head_tilt: float, stamp: float | None = None) -> FrameResult:
+        """Discover candidates in one RGB (H, W, 3) uint8 frame seen at the head angles (rad) of its stamp."""
+        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+            raise ValueError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
+        if not (math.isfinite(head_pan) and math.isfinite(head_tilt)):
+            raise ValueError(f"head angles must be finite, got pan={head_pan} tilt={head_tilt}")
+        p = self.params
+        camera = self.camera
+        if (rgb.shape[1], rgb.shape[0]) != (camera.width, camera.height):
+            # A CameraInfo at another binning: the same optics at this image size.
+            camera = camera.scaled(rgb.shape[1], rgb.shape[0])
+        timings = dict.fromkeys(("resize", "segment", "rag", "merge", "track", "dedup", "total"), 0.0)
+        t_start = time.perf_counter()
+        base = None
+        results: list[LevelResult] = []
+        for lv in self.levels:
+            t0 = time.perf_counter()
+            # Extra levels from the working image: cheap (mostly integer) factors.
+            work = lv.segmenter.resize(rgb if base is None else base)
+            base = work if base is None else base
+            t1 = time.perf_counter()
+            labels = lv.segmenter.segment_working(work)
+            t2 = time.perf_counter()
+            stats = region_stats(labels, work, lv.grid_for(camera))
+            t3 = time.perf_counter()
+            graph = assemble(self._merge(stats, work), head_pan, head_tilt)
+            t4 = time.perf_counter()
+            ids, lifespans = lv.tracker.update(graph)
+            reported = lv.tracker.coherent(lifespans)
+            if p.min_candidate_frac > 0:
+                reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
+            t5 = time.perf_counter()
+            steps = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)
+            for key, dt in zip(("resize", "segment", "rag", "merge", "track"), steps, strict=True):
+                timings[key] += dt * 1e3
+            results.append(LevelResult(graph, ids, lifespans, reported))
+        t6 = time.perf_counter()
+        for b in range(1, len(results)):
+            for a in range(b):
+                if results[a].reported.any() and results[b].reported.any():
+                    iou = level_overlap(results[a].graph, results[b].graph)[results[a].reported]
+                    results[b].reported &= ~(iou > p.dedup_iou).any(axis=0)
+        candidates: list[Candidate] = []
+        segments: list[Segment] = []
+        for lv, res in zip(self.levels, results, strict=True):
+            g = res.graph
+            coherent = lv.tracker.coherent(res.lifespans)
+            for j in range(g.n):
+                cu, cv = float(g.centroid[j, 0]), float(g.centroid[j, 1])
+                if res.reported[j]:
+                    x, y, w, h = (int(v) for v in g.bbox[j])
+                    r, gg, b = (float(v) for v in g.rgb[j])
+                    candidates.append(Candidate(
+                        id=int(res.track_ids[j]), pan=float(g.pan[j]), tilt=float(g.tilt[j]),
+                        angular_radius=float(g.angular_radius[j]), solid_angle=float(g.solid_angle[j]),
+                        area_px=int(g.area_px[j]), mean_rgb=(r, gg, b), lifespan=int(res.lifespans[j]),
+                        bbox=(x, y, w, h), centroid_px=(cu, cv), label=j, level=lv.index, graph=g))
+                elif not coherent[j]:
+                    segments.append(Segment(int(res.track_ids[j]), float(g.pan[j]), float(g.tilt[j]), (cu, cv),
+                                            int(res.lifespans[j]), lv.index))
+        t7 = time.perf_counter()
+        timings["dedup"] = (t7 - t6) * 1e3
+        timings["total"] = (t7 - t_start) * 1e3
+        return FrameResult(candidates, segments, timings, results, stamp, head_pan, head_tilt)
+
+    def _merge(self, stats: RegionStats, work: np.ndarray) -> RegionStats:
+        p = self.params
+        if stats.n > 1 and p.merge_sliver_ratio > 0:
+            stats = merge_stats(stats, merge_slivers(stats, p.merge_sliver_ratio))
+        if stats.n > 1 and p.merge_delta_e > 0:
+            grey = cv2.cvtColor(work, cv2.COLOR_RGB2GRAY)
+            # /8 turns the 3x3 Sobel response into grey levels per pixel.
+            grad = cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)) * 0.125
+            lut = merge_similar(stats, p.merge_delta_e, edge_strengths(stats, grad), p.merge_max_edge)
+            stats = merge_stats(stats, lut)
+        return stats
+
+
+def debug_image(rgb: np.ndarray, result: FrameResult, boundaries: bool = True) -> np.ndarray:
+    """RGB copy of the frame with coherent candidates as green crosses and non-coherent segments as red crosses
+    (thesis Fig. 2.4); segment boundaries in grey when asked."""
+    out = np.ascontiguousarray(rgb.copy())
+    if boundaries:
+        lab_full = result.graph.label_image()
+        edge = np.zeros(lab_full.shape, bool)
+        edge[:, 1:] |= lab_full[:, 1:] != lab_full[:, :-1]
+        edge[1:, :] |= lab_full[1:, :] != lab_full[:-1, :]
+        out[edge] = (160, 160, 160)
+    size = max(8, rgb.shape[1] // 40)
+    for s in result.segments:
+        cv2.drawMarker(out, (int(round(s.centroid_px[0])), int(round(s.centroid_px[1]))), (255, 0, 0),
+                       cv2.MARKER_CROSS, size, 2)
+    for c in result.candidates:
+        pt = (int(round(c.centroid_px[0])), int(round(c.centroid_px[1])))
+        cv2.drawMarker(out, pt, (0, 255, 0), cv2.MARKER_CROSS, size + 4, 2)
+        cv2.putText(out, str(c.id), (pt[0] + 4, pt[1] - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 255, 0), 1, cv2.LINE_AA)
+    return out

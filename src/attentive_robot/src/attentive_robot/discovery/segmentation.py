@@ -1,0 +1,135 @@
+"""Felzenszwalb-Huttenlocher graph segmentation at a working resolution (thesis App. B, first step).
+
+The thesis segments 640x480 frames with sigma 0.7, k 150 and a minimum segment size of 1000 px. Segmentation is the
+most expensive step of discovery, so it runs at a reduced working resolution; the minimum size is scaled with the
+image area so that it keeps covering the same solid angle.
+
+k and resolution: the merge criterion is w(e) <= Int(C) + k/|C|. At a smaller resolution the same physical region has
+fewer pixels, so an unchanged k merges more (k/|C| grows by the area ratio), while the area-averaging resize lowers
+the internal differences Int(C) (which merges less). `working_k` keeps the thesis k unless told otherwise; the
+pipeline's tuned value is documented in `DiscoveryParams`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+# The resolution the thesis parameters were chosen for (the Asus Xtion).
+REFERENCE_WIDTH = 640
+REFERENCE_HEIGHT = 480
+
+
+def scaled_min_size(min_size: int, width: int, height: int) -> int:
+    """The minimum segment size at width x height covering the same image fraction as min_size at 640x480."""
+    return max(1, int(round(min_size * (width * height) / (REFERENCE_WIDTH * REFERENCE_HEIGHT))))
+
+
+class GraphSegmenter:
+    """OpenCV ximgproc GraphSegmentation with parameters given at the 640x480 reference resolution.
+
+    `segment(rgb)` takes an image at any resolution, resizes it to the working resolution (INTER_AREA) and returns a
+    label image there with labels 0..n-1.
+    """
+
+    def __init__(
+        self,
+        sigma: float = 0.7,
+        k: float = 150.0,
+        min_size: int = 1000,
+        width: int = 256,
+        height: int = 192,
+        working_k: float | None = None,
+    ):
+        if width <= 0 or height <= 0:
+            raise ValueError(f"working resolution must be positive, got {width}x{height}")
+        if sigma < 0 or k <= 0 or min_size < 1:
+            raise ValueError(f"invalid segmentation parameters sigma={sigma} k={k} min_size={min_size}")
+        self.width = int(width)
+        self.height = int(height)
+        self.sigma = float(sigma)
+        self.k = float(k if working_k is None else working_k)
+        self.min_size = scaled_min_size(min_size, self.width, self.height)
+        self._seg = cv2.ximgproc.segmentation.createGraphSegmentation(self.sigma, self.k, self.min_size)
+
+    def resize(self, rgb: np.ndarray) -> np.ndarray:
+        """The image at the working resolution (unchanged when it already is)."""
+        h, w = rgb.shape[:2]
+        if (w, h) == (self.width, self.height):
+            return rgb
+        # INTER_AREA is fast only for integer factors: average by the largest one, then interpolate the rest
+        # (640x480 -> 320x240 -> 256x192 costs ~0.4 ms instead of ~2.3 ms for a direct INTER_AREA).
+        f = min(w // self.width, h // self.height)
+        if f >= 2 and w % f == 0 and h % f == 0:
+            rgb = cv2.resize(rgb, (w // f, h // f), interpolation=cv2.INTER_AREA)
+            if (w // f, h // f) == (self.width, self.height):
+                return rgb
+            return cv2.resize(rgb, (self.width, self.height), interpolation=cv2.INTER_LINEAR)
+        return cv2.resize(rgb, (self.width, self.height), interpolation=cv2.INTER_AREA)
+
+    def segment_working(self, rgb_working: np.ndarray) -> np.ndarray:
+        """Labels (h, w) int32, 0..n-1 as OpenCV numbers segments, of an image already at the working resolution.
+
+        Not renumbered here (it costs a pass over the image); build_rag renumbers a label image with gaps.
+        """
+        if rgb_working.shape[:2] != (self.height, self.width):
+            got = f"{rgb_working.shape[1]}x{rgb_working.shape[0]}"
+            raise ValueError(f"expected a {self.width}x{self.height} image, got {got}")
+        return self._seg.processImage(np.ascontiguousarray(rgb_working))
+
+    def segment(self, rgb: np.ndarray) -> np.ndarray:
+        return self.segment_working(self.resize(rgb))
+
+
+def compact_labels(labels: np.ndarray) -> np.ndarray:
+    """labels renumbered 0..n-1 keeping their order (a no-op when already compact)."""
+    labels = np.asarray(labels)
+    counts = np.bincount(labels.ravel())
+    present = counts > 0
+    if present.all():
+        return labels.astype(np.int32, copy=False)
+    lut = np.cumsum(present) - 1
+    return lut[labels].astype(np.int32)
+
+
+def felzenszwalb_skimage(rgb: np.ndarray, sigma: float, k: float, min_size: int) -> np.ndarray:
+    """scikit-image's felzenszwalb with the same parameter meaning (a reference for parity checks).
+
+    skimage scales its `scale` by 1/255 internally because it works on [0, 1] floats, so k means the same as in
+    OpenCV, which works on 0..255 values.
+    """
+    from skimage.segmentation import felzenszwalb
+
+    return compact_labels(felzenszwalb(rgb, scale=k, sigma=sigma, min_size=min_size))
+
+
+def _pairs(x: np.ndarray) -> np.ndarray:
+    x = x.astype(np.float64)
+    return x * (x - 1.0) / 2.0
+
+
+def adjusted_rand_index(a: np.ndarray, b: np.ndarray) -> float:
+    """Hubert-Arabie adjusted Rand index of two partitions (label arrays of one shape), from the contingency table.
+
+    1 for identical partitions (up to renaming), about 0 for independent ones.
+    """
+    a = np.asarray(a).ravel()
+    b = np.asarray(b).ravel()
+    if a.shape != b.shape:
+        raise ValueError("partitions must have the same number of elements")
+    n = a.size
+    _, ai = np.unique(a, return_inverse=True)
+    _, bi = np.unique(b, return_inverse=True)
+    nb = int(bi.max()) + 1
+    table = np.bincount(ai.astype(np.int64) * nb + bi, minlength=(int(ai.max()) + 1) * nb)
+    index = _pairs(table).sum()
+    sum_a = _pairs(np.bincount(ai)).sum()
+    sum_b = _pairs(np.bincount(bi)).sum()
+    expected = sum_a * sum_b / (n * (n - 1) / 2.0) if n > 1 else 0.0
+    maximum = 0.5 * (sum_a + sum_b)
+    if math.isclose(maximum, expected):
+        # Both partitions trivial (all one cluster or all singletons): identical structure.
+        return 1.0
+    return float((index - expected) / (maximum - expected))

@@ -1,0 +1,229 @@
+"""Segment tracking by region-graph matching and temporal coherence (thesis App. B, third and fourth steps).
+
+Each frame's nodes are matched one-to-one to the previous frame's nodes by the weighted Manhattan distance of
+normalised signatures (eq. B.1); nodes left over are then matched, in one more optimal assignment, against the
+graphs of the frames before it, back to `window` frames: every track missing from the previous frame competes with
+its latest appearance there. So a segment hidden for fewer than `window` frames keeps its track id. (The thesis
+writes l - tau_w < m < l; we follow DESIGN's "previous track_window frames", i.e. l - tau_w <= m < l. One pooled
+assignment rather than one per older frame: cheaper, and a node is not taken by whichever older frame comes first.)
+
+Signature distance between nodes i and j (each term is dimensionless and about 1 for "very different"):
+- position: (|pan_i - pan_j| cos(mean tilt) + |tilt_i - tilt_j|) / position_scale, on viewing directions so that
+  camera motion does not move a static segment; position_scale defaults to the camera's horizontal FOV;
+- area: |a_i - a_j| / max(a_i, a_j) on solid angles (relative, in [0, 1));
+- colour: mean over L, a, b of |difference| / channel range (100, 255, 255);
+- edges: |deg_i - deg_j| / max(deg_i, deg_j) (RAG degree; weight 0 by default, as in the thesis).
+
+Lifespan (exact definition): the number of frames, counting the current one, in which the track's segment was
+observed. Hidden frames do not count and do not reset it; a track whose segment stays unmatched for `window` frames
+is forgotten. A track becomes an object candidate in the first frame its lifespan reaches `coherence_lifespan`, and
+stays one in every later frame it is observed.
+
+Memory is flat: the history (the node existence matrix M of the thesis, one row per frame mapping tracks to nodes,
+with the node signatures) is a ring buffer of `window` rows, and only tracks seen within the window are kept.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import deque
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from attentive_robot.discovery.rag import RegionGraph
+
+_LAB_RANGE = np.array([100.0, 255.0, 255.0])
+_FORBIDDEN = 1e6
+
+
+@dataclass
+class Signatures:
+    """Node signatures of one frame (one row per node)."""
+
+    pan: np.ndarray
+    tilt: np.ndarray
+    area: np.ndarray  # solid angle, sr
+    lab: np.ndarray  # (n, 3)
+    degree: np.ndarray
+
+    @classmethod
+    def of(cls, graph: RegionGraph) -> Signatures:
+        return cls(graph.pan.copy(), graph.tilt.copy(), graph.solid_angle.copy(), graph.lab.copy(),
+                   graph.degree.astype(np.float64))
+
+    @property
+    def n(self) -> int:
+        return int(self.pan.shape[0])
+
+    def subset(self, idx: np.ndarray) -> Signatures:
+        return Signatures(self.pan[idx], self.tilt[idx], self.area[idx], self.lab[idx], self.degree[idx])
+
+    @classmethod
+    def concat(cls, parts: list[Signatures]) -> Signatures:
+        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("pan", "tilt", "area", "lab", "degree")))
+
+
+def signature_distance(
+    a: Signatures, b: Signatures, weights: tuple[float, float, float, float], position_scale: float
+) -> np.ndarray:
+    """The (a.n, b.n) matrix of weighted Manhattan distances between normalised signatures (eq. B.1)."""
+    wp, wa, wc, we = weights
+    dpan = np.abs((a.pan[:, None] - b.pan[None, :] + math.pi) % (2.0 * math.pi) - math.pi)
+    mean_tilt = 0.5 * (a.tilt[:, None] + b.tilt[None, :])
+    dtilt = np.abs(a.tilt[:, None] - b.tilt[None, :])
+    cost = wp * (dpan * np.cos(mean_tilt) + dtilt) / position_scale
+    if wa:
+        larger = np.maximum(np.maximum(a.area[:, None], b.area[None, :]), 1e-12)
+        cost += wa * np.abs(a.area[:, None] - b.area[None, :]) / larger
+    if wc:
+        dcol = np.abs(a.lab[:, None, :] - b.lab[None, :, :]) / _LAB_RANGE
+        cost += wc * dcol.mean(axis=2)
+    if we:
+        larger = np.maximum(np.maximum(a.degree[:, None], b.degree[None, :]), 1.0)
+        cost += we * np.abs(a.degree[:, None] - b.degree[None, :]) / larger
+    return cost
+
+
+def gated_assignment(cost: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray]:
+    """Optimal one-to-one assignment keeping only pairs with cost <= threshold.
+
+    Pairs above the threshold are made prohibitively expensive before solving, so the solver maximises the number of
+    valid matches first and then minimises their total cost (plain solve-then-gate could trade a valid match for a
+    cheaper invalid one).
+    """
+    if cost.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    gated = np.where(cost <= threshold, cost, _FORBIDDEN)
+    rows, cols = linear_sum_assignment(gated)
+    keep = cost[rows, cols] <= threshold
+    return rows[keep], cols[keep]
+
+
+@dataclass
+class _Row:
+    """One row of the existence matrix: a frame's nodes, their track ids and signatures."""
+
+    frame: int
+    track_ids: np.ndarray  # (n,) int64, track of node j
+    signatures: Signatures
+
+
+@dataclass
+class Track:
+    id: int
+    lifespan: int
+    first_frame: int
+    last_frame: int
+
+
+class SegmentTracker:
+    """Tracks region-graph nodes over frames; `update` returns each node's track id and lifespan."""
+
+    def __init__(
+        self,
+        weights: tuple[float, float, float, float] = (0.8, 0.7, 0.5, 0.0),
+        match_threshold: float = 0.25,
+        window: int = 10,
+        coherence_lifespan: int = 5,
+        position_scale: float = math.radians(58.0),
+        id_source: Iterator[int] | None = None,
+    ):
+        if window < 1 or coherence_lifespan < 1:
+            raise ValueError(f"window ({window}) and coherence_lifespan ({coherence_lifespan}) must be >= 1")
+        if len(weights) != 4 or any(w < 0 for w in weights):
+            raise ValueError(f"weights must be 4 non-negative numbers, got {weights}")
+        if match_threshold <= 0 or position_scale <= 0:
+            raise ValueError("match_threshold and position_scale must be positive")
+        self.weights = tuple(float(w) for w in weights)
+        self.match_threshold = float(match_threshold)
+        self.window = int(window)
+        self.coherence_lifespan = int(coherence_lifespan)
+        self.position_scale = float(position_scale)
+        self.frame = -1
+        self._history: deque[_Row] = deque(maxlen=self.window)
+        self._tracks: dict[int, Track] = {}
+        # Trackers of several segmentation levels share one source so that ids are unique across levels.
+        self._ids = itertools.count() if id_source is None else id_source
+
+    @property
+    def history_length(self) -> int:
+        return len(self._history)
+
+    @property
+    def track_count(self) -> int:
+        return len(self._tracks)
+
+    def track(self, track_id: int) -> Track | None:
+        return self._tracks.get(track_id)
+
+    def reset(self) -> None:
+        """Forget every track; ids keep counting up, so an old id is never reused."""
+        self._history.clear()
+        self._tracks.clear()
+        self.frame = -1
+
+    def update(self, graph: RegionGraph) -> tuple[np.ndarray, np.ndarray]:
+        """Match this frame's graph against the window; returns (track_ids, lifespans) per node, int64 (n,)."""
+        return self.update_signatures(Signatures.of(graph))
+
+    def update_signatures(self, sig: Signatures) -> tuple[np.ndarray, np.ndarray]:
+        self.frame += 1
+        n = sig.n
+        ids = np.full(n, -1, np.int64)
+        rows = list(self._history)
+        if rows:
+            # The previous frame's graph first (eq. B.1 and the optimal one-to-one assignment).
+            last = rows[-1]
+            r, c = gated_assignment(signature_distance(sig, last.signatures, self.weights, self.position_scale),
+                                    self.match_threshold)
+            ids[r] = last.track_ids[c]
+        free = np.flatnonzero(ids < 0)
+        if free.size and len(rows) > 1:
+            # Then the older graphs, for the nodes still unmatched: every track missing from the previous frame,
+            # at its latest appearance in the window, in one assignment.
+            older = rows[-2::-1]  # newest first
+            tids = np.concatenate([row.track_ids for row in older])
+            _, latest = np.unique(tids, return_index=True)
+            latest = latest[~np.isin(tids[latest], last.track_ids)]
+            if latest.size:
+                pool = Signatures.concat([row.signatures for row in older]).subset(latest)
+                cost = signature_distance(sig.subset(free), pool, self.weights, self.position_scale)
+                r, c = gated_assignment(cost, self.match_threshold)
+                ids[free[r]] = tids[latest[c]]
+        for j in np.flatnonzero(ids < 0):
+            t = next(self._ids)
+            ids[j] = t
+            self._tracks[t] = Track(t, 0, self.frame, self.frame)
+        lifespans = np.empty(n, np.int64)
+        for j, t in enumerate(ids.tolist()):
+            tr = self._tracks[t]
+            tr.lifespan += 1
+            tr.last_frame = self.frame
+            lifespans[j] = tr.lifespan
+        self._history.append(_Row(self.frame, ids, sig))
+        # A track unseen in the whole window can never be matched again: forget it.
+        oldest = self.frame - self.window + 1
+        for t in [t for t, tr in self._tracks.items() if tr.last_frame < oldest]:
+            del self._tracks[t]
+        return ids, lifespans
+
+    def coherent(self, lifespans: np.ndarray) -> np.ndarray:
+        """Which nodes are object candidates (lifespan reached coherence_lifespan)."""
+        return np.asarray(lifespans) >= self.coherence_lifespan
+
+    def existence_matrix(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The thesis's node existence matrix over the window: (frames, track_ids, M) with M[r, c] = node index of
+        track track_ids[c] in frame frames[r], or -1 where it was not observed."""
+        frames = np.array([row.frame for row in self._history], np.int64)
+        if self._history:
+            tracks = np.unique(np.concatenate([row.track_ids for row in self._history]))
+        else:
+            tracks = np.zeros(0, np.int64)
+        m = np.full((len(self._history), tracks.size), -1, np.int64)
+        for r, row in enumerate(self._history):
+            m[r, np.searchsorted(tracks, row.track_ids)] = np.arange(row.track_ids.size)
+        return frames, tracks, m

@@ -1,0 +1,170 @@
+"""The per-frame discovery pipeline: outputs, bounded memory, debug image, parameters."""
+
+import math
+
+import numpy as np
+import pytest
+
+from attentive_robot.discovery import DiscoveryParams, DiscoveryPipeline, debug_image
+from attentive_robot.discovery.evaluation import SyntheticWorld
+from attentive_robot.geometry import PinholeCamera, pixels_to_directions
+
+DEG = math.pi / 180.0
+
+
+@pytest.fixture(scope="module")
+def world():
+    # Input at 320x240, segmentation at 160x120: attributes must come back at the input resolution.
+    return SyntheticWorld(PinholeCamera.from_fov(320, 240, 58.0, 45.0), n_objects=10, seed=5, resolution_deg=0.2)
+
+
+def _pipeline(world, **kw):
+    return DiscoveryPipeline(DiscoveryParams(working_width=160, working_height=120, **kw), world.camera)
+
+
+def test_thesis_defaults():
+    p = DiscoveryParams()
+    assert (p.seg_sigma, p.seg_k, p.seg_min_size) == (0.7, 150.0, 1000)
+    assert p.sig_weights == (0.8, 0.7, 0.5, 0.0)
+    assert (p.track_window, p.coherence_lifespan) == (10, 5)
+    t = DiscoveryParams.thesis()
+    assert (t.working_width, t.working_height, t.seg_k_working, t.extra_levels) == (640, 480, None, ())
+    assert DiscoveryParams(extra_levels=[[64, 48, 100, 500]]).extra_levels == ((64, 48, 100.0, 500),)
+    with pytest.raises(ValueError, match="extra level"):
+        DiscoveryParams(extra_levels=[[64, 48, 100]])
+
+
+def test_params_from_dict_rejects_unknown_keys():
+    assert DiscoveryParams.from_dict({"track_window": 4}).track_window == 4
+    with pytest.raises(ValueError, match="seg_kk"):
+        DiscoveryParams.from_dict({"seg_kk": 1})
+
+
+def test_candidates_carry_consistent_attributes(world):
+    pipe = _pipeline(world)
+    for k in range(7):
+        fr = world.render((10 + 1.5 * k) * DEG, -5 * DEG)
+        res = pipe.process(fr.rgb, fr.pan, fr.tilt, stamp=0.1 * k)
+    assert res.candidates, "a static textured room must give coherent candidates after 5 frames"
+    assert set(res.timings) >= {"segment", "rag", "merge", "track", "total"}
+    assert res.timings["total"] >= res.timings["segment"] > 0
+    cam = world.camera
+    for c in res.candidates:
+        m = c.mask()
+        assert m.shape == (240, 320) and m.dtype == bool
+        assert m.sum() == c.area_px
+        ys, xs = np.nonzero(m)
+        assert c.bbox == (xs.min(), ys.min(), xs.max() - xs.min() + 1, ys.max() - ys.min() + 1)
+        assert c.centroid_px == pytest.approx((xs.mean(), ys.mean()))
+        p, t = pixels_to_directions(cam, c.centroid_px[0], c.centroid_px[1], fr.pan, fr.tilt)
+        assert (c.pan, c.tilt) == pytest.approx((float(p), float(t)))
+        assert c.lifespan >= 5 and c.angular_radius > 0 and c.solid_angle > 0
+        crop, cmask = c.crop(fr.rgb)
+        assert crop.shape[:2] == cmask.shape == (c.bbox[3], c.bbox[2]) and cmask.any()
+        assert np.allclose(c.mean_rgb, fr.rgb[m].mean(axis=0), atol=3.0)  # working-res mean vs input-res mean
+    # Ids are unique across the segmentation levels; a later level's candidate never duplicates an earlier one's.
+    ids = [c.id for c in res.candidates] + [s.id for s in res.segments]
+    assert len(ids) == len(set(ids))
+    assert len(res.levels) == 1 + len(DiscoveryParams().extra_levels)
+    assert {c.level for c in res.candidates} <= set(range(len(res.levels)))
+    fine = [c for c in res.candidates if c.level == 0]
+    coarse = [c for c in res.candidates if c.level > 0]
+    assert fine
+    for c in coarse:
+        for f in fine:
+            inter = np.count_nonzero(c.mask() & f.mask())
+            assert inter / np.count_nonzero(c.mask() | f.mask()) <= 0.7 + 0.05  # not a duplicate of a fine one
+
+
+def test_memory_stays_bounded_over_many_frames(world):
+    pipe = _pipeline(world, track_window=6)
+    max_nodes = [0] * len(pipe.levels)
+    for k in range(80):
+        # Ping-pong pan sweep: segments keep entering and leaving the view.
+        pan = (-40 + abs((k * 3) % 120 - 60) * 1.3) * DEG
+        fr = world.render(pan, 0.0)
+        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+        for i, (lv, lres) in enumerate(zip(pipe.levels, res.levels, strict=True)):
+            max_nodes[i] = max(max_nodes[i], lres.graph.n)
+            # Every level's history is a ring buffer of the window, and only tracks seen within it are kept.
+            assert lv.tracker.history_length <= 6
+            assert lv.tracker.track_count <= 6 * max_nodes[i]
+            frames, tracks, m = lv.tracker.existence_matrix()
+            assert m.shape[0] <= 6 and m.shape[1] == tracks.size <= 6 * max_nodes[i]
+    assert all(lv.tracker.history_length == 6 for lv in pipe.levels)
+    assert len(pipe.levels) == 3
+
+
+def test_head_motion_is_compensated_in_directions():
+    # The same object seen at two head pans has the same direction, not the same pixel.
+    world = SyntheticWorld(PinholeCamera.from_fov(320, 240, 58.0, 45.0), resolution_deg=0.2,
+                           objects=[(3.0, 2.0, 12.0, (200, 40, 40), "rect")])
+    pipe = _pipeline(world)
+    found = []
+    for pan in (0.0, 6 * DEG):
+        fr = world.render(pan, 0.0)
+        g = pipe.process(fr.rgb, fr.pan, fr.tilt).graph
+        red = int(np.argmax(g.rgb[:, 0] - g.rgb[:, 1]))
+        found.append((g.pan[red], g.tilt[red], g.centroid[red, 0], g.area_px[red]))
+    (p0, t0, u0, a0), (p1, t1, u1, a1) = found
+    assert a1 == pytest.approx(a0, rel=0.05)
+    # Within half a degree: the pixel centroid of a perspective image is not exactly the image of the centre.
+    assert p1 == pytest.approx(p0, abs=0.5 * DEG) and p0 == pytest.approx(3 * DEG, abs=0.5 * DEG)
+    assert t1 == pytest.approx(t0, abs=0.5 * DEG) and t0 == pytest.approx(2 * DEG, abs=0.5 * DEG)
+    assert u1 - u0 == pytest.approx(33, abs=3)  # pan is positive to the left: the object moved ~33 px right
+
+
+def test_debug_image_draws_green_candidates_and_red_segments(world):
+    pipe = _pipeline(world)
+    for _ in range(5):
+        fr = world.render(0.0, 0.0)
+        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+    img = debug_image(fr.rgb, res)
+    assert img.shape == fr.rgb.shape and img.dtype == np.uint8
+    assert fr.rgb is not img
+    for c in res.candidates:
+        u, v = (int(round(x)) for x in c.centroid_px)
+        assert tuple(img[v, u]) == (0, 255, 0)
+    for s in res.segments:
+        u, v = (int(round(x)) for x in s.centroid_px)
+        assert tuple(img[v, u]) in {(255, 0, 0), (0, 255, 0)}  # a green cross may be drawn over it
+
+
+def test_thesis_parameters_run_at_full_resolution(world):
+    pipe = DiscoveryPipeline(DiscoveryParams.thesis(320, 240), world.camera)
+    fr = world.render(0.0, 0.0)
+    res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+    assert res.graph.labels.shape == (240, 320)
+    assert res.graph.area_px.min() >= 250  # min size 1000 at 640x480 is 250 at 320x240
+
+
+def test_a_camera_info_at_another_binning_is_scaled():
+    cam = PinholeCamera.xtion()
+    pipe = DiscoveryPipeline(DiscoveryParams(working_width=80, working_height=60), cam)
+    rgb = np.zeros((240, 320, 3), np.uint8)
+    rgb[:, 160:] = 200
+    res = pipe.process(rgb, 0.0, 0.0)
+    assert res.graph.input_shape == (240, 320)
+    # The right half's centroid is ~14.5 deg right of the axis (pan is positive to the left).
+    right = int(np.argmax(res.graph.centroid[:, 0]))
+    assert math.degrees(res.graph.pan[right]) == pytest.approx(-14.5, abs=1.0)
+
+
+def test_bad_inputs_are_rejected(world):
+    pipe = _pipeline(world)
+    with pytest.raises(ValueError, match="uint8"):
+        pipe.process(np.zeros((240, 320, 3), np.float32), 0.0, 0.0)
+    with pytest.raises(ValueError, match="finite"):
+        pipe.process(np.zeros((240, 320, 3), np.uint8), float("nan"), 0.0)
+
+
+def test_bench_reports_pipeline_against_segmentation_alone():
+    from attentive_robot.discovery.bench import run_discovery_bench
+
+    out = run_discovery_bench(seconds=0.2, frames=6, baseline_frames=1)
+    assert (out["width"], out["height"]) == (640, 480) and out["threads"] == 1
+    assert out["frames_timed"] >= 6
+    assert 0 < out["fps"] < out["segmentation_fps"]
+    assert 0 < out["overhead_pct"] < 100
+    assert out["overhead_pct"] == pytest.approx(100 * (1 - out["segmentation_ms"] / out["pipeline_ms"]))
+    assert out["speedup_vs_thesis"] > 1  # the thesis segments at 640x480

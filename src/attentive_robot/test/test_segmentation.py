@@ -1,0 +1,131 @@
+"""Felzenszwalb segmentation at the working resolution, and the adjusted Rand index used to check parity."""
+
+import cv2
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from attentive_robot.discovery.segmentation import (
+    GraphSegmenter,
+    adjusted_rand_index,
+    compact_labels,
+    felzenszwalb_skimage,
+    scaled_min_size,
+)
+
+
+def test_ari_hand_computed_case():
+    # Contingency [[2, 1, 0], [0, 1, 2]]: index 2, rows 3+3, columns 1+1+1, n=6 -> expected 6*3/15 = 1.2,
+    # max (6+3)/2 = 4.5, ARI = (2 - 1.2) / (4.5 - 1.2) = 0.8 / 3.3.
+    assert adjusted_rand_index([0, 0, 0, 1, 1, 1], [0, 0, 1, 1, 2, 2]) == pytest.approx(0.8 / 3.3)
+
+
+def test_ari_is_one_for_renamed_partitions_and_symmetric():
+    a = np.array([[0, 0, 1], [2, 2, 1]])
+    assert adjusted_rand_index(a, a * 7 + 3) == pytest.approx(1.0)
+    b = np.array([[0, 1, 1], [2, 2, 2]])
+    assert adjusted_rand_index(a, b) == pytest.approx(adjusted_rand_index(b, a))
+    assert adjusted_rand_index(a, b) < 1.0
+
+
+def test_ari_near_zero_for_independent_partitions():
+    rng = np.random.default_rng(0)
+    assert abs(adjusted_rand_index(rng.integers(0, 5, 20000), rng.integers(0, 5, 20000))) < 0.01
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.integers(0, 3), min_size=2, max_size=40), st.data())
+def test_ari_matches_pair_counting_definition(a, data):
+    b = data.draw(st.lists(st.integers(0, 3), min_size=len(a), max_size=len(a)))
+    # Brute force over all pairs: agreements vs the Rand index expectation (Hubert & Arabie 1985).
+    n = len(a)
+    same_a = [(i, j) for i in range(n) for j in range(i + 1, n) if a[i] == a[j]]
+    same_b = {(i, j) for i in range(n) for j in range(i + 1, n) if b[i] == b[j]}
+    both = sum(1 for p in same_a if p in same_b)
+    pairs = n * (n - 1) / 2
+    expected = len(same_a) * len(same_b) / pairs
+    maximum = (len(same_a) + len(same_b)) / 2
+    want = 1.0 if maximum == expected else (both - expected) / (maximum - expected)
+    assert adjusted_rand_index(a, b) == pytest.approx(want)
+
+
+def test_min_size_scales_with_area():
+    assert scaled_min_size(1000, 640, 480) == 1000
+    assert scaled_min_size(1000, 320, 240) == 250
+    assert scaled_min_size(1000, 256, 192) == 160
+    assert scaled_min_size(1000, 8, 6) == 1
+
+
+def test_compact_labels_renumbers_in_order():
+    assert compact_labels(np.array([[5, 5, 9], [2, 9, 9]])).tolist() == [[1, 1, 2], [0, 2, 2]]
+
+
+def _real_images():
+    import skimage.data as data
+
+    # Only images bundled in the scikit-image wheel (others are fetched at run time and fail offline).
+    return {name: getattr(data, name)() for name in ("astronaut", "coffee", "chelsea")}
+
+
+def test_segments_are_compact_and_at_least_min_size():
+    seg = GraphSegmenter(0.7, 150, 1000, 256, 192)
+    img = cv2.resize(_real_images()["astronaut"], (640, 480))
+    labels = seg.segment(img)
+    assert labels.shape == (192, 256) and labels.dtype == np.int32
+    counts = np.bincount(labels.ravel())
+    assert (counts > 0).all()
+    assert counts.min() >= seg.min_size == 160
+
+
+def test_parity_with_scikit_image():
+    """OpenCV's and scikit-image's implementations agree for the same sigma, k and min size.
+
+    They differ in the smoothing kernel and float rounding, and the algorithm is chaotic (OpenCV against itself with
+    +-2 grey levels of noise scores ARI ~0.48 on chelsea, ~0.8 on astronaut). Tolerance: ARI >= 0.4 on each photo,
+    >= 0.55 on average, and at least 1.5 times a same-size grid partition's ARI; segment counts within 40%.
+    """
+    w, h = 320, 240
+    seg = GraphSegmenter(0.7, 150, 1000, w, h)
+    scores = []
+    for name, img in _real_images().items():
+        small = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        ours = seg.segment_working(small)
+        ref = felzenszwalb_skimage(small, 0.7, 150, seg.min_size)
+        ari = adjusted_rand_index(ours, ref)
+        grid = (np.arange(h)[:, None] * 6 // h) * 8 + np.arange(w)[None, :] * 8 // w
+        assert ari >= 0.4, name
+        assert ari >= 1.5 * adjusted_rand_index(ours, grid), name
+        n_ours, n_ref = ours.max() + 1, ref.max() + 1
+        assert abs(n_ours - n_ref) <= 0.4 * n_ref, (name, n_ours, n_ref)
+        scores.append(ari)
+    assert np.mean(scores) >= 0.55
+
+
+def test_resize_to_working_resolution_keeps_content():
+    seg = GraphSegmenter(width=256, height=192)
+    img = np.zeros((480, 640, 3), np.uint8)
+    img[:, 320:] = (200, 10, 10)
+    small = seg.resize(img)
+    assert small.shape == (192, 256, 3)
+    assert (small[:, :127] == 0).all() and (small[:, 129:] == (200, 10, 10)).all()
+    assert seg.resize(small) is small
+
+
+def test_two_flat_regions_give_two_segments():
+    # The smoothed step makes 1-px columns of intermediate colour; min size (250 px here) folds them in.
+    seg = GraphSegmenter(0.7, 150, 1000, 320, 240)
+    img = np.full((240, 320, 3), 40, np.uint8)
+    img[:, 160:] = 210
+    labels = seg.segment_working(img)
+    assert labels.max() == 1
+    assert (labels[:, :158] == labels[0, 0]).all() and (labels[:, 162:] == labels[0, -1]).all()
+
+
+def test_invalid_parameters_are_rejected():
+    with pytest.raises(ValueError):
+        GraphSegmenter(width=0)
+    with pytest.raises(ValueError):
+        GraphSegmenter(k=0)
+    with pytest.raises(ValueError, match="expected a 256x192"):
+        GraphSegmenter().segment_working(np.zeros((10, 10, 3), np.uint8))

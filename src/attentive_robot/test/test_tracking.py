@@ -1,0 +1,193 @@
+"""Segment tracking: graph matching, the window, lifespans and coherence."""
+
+import math
+
+import numpy as np
+import pytest
+
+from attentive_robot.discovery.evaluation import SyntheticWorld
+from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
+from attentive_robot.discovery.tracking import SegmentTracker, Signatures, gated_assignment, signature_distance
+from attentive_robot.geometry import PinholeCamera, angular_distance
+
+DEG = math.pi / 180.0
+
+
+def _sig(rows):
+    """Signatures from (pan_deg, tilt_deg, solid_angle, L, a, b) rows."""
+    r = np.array(rows, float).reshape(-1, 6)
+    return Signatures(r[:, 0] * DEG, r[:, 1] * DEG, r[:, 2], r[:, 3:6], np.zeros(len(r)))
+
+
+SHAPES = [(-10, 0, 0.02, 50, 40, 20), (5, 5, 0.01, 70, -30, 10), (15, -8, 0.03, 30, 0, -40)]
+
+
+def test_signature_distance_is_the_weighted_manhattan_of_normalised_terms():
+    a = _sig([(0, 0, 0.02, 50, 0, 0)])
+    b = _sig([(2, 1, 0.01, 60, 10, -20)])
+    scale = 58 * DEG
+    position = (2 * DEG * math.cos(0.5 * DEG) + 1 * DEG) / scale
+    area = 0.5  # |0.02 - 0.01| / 0.02
+    colour = (10 / 100 + 10 / 255 + 20 / 255) / 3
+    want = 0.8 * position + 0.7 * area + 0.5 * colour
+    assert signature_distance(a, b, (0.8, 0.7, 0.5, 0.0), scale)[0, 0] == pytest.approx(want)
+    # Pan wraps: 179 and -179 deg are 2 deg apart.
+    c, d = _sig([(179, 0, 0.02, 50, 0, 0)]), _sig([(-179, 0, 0.02, 50, 0, 0)])
+    assert signature_distance(c, d, (1, 0, 0, 0), 1.0)[0, 0] == pytest.approx(2 * DEG)
+
+
+def test_gated_assignment_is_optimal_and_gated():
+    # Greedy would take (0, 0) at 0.1 and leave row 1 without a valid match; the optimum matches both.
+    cost = np.array([[0.1, 0.2], [0.15, 0.9]])
+    rows, cols = gated_assignment(cost, 0.25)
+    assert sorted(zip(rows.tolist(), cols.tolist(), strict=True)) == [(0, 1), (1, 0)]
+    rows, cols = gated_assignment(np.array([[0.5]]), 0.25)
+    assert rows.size == 0
+
+
+def test_ids_survive_known_camera_pan_on_directions():
+    tracker = SegmentTracker(window=10, coherence_lifespan=5)
+    first, _ = tracker.update_signatures(_sig(SHAPES))
+    for k in range(1, 20):
+        # Directions are fixed in the world; the camera pans, so only tiny measurement noise changes them.
+        noisy = [(p + 0.3 * math.sin(k + i), t, a * (1 + 0.05 * math.cos(k)), L, aa, bb)
+                 for i, (p, t, a, L, aa, bb) in enumerate(SHAPES)]
+        ids, _ = tracker.update_signatures(_sig(noisy[::-1]))  # node order changes between frames
+        assert ids[::-1].tolist() == first.tolist()
+
+
+def test_lifespan_and_coherence_follow_the_parameters_exactly():
+    for lifespan in (1, 3, 5):
+        tracker = SegmentTracker(window=10, coherence_lifespan=lifespan)
+        for frame in range(1, 9):
+            ids, life = tracker.update_signatures(_sig(SHAPES[:1]))
+            assert life.tolist() == [frame]
+            # The candidate appears exactly at frame coherence_lifespan.
+            assert tracker.coherent(life).tolist() == [frame >= lifespan]
+
+
+def test_hidden_frames_do_not_count_and_do_not_reset_the_lifespan():
+    tracker = SegmentTracker(window=10, coherence_lifespan=5)
+    for _ in range(3):
+        ids, life = tracker.update_signatures(_sig(SHAPES[:2]))
+    keep = int(ids[1])
+    for _ in range(2):
+        tracker.update_signatures(_sig(SHAPES[:1]))
+    ids, life = tracker.update_signatures(_sig(SHAPES[:2]))
+    assert int(ids[1]) == keep and life.tolist() == [6, 4]
+
+
+@pytest.mark.parametrize("window", [3, 10])
+def test_hidden_fewer_than_window_frames_keeps_its_id_longer_gets_a_new_one(window):
+    for hidden, same in ((window - 1, True), (window, False)):
+        tracker = SegmentTracker(window=window, coherence_lifespan=5)
+        for _ in range(4):
+            ids, _ = tracker.update_signatures(_sig(SHAPES))
+        old = int(ids[2])
+        for _ in range(hidden):
+            tracker.update_signatures(_sig(SHAPES[:2]))
+        ids, life = tracker.update_signatures(_sig(SHAPES))
+        assert (int(ids[2]) == old) is same
+        assert int(life[2]) == (5 if same else 1)
+
+
+def test_a_far_or_different_segment_is_not_matched():
+    tracker = SegmentTracker(match_threshold=0.25)
+    a, _ = tracker.update_signatures(_sig([(0, 0, 0.02, 50, 0, 0)]))
+    b, _ = tracker.update_signatures(_sig([(25, 0, 0.02, 50, 0, 0)]))  # 25 deg away in one frame
+    c, _ = tracker.update_signatures(_sig([(25, 0, 0.002, 90, 60, 60)]))  # same place, other size and colour
+    assert len({int(a[0]), int(b[0]), int(c[0])}) == 3
+
+
+def test_memory_is_bounded_by_the_window():
+    tracker = SegmentTracker(window=10)
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        # Every frame brings new, unmatched segments: tracks must still be forgotten after the window.
+        rows = [(rng.uniform(-90, 90), rng.uniform(-30, 30), rng.uniform(0.001, 0.05), 50, 0, 0) for _ in range(12)]
+        tracker.update_signatures(_sig(rows))
+        assert tracker.history_length <= 10
+        assert tracker.track_count <= 12 * 10
+    frames, tracks, m = tracker.existence_matrix()
+    assert m.shape[0] == 10 and frames.tolist() == list(range(290, 300))
+    assert tracks.size <= 120
+
+
+def test_existence_matrix_records_which_node_each_track_was():
+    tracker = SegmentTracker(window=4)
+    tracker.update_signatures(_sig(SHAPES))
+    tracker.update_signatures(_sig([SHAPES[2], SHAPES[0]]))
+    frames, tracks, m = tracker.existence_matrix()
+    assert frames.tolist() == [0, 1]
+    assert m[0].tolist() == [0, 1, 2]
+    assert m[1].tolist() == [1, -1, 0]
+
+
+# ------------------------------------------------------------------------------------ through the pipeline
+
+
+def _world(hidden_shape_first=False):
+    camera = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    shapes = [(-12.0, 4.0, 12.0, (200, 40, 40), "rect"), (10.0, -6.0, 11.0, (40, 160, 60), "ellipse"),
+              (2.0, 12.0, 9.0, (40, 60, 200), "box")]
+    return SyntheticWorld(camera, seed=3, resolution_deg=0.3, objects=shapes, noise=1.5), camera
+
+
+def _params(**kw):
+    # One segmentation level: these tests are about the tracker, not about the coarse level's extra candidates.
+    return DiscoveryParams(working_width=160, working_height=120, extra_levels=(), **kw)
+
+
+def _shape_candidates(result, world, ids=(6, 7, 8)):
+    """Candidate id covering each shape's direction (by angular distance to the shape centre), or None."""
+    out = {}
+    objs = {o.id: o for o in world.objects()}
+    for sid in ids:
+        p, t = objs[sid].direction
+        best = [c for c in result.candidates if angular_distance(c.pan, c.tilt, p, t) < 2.5 * DEG]
+        out[sid] = best[0].id if len(best) == 1 else None
+    return out
+
+
+def test_shapes_keep_their_ids_under_a_known_camera_pan():
+    world, camera = _world()
+    pipe = DiscoveryPipeline(_params(), camera)
+    seen = []
+    for k in range(16):
+        fr = world.render((-6.0 + 0.8 * k) * DEG, 0.0)  # 0.8 deg per frame, 12 deg in all
+        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+        ids = _shape_candidates(res, world)
+        if k < 4:
+            assert all(v is None for v in ids.values())  # no candidate before coherence_lifespan frames
+        else:
+            assert all(v is not None for v in ids.values()), (k, ids)
+            seen.append(ids)
+    assert all(s == seen[0] for s in seen)
+
+
+@pytest.mark.parametrize("hidden, same", [(9, True), (10, False)])
+def test_hidden_shape_comes_back_with_its_id_only_within_the_window(hidden, same):
+    world, camera = _world()
+    pipe = DiscoveryPipeline(_params(), camera)
+    pan = 0.0
+    for _ in range(6):
+        fr = world.render(pan, 0.0)
+        before = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt), world)
+    world.hidden = {6}
+    for _ in range(hidden):
+        fr = world.render(pan, 0.0)
+        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+        assert _shape_candidates(res, world, ids=(6,))[6] is None
+    world.hidden = set()
+    fr = world.render(pan, 0.0)
+    res = pipe.process(fr.rgb, fr.pan, fr.tilt)
+    after = _shape_candidates(res, world)
+    assert after[7] == before[7] and after[8] == before[8]
+    if same:
+        assert after[6] == before[6]  # a returning track is a candidate at once: its lifespan was kept
+    else:
+        assert after[6] is None  # a new track, not coherent yet
+        objs = {o.id: o for o in world.objects()}
+        p, t = objs[6].direction
+        j = int(np.argmin(angular_distance(res.graph.pan, res.graph.tilt, p, t)))
+        assert int(res.lifespans[j]) == 1 and int(res.track_ids[j]) != before[6]
