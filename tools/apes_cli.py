@@ -47,14 +47,30 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     if args.what == "discovery":
         from attentive_robot.discovery import evaluation
+        from attentive_robot.discovery.pipeline import DiscoveryParams
 
+        params = DiscoveryParams.thesis() if args.thesis else None
         if args.video:
-            return emit(evaluation.eval_video(args.video, pan_deg=args.pan_deg, tilt_deg=args.tilt_deg))
-        return emit(evaluation.eval_scene(args.scene or "lab", frames=args.frames))
+            if not Path(args.video).is_file():
+                raise CliError(f"no such video file: {args.video}")
+            return emit(
+                evaluation.eval_video(
+                    args.video, pan_deg=args.pan_deg, tilt_deg=args.tilt_deg, params=params, progress=True
+                )
+            )
+        return emit(
+            evaluation.eval_scene(
+                args.scene or "lab", frames=args.frames, params=params, base_point=args.base_point, progress=True
+            )
+        )
     if args.what == "exploration":
         from attentive_robot.exploration.evaluation import eval_exploration
 
-        return emit(eval_exploration(args.scene or "lab"))
+        return emit(
+            eval_exploration(
+                args.scene or "lab", base_point=args.base_point, quick=args.quick, out_dir=args.out, progress=True
+            )
+        )
     raise CliError(f"unknown evaluation '{args.what}'")
 
 
@@ -118,7 +134,11 @@ def parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
     ev.add_argument("what", choices=["discovery", "exploration"])
     ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
-    ev.add_argument("--frames", type=int, default=200, help="frames to evaluate (discovery)")
+    ev.add_argument("--frames", type=int, default=300, help="frames to evaluate (discovery)")
+    ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
+    ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
+    ev.add_argument("--quick", action="store_true", help="exploration: render at 320 px for a faster run")
+    ev.add_argument("--out", help="exploration: also write the panorama with the scanpath and fixations here")
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")
