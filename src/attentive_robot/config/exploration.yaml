@@ -15,6 +15,9 @@ coverage_cell_deg: 20.0       # coverage grid cell; with nothing uninhibited the
                               # cell (20, not the library's 5: fewer detours to the field's fringes, see
                               # exploration/evaluation.py CONFIGURED)
 scaled_ascent: true           # false: plain gradient steps of eq. 2.1
+memory_radius_deg: 60.0       # beyond the thesis (0 = thesis): with nothing uninhibited in view, first climb the APF
+                              # of uninhibited candidates remembered from earlier movements within this radius,
+                              # then coverage (fewer movements to the objects; see exploration/evaluation.py CONFIGURED)
 # node
 autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
 base_point: 0                 # base point of "start" without a number

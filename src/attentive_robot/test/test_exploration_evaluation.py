@@ -2,6 +2,9 @@
 
 import json
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import cv2
@@ -11,18 +14,15 @@ import yaml
 
 from attentive_robot.discovery.pipeline import DiscoveryParams
 from attentive_robot.exploration.apf import Candidates
-from attentive_robot.exploration.evaluation import (
-    CONFIGURED,
-    CandidateMemory,
-    LoopParams,
+from attentive_robot.exploration.display import (
+    apf_rgb,
     field_pixel,
     great_circle_path,
-    main,
-    run_exploration,
     sphere_points,
     z_to_direction_quaternion,
 )
-from attentive_robot.exploration.explorer import Explorer, ExplorerParams
+from attentive_robot.exploration.evaluation import CONFIGURED, LoopParams, main, run_exploration
+from attentive_robot.exploration.explorer import CandidateMemory, Explorer, ExplorerParams
 from attentive_robot.exploration.scanpath import path_length
 from attentive_robot.geometry import angular_distance, direction_to_vector
 from attentive_robot.params import dataclass_defaults
@@ -197,3 +197,35 @@ def test_field_pixel_agrees_with_the_apf_image():
     x, y = field_pixel(R(35.0), R(-12.0), ex.params.pan_limits, ex.params.tilt_limits, 121, 81)
     assert (col, row) == (int(round(float(x))), int(round(float(y))))
     assert col < 60  # pan positive left: a candidate at +35 deg is left of the centre column
+
+
+def test_apf_rgb_draws_the_field_the_fixations_the_gaze_and_the_target():
+    ex = Explorer(ExplorerParams(pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-40.0, 40.0)))
+    ex.update_candidates(Candidates(np.radians([[35.0, -12.0]]), [R(5.0)], [0.01]))
+    ex.record_fixation((R(-30.0), R(10.0)))
+    w, h = 121, 81
+    rgb = apf_rgb(ex, w, h, current=(R(-30.0), R(10.0)), target=(R(35.0), R(-12.0)))
+    assert rgb.shape == (h, w, 3) and rgb.dtype == np.uint8
+
+    def px(pan_deg, tilt_deg):
+        x, y = field_pixel(R(pan_deg), R(tilt_deg), ex.params.pan_limits, ex.params.tilt_limits, w, h)
+        return int(round(float(y))), int(round(float(x)))
+
+    assert tuple(rgb[px(35.0, -12.0)]) == (255, 0, 255)  # the target dot, over the APF's peak
+    row, col = px(-30.0, 10.0)
+    assert tuple(rgb[row, col]) == (255, 255, 255)  # the gaze cross
+    radius = int(R(25.0) * w / R(120.0))  # the inhibition circle: 25 deg at w / 120 px per deg
+    assert tuple(rgb[row - radius, col]) == (255, 255, 255)
+    assert tuple(rgb[px(-55.0, 35.0)]) == (0, 0, 128)  # far from the candidate: jet's colour of 0
+    assert tuple(rgb[px(35.0, -16.0)])[0] > 200  # phi 0.73 of the peak, 4 deg off: jet is red there
+
+
+def test_the_node_side_modules_do_not_load_the_evaluation():
+    """The node imports display and explorer: neither may pull in the evaluation (its head model, the sim)."""
+    code = (
+        "import sys, attentive_robot.exploration.display, attentive_robot.exploration.explorer; "
+        "print(sorted(m for m in ('attentive_robot.exploration.evaluation', 'apes_head.gaze') if m in sys.modules))"
+    )
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))  # this test's import path
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+    assert out.stdout.strip() == "[]"

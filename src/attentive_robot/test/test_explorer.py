@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from attentive_robot.exploration.apf import Candidates
-from attentive_robot.exploration.explorer import CoverageGrid, Explorer, ExplorerParams
+from attentive_robot.exploration.explorer import MEMORY_MAX_TRACKS, CoverageGrid, Explorer, ExplorerParams
 from attentive_robot.geometry import PinholeCamera, angular_distance
 
 R = math.radians
@@ -56,6 +56,10 @@ def test_params_hold_the_thesis_defaults_and_reject_nonsense():
         ExplorerParams(tilt_limits_deg=(-100.0, 90.0))
     with pytest.raises(ValueError, match="pan_limits_deg"):
         ExplorerParams(pan_limits_deg=(10.0, -10.0))
+    assert p.memory_radius_deg == 0.0  # beyond the thesis: off by default
+    for bad in (-1.0, 181.0, math.inf):
+        with pytest.raises(ValueError, match="memory_radius_deg"):
+            ExplorerParams(memory_radius_deg=bad)
 
 
 def test_five_separated_candidates_are_each_fixated_once_then_the_field_is_explored():
@@ -230,3 +234,106 @@ def test_apf_image_is_the_field_seen_from_the_robot():
     assert np.all(e.apf_image(9, 6) == 0)  # inhibited: the surface is empty
     with pytest.raises(ValueError):
         e.apf_image(0, 5)
+
+
+# ------------------------------------------------------------------- remembered candidates (beyond the thesis)
+
+
+def remembering(radius_deg=60.0, **kw):
+    return Explorer(ExplorerParams(memory_radius_deg=radius_deg, **kw))
+
+
+def look_right_then_exhaust(e):
+    """At (0, 0) the set holds A (10, 0) and B (-45, 0); the ascent goes to A's nearer basin. At A the new set
+    holds A only: B, 55 deg away, is outside that view (half hfov 29 deg). Returns the next decision."""
+    e.update_candidates(cands([(10.0, 0.0), (-45.0, 0.0)], ids=[1, 2]))
+    first = e.next_fixation((0.0, 0.0))
+    assert first.source == "apf" and dist(first.direction, (R(10), 0.0)) < R(0.05)
+    e.record_fixation(first.direction)
+    e.update_candidates(cands([(10.0, 0.0)], ids=[1]))
+    assert e.uninhibited_ids == []
+    return e.next_fixation(first.direction)
+
+
+def test_with_the_view_used_up_a_remembered_candidate_comes_before_coverage():
+    e = remembering(60.0)
+    t = look_right_then_exhaust(e)
+    assert t.source == "memory" and t.uninhibited_ids == (2,)
+    assert dist(t.direction, (R(-45), 0.0)) < R(0.05)  # an isolated candidate: its centroid is the maximum
+    assert t.potential > 0.9
+    assert [int(i) for i in e.remembered.ids] == [2]
+    # At B the set holds B, now inhibited; A is remembered (55 deg away) but inhibited too: coverage.
+    e.record_fixation(t.direction)
+    e.update_candidates(cands([(-45.0, 0.0)], ids=[2]))
+    after = e.next_fixation(t.direction)
+    assert [int(i) for i in e.remembered.ids] == [1] and after.source == "coverage"
+
+
+def test_the_thesis_switch_and_the_radius_give_the_coverage_fallback():
+    thesis = Explorer()  # memory_radius_deg 0: the thesis's O(t) only
+    assert thesis.params.memory_radius_deg == 0.0
+    t = look_right_then_exhaust(thesis)
+    assert t.source == "coverage" and len(thesis.remembered) == 0
+    # The old choice exactly: the nearest unseen cell from A.
+    unseen = thesis.coverage.centres[~thesis.coverage.seen]
+    nearest = float(np.min(angular_distance(R(10), 0.0, unseen[:, 0], unseen[:, 1])))
+    assert dist(t.direction, (R(10), 0.0)) == pytest.approx(nearest)
+    # B is 55 deg from A: a 50 deg memory does not reach it, and the choice is the thesis's too.
+    near = look_right_then_exhaust(remembering(50.0))
+    assert near.source == "coverage" and near.direction == t.direction
+
+
+def test_a_view_that_no_longer_shows_a_remembered_track_forgets_it():
+    e = remembering(90.0)
+    e.update_candidates(cands([(10.0, 0.0), (-45.0, 0.0), (60.0, 0.0)], ids=[1, 2, 3]))
+    e.next_fixation((0.0, 0.0))
+    assert len(e.remembered) == 0  # all three are in the current set
+    # Looking at (-40, 0), discovery reports only track 1's successor 4: track 2 (in this view) is gone, track 3
+    # (100 deg away, outside it) and track 1 (50 deg, outside) are remembered.
+    e.record_fixation((R(-40), 0.0))
+    e.update_candidates(cands([(-30.0, 10.0)], ids=[4]))
+    e.next_fixation((R(-40), 0.0))
+    assert sorted(int(i) for i in e.remembered.ids) == [1, 3]
+    e.reset()
+    assert len(e.remembered) == 0
+
+
+def test_inhibited_remembered_candidates_do_not_pull():
+    e = remembering(90.0)
+    e.record_fixation((R(-40), 0.0))  # B at (-45, 0) is within 25 deg of this past fixation
+    t = look_right_then_exhaust(e)
+    assert t.source == "coverage"
+
+
+def test_the_memory_is_bounded_oldest_first():
+    e = remembering(60.0)
+    n = MEMORY_MAX_TRACKS
+    # Two sets of 0.6 n tracks each, both outside the view at (0, 0): nothing is forgotten for being out of sight.
+    first = np.column_stack([np.linspace(50.0, 80.0, int(0.6 * n)), np.zeros(int(0.6 * n))])
+    second = np.column_stack([np.linspace(-80.0, -50.0, int(0.6 * n)), np.zeros(int(0.6 * n))])
+    e.update_candidates(cands(first, ids=np.arange(len(first))))
+    e.next_fixation((0.0, 0.0))
+    e.update_candidates(cands(second, ids=np.arange(len(second)) + 10_000))
+    e.next_fixation((0.0, 0.0))
+    kept = sorted(int(i) for i in e.remembered.ids)  # the first set's survivors (the second is current)
+    assert len(kept) == n - len(second) and kept == list(range(len(first) - len(kept), len(first)))
+
+
+def test_exploration_with_memory_still_ends_and_fixates_each_candidate_once():
+    e = remembering(60.0)
+    e.update_candidates(cands(FIVE, ids=[10, 11, 12, 13, 14]))
+    targets = run(e)
+    assert e.done and e.coverage.complete and len(targets) < 49
+    fixated = [int(np.argmin([dist(t.direction, (R(p), R(q))) for p, q in FIVE])) for t in targets[:5]]
+    assert sorted(fixated) == [0, 1, 2, 3, 4]  # the current set holds all five: the memory never had to act
+    assert {t.source for t in targets[5:]} == {"coverage"}
+
+
+def test_coverage_in_view_is_the_footprint_of_mark_view():
+    cam = PinholeCamera.from_fov(640, 480, 50.0, 40.0)
+    grid = CoverageGrid((R(-90), R(90)), (R(-90), R(90)), R(5.0), cam)
+    grid.mark_view(R(30), R(-20))
+    inside = grid.in_view(grid.centres[:, 0], grid.centres[:, 1], R(30), R(-20))
+    assert np.array_equal(inside, grid.seen) and inside.sum() > 0
+    # At the horizon the image spans +-25 deg of pan: 24 off-axis is in, 26 out.
+    assert grid.in_view(np.radians([54.0, 56.0]), np.zeros(2), R(30), 0.0).tolist() == [True, False]

@@ -1,7 +1,7 @@
 """Messages of the exploration node (message classes only, no rospy): candidates in, rviz markers out.
 
 The geometry (points on the viewing sphere, great-circle arcs, disc orientations) comes from
-exploration.evaluation, so rviz shows what the evaluation measures.
+exploration.display, which the evaluation's panorama shares, so rviz shows what the evaluation measures.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from attentive_robot.exploration.apf import Candidates
-from attentive_robot.exploration.evaluation import great_circle_path, sphere_points, z_to_direction_quaternion
+from attentive_robot.exploration.display import great_circle_path, sphere_points, z_to_direction_quaternion
 from attentive_robot.geometry import direction_to_vector
 from attentive_robot.ros_msgs import candidate_views
 

@@ -11,6 +11,8 @@ failed: the head stays where it stopped) -> frames during dwell_s -> the first f
 settle + dwell_s gives the candidate set -> record_fixation at the measured direction. The exploration starts when
 the first candidates arrive (thesis 2.3), or after start_wait_s without any. As in the node, the explorer gets the
 latest frame's candidates (the thesis's O(t)); LoopParams.candidate_memory_s > 0 tries a memory (CandidateMemory).
+The explorer's own memory (ExplorerParams.memory_radius_deg, on in CONFIGURED) keeps the sets of its decisions only,
+which the node hands it too, so that the loop measures what the node does.
 The explorer runs with the node's configuration (CONFIGURED below: config/exploration.yaml), limits and field of
 view taken from the scene's head and camera.
 
@@ -47,101 +49,21 @@ import numpy as np
 from apes_head.gaze import GazeParams, IdealHead, LookAtTracker
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.baselines import movements_until, objects_found, random_saccades, raster_scan
-from attentive_robot.exploration.explorer import Explorer, ExplorerParams
+from attentive_robot.exploration.explorer import CandidateMemory, Explorer, ExplorerParams
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
-from attentive_robot.geometry import PinholeCamera, angular_distance, direction_to_vector
+from attentive_robot.geometry import PinholeCamera, angular_distance
 
 FOUND_FRACTION = 0.8  # raster_ratio compares the movements until this fraction of the objects is fixated
 # The settings of config/exploration.yaml that differ from ExplorerParams' defaults (a test keeps the two in step).
 # coverage_cell_deg 20 instead of 5: the fallback's targets sit 10 deg inside the limits, not 2.5, and are fewer, so
 # the coverage phase detours less to the fringes (--quick on lab and lounge, both base points: path ratio 1.02-1.13
 # against 1.04-1.13, movements to 80% of the objects 7-9 against 7-14).
-CONFIGURED = {"coverage_cell_deg": 20.0}
+# memory_radius_deg 60 instead of 0 (beyond the thesis, ExplorerParams): over 12 runs (lab bp 0/1, lounge bp 0/1/2
+# full and --quick, lab bp 0/1 at 480 px) the movements to 80% of the objects average 8.3 against 9.5 (lab bp 1
+# full: 5 against 12), path ratio 1.14 against 1.12. 90 gives 7.4 movements but path ratio 1.23: a wider memory
+# pulls the head across the field to objects glimpsed at the start and back again.
+CONFIGURED = {"coverage_cell_deg": 20.0, "memory_radius_deg": 60.0}
 _LIMIT_SLACK = 1e-6  # rad: a wall centred exactly on a pan limit is reachable despite rounding
-
-
-# ------------------------------------------------------------------------------------------- display geometry
-# Shared with the exploration node's rviz markers and APF image, so both draw what this module measures.
-
-
-def great_circle_path(directions, max_step: float = math.radians(2.0)) -> np.ndarray:
-    """(M, 2) directions (pan, tilt) rad along the great-circle arcs joining consecutive directions, points no
-    more than max_step apart; the input points are kept, the first and last are the ends. The head's own path is
-    the straight (pan, tilt) line, but scanpath lengths are measured along great circles: this is what is
-    measured."""
-    d = np.asarray(directions, dtype=float).reshape(-1, 2)
-    if len(d) < 2:
-        return d.copy()
-    if max_step <= 0:
-        raise ValueError(f"max_step must be > 0, got {max_step}")
-    vec = direction_to_vector(d[:, 0], d[:, 1])
-    out = [d[:1]]
-    for a, b, pb in zip(vec[:-1], vec[1:], d[1:], strict=True):
-        angle = math.atan2(float(np.linalg.norm(np.cross(a, b))), float(np.dot(a, b)))
-        n = max(1, math.ceil(angle / max_step))
-        if angle < 1e-9 or math.pi - angle < 1e-9:
-            # identical or antipodal ends: no unique arc; keep the endpoint
-            out.append(pb[None, :])
-            continue
-        s = np.linspace(0.0, 1.0, n + 1)[1:]
-        pts = (np.sin((1 - s) * angle)[:, None] * a + np.sin(s * angle)[:, None] * b) / math.sin(angle)
-        pan = np.arctan2(pts[:, 1], pts[:, 0])
-        tilt = np.arctan2(pts[:, 2], np.hypot(pts[:, 0], pts[:, 1]))
-        seg = np.stack([pan, tilt], axis=-1)
-        seg[-1] = pb  # the exact endpoint (no atan2 round-off, no pan wrap)
-        out.append(seg)
-    return np.concatenate(out)
-
-
-def sphere_points(directions, radius: float = 1.0, centre=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """(N, 3) points at radius along the directions (pan, tilt) rad from centre, in the base frame."""
-    d = np.asarray(directions, dtype=float).reshape(-1, 2)
-    return np.asarray(centre, dtype=float)[None, :] + radius * direction_to_vector(d[:, 0], d[:, 1])
-
-
-def z_to_direction_quaternion(pan: float, tilt: float) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of the rotation Rz(pan) Ry(pi/2 - tilt), which turns the z axis onto direction (pan, tilt):
-    the orientation of a disc (flat cylinder) facing the centre of the viewing sphere."""
-    s1, c1 = math.sin(pan / 2.0), math.cos(pan / 2.0)
-    half = (math.pi / 2.0 - tilt) / 2.0
-    s2, c2 = math.sin(half), math.cos(half)
-    return (-s1 * s2, c1 * s2, s1 * c2, c1 * c2)
-
-
-def field_pixel(pan, tilt, pan_limits, tilt_limits, width: int, height: int) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel coordinates (x right, y down) of directions in an image spanning the limits as Explorer.apf_image
-    does: column 0 = the left (upper) pan limit, row 0 = the upper tilt limit, pixel centres at integers."""
-    (p0, p1), (t0, t1) = pan_limits, tilt_limits
-    x = (p1 - np.asarray(pan, dtype=float)) / (p1 - p0) * width - 0.5
-    y = (t1 - np.asarray(tilt, dtype=float)) / (t1 - t0) * height - 0.5
-    return x, y
-
-
-def apf_rgb(explorer: Explorer, width: int, height: int, current=None, target=None) -> np.ndarray:
-    """The APF of the uninhibited candidates over the field as an (height, width, 3) uint8 colour image (Fig. 2.3a):
-    jet colour map scaled by the image's own maximum (phi's peak is below 1 when candidates are apart), past
-    fixations as white circles of the inhibition radius, the current gaze as a white cross, the target as a
-    magenta dot."""
-    phi = explorer.apf_image(width, height)
-    peak = float(phi.max())
-    grey = np.zeros(phi.shape, np.uint8) if peak <= 0 else np.clip(phi / peak * 255.0, 0, 255).astype(np.uint8)
-    rgb = cv2.cvtColor(cv2.applyColorMap(grey, cv2.COLORMAP_JET), cv2.COLOR_BGR2RGB)
-    pl, tl = explorer.params.pan_limits, explorer.params.tilt_limits
-    px_per_rad = width / (pl[1] - pl[0])
-    eps = math.radians(explorer.params.inhibition_radius_deg)
-    for pan, tilt in explorer.fixations:
-        x, y = field_pixel(pan, tilt, pl, tl, width, height)
-        cv2.circle(rgb, (int(round(float(x))), int(round(float(y)))), max(1, int(eps * px_per_rad)), (255, 255, 255), 1)
-    for point, colour, kind in ((current, (255, 255, 255), "cross"), (target, (255, 0, 255), "dot")):
-        if point is None:
-            continue
-        x, y = field_pixel(point[0], point[1], pl, tl, width, height)
-        pt = (int(round(float(x))), int(round(float(y))))
-        if kind == "cross":
-            cv2.drawMarker(rgb, pt, colour, cv2.MARKER_CROSS, max(5, width // 25), 1)
-        else:
-            cv2.circle(rgb, pt, max(2, width // 60), colour, -1)
-    return rgb
 
 
 # ---------------------------------------------------------------------------------------------- the closed loop
@@ -222,40 +144,6 @@ def _candidates(result) -> Candidates:
         np.array([c.solid_angle for c in cs], dtype=float),
         np.array([c.id for c in cs], dtype=np.int64),
     )
-
-
-class CandidateMemory:
-    """The candidate tracks seen at one base point within the last max_age_s seconds, each at its latest
-    observation (base-frame directions); max_age_s = inf keeps every one.
-
-    Beyond the thesis, whose O(t) is the latest frame's candidates only: with a memory the APF also pulls toward
-    candidates seen a moment ago and now out of view, instead of the nearest unseen cell once the view is
-    exhausted. Tracks that broke during a saccade come back under new ids; the duplicates lie within the
-    inhibition radius of each other, so one fixation inhibits them together."""
-
-    def __init__(self, max_age_s: float = math.inf):
-        if not max_age_s > 0:
-            raise ValueError(f"max_age_s must be > 0, got {max_age_s}")
-        self.max_age_s = float(max_age_s)
-        self._tracks: dict[int, tuple[float, float, float, float, float]] = {}  # id -> pan, tilt, rho, a, stamp
-
-    def __len__(self) -> int:
-        return len(self._tracks)
-
-    def reset(self) -> None:
-        self._tracks.clear()
-
-    def update(self, candidates: Candidates, stamp: float) -> Candidates:
-        """Merge one frame's candidates seen at stamp (s; a track's latest observation wins) and forget tracks
-        older than max_age_s; returns the remembered ones."""
-        for d, rho, a, i in zip(
-            candidates.directions, candidates.angular_radius, candidates.solid_angle, candidates.ids, strict=True
-        ):
-            self._tracks[int(i)] = (float(d[0]), float(d[1]), float(rho), float(a), float(stamp))
-        if math.isfinite(self.max_age_s):
-            self._tracks = {i: v for i, v in self._tracks.items() if stamp - v[4] <= self.max_age_s}
-        v = np.array(list(self._tracks.values()), dtype=float).reshape(-1, 5)
-        return Candidates(v[:, :2], v[:, 2], v[:, 3], np.array(list(self._tracks), dtype=np.int64))
 
 
 def reachable_objects(world, pan_limits, tilt_limits) -> list[tuple[int, str, tuple[float, float]]]:
@@ -469,7 +357,7 @@ def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.2
     """An RGB image of the run's views stitched (apes_sim.stitching.EquirectMosaic, over the field plus half a
     field of view), with the shortest open path through the fixations in red and the scanpath in blue over it
     (Fig. 2.6), both along great circles; fixations numbered from 0, the start as a white ring."""
-    from apes_sim.stitching import EquirectMosaic
+    from apes_sim.stitching import EquirectMosaic, scanpath_figure
 
     p = run.explorer_params
     cam = run.camera
@@ -481,20 +369,7 @@ def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.2
     )
     for pan, tilt, rgb in run.views:
         mosaic.add(rgb, cam, pan, tilt)
-    scan = run.scanpath
-    thick = max(1, mosaic.width // 500)
-    mosaic.draw_path(scan[list(shortest_order)], (255, 0, 0), thick)
-    mosaic.draw_path(scan, (0, 0, 255), thick, mark_radius=thick + 1)
-    img = np.ascontiguousarray(mosaic.image.copy())
-    for k, (pan, tilt) in enumerate(scan):
-        x, y = (int(round(c)) for c in mosaic.direction_to_mosaic_px(pan, tilt))
-        if k == 0:
-            cv2.circle(img, (x, y), 4 * thick + 2, (255, 255, 255), thick, cv2.LINE_AA)
-        else:
-            cv2.putText(
-                img, str(k - 1), (x + 4, y - 4), cv2.FONT_HERSHEY_SIMPLEX, 0.35 * thick, (255, 255, 0), 1, cv2.LINE_AA
-            )
-    return img
+    return scanpath_figure(mosaic, run.scanpath, shortest_order)
 
 
 def _write_atomic(path: Path, data: bytes) -> None:

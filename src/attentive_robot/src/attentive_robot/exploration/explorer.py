@@ -5,6 +5,10 @@ the rest (eq. 2.3) is climbed from the current gaze direction (eq. 2.1) and the 
 fixation. When no candidate is left uninhibited, the head looks at the nearest part of the reachable field that no
 view has covered yet. The base point is done after max_movements fixations, or when the field is covered and
 nothing uninhibited remains.
+
+Beyond the thesis (off by default, see ExplorerParams.memory_radius_deg): before that coverage fallback, the APF of
+the uninhibited candidates remembered from earlier movements of the base point, near the gaze and outside the
+current view. CandidateMemory is the node's other, time-window option (candidate_memory_s).
 """
 
 from __future__ import annotations
@@ -26,10 +30,26 @@ from attentive_robot.geometry import (
     wrap_angle,
 )
 
+# Remembered tracks per base point at most (the oldest observation is forgotten first): bounds memory and time
+# when discovery keeps issuing new ids for hours at one base point.
+MEMORY_MAX_TRACKS = 1000
+
 
 @dataclass(frozen=True)
 class ExplorerParams:
-    """Exploration parameters; thesis values are the defaults (DESIGN.md parameter table). Angles in degrees."""
+    """Exploration parameters; thesis values are the defaults (DESIGN.md parameter table). Angles in degrees.
+
+    memory_radius_deg (beyond the thesis; 0 = off, the thesis's behaviour): the thesis climbs the APF of the
+    current candidate set O(t) only, and with nothing uninhibited there looks at the nearest unseen coverage cell,
+    which walks the head cell by cell over empty fringes of the field (upper and lower rows) before it reaches
+    objects it has already glimpsed. With a radius > 0 the explorer remembers the candidate set of each decision
+    (each track at its latest direction; a track that a later view no longer shows inside that view is
+    forgotten), and when the current set has nothing uninhibited it first climbs the APF of the remembered
+    uninhibited candidates within memory_radius_deg of the gaze (all of them lie outside the current view). Only
+    when there are none does it fall back to coverage. The bound keeps the saccade local: an unbounded memory
+    finds objects sooner still but jumps across the field and back (longer scanpath; see evaluation.py
+    CONFIGURED). Inhibition of return, the ascent and the end condition are the thesis's.
+    """
 
     inhibition_radius_deg: float = 25.0  # epsilon, S^2 proximity threshold of inhibition of return
     max_movements: int = 49  # fixations per base point (the thesis's experiment)
@@ -44,6 +64,7 @@ class ExplorerParams:
     min_move_deg: float = 1.0  # an ascent ending closer than this to its start counts as "already there"
     coverage_cell_deg: float = 5.0  # cell size of the coverage grid over the pan/tilt limits
     scaled_ascent: bool = True  # False: plain gradient steps of eq. 2.1 (gain then in rad per unit gradient)
+    memory_radius_deg: float = 0.0  # beyond the thesis (see above): remembered candidates this near; 0 = off
 
     def __post_init__(self):
         for name in (
@@ -58,6 +79,8 @@ class ExplorerParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not (math.isfinite(self.memory_radius_deg) and 0.0 <= self.memory_radius_deg <= 180.0):
+            raise ValueError(f"memory_radius_deg must be in [0, 180], got {self.memory_radius_deg}")
         if self.max_movements < 0 or self.max_iterations < 0 or self.min_move_deg < 0:
             raise ValueError("max_movements, max_iterations and min_move_deg must be >= 0")
         lo, hi = self.pan_limits_deg
@@ -82,9 +105,11 @@ class Fixation:
 
     source: 'apf' (the ascent from the current gaze), 'apf_alternative' (the ascent from the centroid of the
     next best uninhibited candidate, when the first ended where the head already is or near a past fixation),
-    'centroid' (that candidate's centroid itself, when every ascent did), 'coverage' (nothing uninhibited: the
-    nearest unseen cell of the field). potential = phi at the target (0 for coverage); uninhibited_ids = the
-    candidates whose APF produced it (Fixation.msg).
+    'centroid' (that candidate's centroid itself, when every ascent did), 'memory' (nothing uninhibited in the
+    current set: the ascent over the remembered uninhibited candidates near the gaze, or the best of their
+    centroids; ExplorerParams.memory_radius_deg), 'coverage' (nothing uninhibited: the nearest unseen cell of
+    the field). potential = phi at the target (0 for coverage); uninhibited_ids = the candidates whose APF
+    produced it (Fixation.msg).
     """
 
     pan: float
@@ -116,11 +141,14 @@ class CoverageGrid:
     def reset(self) -> None:
         self.seen[:] = False
 
-    def mark_view(self, pan: float, tilt: float) -> None:
-        u, v, in_front = directions_to_pixels(self.camera, self.centres[:, 0], self.centres[:, 1], pan, tilt)
+    def in_view(self, pan, tilt, view_pan: float, view_tilt: float) -> np.ndarray:
+        """True for the directions (arrays, rad) inside the image of a view at (view_pan, view_tilt)."""
+        u, v, in_front = directions_to_pixels(self.camera, pan, tilt, view_pan, view_tilt)
         with np.errstate(invalid="ignore"):
-            inside = in_front & (u >= 0) & (u <= self.camera.width) & (v >= 0) & (v <= self.camera.height)
-        self.seen |= inside
+            return in_front & (u >= 0) & (u <= self.camera.width) & (v >= 0) & (v <= self.camera.height)
+
+    def mark_view(self, pan: float, tilt: float) -> None:
+        self.seen |= self.in_view(self.centres[:, 0], self.centres[:, 1], pan, tilt)
 
     @property
     def complete(self) -> bool:
@@ -167,6 +195,7 @@ class Explorer:
         """Start a new base point: no fixations, nothing seen, no candidates."""
         self._fixations: list[tuple[float, float]] = []
         self._candidates = Candidates.empty()
+        self._memory: dict[int, tuple[float, float, float, float]] = {}  # id -> pan, tilt, rho, a; oldest first
         self.coverage.reset()
 
     def update_candidates(self, candidates: Candidates | None) -> None:
@@ -191,14 +220,44 @@ class Explorer:
     def candidates(self) -> Candidates:
         return self._candidates
 
-    def _inhibited(self) -> np.ndarray:
+    @property
+    def remembered(self) -> Candidates:
+        """The remembered candidates that are not in the current set (empty with memory_radius_deg 0)."""
+        current = {int(i) for i in self._candidates.ids}
+        ids = [i for i in self._memory if i not in current]
+        v = np.array([self._memory[i] for i in ids], dtype=float).reshape(-1, 4)
+        return Candidates(v[:, :2], v[:, 2], v[:, 3], np.array(ids, dtype=np.int64))
+
+    def _reachable(self, directions) -> np.ndarray:
+        d = np.asarray(directions, dtype=float).reshape(-1, 2)
+        return np.stack([np.clip(d[:, 0], *self.params.pan_limits), np.clip(d[:, 1], *self.params.tilt_limits)], -1)
+
+    def _inhibited(self, candidates: Candidates | None = None) -> np.ndarray:
         # A centroid outside the limits (seen at the image edge) is judged at its nearest reachable direction:
         # the head can only fixate it from the limit, and it must still be inhibited after doing so.
-        d = self._candidates.directions
-        reachable = np.stack(
-            [np.clip(d[:, 0], *self.params.pan_limits), np.clip(d[:, 1], *self.params.tilt_limits)], axis=-1
-        )
-        return inhibited_mask(reachable, self._fixations, self._eps)
+        c = self._candidates if candidates is None else candidates
+        return inhibited_mask(self._reachable(c.directions), self._fixations, self._eps)
+
+    def _remember(self, view: tuple[float, float]) -> None:
+        """Merge the current set, seen from view, into the memory (memory_radius_deg > 0 only). Fed at the
+        decisions, not per frame: the node hands the explorer a set only there, and the evaluation must measure
+        the node."""
+        if self.params.memory_radius_deg <= 0:
+            return
+        current = self._candidates
+        old = self.remembered
+        if len(old):
+            # The view supersedes the memory inside it: a track there that discovery no longer reports is gone.
+            gone = self.coverage.in_view(old.directions[:, 0], old.directions[:, 1], *view)
+            for i in old.ids[gone]:
+                del self._memory[int(i)]
+        for d, rho, a, i in zip(
+            current.directions, current.angular_radius, current.solid_angle, current.ids, strict=True
+        ):
+            self._memory.pop(int(i), None)  # re-insert: the dict stays ordered by latest observation
+            self._memory[int(i)] = (float(d[0]), float(d[1]), float(rho), float(a))
+        for i in list(self._memory)[: max(0, len(self._memory) - MEMORY_MAX_TRACKS)]:
+            del self._memory[i]
 
     @property
     def inhibited_ids(self) -> list[int]:
@@ -230,15 +289,21 @@ class Explorer:
         of a past fixation (that region was looked at); then (2) the ascents from the centroids of the
         uninhibited candidates, best phi at the centroid first, with the same test; then (3) the best
         candidate's centroid itself (clipped to the limits), never inhibited and so always new; (4) with
-        nothing uninhibited, the nearest unseen cell of the coverage grid.
+        nothing uninhibited and memory_radius_deg > 0, the ascent over the remembered uninhibited candidates
+        within that radius (same test), else their best centroid; (5) the nearest unseen cell of the coverage
+        grid.
         """
         start = self._clip(current_direction)
         self.coverage.mark_view(*start)
+        self._remember(start)
         if self.done:
             return None
         field = self.potential_field()
         ids = tuple(int(i) for i in field.candidates.ids)
         if len(field) == 0:
+            remembered = self._from_memory(start)
+            if remembered is not None:
+                return remembered
             target = self.coverage.nearest_unseen(*start)
             return None if target is None else Fixation(target[0], target[1], "coverage")
 
@@ -253,6 +318,27 @@ class Explorer:
                 return self._fixation(result, "apf_alternative", ids)
         best = self._clip(mu[order[0]])
         return Fixation(best[0], best[1], "centroid", float(field.value(*best)), 0, ids)
+
+    def _from_memory(self, start: tuple[float, float]) -> Fixation | None:
+        """Step (4) of next_fixation, or None when no remembered candidate qualifies."""
+        radius = math.radians(self.params.memory_radius_deg)
+        if radius <= 0:
+            return None
+        mem = self.remembered
+        reach = self._reachable(mem.directions)
+        near = angular_distance(start[0], start[1], reach[:, 0], reach[:, 1]) <= radius
+        mem = mem.subset(near & ~self._inhibited(mem))
+        if len(mem) == 0:
+            return None
+        field = PotentialField(mem)
+        ids = tuple(int(i) for i in mem.ids)
+        result = field.ascend(start, **self._ascent)
+        if self._acceptable(result, start):
+            return self._fixation(result, "memory", ids)
+        # Like step (3): a centroid is uninhibited and, being outside the current view, no "already there".
+        mu = mem.directions
+        best = self._clip(mu[int(np.argmax(field.value(mu[:, 0], mu[:, 1])))])
+        return Fixation(best[0], best[1], "memory", float(field.value(*best)), 0, ids)
 
     def _acceptable(self, result: AscentResult, start: tuple[float, float]) -> bool:
         if float(angular_distance(result.pan, result.tilt, *start)) < self._min_move:
@@ -280,3 +366,38 @@ class Explorer:
         tilts = t1 - (np.arange(height) + 0.5) * (t1 - t0) / height
         tt, pp = np.meshgrid(tilts, pans, indexing="ij")
         return self.potential_field().value(pp, tt).astype(np.float32)
+
+
+class CandidateMemory:
+    """The candidate tracks seen at one base point within the last max_age_s seconds, each at its latest
+    observation (base-frame directions); max_age_s = inf keeps every one. The exploration node's (and the
+    evaluation loop's) candidate_memory_s: it feeds the explorer every remembered track as the current set.
+
+    Beyond the thesis, whose O(t) is the latest frame's candidates only: with a memory the APF also pulls toward
+    candidates seen a moment ago and now out of view, instead of the nearest unseen cell once the view is
+    exhausted. Tracks that broke during a saccade come back under new ids; the duplicates lie within the
+    inhibition radius of each other, so one fixation inhibits them together."""
+
+    def __init__(self, max_age_s: float = math.inf):
+        if not max_age_s > 0:
+            raise ValueError(f"max_age_s must be > 0, got {max_age_s}")
+        self.max_age_s = float(max_age_s)
+        self._tracks: dict[int, tuple[float, float, float, float, float]] = {}  # id -> pan, tilt, rho, a, stamp
+
+    def __len__(self) -> int:
+        return len(self._tracks)
+
+    def reset(self) -> None:
+        self._tracks.clear()
+
+    def update(self, candidates: Candidates, stamp: float) -> Candidates:
+        """Merge one frame's candidates seen at stamp (s; a track's latest observation wins) and forget tracks
+        older than max_age_s; returns the remembered ones."""
+        for d, rho, a, i in zip(
+            candidates.directions, candidates.angular_radius, candidates.solid_angle, candidates.ids, strict=True
+        ):
+            self._tracks[int(i)] = (float(d[0]), float(d[1]), float(rho), float(a), float(stamp))
+        if math.isfinite(self.max_age_s):
+            self._tracks = {i: v for i, v in self._tracks.items() if stamp - v[4] <= self.max_age_s}
+        v = np.array(list(self._tracks.values()), dtype=float).reshape(-1, 5)
+        return Candidates(v[:, :2], v[:, 2], v[:, 3], np.array(list(self._tracks), dtype=np.int64))
