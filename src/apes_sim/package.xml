@@ -19,5 +19,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>rostest</test_depend>
+  <test_depend>spm</test_depend>
+  <test_depend>object_recognition</test_depend>
   <test_depend>python3-pytest</test_depend>
 </package>

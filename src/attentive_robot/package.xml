@@ -16,6 +16,8 @@
   <depend>visualization_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>apes_head</exec_depend>
+  <exec_depend>actionlib_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
