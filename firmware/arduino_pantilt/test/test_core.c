@@ -173,20 +173,27 @@ static long kv(const char *fields, const char *key)
     return strtol(p + strlen(k), NULL, 0);
 }
 
-static void vec_cmd(const char *stream, size_t n, const char *expect)
+/* Frame a byte stream and parse each complete frame; returns the number of frames, rc of the last parse. */
+static int frame_and_parse(const char *stream, size_t n, pt_cmd_t *c, char *name, size_t name_cap, int *rc)
 {
     pt_framer_t f;
-    pt_cmd_t c;
-    char name[10], got[128];
     size_t i;
-    int frames = 0, rc = -1;
+    int frames = 0;
     pt_framer_init(&f);
     for (i = 0; i < n; i++)
         if (pt_framer_feed(&f, (uint8_t)stream[i]) == PT_EV_FRAME) {
             frames++;
-            rc = pt_parse_cmd(f.buf, &c, name, sizeof(name));
+            *rc = pt_parse_cmd(f.buf, c, name, name_cap);
         }
-    CHECK_EQ(frames, 1);
+    return frames;
+}
+
+static void vec_cmd(const char *stream, size_t n, const char *expect)
+{
+    pt_cmd_t c;
+    char name[10], got[128];
+    int rc = -1;
+    CHECK_EQ(frame_and_parse(stream, n, &c, name, sizeof(name), &rc), 1);
     CHECK_EQ(rc, 0);
     if (rc != 0)
         return;
@@ -209,18 +216,10 @@ static void vec_cmd(const char *stream, size_t n, const char *expect)
 
 static void vec_cmdnak(const char *stream, size_t n, const char *expect)
 {
-    pt_framer_t f;
     pt_cmd_t c;
     char name[10];
-    size_t i;
-    int frames = 0, rc = 0;
-    pt_framer_init(&f);
-    for (i = 0; i < n; i++)
-        if (pt_framer_feed(&f, (uint8_t)stream[i]) == PT_EV_FRAME) {
-            frames++;
-            rc = pt_parse_cmd(f.buf, &c, name, sizeof(name));
-        }
-    CHECK_EQ(frames, 1);
+    int rc = 0;
+    CHECK_EQ(frame_and_parse(stream, n, &c, name, sizeof(name), &rc), 1);
     CHECK_EQ(rc, atoi(expect));
 }
 

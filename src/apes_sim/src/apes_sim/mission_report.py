@@ -40,7 +40,13 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
     fix = np.array(rec.fixations, dtype=float).reshape(-1, 2)
     obj = np.array([d for _, _, d in rec.objects], dtype=float).reshape(-1, 2)
     eps = math.radians(inhibition_radius_deg)
-    missed = sorted({label for _, label, d in rec.objects if len(fix) == 0 or not np.any(_dist(d, fix) <= eps)})
+    missed = sorted(
+        {
+            label
+            for _, label, d in rec.objects
+            if len(fix) == 0 or not np.any(angular_distance(d[0], d[1], fix[:, 0], fix[:, 1]) <= eps)
+        }
+    )
     return {
         "base_point": rec.base_point,
         "movements": len(fix),
@@ -51,10 +57,6 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
         "missed": missed,
         "candidates_per_fixation": float(np.mean(rec.candidates)) if rec.candidates else 0.0,
     }
-
-
-def _dist(d, fix):
-    return angular_distance(d[0], d[1], fix[:, 0], fix[:, 1])
 
 
 def write_report(
