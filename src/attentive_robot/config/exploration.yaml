@@ -11,9 +11,10 @@ max_step_deg: 10.0            # ascent step bound
 tol_deg: 0.05                 # the ascent stops when its step is shorter
 max_iterations: 500           # ascent iteration bound
 min_move_deg: 1.0             # an ascent ending closer than this to its start means "already there"
-coverage_cell_deg: 20.0       # coverage grid cell; with nothing uninhibited the head looks at the nearest unseen
-                              # cell (20, not the library's 5: fewer detours to the field's fringes, see
-                              # exploration/evaluation.py CONFIGURED)
+coverage_cell_deg: 40.0       # coverage grid cell, about one image (not the library's 5): a coverage movement
+                              # reveals a whole cell, so a base point needs fewer (exploration/evaluation.py CONFIGURED)
+coverage_order: tour          # with nothing uninhibited: "nearest" unseen cell (DESIGN.md) or "tour": the first of
+                              # the shortest open path through the unseen cells and the remembered candidates
 scaled_ascent: true           # false: plain gradient steps of eq. 2.1
 memory_radius_deg: 60.0       # beyond the thesis (0 = thesis): with nothing uninhibited in view, first climb the APF
                               # of uninhibited candidates remembered from earlier movements within this radius,

@@ -63,7 +63,9 @@ def tiny_run(tmp_path_factory):
 def test_the_loop_fixates_within_limits_and_reports_what_it_did(tiny_run):
     run, fig, _ = tiny_run
     assert fig["scene"] == "tiny"
-    assert fig["movements"] == len(run.fixations) == 6  # nothing ends a 6-movement run early here
+    assert fig["movements"] == len(run.fixations) <= 6
+    if fig["movements"] < 6:  # only the end condition stops a run early: the field covered, nothing uninhibited
+        assert fig["coverage"] == 1.0
     assert fig["pan_limits_deg"] == [-60.0, 60.0] and fig["tilt_limits_deg"] == [-40.0, 40.0]
     for pan, tilt in run.fixations:
         assert -R(60) - 1e-9 <= pan <= R(60) + 1e-9 and -R(40) - 1e-9 <= tilt <= R(40) + 1e-9
@@ -72,7 +74,7 @@ def test_the_loop_fixates_within_limits_and_reports_what_it_did(tiny_run):
         assert dist(f, t) < R(1.0)
     assert fig["look_failures"] == 0
     # Discovery saw a video: the dwell frames at each fixation plus the frames of each movement.
-    assert fig["frames"] >= 6 * 5
+    assert fig["frames"] >= fig["movements"] * 5
     # The first movement goes to a discovered candidate (an APF ascent), not to blank coverage.
     assert run.sources[0].startswith("apf")
     assert fig["fixations"] == [[round(math.degrees(a), 2), round(math.degrees(b), 2)] for a, b in run.fixations]
@@ -97,12 +99,12 @@ def test_objects_found_matches_a_hand_check(tiny_run):
 def test_path_ratio_and_raster_ratio_are_what_they_say(tiny_run):
     run, fig, _ = tiny_run
     scan = run.scanpath
-    assert np.allclose(scan[0], (0.0, 0.0)) and len(scan) == 7
+    assert np.allclose(scan[0], (0.0, 0.0)) and len(scan) == fig["movements"] + 1
     assert fig["path_length_deg"] == pytest.approx(math.degrees(path_length(scan)))
     assert fig["path_ratio"] >= 1.0
     assert fig["path_ratio"] == pytest.approx(fig["path_length_deg"] / fig["shortest_path_deg"])
     order = fig["shortest_order"]
-    assert order[0] == 0 and sorted(order) == list(range(7))
+    assert order[0] == 0 and sorted(order) == list(range(len(scan)))
     assert fig["shortest_path_deg"] == pytest.approx(math.degrees(path_length(scan[order])), rel=1e-9)
     assert fig["raster_ratio"] == pytest.approx(fig["movements_to_80"] / fig["raster_movements_to_80"])
     assert 1 <= fig["movements_to_80"] <= 7 and 1 <= fig["raster_movements_to_80"] <= 7

@@ -337,3 +337,80 @@ def test_coverage_in_view_is_the_footprint_of_mark_view():
     assert np.array_equal(inside, grid.seen) and inside.sum() > 0
     # At the horizon the image spans +-25 deg of pan: 24 off-axis is in, 26 out.
     assert grid.in_view(np.radians([54.0, 56.0]), np.zeros(2), R(30), 0.0).tolist() == [True, False]
+
+
+def line_of_cells(order: str, unseen_deg, memory_radius_deg=0.0) -> Explorer:
+    """A one-row field of 15 deg cells (centres -82.5, -67.5, ..., 82.5) seen by a 2 x 2 deg camera: each view
+    sees only the cell it is centred on. Every cell is marked seen except unseen_deg."""
+    p = ExplorerParams(
+        pan_limits_deg=(-90.0, 90.0),
+        tilt_limits_deg=(-5.0, 5.0),
+        hfov_deg=2.0,
+        vfov_deg=2.0,
+        coverage_cell_deg=15.0,
+        coverage_order=order,
+        memory_radius_deg=memory_radius_deg,
+    )
+    e = Explorer(p)
+    centres = np.degrees(e.coverage.centres[:, 0])
+    assert np.allclose(centres, np.arange(-82.5, 90.0, 15.0)) and len(e.coverage.centres) == 12
+    e.coverage.seen[:] = ~np.isin(np.round(centres, 6), unseen_deg)
+    return e
+
+
+def test_coverage_order_is_validated():
+    assert ExplorerParams().coverage_order == "nearest"  # DESIGN.md's rule by default
+    with pytest.raises(ValueError, match="coverage_order"):
+        ExplorerParams(coverage_order="spiral")
+
+
+def test_the_tour_heads_for_the_nearer_end_where_nearest_turns_back():
+    # Gaze at 0, unseen cells at -22.5, 7.5, 37.5, 67.5 on a line. Greedy nearest: 7.5, -22.5, 37.5, 67.5 =
+    # 7.5 + 30 + 60 + 30 = 127.5 deg. The shortest open path goes to the nearer end first: -22.5 then rightwards,
+    # 22.5 + 90 = 112.5 deg.
+    unseen = [-22.5, 7.5, 37.5, 67.5]
+    paths = {}
+    for order in ("nearest", "tour"):
+        e = line_of_cells(order, unseen)
+        targets = run(e)
+        assert all(t.source == "coverage" for t in targets) and e.coverage.complete
+        paths[order] = [round(math.degrees(t.pan), 6) for t in targets]
+        assert all(abs(t.tilt) < 1e-12 for t in targets)
+    assert paths["nearest"] == [7.5, -22.5, 37.5, 67.5]
+    assert paths["tour"] == [-22.5, 7.5, 37.5, 67.5]
+    length = {k: sum(abs(b - a) for a, b in zip([0.0] + v[:-1], v, strict=True)) for k, v in paths.items()}
+    assert length == {"nearest": pytest.approx(127.5), "tour": pytest.approx(112.5)}
+
+
+def test_the_tour_plans_through_remembered_candidates_too():
+    # The same line, one unseen cell at 37.5, and a remembered uninhibited candidate at -20 that is outside the
+    # current view: from 0 the shortest path is -20 (20) then 37.5 (57.5) = 77.5 against 37.5 + 57.5 = 95.
+    e = line_of_cells("tour", [37.5], memory_radius_deg=60.0)
+    e.update_candidates(cands([(-20.0, 0.0)], rho_deg=1.0, ids=[7]))
+    e.record_fixation((R(60.0), 0.0))  # one past fixation, far from the candidate: it stays uninhibited
+    e.next_fixation((R(60.0), 0.0))  # remembers candidate 7 (seen from 60 it is outside the 2 deg view)
+    e.update_candidates(None)
+    t = e.next_fixation((0.0, 0.0))
+    assert t.source == "memory" and t.uninhibited_ids == (7,)
+    assert dist(t.direction, (R(-20.0), 0.0)) < 1e-9
+    assert t.potential == pytest.approx(1.0)
+    # Beyond the memory radius the candidate is no part of the plan: the cell comes first.
+    far = line_of_cells("tour", [37.5], memory_radius_deg=10.0)
+    far.update_candidates(cands([(-20.0, 0.0)], rho_deg=1.0, ids=[7]))
+    far.record_fixation((R(60.0), 0.0))
+    far.next_fixation((R(60.0), 0.0))
+    far.update_candidates(None)
+    assert far.next_fixation((0.0, 0.0)).direction == pytest.approx((R(37.5), 0.0))
+
+
+def test_the_tour_on_a_fine_grid_plans_through_the_nearest_cells_only_and_still_covers_the_field():
+    p = ExplorerParams(
+        pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-30.0, 30.0), coverage_cell_deg=3.0, coverage_order="tour"
+    )
+    e = Explorer(p)
+    assert len(e.coverage.centres) == 40 * 20  # far more than the tour takes
+    targets = run(e)
+    assert targets and all(t.source == "coverage" for t in targets) and e.coverage.complete
+    arr = np.array([t.direction for t in targets])
+    assert np.all((np.abs(arr[:, 0]) <= R(60)) & (np.abs(arr[:, 1]) <= R(30)))
+    assert len({t.direction for t in targets}) == len(targets)

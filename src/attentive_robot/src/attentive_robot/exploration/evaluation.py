@@ -55,14 +55,19 @@ from attentive_robot.geometry import PinholeCamera, angular_distance
 
 FOUND_FRACTION = 0.8  # raster_ratio compares the movements until this fraction of the objects is fixated
 # The settings of config/exploration.yaml that differ from ExplorerParams' defaults (a test keeps the two in step).
-# coverage_cell_deg 20 instead of 5: the fallback's targets sit 10 deg inside the limits, not 2.5, and are fewer, so
-# the coverage phase detours less to the fringes (--quick on lab and lounge, both base points: path ratio 1.02-1.13
-# against 1.04-1.13, movements to 80% of the objects 7-9 against 7-14).
-# memory_radius_deg 60 instead of 0 (beyond the thesis, ExplorerParams): over 12 runs (lab bp 0/1, lounge bp 0/1/2
-# full and --quick, lab bp 0/1 at 480 px) the movements to 80% of the objects average 8.3 against 9.5 (lab bp 1
-# full: 5 against 12), path ratio 1.14 against 1.12. 90 gives 7.4 movements but path ratio 1.23: a wider memory
-# pulls the head across the field to objects glimpsed at the start and back again.
-CONFIGURED = {"coverage_cell_deg": 20.0, "memory_radius_deg": 60.0}
+# Measured on 10 runs (lab base points 0/1 and lounge 0/1/2, each full and --quick), mean [range]:
+#   cell 20, nearest (the previous setting): path ratio 1.13 [1.03, 1.22], movements to 80 % 8.2, to finish 16.8
+#   cell 40, nearest:                        path ratio 1.18 [1.02, 1.34], movements to 80 % 7.7, to finish 13.6
+#   cell 40, tour:                           path ratio 1.12 [1.03, 1.25], movements to 80 % 8.3, to finish 14.2
+# (raster scan: 14 movements to 80 % in every run). coverage_cell_deg 40 instead of 5: about one image per cell, so a
+# coverage movement reveals a whole cell and a base point needs fewer of them; with "nearest" the last unseen cells
+# are left behind for a long jump back (without the last fixation the path ratio averages 1.11, not 1.18).
+# coverage_order "tour" (beyond DESIGN.md's nearest) plans the sweep and removes those jumps. The 5-deg cells of the
+# library default cost 7-14 movements to 80 %. memory_radius_deg 60 instead of 0 (beyond the thesis,
+# ExplorerParams): with cell 20 and nearest, over 12 runs the movements to 80 % of the objects average 8.3 against
+# 9.5 (lab bp 1: 5 against 12); 90 pulls the head across the field to objects glimpsed at the start and back again
+# (path ratio 1.23).
+CONFIGURED = {"coverage_cell_deg": 40.0, "coverage_order": "tour", "memory_radius_deg": 60.0}
 _LIMIT_SLACK = 1e-6  # rad: a wall centred exactly on a pan limit is reachable despite rounding
 
 

@@ -6,6 +6,10 @@ fixation. When no candidate is left uninhibited, the head looks at the nearest p
 view has covered yet. The base point is done after max_movements fixations, or when the field is covered and
 nothing uninhibited remains.
 
+Beyond DESIGN.md's "nearest" (ExplorerParams.coverage_order 'tour', the configured choice): the unseen cell that
+begins the shortest open path from the gaze through every unseen cell, so that the coverage phase sweeps the field
+instead of leaving isolated cells for long jumps at the end of the base point.
+
 Beyond the thesis (off by default, see ExplorerParams.memory_radius_deg): before that coverage fallback, the APF of
 the uninhibited candidates remembered from earlier movements of the base point, near the gaze and outside the
 current view. CandidateMemory is the node's other, time-window option (candidate_memory_s).
@@ -19,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from attentive_robot.exploration.apf import AscentResult, Candidates, PotentialField, inhibited_mask
+from attentive_robot.exploration.scanpath import shortest_open_path
 from attentive_robot.geometry import (
     XTION_HEIGHT,
     XTION_HFOV_DEG,
@@ -33,6 +38,10 @@ from attentive_robot.geometry import (
 # Remembered tracks per base point at most (the oldest observation is forgotten first): bounds memory and time
 # when discovery keeps issuing new ids for hours at one base point.
 MEMORY_MAX_TRACKS = 1000
+# The coverage tour plans through at most this many pending directions, the nearest to the gaze (LKH on 40 points
+# takes ~50 ms; with 40 deg cells a field has at most ~15 cells, so the bound only bites with fine grids).
+TOUR_MAX_POINTS = 40
+COVERAGE_ORDERS = ("nearest", "tour")
 
 
 @dataclass(frozen=True)
@@ -49,6 +58,13 @@ class ExplorerParams:
     when there are none does it fall back to coverage. The bound keeps the saccade local: an unbounded memory
     finds objects sooner still but jumps across the field and back (longer scanpath; see evaluation.py
     CONFIGURED). Inhibition of return, the ascent and the end condition are the thesis's.
+
+    coverage_order: how the fallback picks among the unseen cells. 'nearest' (DESIGN.md item 3): the unseen cell
+    nearest the gaze; greedy, it leaves single cells behind that cost a long jump back at the end of the base
+    point. 'tour' (beyond DESIGN.md): plan the shortest open path from the gaze through every unseen cell and
+    every remembered uninhibited candidate within memory_radius_deg (scanpath.shortest_open_path: exact for few
+    points, LKH beyond) and go to its first point; replanned at every fallback, since the APF takes over again
+    whenever a view brings uninhibited candidates.
     """
 
     inhibition_radius_deg: float = 25.0  # epsilon, S^2 proximity threshold of inhibition of return
@@ -65,6 +81,7 @@ class ExplorerParams:
     coverage_cell_deg: float = 5.0  # cell size of the coverage grid over the pan/tilt limits
     scaled_ascent: bool = True  # False: plain gradient steps of eq. 2.1 (gain then in rad per unit gradient)
     memory_radius_deg: float = 0.0  # beyond the thesis (see above): remembered candidates this near; 0 = off
+    coverage_order: str = "nearest"  # 'nearest' unseen cell (DESIGN.md) or 'tour' (see above)
 
     def __post_init__(self):
         for name in (
@@ -81,6 +98,8 @@ class ExplorerParams:
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         if not (math.isfinite(self.memory_radius_deg) and 0.0 <= self.memory_radius_deg <= 180.0):
             raise ValueError(f"memory_radius_deg must be in [0, 180], got {self.memory_radius_deg}")
+        if self.coverage_order not in COVERAGE_ORDERS:
+            raise ValueError(f"coverage_order must be one of {COVERAGE_ORDERS}, got {self.coverage_order!r}")
         if self.max_movements < 0 or self.max_iterations < 0 or self.min_move_deg < 0:
             raise ValueError("max_movements, max_iterations and min_move_deg must be >= 0")
         lo, hi = self.pan_limits_deg
@@ -107,8 +126,9 @@ class Fixation:
     next best uninhibited candidate, when the first ended where the head already is or near a past fixation),
     'centroid' (that candidate's centroid itself, when every ascent did), 'memory' (nothing uninhibited in the
     current set: the ascent over the remembered uninhibited candidates near the gaze, or the best of their
-    centroids; ExplorerParams.memory_radius_deg), 'coverage' (nothing uninhibited: the nearest unseen cell of
-    the field). potential = phi at the target (0 for coverage); uninhibited_ids = the candidates whose APF
+    centroids, or with coverage_order 'tour' the remembered candidate that begins the tour;
+    ExplorerParams.memory_radius_deg), 'coverage' (nothing uninhibited: the nearest unseen cell of the field, or
+    the first of the tour). potential = phi at the target (0 for coverage); uninhibited_ids = the candidates whose APF
     produced it (Fixation.msg).
     """
 
@@ -157,6 +177,11 @@ class CoverageGrid:
     @property
     def fraction(self) -> float:
         return float(self.seen.mean())
+
+    @property
+    def unseen(self) -> np.ndarray:
+        """(k, 2) rad: the centres of the cells no view has seen, in row order."""
+        return self.centres[~self.seen]
 
     def nearest_unseen(self, pan: float, tilt: float) -> tuple[float, float] | None:
         """The unseen cell centre nearest on S^2 (ties: the first in row order); None when all are seen."""
@@ -291,7 +316,8 @@ class Explorer:
         candidate's centroid itself (clipped to the limits), never inhibited and so always new; (4) with
         nothing uninhibited and memory_radius_deg > 0, the ascent over the remembered uninhibited candidates
         within that radius (same test), else their best centroid; (5) the nearest unseen cell of the coverage
-        grid.
+        grid. With coverage_order 'tour', (4) and (5) are one choice: the first point of the shortest open path
+        through those remembered candidates and the unseen cells.
         """
         start = self._clip(current_direction)
         self.coverage.mark_view(*start)
@@ -301,6 +327,8 @@ class Explorer:
         field = self.potential_field()
         ids = tuple(int(i) for i in field.candidates.ids)
         if len(field) == 0:
+            if self.params.coverage_order == "tour":
+                return self._from_tour(start)
             remembered = self._from_memory(start)
             if remembered is not None:
                 return remembered
@@ -319,15 +347,38 @@ class Explorer:
         best = self._clip(mu[order[0]])
         return Fixation(best[0], best[1], "centroid", float(field.value(*best)), 0, ids)
 
-    def _from_memory(self, start: tuple[float, float]) -> Fixation | None:
-        """Step (4) of next_fixation, or None when no remembered candidate qualifies."""
-        radius = math.radians(self.params.memory_radius_deg)
-        if radius <= 0:
-            return None
+    def _remembered_near(self, start: tuple[float, float]) -> Candidates:
+        """The remembered uninhibited candidates whose reachable direction lies within memory_radius_deg of start."""
         mem = self.remembered
+        radius = math.radians(self.params.memory_radius_deg)
+        if radius <= 0 or len(mem) == 0:
+            return mem.subset(np.zeros(len(mem), dtype=bool))
         reach = self._reachable(mem.directions)
         near = angular_distance(start[0], start[1], reach[:, 0], reach[:, 1]) <= radius
-        mem = mem.subset(near & ~self._inhibited(mem))
+        return mem.subset(near & ~self._inhibited(mem))
+
+    def _from_tour(self, start: tuple[float, float]) -> Fixation | None:
+        """Steps (4) and (5) of next_fixation with coverage_order 'tour'; None when nothing is pending."""
+        mem = self._remembered_near(start)
+        remembered = self._reachable(mem.directions)
+        pending = np.concatenate([remembered, self.coverage.unseen])
+        if len(pending) == 0:
+            return None
+        keep = np.arange(len(pending))
+        if len(pending) > TOUR_MAX_POINTS:
+            dist = angular_distance(start[0], start[1], pending[:, 0], pending[:, 1])
+            keep = np.sort(np.argsort(dist, kind="stable")[:TOUR_MAX_POINTS])
+        order, _ = shortest_open_path(np.concatenate([np.asarray(start)[None, :], pending[keep]]), start_fixed=True)
+        first = int(keep[order[1] - 1])
+        pan, tilt = (float(a) for a in pending[first])
+        if first < len(remembered):
+            phi = float(PotentialField(mem).value(pan, tilt))
+            return Fixation(pan, tilt, "memory", phi, 0, tuple(int(i) for i in mem.ids))
+        return Fixation(pan, tilt, "coverage")
+
+    def _from_memory(self, start: tuple[float, float]) -> Fixation | None:
+        """Step (4) of next_fixation, or None when no remembered candidate qualifies."""
+        mem = self._remembered_near(start)
         if len(mem) == 0:
             return None
         field = PotentialField(mem)
