@@ -70,6 +70,30 @@ def test_a_moving_head_inside_tolerance_is_not_settled_yet():
         assert tr.update(i * 0.02, (D(2.0 * (-1) ** i), 0.0)) is None
 
 
+def test_a_reading_that_flickers_by_one_adc_step_settles():
+    # The firmware head standing still at 63.0/63.2 deg (one potentiometer step) reads 10 deg/s between two samples;
+    # over the 0.1 s window it moved 0.2 deg, inside 3 deg/s x 0.1 s = 0.3 deg: settled 0.1 s after the first sample.
+    params = GazeParams()
+    goal = (D(63.1), D(9.8))
+    tr = LookAtTracker(params, goal, goal, now=0.0)
+    out, t = None, 0.0
+    for i in range(1, 50):
+        t = i * 0.02
+        out = tr.update(t, (D(63.0 if i % 2 else 63.2), D(9.79)))
+        if out is not None:
+            break
+    assert out is not None and out.settled and out.reached
+    assert t == pytest.approx(0.02 + params.settle_time_s)
+
+
+@pytest.mark.parametrize(("speed_deg_s", "settles"), [(2.0, True), (5.0, False)])
+def test_a_slow_drift_inside_tolerance_settles_only_below_the_settle_speed(speed_deg_s, settles):
+    params = GazeParams(tolerance_deg=5.0)  # settle speed 3 deg/s over 0.1 s
+    tr = LookAtTracker(params, (0.0, 0.0), (0.0, 0.0), now=0.0)
+    outs = [tr.update(i * 0.02, (D(-2.0 + speed_deg_s * i * 0.02), 0.0)) for i in range(1, 20)]
+    assert any(o is not None and o.settled for o in outs) == settles
+
+
 def test_ideal_head_limits_speed_per_axis():
     head = IdealHead(max_speed_deg_s=90.0)
     head.step((D(45), D(-3)), 0.1)

@@ -122,11 +122,13 @@ class ExplorationNode(unittest.TestCase):
             since, goals0, done0 = len(self.fixations), len(self.goals), len(self.done)
         self.command("start 2")
         self.assertTrue(self.wait_for(lambda: len(self.done) > done0, 60.0), "no exploration/done")
+        # The state topic is another connection: its "done" may arrive a moment after exploration/done.
+        final = f"done base_point=2 fixations={n_max}"
+        self.assertTrue(self.wait_for(lambda: self.states and self.states[-1].data == final, 5.0), self.states[-1:])
         fx = self.run_of(2, since)
         self.assertEqual([f.index for f in fx], list(range(n_max)))
         with self.lock:
             self.assertEqual(self.done[-1].data, 2)
-            self.assertEqual(self.states[-1].data, f"done base_point=2 fixations={n_max}")
             goals = [g.goal for g in self.goals[goals0:]]
             stamps = list(self.stamps)
         # One goal per movement, each fixation where its goal pointed (the ideal head gets there).

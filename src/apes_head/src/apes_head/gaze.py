@@ -8,6 +8,7 @@ stays in its linear range. All angles in radians, times in seconds.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from attentive_robot.geometry import angular_distance
@@ -20,7 +21,7 @@ class GazeParams:
     max_rate_deg_s: float = 120.0  # setpoint slew rate along the (pan, tilt) line
     tolerance_deg: float = 0.5  # reached when the measured direction is this close to the goal
     settle_speed_deg_s: float = 3.0  # settled when slower than this ...
-    settle_time_s: float = 0.1  # ... for this long while within tolerance
+    settle_time_s: float = 0.1  # ... for this long while within tolerance (see LookAtTracker.update)
     timeout_s: float = 6.0  # a goal not settled by then fails with reason 'timeout'
     pan_limits_deg: tuple[float, float] = (-90.0, 90.0)
     tilt_limits_deg: tuple[float, float] = (-90.0, 90.0)
@@ -71,7 +72,7 @@ class LookAtTracker:
         self.setpoint = start_setpoint
         self.tolerance = tolerance if tolerance > 0 else math.radians(params.tolerance_deg)
         self.deadline = now + (timeout if timeout > 0 else params.timeout_s)
-        self._last: tuple[float, float, float] | None = None
+        self._window: deque[tuple[float, float, float]] = deque()  # (t, pan, tilt) within tolerance, newest last
         self._still_since: float | None = None
         self._last_step_time = now
 
@@ -81,26 +82,40 @@ class LookAtTracker:
     def update(self, now: float, measured: tuple[float, float] | None) -> LookAtOutcome | None:
         """Advance the setpoint to `now`; an outcome once the goal has settled or failed, else None.
 
-        measured is None when no fresh head state exists (then the goal can only time out)."""
+        measured is None when no fresh head state exists (then the goal can only time out).
+
+        Settled: the setpoint has arrived, and for settle_time_s every measurement lay within tolerance and all of
+        them within a band of settle_speed x settle_time (peak to peak, per axis, combined): the head moved slower
+        than settle_speed on average over that time. Judged over the window, not from one sample to the next: a
+        potentiometer reading that flickers by one ADC step (0.2 deg on the APES head) at 50 Hz is 10 deg/s
+        between two samples, and would keep a head that stands still from ever settling."""
         dt = max(0.0, now - self._last_step_time)
         self._last_step_time = now
         self.setpoint = step_toward(self.setpoint, self.goal, math.radians(self.params.max_rate_deg_s) * dt)
         if measured is not None:
-            speed = 0.0
-            if self._last is not None and now > self._last[0]:
-                t0, p0, q0 = self._last
-                speed = float(angular_distance(p0, q0, measured[0], measured[1])) / (now - t0)
-            self._last = (now, measured[0], measured[1])
             within = self.distance(measured) <= self.tolerance and self.setpoint == self.goal
-            if within and speed <= math.radians(self.params.settle_speed_deg_s):
+            if within:
                 self._still_since = now if self._still_since is None else self._still_since
-                if now - self._still_since >= self.params.settle_time_s:
+                self._window.append((now, measured[0], measured[1]))
+                horizon = now - self.params.settle_time_s + 1e-9
+                while len(self._window) > 1 and self._window[1][0] <= horizon:
+                    self._window.popleft()  # keep one sample at or before the window's start
+                held = now - self._still_since >= self.params.settle_time_s - 1e-9  # 1e-9: sums of 1/rate steps
+                if held and self._band() <= math.radians(
+                    self.params.settle_speed_deg_s * self.params.settle_time_s
+                ):
                     return LookAtOutcome(True, True, measured[0], measured[1], self.distance(measured))
             else:
                 self._still_since = None
+                self._window.clear()
         if now >= self.deadline:
             return self.fail("timeout", measured)
         return None
+
+    def _band(self) -> float:
+        pans = [p for _, p, _ in self._window]
+        tilts = [q for _, _, q in self._window]
+        return math.hypot(max(pans) - min(pans), max(tilts) - min(tilts))
 
     def fail(self, reason: str, measured: tuple[float, float] | None) -> LookAtOutcome:
         pan, tilt = measured if measured is not None else (math.nan, math.nan)
