@@ -12,7 +12,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_demo_explores_and_writes_the_panorama_and_fixations(tmp_path):
+def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp_path):
     out = tmp_path / "demo"
     proc = subprocess.run(
         [
@@ -21,7 +21,9 @@ def test_demo_explores_and_writes_the_panorama_and_fixations(tmp_path):
             "--head",
             "ideal",
             "--max-movements",
-            "4",
+            "3",
+            "--base-points",
+            "[0, 1]",
             "--camera-width",
             "320",
             "--out",
@@ -35,10 +37,15 @@ def test_demo_explores_and_writes_the_panorama_and_fixations(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert summary["scene"] == "lab" and summary["movements"] == 4
+    assert summary["scene"] == "lab" and summary["movements"] == 3
+    # Both base points, in order; the un-suffixed files are the first's.
+    assert [b["base_point"] for b in summary["base_points"]] == [0, 1]
+    assert all(b["movements"] == 3 for b in summary["base_points"])
+    second = json.loads((out / "fixations_b1.json").read_text())
+    assert second["base_point"] == 1 and len(second["fixations_deg"]) == 3
     assert summary == json.loads((out / "summary.json").read_text())
     fixations = json.loads((out / "fixations.json").read_text())["fixations_deg"]
-    assert len(fixations) == 4
+    assert len(fixations) == 3
     assert all(-90 <= p <= 90 and -60 <= t <= 60 for p, t in fixations)
     # Consecutive fixations are distinct places (inhibition of return): at least a few degrees apart.
     for (p0, t0), (p1, t1) in zip(fixations, fixations[1:], strict=False):

@@ -64,3 +64,17 @@ def test_bad_parameters_raise_one_line_naming_the_key(given, fragment):
         resolve_params(given, DEFAULTS, "demo_node")
     assert fragment in str(err.value) and str(err.value).startswith("demo_node: ")
     assert "\n" not in str(err.value)
+
+
+def test_declared_keys_take_lists_of_any_length_with_the_items_checked():
+    defaults = {"base_points": [0], "limits_deg": [-90.0, 90.0]}
+    out = resolve_params({"base_points": [0, 1, 2]}, defaults, "mission", any_length=("base_points",))
+    assert out["base_points"] == [0, 1, 2] and all(type(b) is int for b in out["base_points"])
+    assert resolve_params({"base_points": []}, defaults, "mission", any_length=("base_points",))["base_points"] == []
+    with pytest.raises(ParameterError, match=r"'base_points\[1\]' must be an integer"):
+        resolve_params({"base_points": [0, 1.5]}, defaults, "mission", any_length=("base_points",))
+    # Without the declaration a list keeps its default's length, and other keys keep theirs with it.
+    with pytest.raises(ParameterError, match="'base_points' must be a list of 1 values"):
+        resolve_params({"base_points": [0, 1]}, defaults, "mission")
+    with pytest.raises(ParameterError, match="'limits_deg' must be a list of 2 values"):
+        resolve_params({"limits_deg": [1.0]}, defaults, "mission", any_length=("base_points",))

@@ -24,13 +24,21 @@ def dataclass_defaults(cls) -> dict[str, Any]:
     return out
 
 
-def resolve_params(given: dict[str, Any], defaults: dict[str, Any], where: str) -> dict[str, Any]:
-    """defaults updated by given. Raises ParameterError for a key not in defaults or a value of another kind."""
+def resolve_params(
+    given: dict[str, Any], defaults: dict[str, Any], where: str, any_length: tuple[str, ...] = ()
+) -> dict[str, Any]:
+    """defaults updated by given. Raises ParameterError for a key not in defaults or a value of another kind.
+
+    A list keeps its default's length (limits, sizes), except for the keys in any_length (e.g. the base points of a
+    mission): those take a list of any length, each item of the kind of the default's first."""
     out = dict(defaults)
     for key, value in given.items():
         if key not in defaults:
             raise ParameterError(f"{where}: unknown parameter '{key}' (known: {', '.join(sorted(defaults))})")
-        out[key] = _checked(key, value, defaults[key], where)
+        default = defaults[key]
+        if key in any_length and isinstance(default, list) and default and isinstance(value, (list, tuple)):
+            default = [default[0]] * len(value)
+        out[key] = _checked(key, value, default, where)
     return out
 
 
@@ -60,9 +68,9 @@ def _checked(key: str, value: Any, default: Any, where: str) -> Any:
             return [list(v) for v in value]
         if not isinstance(value, (list, tuple)) or (default and len(value) != len(default)):
             raise bad(f"a list of {len(default)} values" if default else "a list")
-        if default and all(isinstance(d, (int, float)) for d in default):
-            return [
-                _checked(f"{key}[{i}]", v, float(d), where) for i, (v, d) in enumerate(zip(value, default, strict=True))
-            ]
+        if default and all(isinstance(d, (int, float)) and not isinstance(d, bool) for d in default):
+            # Items of a float default take any number; of an int default (indices), integers only.
+            kinds = [d if isinstance(d, int) else float(d) for d in default]
+            return [_checked(f"{key}[{i}]", v, d, where) for i, (v, d) in enumerate(zip(value, kinds, strict=True))]
         return list(value)
     return value
