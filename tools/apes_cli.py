@@ -64,8 +64,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
             )
         )
     if args.what == "exploration":
-        from attentive_robot.exploration.evaluation import eval_exploration
+        from attentive_robot.exploration.evaluation import eval_exploration, eval_exploration_all
 
+        if args.all_base_points:
+            return emit(eval_exploration_all(args.scene or "lab", quick=args.quick, progress=True))
         return emit(
             eval_exploration(
                 args.scene or "lab", base_point=args.base_point, quick=args.quick, out_dir=args.out, progress=True
@@ -139,6 +141,11 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
     ev.add_argument("--quick", action="store_true", help="exploration: render at 320 px for a faster run")
     ev.add_argument("--out", help="exploration: also write the panorama with the scanpath and fixations here")
+    ev.add_argument(
+        "--all-base-points",
+        action="store_true",
+        help="exploration: every base point of the scene, with the mean, min and max of the figures",
+    )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")

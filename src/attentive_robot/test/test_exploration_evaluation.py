@@ -21,7 +21,14 @@ from attentive_robot.exploration.display import (
     sphere_points,
     z_to_direction_quaternion,
 )
-from attentive_robot.exploration.evaluation import CONFIGURED, LoopParams, main, run_exploration
+from attentive_robot.exploration.evaluation import (
+    CONFIGURED,
+    SPREAD_KEYS,
+    LoopParams,
+    eval_exploration_all,
+    main,
+    run_exploration,
+)
 from attentive_robot.exploration.explorer import CandidateMemory, Explorer, ExplorerParams
 from attentive_robot.exploration.scanpath import path_length
 from attentive_robot.geometry import angular_distance, direction_to_vector
@@ -123,12 +130,29 @@ def test_out_dir_holds_the_panorama_and_the_fixation_list(tiny_run):
     assert sorted(f.name for f in out.iterdir()) == ["fixations.json", "panorama_scanpath.png"]  # no temporaries
 
 
+def test_every_base_point_and_the_spread_of_the_figures(tmp_path):
+    scene = tmp_path / "tiny2.yaml"
+    scene.write_text(TINY_SCENE.replace("base_points: [[0.0, 0.0, 0]]", "base_points: [[0.0, 0.0, 0], [0.5, 0.5, 40]]"))
+    params = DiscoveryParams(working_width=160, working_height=120)
+    out = eval_exploration_all(scene, max_movements=3, discovery_params=params)
+    assert out["scene"] == "tiny" and [r["base_point"] for r in out["runs"]] == [0, 1]
+    # Each run is the single-base-point evaluation of that base point (the loop is deterministic).
+    for b, r in enumerate(out["runs"]):
+        _, fig = run_exploration(scene, max_movements=3, base_point=b, discovery_params=params)
+        assert r == {"base_point": b, **{k: fig[k] for k in SPREAD_KEYS}}
+    for k in SPREAD_KEYS:
+        values = [r[k] for r in out["runs"]]
+        assert out[f"{k}_mean"] == pytest.approx(sum(values) / 2)
+        assert (out[f"{k}_min"], out[f"{k}_max"]) == (min(values), max(values))
+
+
 def test_cli_rejects_bad_arguments_with_one_line(capsys):
     assert main(["--scene", "no_such_scene_here"]) == 2
     err = capsys.readouterr()
     assert err.out == "" and err.err.count("\n") == 1 and "no_such_scene_here" in err.err
     assert main(["--max-movements", "0"]) == 2
     assert main(["--set", "not_a_field=1"]) == 2
+    assert main(["--base-point", "first"]) == 2
     assert "not_a_field" in capsys.readouterr().err
 
 

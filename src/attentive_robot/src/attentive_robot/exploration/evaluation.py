@@ -486,12 +486,53 @@ def eval_exploration(
     return figures
 
 
+SPREAD_KEYS = ("path_ratio", "objects_found", "raster_ratio", "movements_to_80", "movements")
+
+
+def eval_exploration_all(
+    scene="lab",
+    max_movements: int = 49,
+    quick: bool = False,
+    explorer_overrides: dict | None = None,
+    discovery_params=None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """eval_exploration at every base point of a scene, and the spread of the figures over them: how much one
+    base point's figure says about the method (one early fixation elsewhere reorders a whole scanpath).
+
+    Returns {"scene", "runs": [per base point: base_point and SPREAD_KEYS], and per key of SPREAD_KEYS its
+    "<key>_mean", "<key>_min" and "<key>_max"}."""
+    from apes_sim.scene import load_scene
+
+    sc = load_scene(scene)
+    loop = LoopParams(render_width=320 if quick else 0)
+    runs = []
+    for b in range(len(sc.base_points)):
+        _, fig = run_exploration(
+            scene,
+            max_movements=max_movements,
+            base_point=b,
+            loop=loop,
+            explorer_overrides=explorer_overrides,
+            discovery_params=discovery_params,
+            progress=progress,
+        )
+        runs.append({"base_point": b, **{k: fig[k] for k in SPREAD_KEYS}})
+        if progress:
+            _log(f"[{fig['scene']}] base point {b}: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS))
+    out: dict[str, Any] = {"scene": str(sc.name), "quick": quick, "runs": runs}
+    for k in SPREAD_KEYS:
+        values = [r[k] for r in runs]
+        out.update({f"{k}_mean": float(np.mean(values)), f"{k}_min": min(values), f"{k}_max": max(values)})
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="attentive_robot.exploration.evaluation", description=__doc__.split("\n")[0])
     ap.add_argument("--scene", default="lab", help="apes_sim scene name or YAML path (default lab)")
     ap.add_argument("--max-movements", type=int, default=49)
     ap.add_argument("--inhibition-radius-deg", type=float, default=25.0)
-    ap.add_argument("--base-point", type=int, default=0)
+    ap.add_argument("--base-point", default="0", help="base point index, or 'all' for each and their spread")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random-saccade baseline")
     ap.add_argument("--quick", action="store_true", help="render at 320 px width")
     ap.add_argument("--dwell-s", type=float, default=LoopParams.dwell_s)
@@ -524,12 +565,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             if key not in ExplorerParams.__dataclass_fields__:
                 raise ValueError(f"--set {key}: not an ExplorerParams field")
             overrides[key] = json.loads(value)
+        if args.base_point == "all":
+            out = eval_exploration_all(args.scene, args.max_movements, args.quick, overrides, progress=True)
+            print(json.dumps(out))
+            return 0
+        if not args.base_point.isdigit():
+            raise ValueError(f"--base-point must be an index or 'all', got {args.base_point!r}")
         loop = LoopParams(dwell_s=args.dwell_s, render_width=320 if args.quick else 0, candidate_memory_s=args.memory_s)
         out = eval_exploration(
             args.scene,
             args.max_movements,
             args.inhibition_radius_deg,
-            args.base_point,
+            int(args.base_point),
             args.seed,
             args.quick,
             args.out,
