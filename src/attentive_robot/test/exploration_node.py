@@ -18,7 +18,7 @@ import rospy
 import rostest
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import String, UInt32
-from visualization_msgs.msg import MarkerArray
+from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_head.msg import LookAtActionGoal
 from attentive_robot.geometry import PinholeCamera, angular_distance
@@ -170,6 +170,20 @@ class ExplorationNode(unittest.TestCase):
         self.assertTrue(any(m.ns == "scanpath" and len(m.points) > n_max for m in last.markers))
         self.assertEqual(sum(m.ns == "inhibited" for m in last.markers), n_max)
         self.assertIsNotNone(apf, "no exploration/apf_image")
+        # The coverage movements show the cells still unseen and the planned tour (coverage_order tour), on the
+        # sphere; once the base point is done there is no plan left.
+        with self.lock:
+            sent = [m for arr in self.markers for m in arr.markers]
+        unseen = [m for m in sent if m.ns == "unseen" and m.action == Marker.ADD]
+        plans = [m for m in sent if m.ns == "plan" and m.action == Marker.ADD]
+        self.assertTrue(unseen and plans, "no unseen cells or plan markers")
+        radius = 0.99 * rospy.get_param("/exploration/marker_radius_m")
+        height = rospy.get_param("/exploration/head_height_m")
+        for m in unseen[-1:] + plans[-1:]:
+            self.assertGreaterEqual(len(m.points), 2 if m.type == Marker.LINE_STRIP else 1)
+            for p in m.points:
+                self.assertAlmostEqual(math.sqrt(p.x**2 + p.y**2 + (p.z - height) ** 2), radius, places=6)
+        self.assertTrue(any(m.ns == "plan" and m.action == Marker.DELETE for m in last.markers))
 
     def test_pause_resume_and_restart_reset_the_base_point(self):
         with self.lock:

@@ -377,6 +377,13 @@ def test_the_tour_heads_for_the_nearer_end_where_nearest_turns_back():
         paths[order] = [round(math.degrees(t.pan), 6) for t in targets]
         assert all(abs(t.tilt) < 1e-12 for t in targets)
     assert paths["nearest"] == [7.5, -22.5, 37.5, 67.5]
+    # The plan of the tour's first decision is the whole sweep, target first; nearest plans nothing.
+    e = line_of_cells("tour", unseen)
+    e.next_fixation((0.0, 0.0))
+    assert np.allclose(np.degrees(e.plan), [[-22.5, 0.0], [7.5, 0.0], [37.5, 0.0], [67.5, 0.0]])
+    near = line_of_cells("nearest", unseen)
+    near.next_fixation((0.0, 0.0))
+    assert near.plan.shape == (0, 2)
     assert paths["tour"] == [-22.5, 7.5, 37.5, 67.5]
     length = {k: sum(abs(b - a) for a, b in zip([0.0] + v[:-1], v, strict=True)) for k, v in paths.items()}
     assert length == {"nearest": pytest.approx(127.5), "tour": pytest.approx(112.5)}

@@ -23,6 +23,8 @@ TARGET_RGBA = (1.0, 0.0, 1.0, 1.0)
 INHIBITED_RGBA = (1.0, 0.35, 0.1, 0.18)  # translucent: the scene stays visible through the discs
 CANDIDATE_RGBA = (0.1, 0.9, 0.2, 1.0)  # green crosses of Fig. 2.4
 INHIBITED_CANDIDATE_RGBA = (0.55, 0.55, 0.55, 1.0)
+UNSEEN_RGBA = (1.0, 1.0, 1.0, 0.6)  # coverage cells no view has seen yet
+PLAN_RGBA = (1.0, 0.6, 0.0, 0.8)  # orange: the coverage tour the explorer plans next
 
 
 def candidates_from_msg(msg) -> Candidates:
@@ -74,12 +76,16 @@ def exploration_markers(
     target=None,
     candidates: Candidates | None = None,
     inhibited_ids=(),
+    unseen=None,
+    plan=None,
     clear: bool = False,
 ) -> MarkerArray:
     """The exploration of one base point on a sphere of `radius` m around the head at `centre` (base frame):
     fixations (blue spheres, numbered), the scanpath from start through them (blue line strip along great
     circles), the current target (magenta), the inhibited caps as translucent discs of inhibition_radius (rad)
-    and the latest candidates (green, grey when inhibited). clear prepends a DELETEALL (a new base point)."""
+    and the latest candidates (green, grey when inhibited); the coverage cells still unseen (white points) and the
+    planned coverage tour from the target on (orange line strip; Explorer.plan), each removed when empty. clear
+    prepends a DELETEALL (a new base point)."""
     out = MarkerArray()
     if clear:
         out.markers.append(Marker(action=Marker.DELETEALL, ns=""))
@@ -127,6 +133,21 @@ def exploration_markers(
     else:
         out.markers.append(Marker(ns="target", id=0, action=Marker.DELETE))
         out.markers[-1].header.frame_id, out.markers[-1].header.stamp = frame_id, stamp
+    for ns, points, kind, scale, rgba in (
+        ("unseen", unseen, Marker.POINTS, (0.5 * dot, 0.5 * dot, 0), UNSEEN_RGBA),
+        ("plan", plan, Marker.LINE_STRIP, (0.2 * dot, 0, 0), PLAN_RGBA),
+    ):
+        if points is None:
+            continue
+        d = np.asarray(points, dtype=float).reshape(-1, 2)
+        if len(d) >= (2 if kind == Marker.LINE_STRIP else 1):
+            m = _marker(ns, 0, kind, frame_id, stamp, scale, rgba)
+            path = great_circle_path(d) if kind == Marker.LINE_STRIP else d
+            m.points = _points(sphere_points(path, 0.99 * radius, centre))
+            out.markers.append(m)
+        else:
+            out.markers.append(Marker(ns=ns, id=0, action=Marker.DELETE))
+            out.markers[-1].header.frame_id, out.markers[-1].header.stamp = frame_id, stamp
     if candidates is not None:
         m = _marker("candidates", 0, Marker.SPHERE_LIST, frame_id, stamp, (0.6 * dot,) * 3, CANDIDATE_RGBA)
         m.points = _points(sphere_points(candidates.directions, 0.98 * radius, centre))

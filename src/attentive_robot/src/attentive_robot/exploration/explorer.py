@@ -220,6 +220,7 @@ class Explorer:
         """Start a new base point: no fixations, nothing seen, no candidates."""
         self._fixations: list[tuple[float, float]] = []
         self._candidates = Candidates.empty()
+        self._plan = np.zeros((0, 2))  # the coverage tour of the latest decision, target first (coverage_order tour)
         self._memory: dict[int, tuple[float, float, float, float]] = {}  # id -> pan, tilt, rho, a; oldest first
         self.coverage.reset()
 
@@ -236,6 +237,13 @@ class Explorer:
     def record_view(self, direction) -> None:
         """A view that is no fixation (e.g. passing frames): counts for coverage only."""
         self.coverage.mark_view(*self._clip(direction))
+
+    @property
+    def plan(self) -> np.ndarray:
+        """(k, 2) rad: the tour the latest decision planned, its target first (coverage_order 'tour' only; empty
+        when that decision was the APF's or the base point is done). For display: it is replanned at every
+        fallback."""
+        return np.zeros((0, 2)) if self.done else self._plan.copy()
 
     @property
     def fixations(self) -> list[tuple[float, float]]:
@@ -322,6 +330,7 @@ class Explorer:
         start = self._clip(current_direction)
         self.coverage.mark_view(*start)
         self._remember(start)
+        self._plan = np.zeros((0, 2))
         if self.done:
             return None
         field = self.potential_field()
@@ -369,6 +378,7 @@ class Explorer:
             dist = angular_distance(start[0], start[1], pending[:, 0], pending[:, 1])
             keep = np.sort(np.argsort(dist, kind="stable")[:TOUR_MAX_POINTS])
         order, _ = shortest_open_path(np.concatenate([np.asarray(start)[None, :], pending[keep]]), start_fixed=True)
+        self._plan = pending[keep][np.asarray(order[1:]) - 1]
         first = int(keep[order[1] - 1])
         pan, tilt = (float(a) for a in pending[first])
         if first < len(remembered):
