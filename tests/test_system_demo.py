@@ -62,3 +62,17 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp
         assert pano[y, x].sum() > 0, (p, t)
     assert (pano.sum(axis=2) > 0).mean() > 0.1
     assert np.abs(figure.astype(int) - pano.astype(int)).sum() > 0  # the paths are drawn over it
+
+
+def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):
+    out = tmp_path / "demo"
+    proc = subprocess.run(
+        [str(ROOT / "apes"), "demo", "--head", "ideal", "--base-points", "[7]", "--out", str(out), "--timeout", "120"],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert proc.returncode != 0 and proc.stdout.strip() == ""
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("apes demo: error:") and "no base point 7 (scene has 2)" in last
+    assert json.loads((out / "summary.json").read_text())["base_points"] == []

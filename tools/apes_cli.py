@@ -110,8 +110,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
     summary = out / "summary.json"
     if not summary.exists():
         raise CliError(f"the mission ended (roslaunch exit {proc.returncode}) without writing {summary}")
+    figures = json.loads(summary.read_text())
+    if figures.get("errors"):
+        raise CliError(f"{'; '.join(figures['errors'])} (outputs of the base points before it in {out})")
     log(f"apes demo: outputs in {out}")
-    return emit(json.loads(summary.read_text()))
+    return emit(figures)
 
 
 def parser() -> argparse.ArgumentParser:
