@@ -1,24 +1,53 @@
-"""Every package's config YAML holds exactly its library's parameters with the thesis defaults of DESIGN.md."""
+"""Every node's config YAML holds exactly the defaults of the parameter dataclasses it resolves (one source for each
+default), and the thesis values of DESIGN.md's table are those defaults where the thesis gives one."""
 
 from pathlib import Path
 
 import pytest
 import yaml
 
-from attentive_robot.params import dataclass_defaults
+from apes_arduino.node_params import BridgeParams, SimavrHeadParams
+from apes_common.params import dataclass_defaults
+from apes_eval.node_params import MissionParams
+from apes_head.gaze import GazeParams
+from apes_head.node_params import HeadParams
+from apes_sim.node_params import SimCameraParams
+from attentive_robot.discovery.pipeline import DiscoveryParams
+from attentive_robot.exploration.explorer import ExplorerParams
+from attentive_robot.exploration.gaze_loop import GazeLoopParams
+from attentive_robot.node_params import DiscoveryNodeParams, ExplorationNodeParams
 from object_recognition.params import RecognitionParams
 from spm.params import SpmParams
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# config file -> the dataclasses its node resolves (apes_common.params.resolve_dataclasses)
+CONFIGS = {
+    "src/apes_arduino/config/arduino.yaml": (BridgeParams,),
+    "src/apes_arduino/config/simavr_head.yaml": (SimavrHeadParams,),
+    "src/apes_head/config/head.yaml": (HeadParams, GazeParams),
+    "src/attentive_robot/config/discovery.yaml": (DiscoveryParams, DiscoveryNodeParams),
+    "src/attentive_robot/config/exploration.yaml": (ExplorerParams, GazeLoopParams, ExplorationNodeParams),
+    "src/apes_sim/config/sim.yaml": (SimCameraParams,),
+    "src/apes_eval/config/demo_mission.yaml": (MissionParams,),
+    "src/object_recognition/config/recognition.yaml": (RecognitionParams,),
+    "src/spm/config/spm.yaml": (SpmParams,),
+}
 
-@pytest.mark.parametrize(
-    "yaml_path,cls",
-    [("src/spm/config/spm.yaml", SpmParams), ("src/object_recognition/config/recognition.yaml", RecognitionParams)],
-)
-def test_yaml_equals_the_dataclass_defaults(yaml_path, cls):
+
+def test_every_config_file_is_checked():
+    assert sorted(str(p.relative_to(ROOT)) for p in ROOT.glob("src/*/config/*.yaml")) == sorted(CONFIGS)
+
+
+@pytest.mark.parametrize("yaml_path", sorted(CONFIGS))
+def test_yaml_equals_the_dataclass_defaults(yaml_path):
     given = yaml.safe_load((ROOT / yaml_path).read_text())
-    assert given == dataclass_defaults(cls)
+    want = {}
+    for cls in CONFIGS[yaml_path]:
+        want.update(dataclass_defaults(cls))
+    # A default of None means "unset" (derived at run time); ROS parameters cannot hold None, so the YAML omits it.
+    want = {k: v for k, v in want.items() if v is not None}
+    assert given == want
 
 
 def test_thesis_values_of_the_design_table():
@@ -27,12 +56,14 @@ def test_thesis_values_of_the_design_table():
     assert spm.match_weights == (1.0, 0.2, 0.2) and spm.match_threshold == 2.0
     rec = RecognitionParams()
     assert (rec.cluster_threshold, rec.cluster_min_size, rec.unknown_label) == (10.0, 150, "unknown")
-    head = yaml.safe_load((ROOT / "src/apes_head/config/head.yaml").read_text())
-    assert head["pan_limits_deg"] == [-90.0, 90.0] and head["tilt_limits_deg"] == [-90.0, 90.0]
-    disc = yaml.safe_load((ROOT / "src/attentive_robot/config/discovery.yaml").read_text())
-    assert (disc["seg_sigma"], disc["seg_k"], disc["seg_min_size"]) == (0.7, 150.0, 1000)
-    assert disc["sig_weights"] == [0.8, 0.7, 0.5, 0.0]
-    assert (disc["track_window"], disc["coherence_lifespan"]) == (10, 5)
+    head = GazeParams()
+    assert head.pan_limits_deg == (-90.0, 90.0) and head.tilt_limits_deg == (-90.0, 90.0)
+    disc = DiscoveryParams()
+    assert (disc.seg_sigma, disc.seg_k, disc.seg_min_size) == (0.7, 150.0, 1000)
+    assert disc.sig_weights == (0.8, 0.7, 0.5, 0.0)
+    assert (disc.track_window, disc.coherence_lifespan) == (10, 5)
+    for explorer in (ExplorerParams(), ExplorerParams.thesis()):
+        assert (explorer.inhibition_radius_deg, explorer.max_movements) == (25.0, 49)
 
 
 @pytest.mark.parametrize(
@@ -41,6 +72,12 @@ def test_thesis_values_of_the_design_table():
         (SpmParams, {"max_edges": 0}),
         (SpmParams, {"match_weights": (1.0, 2.0)}),
         (RecognitionParams, {"cluster_min_size": 0}),
+        (HeadParams, {"backend": "servo"}),
+        (GazeLoopParams, {"dwell_s": -1.0}),
+        (ExplorationNodeParams, {"image_buffer": 0}),
+        (BridgeParams, {"retry_s": 0.0}),
+        (MissionParams, {"base_points": ()}),
+        (SimCameraParams, {"width": -1}),
     ],
 )
 def test_invalid_values_are_rejected(cls, bad):

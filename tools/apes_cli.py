@@ -38,7 +38,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         return emit(run_render_bench(seconds=args.seconds))
     if args.what == "discovery":
-        from attentive_robot.discovery.bench import run_discovery_bench
+        from apes_eval.discovery_bench import run_discovery_bench
 
         return emit(run_discovery_bench(seconds=args.seconds))
     raise CliError(f"unknown benchmark '{args.what}'")
@@ -64,7 +64,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             )
         )
     if args.what == "exploration":
-        from attentive_robot.exploration.evaluation import eval_exploration, eval_exploration_all
+        from apes_eval.exploration import eval_exploration, eval_exploration_all
 
         if args.all_base_points:
             return emit(eval_exploration_all(args.scene or "lab", quick=args.quick, progress=True))
@@ -93,7 +93,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         "roslaunch",
         "-p",
         str(port),
-        "apes_sim",
+        "apes_eval",
         "demo.launch",
         f"scene:={args.scene}",
         f"out_dir:={out}",

@@ -32,7 +32,7 @@ def ruff() -> tuple[int, int]:
 def pytest_suites() -> tuple[int, int]:
     report = BUILD / "apes-pytest.xml"
     report.unlink(missing_ok=True)
-    proc = run([sys.executable, "-m", "pytest", "-q", f"--junitxml={report}"])
+    proc = run([sys.executable, "-m", "pytest", "-q", "-rs", f"--junitxml={report}"])
     if proc.returncode == 5:  # no tests collected
         return 0, 0
     if not report.exists():
@@ -40,6 +40,11 @@ def pytest_suites() -> tuple[int, int]:
     suite = ET.parse(report).getroot()
     suite = suite if suite.tag == "testsuite" else suite.find("testsuite")
     total, skipped = int(suite.get("tests", 0)), int(suite.get("skipped", 0))
+    # A skipped test proves nothing: say how many and why, so that a machine missing something shows it.
+    print(f"[test] pytest: {skipped} skipped", flush=True)
+    for case in suite.iter("testcase"):
+        for skip in case.findall("skipped"):
+            print(f"[test]   skipped {case.get('classname')}.{case.get('name')}: {skip.get('message')}", flush=True)
     bad = int(suite.get("failures", 0)) + int(suite.get("errors", 0))
     if proc.returncode not in (0, 1):  # interrupted or internal error: count it even if the XML looks clean
         bad = max(bad, 1)

@@ -8,6 +8,7 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
+  <depend>apes_common</depend>
   <depend>actionlib</depend>
   <depend>actionlib_msgs</depend>
   <depend>diagnostic_msgs</depend>
@@ -17,7 +18,6 @@
   <depend>std_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>apes_arduino</exec_depend>
-  <exec_depend>attentive_robot</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -8,6 +8,7 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
+  <depend>apes_common</depend>
   <depend>geometry_msgs</depend>
   <depend>rospy</depend>
   <depend>sensor_msgs</depend>
@@ -15,11 +16,8 @@
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>apes_head</exec_depend>
   <exec_depend>apes_arduino</exec_depend>
-  <exec_depend>attentive_robot</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>rostest</test_depend>
-  <test_depend>spm</test_depend>
-  <test_depend>object_recognition</test_depend>
   <test_depend>python3-pytest</test_depend>
 </package>

@@ -8,6 +8,7 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
+  <depend>apes_common</depend>
   <depend>actionlib</depend>
   <depend>diagnostic_msgs</depend>
   <depend>rospy</depend>

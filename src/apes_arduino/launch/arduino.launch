@@ -8,6 +8,7 @@
 
   <node if="$(arg sim)" pkg="apes_arduino" type="simavr_head" name="simavr_head" respawn="true" respawn_delay="0.2"
         output="screen">
+    <rosparam command="load" file="$(find apes_arduino)/config/simavr_head.yaml"/>
     <param name="rtf" value="$(arg rtf)"/>
     <param name="link" value="$(arg sim_link)"/>
   </node>

@@ -71,7 +71,8 @@ def test_reads_and_writes_through_the_path(device):
     assert b"PING" in device.recv()
 
 
-def test_reconnects_within_a_second_after_the_device_comes_back(device):
+def test_reconnects_after_the_device_comes_back(device):
+    # How long it takes is a figure of the head bench (reconnect_s, apes_arduino.bench), not asserted here.
     link = SerialLink(device.link_path, retry_s=0.1)
     assert link.ensure_open()
     device.unplug()
@@ -86,11 +87,10 @@ def test_reconnects_within_a_second_after_the_device_comes_back(device):
     t0 = time.monotonic()
     got = b""
     # The device streams (as the firmware's telemetry does); pyserial flushes input when it opens.
-    while b"hello" not in got and time.monotonic() - t0 < 3.0:
+    while b"hello" not in got and time.monotonic() - t0 < 5.0:  # a bound against hanging, not a timing target
         device.send(b"hello\n")
         got += link.read()
     assert b"hello" in got
-    assert time.monotonic() - t0 < 1.0
     assert link.connects == 2
 
 

@@ -1,4 +1,5 @@
 # apes_head/head_controller parameters (angles in degrees, as the thesis's Table A.2).
+backend: ideal               # firmware (apes_arduino: the Arduino or simavr) or ideal; head.launch sets it
 rate_hz: 50.0                # control and joint_states rate
 max_rate_deg_s: 120.0        # incremental setpoint slew rate
 tolerance_deg: 0.5           # LookAt reached within this angle

@@ -39,6 +39,9 @@ class HeadFaults(unittest.TestCase):
         deadline = time.time() + 30
         while not cls.telemetry and time.time() < deadline:
             time.sleep(0.1)
+        # Every test reads the telemetry: without any, fail here rather than pass on empty lists.
+        if not cls.telemetry:
+            raise AssertionError("no head/telemetry within 30 s: is the bridge talking to the simulated Arduino?")
 
     @classmethod
     def on_diag(cls, msg):
@@ -100,13 +103,15 @@ class HeadFaults(unittest.TestCase):
 
         injector = threading.Thread(target=inject, daemon=True)
         injector.start()
+        goal_at = time.time()
         res = self.look(30.0, -10.0)
         stop.set()
         injector.join()
         self.assertTrue(res.reached and res.settled, res.reason)
         self.assertLess(res.error, TOL)
         # The garbage was rejected by the firmware (never acted on: the bad TGT to 90,90 never moved the head) ...
-        after = [m for t, m in self.telemetry[-50:]]
+        after = [m for t, m in self.telemetry[-50:] if t > goal_at]
+        self.assertGreaterEqual(len(after), 10, "fewer than 10 telemetry messages during the goal to check")
         self.assertTrue(all(abs(m.target_pan - math.radians(30.0)) < 0.01 for m in after[-10:]))
         time.sleep(1.5)
         self.assertGreater(int(self.diag.get("mcu_rx_cksum", 0)) + int(self.diag.get("mcu_rx_trunc", 0)), 0)
@@ -121,7 +126,9 @@ class HeadFaults(unittest.TestCase):
         self.wait_for(lambda: self.telemetry[-1][1].watchdog, 5.0, "the watchdog flag")
         # On the firmware's clock: the last telemetry before the host went silent vs the first with the flag.
         before = [m for t, m in self.telemetry if t <= muted_at]
-        flagged = next(m for t, m in self.telemetry if t > muted_at and m.watchdog)
+        self.assertTrue(before, "no telemetry before the host went silent")
+        flagged = next((m for t, m in self.telemetry if t > muted_at and m.watchdog), None)
+        self.assertIsNotNone(flagged, "no telemetry with the watchdog flag after the host went silent")
         dt_ms = flagged.mcu_time_ms - before[-1].mcu_time_ms
         self.assertLessEqual(dt_ms, 500 + 20 + 60)  # watchdog period + one telemetry period + message transit
         self.assertGreaterEqual(dt_ms, 400)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from attentive_robot.geometry import PinholeCamera, pixels_to_directions
+from apes_common.geometry import PinholeCamera, pixels_to_directions
 
 URDF = Path(__file__).resolve().parents[1] / "urdf" / "apes.urdf"
 ROOT = ET.parse(URDF).getroot()

@@ -22,7 +22,7 @@
     </visual>
   </link>
 
-  <!-- Mast up to the pan axis; the head height is 0.6 m above the floor (apes_sim scenes use the same). -->
+  <!-- Mast up to the pan axis; the head height is 0.6 m above the floor (the simulated scenes use the same). -->
   <link name="mast_link">
     <visual>
       <origin xyz="0 0 0.25" rpy="0 0 0"/>

@@ -14,11 +14,11 @@ import rostest
 from geometry_msgs.msg import Pose2D
 from sensor_msgs.msg import CameraInfo, Image
 
+from apes_common.image_conversion import image_to_numpy
 from apes_head.msg import LookAtAction, LookAtGoal
 from apes_sim.msg import GroundTruthObjectArray
 from apes_sim.srv import MoveToBasePoint
 from apes_sim.world import SimWorld
-from attentive_robot.image_conversion import image_to_numpy
 
 
 class SimCamera(unittest.TestCase):
@@ -75,9 +75,13 @@ class SimCamera(unittest.TestCase):
         res = move(1)
         self.assertTrue(res.success, res.message)
         deadline = time.time() + 5
-        while (not objects or objects[-1].base_point != 1) and time.time() < deadline:
+        # The objects and the pose travel on two connections: wait for both.
+        while time.time() < deadline and (
+            not objects or objects[-1].base_point != 1 or not poses or abs(poses[-1].x - res.pose.x) > 1e-9
+        ):
             time.sleep(0.05)
         self.assertEqual(objects[-1].base_point, 1)
+        self.assertTrue(poses, "no base pose after the move")
         self.assertAlmostEqual(poses[-1].x, res.pose.x)
         self.assertFalse(move(99).success)
 

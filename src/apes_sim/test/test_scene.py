@@ -9,9 +9,9 @@ import math
 import pytest
 import yaml
 
+from apes_common.geometry import PinholeCamera
 from apes_sim.models import BUILTIN_MODELS, builtin_parts, model_bounds
 from apes_sim.scene import SceneError, bundled_scenes, load_scene, parse_scene
-from attentive_robot.geometry import PinholeCamera
 
 ROOM_LABELS = {"floor", "ceiling", "wall"}
 

@@ -14,10 +14,10 @@ import pybullet as p
 import pytest
 import yaml
 
+from apes_common.geometry import PinholeCamera, direction_to_vector, directions_to_pixels
 from apes_sim.bench import run_render_bench
 from apes_sim.scene import SceneError, load_scene, parse_scene
 from apes_sim.world import SimWorld, optical_rotation
-from attentive_robot.geometry import PinholeCamera, direction_to_vector, directions_to_pixels
 
 MARKER_DIAMETER = 0.04
 

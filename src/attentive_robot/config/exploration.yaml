@@ -1,5 +1,7 @@
-# attentive_robot/exploration parameters (angles in degrees). Thesis values (DESIGN.md table) where it gives one.
-# Explorer (attentive_robot.exploration.ExplorerParams)
+# attentive_robot/exploration parameters (angles in degrees): the defaults of ExplorerParams, GazeLoopParams and
+# ExplorationNodeParams (a test keeps them equal). Thesis values (DESIGN.md table) where it gives one; the choices
+# beyond it are measured in ExplorerParams' docstring, and ExplorerParams.thesis() is the literal method.
+# Explorer (attentive_robot.exploration.explorer.ExplorerParams)
 inhibition_radius_deg: 25.0   # epsilon: candidates this close to a past fixation are inhibited (eq. 2.2)
 max_movements: 49             # fixations per base point (the thesis's experiment)
 pan_limits_deg: [-90.0, 90.0] # reachable field F of the thesis (keep within the head's limits)
@@ -11,22 +13,23 @@ max_step_deg: 10.0            # ascent step bound
 tol_deg: 0.05                 # the ascent stops when its step is shorter
 max_iterations: 500           # ascent iteration bound
 min_move_deg: 1.0             # an ascent ending closer than this to its start means "already there"
-coverage_cell_deg: 40.0       # coverage grid cell, about one image (not the library's 5): a coverage movement
-                              # reveals a whole cell, so a base point needs fewer (exploration/evaluation.py CONFIGURED)
+coverage_cell_deg: 40.0       # coverage grid cell, about one image: a coverage movement reveals a whole cell,
+                              # so a base point needs fewer (thesis(): 5)
 coverage_order: tour          # with nothing uninhibited: "nearest" unseen cell (DESIGN.md) or "tour": the first of
                               # the shortest open path through the unseen cells and the remembered candidates
 scaled_ascent: true           # false: plain gradient steps of eq. 2.1
 memory_radius_deg: 60.0       # beyond the thesis (0 = thesis): with nothing uninhibited in view, first climb the APF
                               # of uninhibited candidates remembered from earlier movements within this radius,
-                              # then coverage (fewer movements to the objects; see exploration/evaluation.py CONFIGURED)
-# node
-autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
-base_point: 0                 # base point of "start" without a number
+                              # then coverage (fewer movements to the objects)
+# gaze loop (attentive_robot.exploration.gaze_loop.GazeLoopParams)
 candidate_memory_s: 0.0       # > 0: the APF sees the candidates of the last N s, not only the latest frame's (0 =
-                              # thesis; finds objects sooner but lengthens the scanpath, see evaluation.py)
+                              # thesis; finds objects sooner but lengthens the scanpath)
 dwell_s: 0.5                  # after settling, frames this long before the fixation's candidate set (5 at 10 Hz = coherence)
 start_wait_s: 3.0             # the first movement waits this long for the first candidates
 candidate_wait_s: 2.0         # after the dwell, wait this long for a fresh candidate set, then fixate without one
+# node (attentive_robot.node_params.ExplorationNodeParams)
+autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
+base_point: 0                 # base point of "start" without a number
 look_at_timeout_s: 6.0        # LookAt goal timeout (0 = the head's default)
 look_at_tolerance_deg: 0.0    # LookAt tolerance (0 = the head's default)
 result_slack_s: 2.0           # a LookAt without a result this long after its timeout is cancelled

@@ -13,7 +13,7 @@ import rospy
 import rostest
 from sensor_msgs.msg import Image, JointState
 
-from attentive_robot.image_conversion import numpy_to_image
+from apes_common.image_conversion import numpy_to_image
 from attentive_robot.msg import ObjectCandidateArray
 
 W, H = 320, 240

@@ -20,8 +20,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
+from apes_common.geometry import PinholeCamera, angular_distance
 from apes_head.msg import LookAtActionGoal
-from attentive_robot.geometry import PinholeCamera, angular_distance
 from attentive_robot.msg import Fixation, ObjectCandidate, ObjectCandidateArray
 from attentive_robot.ros_msgs import image_msg
 

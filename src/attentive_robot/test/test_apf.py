@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize_scalar
 
+from apes_common.geometry import angular_distance
 from attentive_robot.exploration.apf import Candidates, PotentialField, candidate_weights, inhibited_mask
-from attentive_robot.geometry import angular_distance
 
 R = math.radians
 TOL = R(0.05)  # the ascent tolerance the tests use (the explorer's default)

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from apes_common.geometry import PinholeCamera, angular_distance
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.explorer import MEMORY_MAX_TRACKS, CoverageGrid, Explorer, ExplorerParams
-from attentive_robot.geometry import PinholeCamera, angular_distance
 
 R = math.radians
 
@@ -51,19 +51,23 @@ def test_params_hold_the_thesis_defaults_and_reject_nonsense():
     assert (p.hfov_deg, p.vfov_deg) == (58.0, 45.0)
     assert p.pan_limits == pytest.approx((-math.pi / 2, math.pi / 2))
     with pytest.raises(ValueError, match="inhibition_radius_deg"):
-        ExplorerParams(inhibition_radius_deg=0.0)
+        ExplorerParams.thesis(inhibition_radius_deg=0.0)
     with pytest.raises(ValueError, match="tilt_limits_deg"):
-        ExplorerParams(tilt_limits_deg=(-100.0, 90.0))
+        ExplorerParams.thesis(tilt_limits_deg=(-100.0, 90.0))
     with pytest.raises(ValueError, match="pan_limits_deg"):
-        ExplorerParams(pan_limits_deg=(10.0, -10.0))
-    assert p.memory_radius_deg == 0.0  # beyond the thesis: off by default
+        ExplorerParams.thesis(pan_limits_deg=(10.0, -10.0))
+    # Beyond the thesis, on in the defaults (the configured robot), off in the literal variant.
+    assert (p.memory_radius_deg, p.coverage_order, p.coverage_cell_deg) == (60.0, "tour", 40.0)
+    thesis = ExplorerParams.thesis(max_movements=7)
+    assert (thesis.memory_radius_deg, thesis.coverage_order, thesis.max_movements) == (0.0, "nearest", 7)
+    assert thesis.inhibition_radius_deg == p.inhibition_radius_deg
     for bad in (-1.0, 181.0, math.inf):
         with pytest.raises(ValueError, match="memory_radius_deg"):
-            ExplorerParams(memory_radius_deg=bad)
+            ExplorerParams.thesis(memory_radius_deg=bad)
 
 
 def test_five_separated_candidates_are_each_fixated_once_then_the_field_is_explored():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands(FIVE, ids=[10, 11, 12, 13, 14]))
     targets = run(e)
     first = targets[:5]
@@ -87,7 +91,7 @@ def test_five_separated_candidates_are_each_fixated_once_then_the_field_is_explo
 
 
 def test_without_candidates_the_fallback_stays_inside_the_limits_and_covers_the_field():
-    p = ExplorerParams(pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-30.0, 45.0), max_movements=1000)
+    p = ExplorerParams.thesis(pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-30.0, 45.0), max_movements=1000)
     e = Explorer(p)
     targets = run(e)
     assert targets and all(t.source == "coverage" for t in targets)
@@ -99,7 +103,7 @@ def test_without_candidates_the_fallback_stays_inside_the_limits_and_covers_the_
 
 
 def test_first_fallback_is_the_nearest_unseen_cell_beyond_the_current_view():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     target = e.next_fixation((0.0, 0.0))
     assert target.source == "coverage"
     # The current view (58 x 45 deg at (0, 0)) counts as seen, so the target lies outside it, on a cell centre.
@@ -116,17 +120,17 @@ def test_the_explorer_ends_after_max_movements():
     # Discovery keeps finding new candidates and a small radius leaves some uninhibited, so only the movement
     # bound (the default 49) ends the base point.
     rng = np.random.default_rng(5)
-    e = Explorer(ExplorerParams(inhibition_radius_deg=2.0))
+    e = Explorer(ExplorerParams.thesis(inhibition_radius_deg=2.0))
     targets = run(e, refresh=lambda k: cands(rng.uniform(-80, 80, (6, 2)), ids=np.arange(6) + 6 * k))
     assert len(targets) == 49 and len(e.fixations) == 49 and e.done
     assert e.next_fixation((0.0, 0.0)) is None
-    small = Explorer(ExplorerParams(max_movements=3))
+    small = Explorer(ExplorerParams.thesis(max_movements=3))
     small.update_candidates(cands(FIVE))
     assert len(run(small)) == 3
 
 
 def test_inhibited_ids_follow_the_radius_with_boundary_cases():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands([(24.99, 0.0), (25.01, 0.0), (-10.0, 20.0), (70.0, 0.0)], ids=[1, 2, 3, 4]))
     assert e.inhibited_ids == []
     e.record_fixation((0.0, 0.0))
@@ -140,7 +144,7 @@ def test_inhibited_ids_follow_the_radius_with_boundary_cases():
 
 def test_already_at_a_maximum_takes_the_next_best_candidate():
     # The head rests on candidate A's centroid without having fixated it: the ascent goes nowhere.
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands([(0.0, 0.0), (50.0, 0.0), (-50.0, 40.0)], area=[0.01, 0.02, 0.01]))
     t = e.next_fixation((0.0, 0.0))
     assert t.source == "apf_alternative"
@@ -152,7 +156,7 @@ def test_already_at_a_maximum_takes_the_next_best_candidate():
 
 def test_a_maximum_near_a_past_fixation_is_rejected_for_a_candidate_centroid():
     # Two broad uninhibited candidates 26 deg either side of a past fixation merge into one mode ON it.
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.record_fixation((0.0, 0.0))
     e.update_candidates(cands([(26.0, 0.0), (-26.0, 0.0)], rho_deg=30.0))
     assert e.inhibited_ids == []
@@ -166,7 +170,7 @@ def test_a_maximum_near_a_past_fixation_is_rejected_for_a_candidate_centroid():
 
 
 def test_a_candidate_beyond_the_limits_is_fixated_from_the_limit_and_then_inhibited():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands([(118.0, 0.0)], rho_deg=10.0))
     t = e.next_fixation((0.0, 0.0))
     assert t.pan == pytest.approx(math.pi / 2) and abs(t.tilt) < R(0.1)
@@ -175,7 +179,7 @@ def test_a_candidate_beyond_the_limits_is_fixated_from_the_limit_and_then_inhibi
 
 
 def test_record_view_counts_for_coverage_only_and_reset_clears_everything():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands(FIVE))
     before = e.coverage.fraction
     e.record_view((R(60), R(10)))
@@ -187,14 +191,14 @@ def test_record_view_counts_for_coverage_only_and_reset_clears_everything():
 
 
 def test_recorded_fixations_are_clipped_into_the_field():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.record_fixation((R(200), R(-95)))  # 200 deg wraps to -160, then clips to -90
     assert e.fixations[0] == pytest.approx((-math.pi / 2, -math.pi / 2))
 
 
 def test_exploration_is_deterministic():
     def once():
-        e = Explorer()
+        e = Explorer(ExplorerParams.thesis())
         areas = [0.01, 0.02, 0.03, 0.01, 0.2, 0.05, 0.01]
         e.update_candidates(cands(FIVE + [(40.0, 40.0), (-35.0, -20.0)], area=areas))
         return [t.direction for t in run(e, start=(R(5), R(5)))]
@@ -222,7 +226,7 @@ def test_coverage_grid_marks_the_pinhole_footprint():
 
 
 def test_apf_image_is_the_field_seen_from_the_robot():
-    e = Explorer()
+    e = Explorer(ExplorerParams.thesis())
     e.update_candidates(cands([(60.0, 45.0)], rho_deg=10.0))
     img = e.apf_image(90, 60)
     assert img.shape == (60, 90) and img.dtype == np.float32
@@ -240,7 +244,7 @@ def test_apf_image_is_the_field_seen_from_the_robot():
 
 
 def remembering(radius_deg=60.0, **kw):
-    return Explorer(ExplorerParams(memory_radius_deg=radius_deg, **kw))
+    return Explorer(ExplorerParams.thesis(memory_radius_deg=radius_deg, **kw))
 
 
 def look_right_then_exhaust(e):
@@ -270,7 +274,7 @@ def test_with_the_view_used_up_a_remembered_candidate_comes_before_coverage():
 
 
 def test_the_thesis_switch_and_the_radius_give_the_coverage_fallback():
-    thesis = Explorer()  # memory_radius_deg 0: the thesis's O(t) only
+    thesis = Explorer(ExplorerParams.thesis())  # memory_radius_deg 0: the thesis's O(t) only
     assert thesis.params.memory_radius_deg == 0.0
     t = look_right_then_exhaust(thesis)
     assert t.source == "coverage" and len(thesis.remembered) == 0
@@ -342,7 +346,7 @@ def test_coverage_in_view_is_the_footprint_of_mark_view():
 def line_of_cells(order: str, unseen_deg, memory_radius_deg=0.0) -> Explorer:
     """A one-row field of 15 deg cells (centres -82.5, -67.5, ..., 82.5) seen by a 2 x 2 deg camera: each view
     sees only the cell it is centred on. Every cell is marked seen except unseen_deg."""
-    p = ExplorerParams(
+    p = ExplorerParams.thesis(
         pan_limits_deg=(-90.0, 90.0),
         tilt_limits_deg=(-5.0, 5.0),
         hfov_deg=2.0,
@@ -359,9 +363,9 @@ def line_of_cells(order: str, unseen_deg, memory_radius_deg=0.0) -> Explorer:
 
 
 def test_coverage_order_is_validated():
-    assert ExplorerParams().coverage_order == "nearest"  # DESIGN.md's rule by default
+    assert ExplorerParams.thesis().coverage_order == "nearest"  # DESIGN.md's rule in the literal variant
     with pytest.raises(ValueError, match="coverage_order"):
-        ExplorerParams(coverage_order="spiral")
+        ExplorerParams.thesis(coverage_order="spiral")
 
 
 def test_the_tour_heads_for_the_nearer_end_where_nearest_turns_back():
@@ -411,7 +415,7 @@ def test_the_tour_plans_through_remembered_candidates_too():
 
 
 def test_the_tour_on_a_fine_grid_plans_through_the_nearest_cells_only_and_still_covers_the_field():
-    p = ExplorerParams(
+    p = ExplorerParams.thesis(
         pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-30.0, 30.0), coverage_cell_deg=3.0, coverage_order="tour"
     )
     e = Explorer(p)

@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from apes_common.geometry import PinholeCamera, angular_radius, pixel_solid_angles, pixels_to_directions
 from attentive_robot.discovery.rag import (
     PixelGrid,
     build_rag,
@@ -17,7 +18,6 @@ from attentive_robot.discovery.rag import (
     merged_graph,
     rgb_to_lab,
 )
-from attentive_robot.geometry import PinholeCamera, angular_radius, pixel_solid_angles, pixels_to_directions
 
 # 8 x 6 image: label 0 = left 3 columns, label 1 = top right 5x3 block, label 2 = bottom right 5x3 block.
 LABELS = np.array([

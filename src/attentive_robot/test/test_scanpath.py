@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from apes_common.geometry import PinholeCamera, angular_distance
 from attentive_robot.exploration.baselines import (
     movements_until,
     objects_found,
@@ -15,7 +16,6 @@ from attentive_robot.exploration.baselines import (
 )
 from attentive_robot.exploration.explorer import CoverageGrid
 from attentive_robot.exploration.scanpath import distance_matrix, path_length, path_ratio, shortest_open_path
-from attentive_robot.geometry import PinholeCamera, angular_distance
 
 R = math.radians
 

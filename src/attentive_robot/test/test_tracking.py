@@ -5,10 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from attentive_robot.discovery.evaluation import SyntheticWorld
-from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
 from attentive_robot.discovery.tracking import SegmentTracker, Signatures, gated_assignment, signature_distance
-from attentive_robot.geometry import PinholeCamera, angular_distance
 
 DEG = math.pi / 180.0
 
@@ -121,73 +118,3 @@ def test_existence_matrix_records_which_node_each_track_was():
     assert frames.tolist() == [0, 1]
     assert m[0].tolist() == [0, 1, 2]
     assert m[1].tolist() == [1, -1, 0]
-
-
-# ------------------------------------------------------------------------------------ through the pipeline
-
-
-def _world(hidden_shape_first=False):
-    camera = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
-    shapes = [(-12.0, 4.0, 12.0, (200, 40, 40), "rect"), (10.0, -6.0, 11.0, (40, 160, 60), "ellipse"),
-              (2.0, 12.0, 9.0, (40, 60, 200), "box")]
-    return SyntheticWorld(camera, seed=3, resolution_deg=0.3, objects=shapes, noise=1.5), camera
-
-
-def _params(**kw):
-    # One segmentation level: these tests are about the tracker, not about the coarse level's extra candidates.
-    return DiscoveryParams(working_width=160, working_height=120, extra_levels=(), **kw)
-
-
-def _shape_candidates(result, world, ids=(6, 7, 8)):
-    """Candidate id covering each shape's direction (by angular distance to the shape centre), or None."""
-    out = {}
-    objs = {o.id: o for o in world.objects()}
-    for sid in ids:
-        p, t = objs[sid].direction
-        best = [c for c in result.candidates if angular_distance(c.pan, c.tilt, p, t) < 2.5 * DEG]
-        out[sid] = best[0].id if len(best) == 1 else None
-    return out
-
-
-def test_shapes_keep_their_ids_under_a_known_camera_pan():
-    world, camera = _world()
-    pipe = DiscoveryPipeline(_params(), camera)
-    seen = []
-    for k in range(16):
-        fr = world.render((-6.0 + 0.8 * k) * DEG, 0.0)  # 0.8 deg per frame, 12 deg in all
-        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
-        ids = _shape_candidates(res, world)
-        if k < 4:
-            assert all(v is None for v in ids.values())  # no candidate before coherence_lifespan frames
-        else:
-            assert all(v is not None for v in ids.values()), (k, ids)
-            seen.append(ids)
-    assert all(s == seen[0] for s in seen)
-
-
-@pytest.mark.parametrize("hidden, same", [(9, True), (10, False)])
-def test_hidden_shape_comes_back_with_its_id_only_within_the_window(hidden, same):
-    world, camera = _world()
-    pipe = DiscoveryPipeline(_params(), camera)
-    pan = 0.0
-    for _ in range(6):
-        fr = world.render(pan, 0.0)
-        before = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt), world)
-    world.hidden = {6}
-    for _ in range(hidden):
-        fr = world.render(pan, 0.0)
-        res = pipe.process(fr.rgb, fr.pan, fr.tilt)
-        assert _shape_candidates(res, world, ids=(6,))[6] is None
-    world.hidden = set()
-    fr = world.render(pan, 0.0)
-    res = pipe.process(fr.rgb, fr.pan, fr.tilt)
-    after = _shape_candidates(res, world)
-    assert after[7] == before[7] and after[8] == before[8]
-    if same:
-        assert after[6] == before[6]  # a returning track is a candidate at once: its lifespan was kept
-    else:
-        assert after[6] is None  # a new track, not coherent yet
-        objs = {o.id: o for o in world.objects()}
-        p, t = objs[6].direction
-        j = int(np.argmin(angular_distance(res.graph.pan, res.graph.tilt, p, t)))
-        assert int(res.lifespans[j]) == 1 and int(res.track_ids[j]) != before[6]

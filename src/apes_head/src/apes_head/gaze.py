@@ -11,7 +11,7 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from attentive_robot.geometry import angular_distance
+from apes_common.geometry import angular_distance
 
 
 @dataclass(frozen=True)

@@ -16,9 +16,9 @@ from typing import Any
 import pybullet_data
 import yaml
 
+from apes_common.geometry import XTION_HEIGHT, XTION_HFOV_DEG, XTION_VFOV_DEG, XTION_WIDTH, PinholeCamera
 from apes_sim.models import BUILTIN_MODELS
 from apes_sim.textures import TEXTURES
-from attentive_robot.geometry import XTION_HEIGHT, XTION_HFOV_DEG, XTION_VFOV_DEG, XTION_WIDTH, PinholeCamera
 
 SCENES_DIR = Path(__file__).resolve().parents[2] / "scenes"
 MODEL_SUFFIXES = (".urdf", ".sdf", ".obj")

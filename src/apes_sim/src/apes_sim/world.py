@@ -1,7 +1,7 @@
 """The simulated APES world: a pybullet scene rendered from the pan-tilt head, with ground truth for evaluation.
 
 Rendering uses pybullet's CPU TinyRenderer in a private DIRECT client. The view and projection come from
-attentive_robot.geometry, so a direction maps to the same pixel in a rendered frame as in
+apes_common.geometry, so a direction maps to the same pixel in a rendered frame as in
 geometry.directions_to_pixels (pixel centres at integer coordinates, the OpenCV/CameraInfo convention).
 Objects are static; nothing is simulated, only drawn.
 """
@@ -19,16 +19,16 @@ from pathlib import Path
 import numpy as np
 import pybullet as p
 
-from apes_sim.bounds import visual_aabb
-from apes_sim.models import Part, builtin_parts, model_bounds, part_extent
-from apes_sim.scene import Scene, SceneError, SceneObject, load_scene
-from apes_sim.textures import TEXTURE_PERIODS, texture_file, write_cached
-from attentive_robot.geometry import (
+from apes_common.geometry import (
     PinholeCamera,
     direction_to_vector,
     pixels_to_directions,
     vector_to_direction,
 )
+from apes_sim.bounds import visual_aabb
+from apes_sim.models import Part, builtin_parts, model_bounds, part_extent
+from apes_sim.scene import Scene, SceneError, SceneObject, load_scene
+from apes_sim.textures import TEXTURE_PERIODS, texture_file, write_cached
 
 # A fixed light from above and to one side: faces of different orientation get different shades.
 LIGHT_DIRECTION = (0.35, 0.2, 1.0)

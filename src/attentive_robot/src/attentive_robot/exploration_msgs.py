@@ -13,9 +13,9 @@ from geometry_msgs.msg import Point, Pose, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
+from apes_common.geometry import direction_to_vector
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.display import great_circle_path, sphere_points, z_to_direction_quaternion
-from attentive_robot.geometry import direction_to_vector
 from attentive_robot.ros_msgs import candidate_views
 
 FIXATION_RGBA = (0.1, 0.3, 1.0, 1.0)  # blue, as the scanpath of Fig. 2.6

@@ -8,18 +8,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from sensor_msgs.msg import Image, RegionOfInterest
+from sensor_msgs.msg import RegionOfInterest
 
-from attentive_robot.image_conversion import numpy_to_image
+from apes_common.ros_msgs import image_msg
 from attentive_robot.msg import ObjectCandidate
-
-
-def image_msg(array: np.ndarray, encoding: str, stamp=None, frame_id: str = "") -> Image:
-    msg = Image(**dataclasses.asdict(numpy_to_image(array, encoding)))
-    if stamp is not None:
-        msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    return msg
 
 
 def candidate_msg(c, with_mask: bool = True) -> ObjectCandidate:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field, fields
 import cv2
 import numpy as np
 
+from apes_common.geometry import PinholeCamera
 from attentive_robot.discovery.rag import (
     PixelGrid,
     RegionGraph,
@@ -33,7 +34,6 @@ from attentive_robot.discovery.rag import (
 )
 from attentive_robot.discovery.segmentation import GraphSegmenter
 from attentive_robot.discovery.tracking import SegmentTracker
-from attentive_robot.geometry import PinholeCamera
 
 
 @dataclass

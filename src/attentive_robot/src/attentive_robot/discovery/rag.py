@@ -26,8 +26,8 @@ import cv2
 import numpy as np
 import scipy.sparse as sp
 
+from apes_common.geometry import PinholeCamera, angular_distance, pixel_solid_angles, pixels_to_directions
 from attentive_robot.discovery.segmentation import compact_labels
-from attentive_robot.geometry import PinholeCamera, angular_distance, pixel_solid_angles, pixels_to_directions
 
 # Columns of the per-label sums that merging can add up.
 _AREA, _SUM_U, _SUM_V, _COUNT, _SUM_R, _SUM_G, _SUM_B, _OMEGA = range(8)

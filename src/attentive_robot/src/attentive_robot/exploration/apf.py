@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from attentive_robot.geometry import angular_distance
+from apes_common.geometry import angular_distance
 
 # cos^2(tilt) floor of the metric correction: keeps pan steps finite at the poles (|tilt| > ~84 deg).
 _MIN_COS2 = 1e-2

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from attentive_robot.geometry import XTION_HFOV_DEG, XTION_VFOV_DEG, angular_distance
+from apes_common.geometry import XTION_HFOV_DEG, XTION_VFOV_DEG, angular_distance
 
 
 def _axis(lo_deg: float, hi_deg: float, spacing_deg: float) -> np.ndarray:

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from attentive_robot.geometry import direction_to_vector
+from apes_common.geometry import direction_to_vector
 
 if TYPE_CHECKING:
     from attentive_robot.exploration.explorer import Explorer

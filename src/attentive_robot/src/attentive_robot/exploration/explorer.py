@@ -10,21 +10,20 @@ Beyond DESIGN.md's "nearest" (ExplorerParams.coverage_order 'tour', the configur
 begins the shortest open path from the gaze through every unseen cell, so that the coverage phase sweeps the field
 instead of leaving isolated cells for long jumps at the end of the base point.
 
-Beyond the thesis (off by default, see ExplorerParams.memory_radius_deg): before that coverage fallback, the APF of
-the uninhibited candidates remembered from earlier movements of the base point, near the gaze and outside the
-current view. CandidateMemory is the node's other, time-window option (candidate_memory_s).
+Beyond the thesis (on by default, off in ExplorerParams.thesis(); see ExplorerParams.memory_radius_deg): before
+that coverage fallback, the APF of the uninhibited candidates remembered from earlier movements of the base point,
+near the gaze and outside the current view. CandidateMemory is the gaze loop's other, time-window option
+(GazeLoopParams.candidate_memory_s).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from attentive_robot.exploration.apf import AscentResult, Candidates, PotentialField, inhibited_mask
-from attentive_robot.exploration.scanpath import shortest_open_path
-from attentive_robot.geometry import (
+from apes_common.geometry import (
     XTION_HEIGHT,
     XTION_HFOV_DEG,
     XTION_VFOV_DEG,
@@ -34,6 +33,8 @@ from attentive_robot.geometry import (
     directions_to_pixels,
     wrap_angle,
 )
+from attentive_robot.exploration.apf import AscentResult, Candidates, PotentialField, inhibited_mask
+from attentive_robot.exploration.scanpath import shortest_open_path
 
 # Remembered tracks per base point at most (the oldest observation is forgotten first): bounds memory and time
 # when discovery keeps issuing new ids for hours at one base point.
@@ -46,9 +47,10 @@ COVERAGE_ORDERS = ("nearest", "tour")
 
 @dataclass(frozen=True)
 class ExplorerParams:
-    """Exploration parameters; thesis values are the defaults (DESIGN.md parameter table). Angles in degrees.
+    """Exploration parameters; the thesis's values where it gives one (DESIGN.md parameter table: epsilon,
+    max_movements). Angles in degrees.
 
-    memory_radius_deg (beyond the thesis; 0 = off, the thesis's behaviour): the thesis climbs the APF of the
+    memory_radius_deg (beyond the thesis; 0 = off, as in thesis()): the thesis climbs the APF of the
     current candidate set O(t) only, and with nothing uninhibited there looks at the nearest unseen coverage cell,
     which walks the head cell by cell over empty fringes of the field (upper and lower rows) before it reaches
     objects it has already glimpsed. With a radius > 0 the explorer remembers the candidate set of each decision
@@ -65,6 +67,22 @@ class ExplorerParams:
     every remembered uninhibited candidate within memory_radius_deg (scanpath.shortest_open_path: exact for few
     points, LKH beyond) and go to its first point; replanned at every fallback, since the APF takes over again
     whenever a view brings uninhibited candidates.
+
+    coverage_cell_deg 40: about one image per cell, so a coverage movement reveals a whole cell and a base point
+    needs fewer of them (a fine grid, the thesis variant's 5 deg, approximates "the nearest unexplored part").
+
+    The defaults are the configured robot (config/exploration.yaml equals them); thesis() is the literal method.
+    Measured with `./apes eval exploration --all-base-points [--quick]` on 10 runs (lab base points 0/1 and
+    lounge 0/1/2, each at full width and --quick), mean [range]:
+      cell 20, nearest:           path ratio 1.13 [1.03, 1.22], movements to 80 % of the objects 8.2, to finish 16.8
+      cell 40, nearest:           path ratio 1.18 [1.02, 1.34], movements to 80 % 7.7, to finish 13.6
+      cell 40, tour (default):    path ratio 1.12 [1.03, 1.25], movements to 80 % 8.3, to finish 14.2
+    (raster scan: 14 movements to 80 % in every run; cells of 5 deg cost 7-14 movements to 80 %). With 'nearest'
+    the last unseen cells are left behind for a long jump back (without the last fixation the path ratio averages
+    1.11, not 1.18); 'tour' plans the sweep and removes those jumps. memory_radius_deg 60 against 0: with cell 20
+    and nearest, over 12 runs the movements to 80 % average 8.3 against 9.5 (lab bp 1: 5 against 12); 90 pulls the
+    head across the field to objects glimpsed at the start and back again (path ratio 1.23); an unbounded memory
+    (180) gives the same path ratio as 60 (1.118 against 1.121).
     """
 
     inhibition_radius_deg: float = 25.0  # epsilon, S^2 proximity threshold of inhibition of return
@@ -78,10 +96,10 @@ class ExplorerParams:
     tol_deg: float = 0.05  # the ascent stops when its step is shorter
     max_iterations: int = 500  # ascent iteration bound
     min_move_deg: float = 1.0  # an ascent ending closer than this to its start counts as "already there"
-    coverage_cell_deg: float = 5.0  # cell size of the coverage grid over the pan/tilt limits
+    coverage_cell_deg: float = 40.0  # cell size of the coverage grid over the pan/tilt limits (see above)
     scaled_ascent: bool = True  # False: plain gradient steps of eq. 2.1 (gain then in rad per unit gradient)
-    memory_radius_deg: float = 0.0  # beyond the thesis (see above): remembered candidates this near; 0 = off
-    coverage_order: str = "nearest"  # 'nearest' unseen cell (DESIGN.md) or 'tour' (see above)
+    memory_radius_deg: float = 60.0  # beyond the thesis (see above): remembered candidates this near; 0 = off
+    coverage_order: str = "tour"  # 'tour' (see above) or 'nearest' unseen cell (DESIGN.md)
 
     def __post_init__(self):
         for name in (
@@ -108,6 +126,12 @@ class ExplorerParams:
         lo, hi = self.tilt_limits_deg
         if not (-90.0 <= lo < hi <= 90.0):
             raise ValueError(f"tilt_limits_deg must satisfy -90 <= lo < hi <= 90, got {self.tilt_limits_deg}")
+
+    @classmethod
+    def thesis(cls, **overrides) -> ExplorerParams:
+        """The literal thesis method (DESIGN.md item 3): the APF of the current candidates only (no memory), then
+        the nearest unseen part of the field on a fine grid; overrides are other fields."""
+        return replace(cls(memory_radius_deg=0.0, coverage_order="nearest", coverage_cell_deg=5.0), **overrides)
 
     @property
     def pan_limits(self) -> tuple[float, float]:

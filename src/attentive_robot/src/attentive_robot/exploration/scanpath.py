@@ -12,7 +12,7 @@ import math
 import elkai
 import numpy as np
 
-from attentive_robot.geometry import angular_distance
+from apes_common.geometry import angular_distance
 
 EXACT_MAX_N = 12  # Held-Karp up to here: 2^11 x 11 states, a few ms
 _HELD_KARP_LIMIT = 16  # beyond, the DP table (2^15 x 15) grows too large to be worth it

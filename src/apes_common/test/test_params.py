@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from attentive_robot.params import ParameterError, dataclass_defaults, resolve_params
+from apes_common.params import ParameterError, dataclass_defaults, resolve_params
 
 
 @dataclass
@@ -27,7 +27,7 @@ def test_defaults_come_from_the_dataclass_with_lists():
         "name": "x",
         "limits_deg": [-90.0, 90.0],
         "enabled": True,
-        "levels": [(1, 2), (3, 4)],
+        "levels": [[1, 2], [3, 4]],
     }
 
 

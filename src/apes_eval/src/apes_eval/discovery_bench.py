@@ -7,7 +7,7 @@ working resolutions) and the full pipeline (resize, segmentation, region graphs,
 overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the same run is the literal thesis method
 (one segmentation at 640x480) on a few of the same frames.
 
-`python -m attentive_robot.discovery.bench [--seconds S]`: progress on stderr, JSON last on stdout.
+`python -m apes_eval.discovery_bench [--seconds S]`: progress on stderr, JSON last on stdout.
 """
 
 from __future__ import annotations
@@ -21,8 +21,11 @@ import time
 import cv2
 import numpy as np
 
+from apes_common.geometry import PinholeCamera
+from apes_sim.scene import load_scene
+from apes_sim.synthetic import SyntheticWorld
+from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
-from attentive_robot.geometry import PinholeCamera
 
 
 def _log(msg: str) -> None:
@@ -36,14 +39,9 @@ def bench_frames(
     pans = np.radians(-20.0 + step_deg * np.arange(n))
     tilt = math.radians(-5.0)
     try:
-        from apes_sim.scene import load_scene
-        from apes_sim.world import SimWorld
-
         world = SimWorld(load_scene("lab"))
         source = "apes_sim:lab"
-    except Exception as exc:  # no pybullet or no scene here: the synthetic room is the stand-in
-        from attentive_robot.discovery.evaluation import SyntheticWorld
-
+    except Exception as exc:  # pybullet cannot render here: the synthetic room is the stand-in
         _log(f"apes_sim unavailable ({type(exc).__name__}: {exc}); using the synthetic room")
         world = SyntheticWorld()
         source = "synthetic"
@@ -134,7 +132,7 @@ def _candidates_per_frame(params, camera, imgs, angles) -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="attentive_robot.discovery.bench", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="apes_eval.discovery_bench", description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="timing budget (default 20 s; the run stays < 60 s)")
     args = ap.parse_args(argv)
     if not (0 < args.seconds <= 50):

@@ -1,6 +1,5 @@
 """Discovery scoring (DESIGN.md "Discovery") on hand-made label images, and the evaluation runners."""
 
-import importlib.util
 import json
 import math
 import os
@@ -13,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from attentive_robot.discovery import DiscoveryParams
-from attentive_robot.discovery.evaluation import (
+from apes_common.geometry import PinholeCamera, angular_distance
+from apes_eval.discovery import (
     SyntheticWorld,
     eval_scene,
     eval_video,
@@ -24,7 +23,7 @@ from attentive_robot.discovery.evaluation import (
     serpentine_path,
     summarise,
 )
-from attentive_robot.geometry import PinholeCamera, angular_distance
+from attentive_robot.discovery import DiscoveryParams
 
 
 def _gt():
@@ -120,18 +119,14 @@ def test_eval_scene_on_the_synthetic_world():
     assert 0 < out["candidates_per_frame"] < 25
 
 
-@pytest.mark.skipif(importlib.util.find_spec("apes_sim") is None or importlib.util.find_spec("pybullet") is None,
-                    reason="apes_sim or pybullet not available")
-def test_eval_scene_runs_the_simulated_lab():
-    try:
-        from apes_sim.scene import load_scene
-
-        load_scene("lab")
-    except Exception as exc:  # the sim package exists but has no lab scene (yet)
-        pytest.skip(f"apes_sim cannot load 'lab': {exc}")
-    out = eval_scene("lab", frames=8)
-    assert out["frames"] == 8 and out["scene"] == "lab"
+def test_eval_scene_on_a_few_frames_of_the_simulated_lab():
+    # 20 frames of the sweep; measured here: recall 0.65 (the first 4 frames have no candidate yet: coherence),
+    # precision 0.94, 4 candidates and 5 visible objects per frame. The floors are well below.
+    out = eval_scene("lab", frames=20)
+    assert out["frames"] == 20 and out["scene"] == "lab"
     assert out["visible_per_frame"] > 2  # walls, floor and objects are in view
+    assert out["recall"] >= 0.35 and out["precision"] >= 0.5 and out["precision_pooled"] >= 0.5
+    assert 1 <= out["candidates_per_frame"] <= 20
 
 
 def _write_video(path, frames, size=(160, 120), fps=10.0):

@@ -1,20 +1,16 @@
 """Closed-loop evaluation of the visual exploration (DESIGN.md, "Exploration"; thesis Fig. 2.5-2.7), without ROS.
 
-The loop is the robot's, with every piece real except the transport: apes_sim renders the camera at the head's
-angles (first base point of the scene), the discovery pipeline runs on every rendered frame, the Explorer picks
-each fixation from the candidates of the latest frame, and the head moves there as the head node moves it
-(apes_head.gaze: incremental setpoints at the slew rate, the ideal kinematic head, settle detection). Frames come at
-the scene's camera rate while the head moves and while it dwells at a fixation, so discovery sees a real video.
+Every piece is real except the transport: apes_sim renders the camera at the head's angles, the discovery pipeline
+runs on every rendered frame, the Explorer picks each fixation from the candidates of the latest frame, and the head
+moves there as the head node moves it (apes_head.gaze: incremental setpoints at the slew rate, the ideal kinematic
+head, settle detection). Frames come at the scene's camera rate while the head moves and while it dwells at a
+fixation, so discovery sees a real video.
 
-One movement, as the exploration node does it: next_fixation from the measured gaze -> LookAt until settled (or
-failed: the head stays where it stopped) -> frames during dwell_s -> the first frame stamped at or after
-settle + dwell_s gives the candidate set -> record_fixation at the measured direction. The exploration starts when
-the first candidates arrive (thesis 2.3), or after start_wait_s without any. As in the node, the explorer gets the
-latest frame's candidates (the thesis's O(t)); LoopParams.candidate_memory_s > 0 tries a memory (CandidateMemory).
-The explorer's own memory (ExplorerParams.memory_radius_deg, on in CONFIGURED) keeps the sets of its decisions only,
-which the node hands it too, so that the loop measures what the node does.
-The explorer runs with the node's configuration (CONFIGURED below: config/exploration.yaml), limits and field of
-view taken from the scene's head and camera.
+The movements are the robot's own: attentive_robot.exploration.gaze_loop.GazeLoop, the class the exploration node
+runs, here with the simulated head and camera (SimulatedRobot) instead of the LookAt action and the candidate topic.
+Every setting is the shipped configuration (the packages' parameter dataclasses, which config/*.yaml equal): the
+explorer's ExplorerParams(), the loop's GazeLoopParams(), the head's GazeParams() and HeadParams(), with the limits
+and field of view of the scene's head and camera.
 
 Measures (all on the fixations, the start direction excluded except as the scanpath's first point):
 - path_ratio: length on S^2 of the scanpath [start, f_0, f_1, ...] / the shortest open path from start through
@@ -26,7 +22,7 @@ Measures (all on the fixations, the start direction excluded except as the scanp
 - raster_ratio: movements the APF needs until 80% of those objects are fixated / movements the raster scan needs
   (a method that never gets there counts max_movements + 1).
 
-Run: `python -m attentive_robot.exploration.evaluation --scene lab [--quick] [--out DIR]`; progress on stderr, the
+Run: `python -m apes_eval.exploration --scene lab [--quick] [--out DIR]`; progress on stderr, the
 JSON figures as the last stdout line.
 """
 
@@ -46,57 +42,41 @@ from typing import Any
 import cv2
 import numpy as np
 
+from apes_common.files import write_atomic
+from apes_common.geometry import PinholeCamera, angular_distance
+from apes_eval.stitching import EquirectMosaic, scanpath_figure
 from apes_head.gaze import GazeParams, IdealHead, LookAtTracker
+from apes_head.node_params import HeadParams
+from apes_sim.scene import load_scene
+from apes_sim.world import SimWorld
+from attentive_robot.discovery.pipeline import DiscoveryPipeline
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.baselines import movements_until, objects_found, random_saccades, raster_scan
-from attentive_robot.exploration.explorer import CandidateMemory, Explorer, ExplorerParams
+from attentive_robot.exploration.explorer import Explorer, ExplorerParams
+from attentive_robot.exploration.gaze_loop import CandidateSet, GazeLoop, GazeLoopParams, HeadOutcome, Movement
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
-from attentive_robot.geometry import PinholeCamera, angular_distance
 
 FOUND_FRACTION = 0.8  # raster_ratio compares the movements until this fraction of the objects is fixated
-# The settings of config/exploration.yaml that differ from ExplorerParams' defaults (a test keeps the two in step).
-# Measured on 10 runs (lab base points 0/1 and lounge 0/1/2, each full and --quick), mean [range]:
-#   cell 20, nearest (the previous setting): path ratio 1.13 [1.03, 1.22], movements to 80 % 8.2, to finish 16.8
-#   cell 40, nearest:                        path ratio 1.18 [1.02, 1.34], movements to 80 % 7.7, to finish 13.6
-#   cell 40, tour:                           path ratio 1.12 [1.03, 1.25], movements to 80 % 8.3, to finish 14.2
-# (raster scan: 14 movements to 80 % in every run). coverage_cell_deg 40 instead of 5: about one image per cell, so a
-# coverage movement reveals a whole cell and a base point needs fewer of them; with "nearest" the last unseen cells
-# are left behind for a long jump back (without the last fixation the path ratio averages 1.11, not 1.18).
-# coverage_order "tour" (beyond DESIGN.md's nearest) plans the sweep and removes those jumps. The 5-deg cells of the
-# library default cost 7-14 movements to 80 %. memory_radius_deg 60 instead of 0 (beyond the thesis,
-# ExplorerParams): with cell 20 and nearest, over 12 runs the movements to 80 % of the objects average 8.3 against
-# 9.5 (lab bp 1: 5 against 12); 90 pulls the head across the field to objects glimpsed at the start and back again
-# (path ratio 1.23).
-CONFIGURED = {"coverage_cell_deg": 40.0, "coverage_order": "tour", "memory_radius_deg": 60.0}
 _LIMIT_SLACK = 1e-6  # rad: a wall centred exactly on a pan limit is reachable despite rounding
+_CLOCK_SLACK = 1e-9  # s: the simulated clock is a sum of control periods
 
 
 # ---------------------------------------------------------------------------------------------- the closed loop
 
 
 @dataclass(frozen=True)
-class LoopParams:
-    """How the closed loop runs. Times in seconds (simulated time), speeds in deg/s.
+class RunParams:
+    """How the simulated robot runs the gaze loop: the loop's timing (the exploration node's), the head node's LookAt
+    parameters (slew rate of the incremental setpoint, tolerance, settle detection, timeout; the limits are replaced
+    by the scene's) and its controller (rate, the kinematic head's speed), each with its package's defaults, i.e.
+    the shipped configuration. render_width: render (and discover) at this width with the scene camera's optics
+    (0 = the scene camera). start: where the head looks when the base point begins, rad."""
 
-    dwell_s: frames kept at each fixation before its candidate set is taken (the node's dwell_s): at the camera's
-        10 Hz, 0.5 s is the 5 frames discovery needs for coherence. start_wait_s: how long the start view waits for
-        the first candidates. control_hz: the head controller's rate. gaze: the head node's LookAt parameters
-        (slew rate of the incremental setpoint, tolerance, settle detection, timeout; its limits are replaced by
-        the scene's). ideal_speed_deg_s: per-axis speed of the kinematic head (head.yaml's ideal_max_speed_deg_s).
-        render_width: render (and discover) at this width with the scene camera's optics (0 = the scene camera).
-        candidate_memory_s: the node's parameter of that name (CandidateMemory; 0 = the latest frame only).
-    Defaults are the node's (config/exploration.yaml, apes_head/config/head.yaml): the run measures the robot as
-    configured.
-    """
-
-    dwell_s: float = 0.5
-    start_wait_s: float = 3.0
-    control_hz: float = 50.0
+    loop: GazeLoopParams = GazeLoopParams()
     gaze: GazeParams = GazeParams()
-    ideal_speed_deg_s: float = 180.0
+    head: HeadParams = HeadParams()
     render_width: int = 0
-    start: tuple[float, float] = (0.0, 0.0)  # rad, where the head looks when the base point begins
-    candidate_memory_s: float = 0.0
+    start: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -136,6 +116,102 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def reachable_objects(world, pan_limits, tilt_limits) -> list[tuple[int, str, tuple[float, float]]]:
+    """The GT objects whose centroid direction lies within the limits (rad, inclusive)."""
+    out = []
+    for o in world.objects():
+        pan, tilt = (float(a) for a in o.direction)
+        if (
+            pan_limits[0] - _LIMIT_SLACK <= pan <= pan_limits[1] + _LIMIT_SLACK
+            and tilt_limits[0] - _LIMIT_SLACK <= tilt <= tilt_limits[1] + _LIMIT_SLACK
+        ):
+            out.append((int(o.id), str(o.label), (pan, tilt)))
+    return out
+
+
+class SimulatedRobot:
+    """The gaze loop's head and candidate source (gaze_loop.Head, gaze_loop.CandidateSource) on the simulated robot,
+    in simulated time: the head node's LookAt (apes_head.gaze.LookAtTracker: incremental setpoints at the slew rate,
+    settle detection) drives the kinematic head at the controller's rate, and frames fall due at the scene's camera
+    rate while the head moves and while it dwells; each is rendered at the head's angles, runs through discovery,
+    and its candidate set goes to on_set (GazeLoop.observe). Discovery thus sees a real video."""
+
+    def __init__(self, world, pipeline, camera: PinholeCamera, params: RunParams, gaze: GazeParams, frame_rate: float):
+        self.world = world
+        self.pipeline = pipeline
+        self.camera = camera
+        self.render_camera = camera if params.render_width else None
+        self.gaze_params = gaze
+        self.control_dt = 1.0 / params.head.rate_hz
+        self.frame_dt = 1.0 / frame_rate
+        self.head = IdealHead(params.head.ideal_max_speed_deg_s, start=params.start)
+        self.setpoint = params.start
+        self.t = 0.0
+        self.next_frame = 0.0
+        self.frames = 0
+        self.candidates_seen = 0
+        self.on_set = lambda cset: cset
+        self._latest: CandidateSet | None = None
+
+    # -- the camera and discovery --------------------------------------------------------------------------------
+    def frame(self) -> CandidateSet:
+        """Render and discover at the head's current angles; the frame's stamp is the simulated time."""
+        h = self.head
+        fr = (
+            self.world.render(h.pan, h.tilt, self.render_camera)
+            if self.render_camera
+            else self.world.render(h.pan, h.tilt)
+        )
+        res = self.pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=self.t)
+        self.frames += 1
+        self.candidates_seen += len(res.candidates)
+        self.next_frame += self.frame_dt
+        self._latest = self.on_set(CandidateSet(self.t, (fr.pan, fr.tilt), _candidates(res), (fr, res)))
+        return self._latest
+
+    def _tick(self) -> tuple[float, float]:
+        """One control period: the kinematic head follows the setpoint; a frame falls due at the camera rate."""
+        self.t += self.control_dt
+        measured = self.head.step(self.setpoint, self.control_dt)
+        if self.t >= self.next_frame - _CLOCK_SLACK:
+            self.frame()
+        return measured
+
+    # -- CandidateSource ----------------------------------------------------------------------------------------
+    def now(self) -> float:
+        return self.t
+
+    def latest(self) -> CandidateSet | None:
+        return self._latest
+
+    def first_after(self, stamp: float, timeout: float, nonempty: bool = False) -> CandidateSet | None:
+        deadline = self.t + timeout
+        while True:
+            s = self._latest
+            if s is not None and s.stamp >= stamp - _CLOCK_SLACK and (len(s.candidates) or not nonempty):
+                return s
+            if self.t >= deadline:
+                return None
+            before = self.frames
+            while self.frames == before:
+                self._tick()
+
+    # -- Head ---------------------------------------------------------------------------------------------------
+    def gaze(self) -> tuple[float, float]:
+        return (self.head.pan, self.head.tilt)
+
+    def look_at(self, direction: tuple[float, float]) -> HeadOutcome:
+        tracker = LookAtTracker(self.gaze_params, direction, self.setpoint, self.t)
+        outcome = None
+        while outcome is None:
+            measured = self._tick()
+            outcome = tracker.update(self.t, measured)
+            self.setpoint = tracker.setpoint
+        if not outcome.settled:
+            self.setpoint = self.gaze()  # as the head node does on preempt or failure: hold where the head is
+        return HeadOutcome(outcome.settled, outcome.reason)
+
+
 def _candidates(result) -> Candidates:
     # Candidates() rejects a degenerate extent; a one-pixel segment must not stop the run.
     cs = [
@@ -151,142 +227,78 @@ def _candidates(result) -> Candidates:
     )
 
 
-def reachable_objects(world, pan_limits, tilt_limits) -> list[tuple[int, str, tuple[float, float]]]:
-    """The GT objects whose centroid direction lies within the limits (rad, inclusive)."""
-    out = []
-    for o in world.objects():
-        pan, tilt = (float(a) for a in o.direction)
-        if (
-            pan_limits[0] - _LIMIT_SLACK <= pan <= pan_limits[1] + _LIMIT_SLACK
-            and tilt_limits[0] - _LIMIT_SLACK <= tilt <= tilt_limits[1] + _LIMIT_SLACK
-        ):
-            out.append((int(o.id), str(o.label), (pan, tilt)))
-    return out
-
-
 def explore_world(
     world,
     explorer_params: ExplorerParams,
     discovery_params=None,
-    loop: LoopParams | None = None,
+    run: RunParams | None = None,
     base_point: int = 0,
     keep_views: bool = False,
     progress: bool = False,
     name: str = "",
 ) -> ExplorationRun:
     """Explore one base point of an open world (SimWorld's interface: set_base_point, render, objects, camera)
-    until the Explorer is done. explorer_params' limits should be the head's (the scene's)."""
-    from attentive_robot.discovery.pipeline import DiscoveryPipeline  # heavy (cv2 segmentation): load when run
-
-    loop = loop or LoopParams()
+    with the robot's gaze loop (attentive_robot.exploration.gaze_loop.GazeLoop) until the Explorer is done.
+    explorer_params' limits should be the head's (the scene's)."""
+    run = run or RunParams()
     wall0 = time.perf_counter()
     world.set_base_point(base_point)
     camera = world.camera
-    if loop.render_width:
-        h = int(round(camera.height * loop.render_width / camera.width / 2.0)) * 2
-        camera = camera.scaled(loop.render_width, h)
+    if run.render_width:
+        h = int(round(camera.height * run.render_width / camera.width / 2.0)) * 2
+        camera = camera.scaled(run.render_width, h)
     rate = float(getattr(getattr(getattr(world, "scene", None), "camera", None), "rate_hz", 10.0))
-    frame_dt = 1.0 / rate
-    control_dt = 1.0 / loop.control_hz
     gaze = replace(
-        loop.gaze, pan_limits_deg=explorer_params.pan_limits_deg, tilt_limits_deg=explorer_params.tilt_limits_deg
+        run.gaze, pan_limits_deg=explorer_params.pan_limits_deg, tilt_limits_deg=explorer_params.tilt_limits_deg
     )
-    explorer = Explorer(explorer_params)
-    pipeline = DiscoveryPipeline(discovery_params, camera)
-    head = IdealHead(loop.ideal_speed_deg_s, start=loop.start)
-    setpoint = loop.start
-    state = {"t": 0.0, "next_frame": 0.0, "frames": 0, "cands": 0, "last": None}
-
-    memory = CandidateMemory(loop.candidate_memory_s) if loop.candidate_memory_s > 0 else None
-
-    def candidates_of(res) -> Candidates:
-        cands = _candidates(res)
-        return cands if memory is None else memory.update(cands, state["t"])
-
-    def frame():
-        """Render and discover at the head's current angles; the frame's stamp is the simulated time."""
-        fr = world.render(head.pan, head.tilt, camera) if loop.render_width else world.render(head.pan, head.tilt)
-        res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=state["t"])
-        explorer.update_candidates(candidates_of(res))
-        explorer.record_view((fr.pan, fr.tilt))
-        state["frames"] += 1
-        state["cands"] += len(res.candidates)
-        state["next_frame"] += frame_dt
-        state["last"] = (fr, res)
-        return fr, res
-
-    def tick():
-        """One control period: the kinematic head follows the setpoint; frames fall due at the camera rate."""
-        state["t"] += control_dt
-        measured = head.step(setpoint, control_dt)
-        if state["t"] >= state["next_frame"] - 1e-9:
-            frame()
-        return measured
-
+    robot = SimulatedRobot(world, DiscoveryPipeline(discovery_params, camera), camera, run, gaze, rate)
+    failures: list[str] = []
     views: list[tuple[float, float, np.ndarray]] = []
-    # The start view: wait for the first candidates (the exploration starts with their arrival).
-    fr, res = frame()
-    while not res.candidates and state["t"] < loop.start_wait_s:
-        before = state["frames"]
-        while state["frames"] == before:
-            tick()
-        fr, res = state["last"]
-    if keep_views:
-        views.append((fr.pan, fr.tilt, fr.rgb))
+    movements: list[Movement] = []
 
-    fixations, targets, sources, failures = [], [], [], []
-    while True:
-        current = (head.pan, head.tilt)
-        target = explorer.next_fixation(current)
-        if target is None:
-            break
-        tracker = LookAtTracker(gaze, target.direction, setpoint, state["t"])
-        outcome = None
-        while outcome is None:
-            measured = tick()
-            outcome = tracker.update(state["t"], measured)
-            setpoint = tracker.setpoint
-        if not outcome.settled:
-            failures.append(outcome.reason)
-            setpoint = (head.pan, head.tilt)  # as the node does on preempt/failure: hold where the head is
-        # Dwell, then take the first frame stamped at or after settle + dwell (the node's "fresh" candidate set).
-        ready_at = state["t"] + loop.dwell_s
-        while True:
-            before = state["frames"]
-            tick()
-            if state["frames"] > before and state["last"][1].stamp >= ready_at - 1e-9:
-                break
-        fr, res = state["last"]
-        explorer.record_fixation((head.pan, head.tilt))
-        fixations.append(explorer.fixations[-1])
-        targets.append(target.direction)
-        sources.append(target.source)
-        if keep_views:
+    def keep_view(cset: CandidateSet | None) -> None:
+        if keep_views and cset is not None:
+            fr = cset.origin[0]
             views.append((fr.pan, fr.tilt, fr.rgb))
+
+    def on_target(current, target) -> None:
+        if not movements and not views:
+            keep_view(robot.latest())  # the start view: the set the first decision was taken on
+
+    def on_movement(m: Movement) -> None:
+        movements.append(m)
+        if not m.settled:
+            failures.append(m.reason)
+        keep_view(m.candidates)
         if progress:
-            k = len(fixations)
+            n = len(m.candidates.candidates) if m.candidates is not None else 0
             _log(
-                f"[{name}] movement {k}/{explorer_params.max_movements}: ({math.degrees(fixations[-1][0]):6.1f}, "
-                f"{math.degrees(fixations[-1][1]):6.1f}) deg via {target.source}, {len(res.candidates)} candidates, "
-                f"{state['frames']} frames ({time.perf_counter() - wall0:.0f} s)"
+                f"[{name}] movement {m.index + 1}/{explorer_params.max_movements}: "
+                f"({math.degrees(m.direction[0]):6.1f}, {math.degrees(m.direction[1]):6.1f}) deg via "
+                f"{m.target.source}, {n} candidates, {robot.frames} frames ({time.perf_counter() - wall0:.0f} s)"
             )
+
+    loop = GazeLoop(Explorer(explorer_params), robot, robot, run.loop, on_target=on_target)
+    robot.on_set = loop.observe
+    robot.frame()  # the camera's first frame, at the start
+    loop.run(on_movement)
 
     pl, tl = explorer_params.pan_limits, explorer_params.tilt_limits
     return ExplorationRun(
         scene=name,
         base_point=base_point,
-        start=(float(loop.start[0]), float(loop.start[1])),
-        fixations=np.array(fixations, dtype=float).reshape(-1, 2),
-        targets=np.array(targets, dtype=float).reshape(-1, 2),
-        sources=sources,
+        start=(float(run.start[0]), float(run.start[1])),
+        fixations=np.array([m.direction for m in movements], dtype=float).reshape(-1, 2),
+        targets=np.array([m.target.direction for m in movements], dtype=float).reshape(-1, 2),
+        sources=[m.target.source for m in movements],
         objects=reachable_objects(world, pl, tl),
         explorer_params=explorer_params,
         camera=camera,
-        frames=state["frames"],
-        candidates_per_frame=state["cands"] / max(1, state["frames"]),
-        sim_time_s=state["t"],
+        frames=robot.frames,
+        candidates_per_frame=robot.candidates_seen / max(1, robot.frames),
+        sim_time_s=robot.t,
         wall_time_s=time.perf_counter() - wall0,
-        coverage=explorer.coverage.fraction,
+        coverage=loop.explorer.coverage.fraction,
         look_failures=failures,
         views=views,
     )
@@ -359,11 +371,9 @@ def _near(direction, fixations, eps: float) -> bool:
 
 
 def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.25) -> np.ndarray:
-    """An RGB image of the run's views stitched (apes_sim.stitching.EquirectMosaic, over the field plus half a
+    """An RGB image of the run's views stitched (apes_eval.stitching.EquirectMosaic, over the field plus half a
     field of view), with the shortest open path through the fixations in red and the scanpath in blue over it
     (Fig. 2.6), both along great circles; fixations numbered from 0, the start as a white ring."""
-    from apes_sim.stitching import EquirectMosaic, scanpath_figure
-
     p = run.explorer_params
     cam = run.camera
     half_w, half_h = math.degrees(cam.hfov) / 2.0, math.degrees(cam.vfov) / 2.0
@@ -377,31 +387,13 @@ def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.2
     return scanpath_figure(mosaic, run.scanpath, shortest_order)
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write to a temporary beside path, then rename: never a half-written file under the final name."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
-
-
 # ------------------------------------------------------------------------------------------------- entry points
 
 
-def _open_scene(scene):
-    from apes_sim.scene import load_scene  # pybullet: loaded only when a scene is run
-    from apes_sim.world import SimWorld
-
-    sc = load_scene(scene)
-    return sc, SimWorld(sc)
-
-
-def _explorer_params(sc, max_movements: int, inhibition_radius_deg: float, overrides: dict | None) -> ExplorerParams:
-    """The node's explorer settings (CONFIGURED) with the scene's head limits and camera field of view (what the
-    robot can reach and see), then explicit overrides (ExplorerParams field names)."""
+def _explorer_params(sc, overrides: dict | None) -> ExplorerParams:
+    """The shipped explorer settings (ExplorerParams()) with the scene's head limits and camera field of view (what
+    the robot can reach and see), then explicit overrides (ExplorerParams field names)."""
     kw = dict(
-        CONFIGURED,
-        inhibition_radius_deg=inhibition_radius_deg,
-        max_movements=max_movements,
         pan_limits_deg=tuple(float(a) for a in sc.head.pan_limits_deg),
         tilt_limits_deg=tuple(float(a) for a in sc.head.tilt_limits_deg),
         hfov_deg=float(sc.camera.hfov_deg),
@@ -414,11 +406,9 @@ def _explorer_params(sc, max_movements: int, inhibition_radius_deg: float, overr
 def run_exploration(
     scene="lab",
     out_dir=None,
-    max_movements: int = 49,
-    inhibition_radius_deg: float = 25.0,
     base_point: int = 0,
     seed: int = 0,
-    loop: LoopParams | None = None,
+    run: RunParams | None = None,
     explorer_overrides: dict | None = None,
     discovery_params=None,
     progress: bool = False,
@@ -427,15 +417,16 @@ def run_exploration(
 
     With out_dir, also writes panorama_scanpath.png (the views stitched, scanpath blue, shortest path red) and
     fixations.json (the figures, with the fixation list) there; the folder is created if needed."""
-    sc, world = _open_scene(scene)
+    sc = load_scene(scene)
+    world = SimWorld(sc)
     name = str(sc.name)
     try:
-        params = _explorer_params(sc, max_movements, inhibition_radius_deg, explorer_overrides)
-        run = explore_world(
+        params = _explorer_params(sc, explorer_overrides)
+        result = explore_world(
             world,
             params,
             discovery_params,
-            loop,
+            run,
             base_point,
             keep_views=out_dir is not None,
             progress=progress,
@@ -443,46 +434,35 @@ def run_exploration(
         )
     finally:
         world.close()
-    figures = score_run(run, seed=seed)
+    figures = score_run(result, seed=seed)
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        ok, png = cv2.imencode(".png", cv2.cvtColor(scanpath_mosaic(run, figures["shortest_order"]), cv2.COLOR_RGB2BGR))
+        figure = scanpath_mosaic(result, figures["shortest_order"])
+        ok, png = cv2.imencode(".png", cv2.cvtColor(figure, cv2.COLOR_RGB2BGR))
         if not ok:
             raise OSError("could not encode the panorama")
-        _write_atomic(out / "panorama_scanpath.png", png.tobytes())
-        _write_atomic(out / "fixations.json", (json.dumps(figures, indent=1) + "\n").encode())
-    return run, figures
+        write_atomic(out / "panorama_scanpath.png", png.tobytes())
+        write_atomic(out / "fixations.json", json.dumps(figures, indent=1) + "\n")
+    return result, figures
 
 
 def eval_exploration(
     scene="lab",
-    max_movements: int = 49,
-    inhibition_radius_deg: float = 25.0,
     base_point: int = 0,
     seed: int = 0,
     quick: bool = False,
     out_dir=None,
-    loop: LoopParams | None = None,
+    run: RunParams | None = None,
     explorer_overrides: dict | None = None,
     progress: bool = False,
 ) -> dict[str, Any]:
     """The closed-loop exploration figures of a scene (see the module docstring for each measure).
 
     quick: render at 320 px width (discovery segments at 256x192 either way), for about half the run time."""
-    if loop is None:
-        loop = LoopParams(render_width=320 if quick else 0)
-    _, figures = run_exploration(
-        scene,
-        out_dir,
-        max_movements,
-        inhibition_radius_deg,
-        base_point,
-        seed,
-        loop,
-        explorer_overrides,
-        progress=progress,
-    )
+    if run is None:
+        run = RunParams(render_width=320 if quick else 0)
+    _, figures = run_exploration(scene, out_dir, base_point, seed, run, explorer_overrides, progress=progress)
     return figures
 
 
@@ -491,7 +471,6 @@ SPREAD_KEYS = ("path_ratio", "objects_found", "raster_ratio", "movements_to_80",
 
 def eval_exploration_all(
     scene="lab",
-    max_movements: int = 49,
     quick: bool = False,
     explorer_overrides: dict | None = None,
     discovery_params=None,
@@ -502,17 +481,14 @@ def eval_exploration_all(
 
     Returns {"scene", "runs": [per base point: base_point and SPREAD_KEYS], and per key of SPREAD_KEYS its
     "<key>_mean", "<key>_min" and "<key>_max"}."""
-    from apes_sim.scene import load_scene
-
     sc = load_scene(scene)
-    loop = LoopParams(render_width=320 if quick else 0)
+    run = RunParams(render_width=320 if quick else 0)
     runs = []
     for b in range(len(sc.base_points)):
         _, fig = run_exploration(
             scene,
-            max_movements=max_movements,
             base_point=b,
-            loop=loop,
+            run=run,
             explorer_overrides=explorer_overrides,
             discovery_params=discovery_params,
             progress=progress,
@@ -528,18 +504,18 @@ def eval_exploration_all(
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="attentive_robot.exploration.evaluation", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="apes_eval.exploration", description=__doc__.split("\n")[0])
     ap.add_argument("--scene", default="lab", help="apes_sim scene name or YAML path (default lab)")
-    ap.add_argument("--max-movements", type=int, default=49)
-    ap.add_argument("--inhibition-radius-deg", type=float, default=25.0)
+    ap.add_argument("--max-movements", type=int, default=ExplorerParams.max_movements)
+    ap.add_argument("--inhibition-radius-deg", type=float, default=ExplorerParams.inhibition_radius_deg)
     ap.add_argument("--base-point", default="0", help="base point index, or 'all' for each and their spread")
     ap.add_argument("--seed", type=int, default=0, help="seed of the random-saccade baseline")
     ap.add_argument("--quick", action="store_true", help="render at 320 px width")
-    ap.add_argument("--dwell-s", type=float, default=LoopParams.dwell_s)
+    ap.add_argument("--dwell-s", type=float, default=GazeLoopParams.dwell_s)
     ap.add_argument(
         "--memory-s",
         type=float,
-        default=LoopParams.candidate_memory_s,
+        default=GazeLoopParams.candidate_memory_s,
         help="candidates of the last N s feed the APF (0: the latest frame's, as the thesis; inf: all)",
     )
     ap.add_argument("--out", default=None, help="folder for panorama_scanpath.png and fixations.json")
@@ -557,7 +533,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise ValueError(f"--max-movements must be >= 1, got {args.max_movements}")
         if args.dwell_s < 0 or args.memory_s < 0:
             raise ValueError(f"--dwell-s and --memory-s must be >= 0, got {args.dwell_s} and {args.memory_s}")
-        overrides = {}
+        overrides = {"max_movements": args.max_movements, "inhibition_radius_deg": args.inhibition_radius_deg}
         for item in args.set:
             key, sep, value = item.partition("=")
             if not sep:
@@ -566,23 +542,15 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ValueError(f"--set {key}: not an ExplorerParams field")
             overrides[key] = json.loads(value)
         if args.base_point == "all":
-            out = eval_exploration_all(args.scene, args.max_movements, args.quick, overrides, progress=True)
+            out = eval_exploration_all(args.scene, args.quick, overrides, progress=True)
             print(json.dumps(out))
             return 0
         if not args.base_point.isdigit():
             raise ValueError(f"--base-point must be an index or 'all', got {args.base_point!r}")
-        loop = LoopParams(dwell_s=args.dwell_s, render_width=320 if args.quick else 0, candidate_memory_s=args.memory_s)
+        loop = GazeLoopParams(dwell_s=args.dwell_s, candidate_memory_s=args.memory_s)
+        run = RunParams(loop=loop, render_width=320 if args.quick else 0)
         out = eval_exploration(
-            args.scene,
-            args.max_movements,
-            args.inhibition_radius_deg,
-            int(args.base_point),
-            args.seed,
-            args.quick,
-            args.out,
-            loop,
-            overrides,
-            progress=True,
+            args.scene, int(args.base_point), args.seed, args.quick, args.out, run, overrides, progress=True
         )
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -8,10 +8,10 @@ import cv2
 import numpy as np
 import pytest
 
+from apes_common.geometry import PinholeCamera, angular_distance, pixels_to_directions
+from apes_eval.stitching import EquirectMosaic, scanpath_figure
 from apes_sim.scene import parse_scene
-from apes_sim.stitching import EquirectMosaic, scanpath_figure
 from apes_sim.world import SimWorld
-from attentive_robot.geometry import PinholeCamera, angular_distance, pixels_to_directions
 
 CAMERA = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
 SIGMA = math.radians(1.0)

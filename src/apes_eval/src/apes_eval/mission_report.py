@@ -13,10 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from apes_sim.stitching import EquirectMosaic, save_rgb, scanpath_figure, write_atomic
+from apes_common.files import write_atomic
+from apes_common.geometry import angular_distance
+from apes_eval.stitching import EquirectMosaic, save_rgb, scanpath_figure
 from attentive_robot.exploration.baselines import objects_found
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
-from attentive_robot.geometry import angular_distance
 
 
 @dataclass

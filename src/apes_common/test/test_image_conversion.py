@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from attentive_robot.image_conversion import (
+from apes_common.image_conversion import (
     ENCODINGS,
     ImageEncodingError,
     ImageFields,

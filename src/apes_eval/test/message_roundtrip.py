@@ -125,4 +125,4 @@ class MessageRoundTrip(unittest.TestCase):
 
 if __name__ == "__main__":
     rospy.init_node("message_roundtrip")
-    rostest.rosrun("apes_sim", "message_roundtrip", MessageRoundTrip, sys.argv)
+    rostest.rosrun("apes_eval", "message_roundtrip", MessageRoundTrip, sys.argv)

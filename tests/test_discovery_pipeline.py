@@ -5,9 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from apes_common.geometry import PinholeCamera, pixels_to_directions
+from apes_eval.discovery_bench import run_discovery_bench
+from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery import DiscoveryParams, DiscoveryPipeline, debug_image
-from attentive_robot.discovery.evaluation import SyntheticWorld
-from attentive_robot.geometry import PinholeCamera, pixels_to_directions
 
 DEG = math.pi / 180.0
 
@@ -159,12 +160,12 @@ def test_bad_inputs_are_rejected(world):
 
 
 def test_bench_reports_pipeline_against_segmentation_alone():
-    from attentive_robot.discovery.bench import run_discovery_bench
-
+    # What the figures are, not how fast they come out (that is the benchmark's job: ./apes bench discovery).
     out = run_discovery_bench(seconds=0.2, frames=6, baseline_frames=1)
     assert (out["width"], out["height"]) == (640, 480) and out["threads"] == 1
-    assert out["frames_timed"] >= 6
-    assert 0 < out["fps"] < out["segmentation_fps"]
-    assert 0 < out["overhead_pct"] < 100
+    assert out["frames_timed"] >= 6 and out["source"] == "apes_sim:lab"
+    assert out["fps"] == pytest.approx(1000.0 / out["pipeline_ms"])
+    assert out["segmentation_fps"] == pytest.approx(1000.0 / out["segmentation_ms"])
     assert out["overhead_pct"] == pytest.approx(100 * (1 - out["segmentation_ms"] / out["pipeline_ms"]))
-    assert out["speedup_vs_thesis"] > 1  # the thesis segments at 640x480
+    assert out["speedup_vs_thesis"] == pytest.approx(1000.0 / out["thesis_fps"] / out["pipeline_ms"])
+    assert out["levels"] == ["256x192", "128x96", "128x96"]  # the configured levels were timed

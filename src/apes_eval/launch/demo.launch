@@ -21,7 +21,8 @@
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param name="exploration/max_movements" value="$(arg max_movements)"/>
 
-  <node pkg="apes_sim" type="demo_mission" name="demo_mission" required="true" output="screen">
+  <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
+    <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>
     <param name="out_dir" value="$(arg out_dir)"/>
     <param name="scene" value="$(arg scene)"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from attentive_robot.geometry import (
+from apes_common.geometry import (
     HeadAngleHistory,
     PinholeCamera,
     angle_between_vectors,

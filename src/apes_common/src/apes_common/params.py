@@ -1,7 +1,8 @@
 """Node parameters: defaults merged with the ~private parameters, unknown keys and wrong types rejected.
 
 Every APES node resolves its parameters through here, so a typo in a YAML file is a one-line error naming the key
-instead of a silently ignored setting.
+instead of a silently ignored setting. A default is written once, in a library dataclass; a node resolves its
+~private parameters against the dataclasses it runs (resolve_dataclasses) and config/*.yaml equals their defaults.
 """
 
 from __future__ import annotations
@@ -16,12 +17,40 @@ class ParameterError(ValueError):
 
 
 def dataclass_defaults(cls) -> dict[str, Any]:
-    """The field defaults of a parameter dataclass, tuples as lists (as YAML gives them)."""
+    """The field defaults of a parameter dataclass, tuples as lists at every depth (as YAML gives them)."""
+    def as_yaml(v):
+        return [as_yaml(x) for x in v] if isinstance(v, (tuple, list)) else v
+
     out = {}
     for f in dataclasses.fields(cls):
         v = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
-        out[f.name] = list(v) if isinstance(v, tuple) else v
+        out[f.name] = as_yaml(v)
     return out
+
+
+def from_values(cls, values: dict[str, Any]):
+    """An instance of the dataclass cls from resolved values: lists become tuples where the default is a tuple."""
+    kinds = {f.name: f.default for f in dataclasses.fields(cls)}
+    return cls(
+        **{k: tuple(v) if isinstance(kinds.get(k), tuple) and isinstance(v, list) else v for k, v in values.items()}
+    )
+
+
+def resolve_dataclasses(given: dict[str, Any], classes: tuple[type, ...], where: str, any_length: tuple[str, ...] = ()):
+    """One instance of each dataclass in classes from given (a node's ~private parameters): every key must be a
+    field of exactly one of them and of its default's kind (resolve_params); what is not given keeps its default.
+    Raises ParameterError, or the dataclass's own ValueError for a value out of its range."""
+    defaults: dict[str, Any] = {}
+    owner: dict[str, type] = {}
+    for cls in classes:
+        for key, value in dataclass_defaults(cls).items():
+            if key in owner:
+                raise ParameterError(
+                    f"{where}: parameter '{key}' is declared by {owner[key].__name__} and {cls.__name__}"
+                )
+            defaults[key], owner[key] = value, cls
+    values = resolve_params(given, defaults, where, any_length)
+    return tuple(from_values(cls, {k: v for k, v in values.items() if owner[k] is cls}) for cls in classes)
 
 
 def resolve_params(

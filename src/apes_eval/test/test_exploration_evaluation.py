@@ -5,15 +5,21 @@ import math
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
-import yaml
 
+from apes_common.geometry import angular_distance, direction_to_vector
+from apes_eval.exploration import (
+    SPREAD_KEYS,
+    eval_exploration_all,
+    main,
+    run_exploration,
+)
 from attentive_robot.discovery.pipeline import DiscoveryParams
 from attentive_robot.exploration.apf import Candidates
+from attentive_robot.exploration.baselines import raster_scan
 from attentive_robot.exploration.display import (
     apf_rgb,
     field_pixel,
@@ -21,18 +27,8 @@ from attentive_robot.exploration.display import (
     sphere_points,
     z_to_direction_quaternion,
 )
-from attentive_robot.exploration.evaluation import (
-    CONFIGURED,
-    SPREAD_KEYS,
-    LoopParams,
-    eval_exploration_all,
-    main,
-    run_exploration,
-)
 from attentive_robot.exploration.explorer import CandidateMemory, Explorer, ExplorerParams
 from attentive_robot.exploration.scanpath import path_length
-from attentive_robot.geometry import angular_distance, direction_to_vector
-from attentive_robot.params import dataclass_defaults
 
 R = math.radians
 
@@ -63,7 +59,9 @@ def tiny_run(tmp_path_factory):
     scene.write_text(TINY_SCENE)
     # Segment at the camera's own size (below the default working size): a fast run.
     params = DiscoveryParams(working_width=160, working_height=120)
-    run, figures = run_exploration(scene, out_dir=folder / "out", max_movements=6, discovery_params=params)
+    run, figures = run_exploration(
+        scene, out_dir=folder / "out", explorer_overrides={"max_movements": 6}, discovery_params=params
+    )
     return run, figures, folder / "out"
 
 
@@ -100,7 +98,20 @@ def test_objects_found_matches_a_hand_check(tiny_run):
     assert sorted(fig["missed"]) == sorted(label for (_, label, _), h in zip(run.objects, hit, strict=True) if not h)
     # The first two movements climb onto discovered objects (salient, near the start): at least those are found.
     assert fig["objects_found"] >= 0.5
-    assert 0.0 <= fig["raster_objects_found"] <= 1.0 and 0.0 <= fig["random_objects_found"] <= 1.0
+    # The raster baseline, counted by hand over as many movements as the run made.
+    raster = raster_scan(6, hfov_deg=58.0, vfov_deg=45.0, pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-40.0, 40.0))
+    n = fig["movements"]
+    raster_hit = [any(dist(d, f) <= eps for f in raster[:n]) for _, _, d in run.objects]
+    assert fig["raster_objects_found"] == pytest.approx(sum(raster_hit) / 4)
+
+
+def _movements_to_80_by_hand(fixations, objects, n_max):
+    """The first k at which 80 % of the objects have one of the first k fixations within 25 deg; n_max + 1 if none."""
+    for k in range(1, len(fixations) + 1):
+        found = sum(any(dist(d, f) <= R(25.0) for f in fixations[:k]) for _, _, d in objects)
+        if found >= 0.8 * len(objects):
+            return k
+    return n_max + 1
 
 
 def test_path_ratio_and_raster_ratio_are_what_they_say(tiny_run):
@@ -114,7 +125,9 @@ def test_path_ratio_and_raster_ratio_are_what_they_say(tiny_run):
     assert order[0] == 0 and sorted(order) == list(range(len(scan)))
     assert fig["shortest_path_deg"] == pytest.approx(math.degrees(path_length(scan[order])), rel=1e-9)
     assert fig["raster_ratio"] == pytest.approx(fig["movements_to_80"] / fig["raster_movements_to_80"])
-    assert 1 <= fig["movements_to_80"] <= 7 and 1 <= fig["raster_movements_to_80"] <= 7
+    assert fig["movements_to_80"] == _movements_to_80_by_hand(list(run.fixations), run.objects, 6)
+    raster = raster_scan(6, hfov_deg=58.0, vfov_deg=45.0, pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-40.0, 40.0))
+    assert fig["raster_movements_to_80"] == _movements_to_80_by_hand(list(raster), run.objects, 6)
 
 
 def test_out_dir_holds_the_panorama_and_the_fixation_list(tiny_run):
@@ -134,11 +147,13 @@ def test_every_base_point_and_the_spread_of_the_figures(tmp_path):
     scene = tmp_path / "tiny2.yaml"
     scene.write_text(TINY_SCENE.replace("base_points: [[0.0, 0.0, 0]]", "base_points: [[0.0, 0.0, 0], [0.5, 0.5, 40]]"))
     params = DiscoveryParams(working_width=160, working_height=120)
-    out = eval_exploration_all(scene, max_movements=3, discovery_params=params)
+    out = eval_exploration_all(scene, explorer_overrides={"max_movements": 3}, discovery_params=params)
     assert out["scene"] == "tiny" and [r["base_point"] for r in out["runs"]] == [0, 1]
     # Each run is the single-base-point evaluation of that base point (the loop is deterministic).
     for b, r in enumerate(out["runs"]):
-        _, fig = run_exploration(scene, max_movements=3, base_point=b, discovery_params=params)
+        _, fig = run_exploration(
+            scene, base_point=b, explorer_overrides={"max_movements": 3}, discovery_params=params
+        )
         assert r == {"base_point": b, **{k: fig[k] for k in SPREAD_KEYS}}
     for k in SPREAD_KEYS:
         values = [r[k] for r in out["runs"]]
@@ -156,20 +171,12 @@ def test_cli_rejects_bad_arguments_with_one_line(capsys):
     assert "not_a_field" in capsys.readouterr().err
 
 
-def test_the_evaluation_runs_the_node_as_configured():
-    """The loop's defaults and the explorer's are the node's config/exploration.yaml values (the limits and the
-    field of view excepted: the evaluation takes them from the scene's head and camera)."""
-    cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "exploration.yaml").read_text())
-    scene_given = {"pan_limits_deg", "tilt_limits_deg", "hfov_deg", "vfov_deg"}
-    for key, value in dataclass_defaults(ExplorerParams).items():
-        if key not in scene_given:
-            assert cfg[key] == CONFIGURED.get(key, value), key
-    loop = LoopParams()
-    assert (cfg["dwell_s"], cfg["start_wait_s"], cfg["candidate_memory_s"]) == (
-        loop.dwell_s,
-        loop.start_wait_s,
-        loop.candidate_memory_s,
-    )
+def test_the_evaluation_runs_the_shipped_configuration(tiny_run):
+    """The explorer of the run is ExplorerParams() (what config/exploration.yaml holds) with only the scene's limits
+    and field of view and the explicit override changed."""
+    run, _, _ = tiny_run
+    scene_given = dict(pan_limits_deg=(-60.0, 60.0), tilt_limits_deg=(-40.0, 40.0), hfov_deg=58.0, vfov_deg=45.0)
+    assert run.explorer_params == ExplorerParams(max_movements=6, **scene_given)
 
 
 def test_candidate_memory_keeps_recent_tracks_at_their_latest_direction():
@@ -249,8 +256,9 @@ def test_apf_rgb_draws_the_field_the_fixations_the_gaze_and_the_target():
 def test_the_node_side_modules_do_not_load_the_evaluation():
     """The node imports display and explorer: neither may pull in the evaluation (its head model, the sim)."""
     code = (
-        "import sys, attentive_robot.exploration.display, attentive_robot.exploration.explorer; "
-        "print(sorted(m for m in ('attentive_robot.exploration.evaluation', 'apes_head.gaze') if m in sys.modules))"
+        "import sys, attentive_robot.exploration.display, attentive_robot.exploration.explorer, "
+        "attentive_robot.exploration.gaze_loop; "
+        "print(sorted(m for m in ('apes_eval.exploration', 'apes_head.gaze') if m in sys.modules))"
     )
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))  # this test's import path
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)

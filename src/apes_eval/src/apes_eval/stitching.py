@@ -2,7 +2,7 @@
 
 Columns are pan (positive to the left, so the largest pan is column 0, as a person looking out sees it) and rows
 are tilt (up at the top), deg_per_px each. Pixel centres sit at integer coordinates (OpenCV convention, as in
-attentive_robot.geometry). Frames are placed by inverse mapping: every mosaic pixel the frame can see asks
+apes_common.geometry). Frames are placed by inverse mapping: every mosaic pixel the frame can see asks
 geometry.directions_to_pixels where it falls in the frame, and cv2.remap samples it there.
 """
 
@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import copy
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 
-from attentive_robot.geometry import (
+from apes_common.files import write_atomic
+from apes_common.geometry import (
     PinholeCamera,
     angular_distance,
     direction_to_vector,
@@ -198,20 +197,6 @@ class EquirectMosaic:
     def save(self, path: str | Path) -> Path:
         """Write the mosaic to an image file (format from the suffix), atomically; returns the path."""
         return save_rgb(path, self._image)
-
-
-def write_atomic(path: str | Path, data: bytes) -> Path:
-    """Write data to a temporary beside path, then rename: never a half-written file under the final name."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def save_rgb(path: str | Path, rgb: np.ndarray) -> Path:

@@ -1,0 +1,40 @@
+"""The parameters of the apes_arduino nodes. Each default is written here once; config/*.yaml equals them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class BridgeParams:
+    """arduino_bridge. port: the Arduino (prefer /dev/serial/by-id/usb-Arduino...; in simulation the harness's pty
+    link); retry_s: reopen attempts while the port is gone; ping_period_s: keep-alive for the firmware's 500 ms
+    watchdog and the round-trip measurement; telemetry_timeout_s: no telemetry this long puts diagnostics at ERROR."""
+
+    port: str = "/dev/ttyACM0"
+    baud: int = 115200
+    retry_s: float = 0.2
+    ping_period_s: float = 0.2
+    telemetry_timeout_s: float = 0.5
+
+    def __post_init__(self):
+        if self.baud <= 0:
+            raise ValueError(f"baud must be > 0, got {self.baud}")
+        for name in ("retry_s", "ping_period_s", "telemetry_timeout_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True)
+class SimavrHeadParams:
+    """simavr_head. rtf: simulated real-time factor (0 = as fast as the host runs); link: the stable symlink to the
+    simulator's pty ('' = $ROS_HOME/apes_head_tty); extra_args: further pantilt_sim options (e.g. '--noise-mv 3')."""
+
+    rtf: float = 1.0
+    link: str = ""
+    extra_args: str = ""
+
+    def __post_init__(self):
+        if not (math.isfinite(self.rtf) and self.rtf >= 0):
+            raise ValueError(f"rtf must be >= 0, got {self.rtf}")

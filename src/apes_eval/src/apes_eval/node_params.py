@@ -1,0 +1,28 @@
+"""The parameters of the demo mission node. Each default is written here once; config/demo_mission.yaml equals them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class MissionParams:
+    """demo_mission. out_dir: where the outputs go; scene: the simulated scene (for the report); base_points: the
+    base points to explore, in order; timeout_s: a base point not done by then is an error; stitch_every: every
+    n-th camera frame goes into the panorama; deg_per_px: the panorama's resolution."""
+
+    out_dir: str = "out/demo"
+    scene: str = "lab"
+    base_points: tuple[int, ...] = (0,)
+    timeout_s: float = 900.0
+    stitch_every: int = 2
+    deg_per_px: float = 0.25
+
+    def __post_init__(self):
+        if not self.base_points or min(self.base_points) < 0:
+            raise ValueError("base_points must be base point indices >= 0, at least one")
+        if self.stitch_every < 1 or not (math.isfinite(self.deg_per_px) and self.deg_per_px > 0):
+            raise ValueError("stitch_every must be >= 1 and deg_per_px > 0")
+        if not self.timeout_s > 0:
+            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")

@@ -1,0 +1,23 @@
+"""The parameters of the simulated robot's nodes. Each default is written here once; config/*.yaml equals them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SimCameraParams:
+    """sim_camera. scene: a bundled scene name (lab, lounge) or a scene file path; base_point: where the robot starts;
+    rate_hz: camera rate (0 = the scene's camera.rate_hz); width: image width with the same optics, aspect kept
+    (0 = the scene's camera.width); publish_ground_truth: the instance image and object table (evaluation only)."""
+
+    scene: str = "lab"
+    base_point: int = 0
+    rate_hz: float = 0.0
+    width: int = 0
+    publish_ground_truth: bool = True
+
+    def __post_init__(self):
+        if self.base_point < 0 or self.width < 0 or not (math.isfinite(self.rate_hz) and self.rate_hz >= 0):
+            raise ValueError("base_point, width and rate_hz must be >= 0")

@@ -1,0 +1,58 @@
+"""The parameters of the attentive_robot nodes that are theirs alone (wiring, topics, display), beside those of the
+libraries they run (DiscoveryParams, ExplorerParams, GazeLoopParams). Each default is written here once; the nodes
+resolve their ~private parameters against these dataclasses (apes_common.params.resolve_dataclasses) and
+config/*.yaml equals their defaults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class DiscoveryNodeParams:
+    """publish_debug_image: discovery/debug_image (candidates green, other segments red, Fig. 2.4). send_masks: the
+    candidate masks (bbox crops) in the ObjectCandidate messages. max_extrapolation_s: joint states may be this far
+    from an image stamp."""
+
+    publish_debug_image: bool = True
+    send_masks: bool = True
+    max_extrapolation_s: float = 0.1
+
+    def __post_init__(self):
+        if not (math.isfinite(self.max_extrapolation_s) and self.max_extrapolation_s >= 0):
+            raise ValueError(f"max_extrapolation_s must be >= 0, got {self.max_extrapolation_s}")
+
+
+@dataclass(frozen=True)
+class ExplorationNodeParams:
+    """autostart: start exploring base_point at launch (else wait for "start [b]" on exploration/command).
+    base_point: the base point of "start" without a number. look_at_timeout_s, look_at_tolerance_deg: the LookAt
+    goal's (0 = the head's defaults); result_slack_s: a LookAt without a result this long after its timeout is
+    cancelled. image_match_s: the fixation's image is the buffered image within this of the candidates' stamp;
+    image_buffer: images kept for that match. reset_discovery: "start" also resets discovery's tracks. frame_id: frame
+    of the fixations and markers. head_height_m: the pan and tilt axes above base_link (apes.urdf), the centre of the
+    markers' sphere of marker_radius_m. apf_image_width/height: size of exploration/apf_image (pan by tilt)."""
+
+    autostart: bool = False
+    base_point: int = 0
+    look_at_timeout_s: float = 6.0
+    look_at_tolerance_deg: float = 0.0
+    result_slack_s: float = 2.0
+    image_match_s: float = 0.02
+    image_buffer: int = 30
+    reset_discovery: bool = True
+    frame_id: str = "base_link"
+    head_height_m: float = 0.59
+    marker_radius_m: float = 1.0
+    apf_image_width: int = 180
+    apf_image_height: int = 180
+
+    def __post_init__(self):
+        for name in ("look_at_timeout_s", "look_at_tolerance_deg", "result_slack_s", "image_match_s"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if min(self.image_buffer, self.apf_image_width, self.apf_image_height) < 1 or self.base_point < 0:
+            raise ValueError("image_buffer, apf_image_width and apf_image_height must be >= 1, base_point >= 0")
+        if not self.marker_radius_m > 0:
+            raise ValueError(f"marker_radius_m must be > 0, got {self.marker_radius_m}")
