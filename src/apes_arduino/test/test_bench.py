@@ -101,4 +101,5 @@ def test_reconnect_figure_on_a_pty_pair():
     r = measure_reconnect(retry_s=0.05, trials=2)
     assert r["retry_s"] == 0.05
     assert 0.0 < r["reconnect_s"] <= r["reconnect_max_s"]
-    assert r["reconnect_vs_retry"] == pytest.approx(r["reconnect_s"] / 0.05, abs=1e-3)
+    # Both figures are rounded (to 4 and 3 decimals): their ratio agrees to within the two roundings.
+    assert r["reconnect_vs_retry"] == pytest.approx(r["reconnect_s"] / 0.05, abs=0.0005 + 0.00005 / 0.05)

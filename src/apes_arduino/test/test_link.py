@@ -1,49 +1,11 @@
 """The serial link reconnects by path when the device behind it vanishes and comes back (pty pairs as devices)."""
 
-import os
 import time
 
 import pytest
 
 from apes_arduino.link import SerialLink
-
-
-class FakeDevice:
-    """A pty pair with a stable symlink, like /dev/serial/by-id/... in front of /dev/ttyACM0."""
-
-    def __init__(self, link_path):
-        self.link_path = str(link_path)
-        self.master = None
-        self.plug()
-
-    def plug(self):
-        self.master, slave = os.openpty()
-        name = os.ttyname(slave)
-        os.close(slave)
-        tmp = self.link_path + ".tmp"
-        os.symlink(name, tmp)
-        os.replace(tmp, self.link_path)
-
-    def unplug(self):
-        os.close(self.master)
-        os.unlink(self.link_path)
-        self.master = None
-
-    def send(self, data: bytes):
-        os.write(self.master, data)
-
-    def recv(self, n=4096, timeout=1.0):
-        deadline = time.monotonic() + timeout
-        out = b""
-        os.set_blocking(self.master, False)
-        while time.monotonic() < deadline:
-            try:
-                out += os.read(self.master, n)
-            except BlockingIOError:
-                if out:
-                    break
-                time.sleep(0.01)
-        return out
+from apes_arduino.pty_device import PtyDevice
 
 
 def read_until(link, wanted: bytes, timeout=2.0):
@@ -56,7 +18,7 @@ def read_until(link, wanted: bytes, timeout=2.0):
 
 @pytest.fixture
 def device(tmp_path):
-    dev = FakeDevice(tmp_path / "ttyAPES")
+    dev = PtyDevice(tmp_path / "ttyAPES")
     yield dev
     if dev.master is not None:
         dev.unplug()

@@ -30,6 +30,8 @@ import tempfile
 import time
 
 from . import protocol as P
+from .node_params import BridgeParams
+from .pty_device import PtyDevice
 from .sim_harness import start_harness
 
 FLASH_TOTAL = 32768
@@ -49,8 +51,8 @@ LITERAL_PD = {"kp": 50.0, "kd": 1.0, "kff": 0.0, "deadband": 0, "vmax_dps": 180}
 MOTOR_NO_LOAD_DPS = 148.0  # output speed at full duty, friction included
 MOTOR_TAU_PAN_S = 0.0245  # mechanical time constant J / (Kt*Ke/R + b)
 
-# The bridge's default reopen period (nodes/arduino_bridge DEFAULTS["retry_s"], SerialLink's default).
-LINK_RETRY_S = 0.2
+# The bridge's default reopen period.
+LINK_RETRY_S = BridgeParams.retry_s
 
 
 def _log(msg: str) -> None:
@@ -181,37 +183,6 @@ def loop_rate_hz(tels: list) -> float:
     return steps / span_ms * 1000.0 if span_ms > 0 else float("nan")
 
 
-class _PtyDevice:
-    """A pty pair behind a stable symlink, unplugged and plugged back like a USB serial device
-    (the same fake as src/apes_arduino/test/test_link.py)."""
-
-    def __init__(self, link_path: str):
-        self.link_path = link_path
-        self.master: int | None = None
-        self.plug()
-
-    def plug(self) -> None:
-        self.master, slave = os.openpty()
-        name = os.ttyname(slave)
-        os.close(slave)
-        os.set_blocking(self.master, False)
-        tmp = self.link_path + ".tmp"
-        os.symlink(name, tmp)
-        os.replace(tmp, self.link_path)
-
-    def unplug(self) -> None:
-        if self.master is not None:
-            os.close(self.master)
-            os.unlink(self.link_path)
-            self.master = None
-
-    def send(self, data: bytes) -> None:
-        try:
-            os.write(self.master, data)
-        except BlockingIOError:
-            pass
-
-
 def measure_reconnect(retry_s: float = LINK_RETRY_S, trials: int = 5, timeout_s: float = 5.0) -> dict:
     """How long a SerialLink takes to deliver data again after its device comes back.
 
@@ -238,7 +209,7 @@ def measure_reconnect(retry_s: float = LINK_RETRY_S, trials: int = 5, timeout_s:
 
     times = []
     with tempfile.TemporaryDirectory(prefix="apes_reconnect_") as tmp:
-        dev = _PtyDevice(os.path.join(tmp, "ttyAPES"))
+        dev = PtyDevice(os.path.join(tmp, "ttyAPES"))
         link = SerialLink(dev.link_path, retry_s=retry_s, opener=opener)
         try:
             if not link.ensure_open():

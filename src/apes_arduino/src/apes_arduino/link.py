@@ -13,13 +13,15 @@ from collections.abc import Callable
 
 import serial
 
+from apes_arduino.node_params import BridgeParams
+
 
 class SerialLink:
     def __init__(
         self,
         port: str,
-        baud: int = 115200,
-        retry_s: float = 0.2,
+        baud: int = BridgeParams.baud,
+        retry_s: float = BridgeParams.retry_s,
         read_timeout_s: float = 0.02,
         opener: Callable[..., serial.Serial] | None = None,
         clock: Callable[[], float] = time.monotonic,

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 
 @dataclass(frozen=True)
@@ -19,11 +20,7 @@ class BridgeParams:
     telemetry_timeout_s: float = 0.5
 
     def __post_init__(self):
-        if self.baud <= 0:
-            raise ValueError(f"baud must be > 0, got {self.baud}")
-        for name in ("retry_s", "ping_period_s", "telemetry_timeout_s"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)}")
+        require_at_least(self, ("baud", "retry_s", "ping_period_s", "telemetry_timeout_s"), strict=True)
 
 
 @dataclass(frozen=True)
@@ -36,5 +33,4 @@ class SimavrHeadParams:
     extra_args: str = ""
 
     def __post_init__(self):
-        if not (math.isfinite(self.rtf) and self.rtf >= 0):
-            raise ValueError(f"rtf must be >= 0, got {self.rtf}")
+        require_at_least(self, ("rtf",))

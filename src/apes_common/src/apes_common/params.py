@@ -18,6 +18,7 @@ class ParameterError(ValueError):
 
 def dataclass_defaults(cls) -> dict[str, Any]:
     """The field defaults of a parameter dataclass, tuples as lists at every depth (as YAML gives them)."""
+
     def as_yaml(v):
         return [as_yaml(x) for x in v] if isinstance(v, (tuple, list)) else v
 
@@ -103,3 +104,15 @@ def _checked(key: str, value: Any, default: Any, where: str) -> Any:
             return [_checked(f"{key}[{i}]", v, d, where) for i, (v, d) in enumerate(zip(value, kinds, strict=True))]
         return list(value)
     return value
+
+
+def require_at_least(params, names: tuple[str, ...], minimum: float = 0.0, strict: bool = False, finite: bool = True):
+    """For a parameter dataclass's __post_init__: raise ValueError naming the first field of names whose value is
+    below minimum (or equal to it, with strict), NaN, or infinite (unless finite=False)."""
+    for name in names:
+        value = getattr(params, name)
+        ok = value > minimum if strict else value >= minimum
+        if not ok or math.isnan(value) or (finite and math.isinf(value)):
+            raise ValueError(
+                f"{name} must be {'finite and ' if finite else ''}{'>' if strict else '>='} {minimum:g}, got {value}"
+            )

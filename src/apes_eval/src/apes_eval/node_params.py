@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,5 @@ class MissionParams:
     def __post_init__(self):
         if not self.base_points or min(self.base_points) < 0:
             raise ValueError("base_points must be base point indices >= 0, at least one")
-        if self.stitch_every < 1 or not (math.isfinite(self.deg_per_px) and self.deg_per_px > 0):
-            raise ValueError("stitch_every must be >= 1 and deg_per_px > 0")
-        if not self.timeout_s > 0:
-            raise ValueError(f"timeout_s must be > 0, got {self.timeout_s}")
+        require_at_least(self, ("stitch_every",), minimum=1)
+        require_at_least(self, ("timeout_s", "deg_per_px"), strict=True)

@@ -3,8 +3,9 @@ config/head.yaml equals them."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 HEAD_BACKENDS = ("firmware", "ideal")
 
@@ -25,6 +26,4 @@ class HeadParams:
     def __post_init__(self):
         if self.backend not in HEAD_BACKENDS:
             raise ValueError(f"backend must be one of {HEAD_BACKENDS}, got {self.backend!r}")
-        for name in ("rate_hz", "telemetry_timeout_s", "ideal_max_speed_deg_s"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {getattr(self, name)}")
+        require_at_least(self, ("rate_hz", "telemetry_timeout_s", "ideal_max_speed_deg_s"), strict=True)

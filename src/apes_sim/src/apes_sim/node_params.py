@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 
 @dataclass(frozen=True)
@@ -19,5 +20,4 @@ class SimCameraParams:
     publish_ground_truth: bool = True
 
     def __post_init__(self):
-        if self.base_point < 0 or self.width < 0 or not (math.isfinite(self.rate_hz) and self.rate_hz >= 0):
-            raise ValueError("base_point, width and rate_hz must be >= 0")
+        require_at_least(self, ("base_point", "rate_hz", "width"))

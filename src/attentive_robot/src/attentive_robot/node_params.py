@@ -5,8 +5,9 @@ config/*.yaml equals their defaults."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 
 @dataclass(frozen=True)
@@ -20,8 +21,7 @@ class DiscoveryNodeParams:
     max_extrapolation_s: float = 0.1
 
     def __post_init__(self):
-        if not (math.isfinite(self.max_extrapolation_s) and self.max_extrapolation_s >= 0):
-            raise ValueError(f"max_extrapolation_s must be >= 0, got {self.max_extrapolation_s}")
+        require_at_least(self, ("max_extrapolation_s",))
 
 
 @dataclass(frozen=True)
@@ -49,10 +49,7 @@ class ExplorationNodeParams:
     apf_image_height: int = 180
 
     def __post_init__(self):
-        for name in ("look_at_timeout_s", "look_at_tolerance_deg", "result_slack_s", "image_match_s"):
-            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
-                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
-        if min(self.image_buffer, self.apf_image_width, self.apf_image_height) < 1 or self.base_point < 0:
-            raise ValueError("image_buffer, apf_image_width and apf_image_height must be >= 1, base_point >= 0")
-        if not self.marker_radius_m > 0:
-            raise ValueError(f"marker_radius_m must be > 0, got {self.marker_radius_m}")
+        require_at_least(self, ("base_point", "look_at_timeout_s", "look_at_tolerance_deg", "result_slack_s"))
+        require_at_least(self, ("image_match_s", "head_height_m"))
+        require_at_least(self, ("image_buffer", "apf_image_width", "apf_image_height"), minimum=1)
+        require_at_least(self, ("marker_radius_m",), strict=True)

@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
+from apes_common.params import require_at_least
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.explorer import CandidateMemory, Explorer, Fixation
 
@@ -44,10 +45,8 @@ class GazeLoopParams:
     candidate_memory_s: float = 0.0
 
     def __post_init__(self):
-        for name in ("dwell_s", "start_wait_s", "candidate_wait_s", "candidate_memory_s"):
-            value = getattr(self, name)
-            if not (value >= 0 and (math.isfinite(value) or name == "candidate_memory_s")):
-                raise ValueError(f"{name} must be >= 0, got {value}")
+        require_at_least(self, ("dwell_s", "start_wait_s", "candidate_wait_s"))
+        require_at_least(self, ("candidate_memory_s",), finite=False)  # inf: every track of the base point
 
 
 @dataclass(frozen=True)
