@@ -60,7 +60,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
             )
         return emit(
             evaluation.eval_scene(
-                args.scene or "lab", frames=args.frames, params=params, base_point=args.base_point, progress=True
+                args.scene or "lab",
+                params=params,
+                base_point=args.base_point,
+                progress=True,
+                **({} if args.frames is None else {"frames": args.frames}),
             )
         )
     if args.what == "exploration":
@@ -126,7 +130,9 @@ def parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder")
     demo.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
     demo.add_argument("--base-points", default="[0]", help="base points to explore, e.g. [0,1]")
-    demo.add_argument("--max-movements", type=int, default=49, help="movements per base point")
+    demo.add_argument(
+        "--max-movements", type=int, default=0, help="movements per base point; 0 = the exploration's configured value"
+    )
     demo.add_argument("--camera-width", type=int, default=0, help="camera image width; 0 = the scene's")
     demo.add_argument("--timeout", type=float, default=1800.0, help="give up after this many seconds")
     demo.set_defaults(func=cmd_demo)
@@ -139,7 +145,7 @@ def parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
     ev.add_argument("what", choices=["discovery", "exploration"])
     ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
-    ev.add_argument("--frames", type=int, default=300, help="frames to evaluate (discovery)")
+    ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
     ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
     ev.add_argument("--quick", action="store_true", help="exploration: render at 320 px for a faster run")

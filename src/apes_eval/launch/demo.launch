@@ -7,7 +7,7 @@
   <arg name="base_points" default="[0]" doc="base points to explore, in order"/>
   <arg name="camera_width" default="0" doc="image width; 0 = the scene's (640)"/>
   <arg name="tilt_limits_deg" default="[-60.0, 60.0]" doc="exploration field: the bundled scenes' head limits"/>
-  <arg name="max_movements" default="49"/>
+  <arg name="max_movements" default="0" doc="movements per base point; 0 = the exploration's configured value"/>
   <arg name="gui" default="false"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
@@ -19,7 +19,7 @@
   <include file="$(find attentive_robot)/launch/discovery.launch"/>
   <include file="$(find attentive_robot)/launch/exploration.launch"/>
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
-  <param name="exploration/max_movements" value="$(arg max_movements)"/>
+  <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
 
   <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>
