@@ -16,6 +16,7 @@ from attentive_robot.discovery.pipeline import DiscoveryParams
 from attentive_robot.exploration.explorer import ExplorerParams
 from attentive_robot.exploration.gaze_loop import GazeLoopParams
 from attentive_robot.node_params import DiscoveryNodeParams, ExplorationNodeParams
+from object_recognition.node_params import RecognizerNodeParams
 from object_recognition.params import RecognitionParams
 from spm.params import SpmParams
 
@@ -30,7 +31,7 @@ CONFIGS = {
     "src/attentive_robot/config/exploration.yaml": (ExplorerParams, GazeLoopParams, ExplorationNodeParams),
     "src/apes_sim/config/sim.yaml": (SimCameraParams,),
     "src/apes_eval/config/demo_mission.yaml": (MissionParams,),
-    "src/object_recognition/config/recognition.yaml": (RecognitionParams,),
+    "src/object_recognition/config/recognition.yaml": (RecognitionParams, RecognizerNodeParams),
     "src/spm/config/spm.yaml": (SpmParams,),
 }
 

@@ -50,6 +50,11 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp
     # Consecutive fixations are distinct places (inhibition of return): at least a few degrees apart.
     for (p0, t0), (p1, t1) in zip(fixations, fixations[1:], strict=False):
         assert math.hypot(p1 - p0, t1 - t0) > 2.0
+    # Every fixation was labelled by the recogniser, with the classes of the shipped model.
+    labels = json.loads((out / "fixations.json").read_text())["labels"]
+    assert sorted(f["fixation"] for f in labels) == [0, 1, 2]
+    assert all(b["labelled_fixations"] == 3 for b in summary["base_points"])
+    assert sum(summary["base_points"][0]["labels"].values()) == sum(len(f["candidates"]) for f in labels) > 0
     assert summary["path_ratio"] >= 1.0 - 1e-9
     assert 0.0 < summary["objects_found"] <= 1.0
     pano = cv2.imread(str(out / "panorama.png"))

@@ -41,6 +41,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from apes_eval.discovery_bench import run_discovery_bench
 
         return emit(run_discovery_bench(seconds=args.seconds))
+    if args.what == "recognition":
+        from apes_eval.recognition_bench import run_recognition_bench
+
+        return emit(run_recognition_bench(seconds=min(args.seconds, 5.0)))
     raise CliError(f"unknown benchmark '{args.what}'")
 
 
@@ -77,7 +81,66 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 args.scene or "lab", base_point=args.base_point, quick=args.quick, out_dir=args.out, progress=True
             )
         )
+    if args.what == "recognition":
+        from apes_eval.recognition import eval_recognition
+
+        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
+        scenes = [args.scene] if args.scene else None
+        return emit(eval_recognition(scenes, args.bundle or _default_bundle(), bps, args.quick, progress=True))
     raise CliError(f"unknown evaluation '{args.what}'")
+
+
+def _default_bundle() -> str:
+    from object_recognition.recognizer import DEFAULT_BUNDLE
+
+    return str(DEFAULT_BUNDLE)
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """./apes train: a model bundle from an ImageFolder tree (object_recognition.training)."""
+    from object_recognition.backbone import load_backbone
+    from object_recognition.training import TrainParams, train
+
+    if args.default:
+        # The shipped model, from scratch: the bundled scenes' training base points captured, then trained.
+        from apes_eval.dataset import capture
+        from apes_eval.recognition import TRAINING
+
+        args.data = args.data or str(ROOT / "out" / "dataset")
+        args.out = args.out or _default_bundle()
+        for scene, base_points in TRAINING.items():
+            log(f"apes train: capturing {scene} base points {list(base_points)} into {args.data}")
+            capture(scene, args.data, base_points, progress=True)
+    if not args.data or not args.out:
+        raise CliError("train needs --data DIR and --out BUNDLE (or --default)")
+    if not Path(args.data).is_dir():
+        raise CliError(f"no dataset folder {args.data}")
+    from object_recognition.params import RecognitionParams
+
+    given = {"epochs": args.epochs, "seed": args.seed, "unknown_threshold": args.unknown_threshold}
+    params = TrainParams(**{k: v for k, v in given.items() if v is not None})
+    rec = RecognitionParams()
+    backbone = load_backbone(
+        args.backbone or rec.backbone, input_size=args.input_size or rec.input_size, weights=args.weights
+    )
+    command = " ".join(["./apes", "train", *sys.argv[2:]]) if sys.argv[1:2] == ["train"] else "./apes train"
+    report = train(args.data, args.out, backbone, params, command=command, progress=True)
+    return emit({k: v for k, v in report.items() if k != "validation"} | _validation_summary(report))
+
+
+def _validation_summary(report: dict) -> dict:
+    val = report.get("validation") or {}
+    return {
+        "val_accuracy": val.get("accuracy"),
+        "val_mean_precision": val.get("mean_precision"),
+        "val_per_class": val.get("per_class"),
+    }
+
+
+def cmd_dataset(args: argparse.Namespace) -> int:
+    from apes_eval import dataset
+
+    return dataset.main(["capture", *args.rest])
 
 
 def _free_port() -> int:
@@ -123,7 +186,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset}")
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
@@ -138,12 +201,12 @@ def parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
-    bench.add_argument("what", choices=["head", "sim", "discovery"])
+    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition"])
     bench.add_argument("--seconds", type=float, default=10.0, help="measuring time per case")
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
-    ev.add_argument("what", choices=["discovery", "exploration"])
+    ev.add_argument("what", choices=["discovery", "exploration", "recognition"])
     ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
     ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
@@ -155,10 +218,40 @@ def parser() -> argparse.ArgumentParser:
         action="store_true",
         help="exploration: every base point of the scene, with the mean, min and max of the figures",
     )
+    ev.add_argument("--bundle", help="recognition: model bundle folder (default: the shipped one)")
+    ev.add_argument(
+        "--base-points", help="recognition: comma-separated base points (default: those kept out of training)"
+    )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")
     ev.set_defaults(func=cmd_eval)
+
+    tr = sub.add_parser("train", help="train a recognition model bundle on an ImageFolder tree (with unknown/)")
+    tr.add_argument("--data", help="dataset folder: <data>/<class>/*.png, unknown/ among the classes")
+    tr.add_argument("--out", help="bundle folder to write (replaced whole)")
+    tr.add_argument(
+        "--default",
+        action="store_true",
+        help="the shipped model from scratch: capture the bundled scenes' training base points into out/dataset "
+        "and train object_recognition/models/default",
+    )
+    tr.add_argument("--epochs", type=int, help="L-BFGS iterations (default: TrainParams)")
+    tr.add_argument("--seed", type=int, help="split and initialisation seed (default: TrainParams)")
+    tr.add_argument(
+        "--unknown-threshold",
+        type=float,
+        help="a best probability below this is unknown",
+    )
+    tr.add_argument("--backbone", help="mobilenet_v2, efficientnet_lite0, googlenet (default: RecognitionParams)")
+    tr.add_argument("--input-size", type=int, help="network input, px (default: RecognitionParams)")
+    tr.add_argument("--weights", help="backbone weights file (googlenet: required)")
+    tr.set_defaults(func=cmd_train)
+
+    ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
+    ds.add_argument("action", choices=["capture"])
+    ds.add_argument("rest", nargs=argparse.REMAINDER, help="--scene S --out DIR [--base-points 0,1] ...")
+    ds.set_defaults(func=cmd_dataset)
     return p
 
 

@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(object_recognition)
 
-find_package(catkin REQUIRED COMPONENTS attentive_robot rospy sensor_msgs std_msgs message_generation)
+find_package(catkin REQUIRED COMPONENTS attentive_robot diagnostic_msgs rospy sensor_msgs std_msgs message_generation)
 
 catkin_python_setup()
 
@@ -9,13 +9,13 @@ add_message_files(DIRECTORY msg)
 add_service_files(DIRECTORY srv)
 generate_messages(DEPENDENCIES attentive_robot sensor_msgs std_msgs)
 
-catkin_package(CATKIN_DEPENDS attentive_robot rospy sensor_msgs std_msgs message_runtime)
+catkin_package(CATKIN_DEPENDS attentive_robot diagnostic_msgs rospy sensor_msgs std_msgs message_runtime)
 
 file(GLOB NODES ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
 if(NODES)
   catkin_install_python(PROGRAMS ${NODES} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY launch config models DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
   find_package(rostest REQUIRED)

@@ -1,6 +1,7 @@
 <launch>
-  <!-- The APES mission on the simulated robot: sim + head (firmware in simavr) + discovery + exploration, driven by
-       demo_mission, which writes the results under out_dir and then ends the launch. `./apes demo` runs this. -->
+  <!-- The APES mission on the simulated robot: sim + head (firmware in simavr) + discovery + exploration +
+       recognition, driven by demo_mission, which writes the results under out_dir and then ends the launch.
+       `./apes demo` runs this. -->
   <arg name="scene" default="lab"/>
   <arg name="head" default="simavr" doc="simavr | ideal"/>
   <arg name="out_dir" default="$(env PWD)/out/demo"/>
@@ -18,6 +19,7 @@
   </include>
   <include file="$(find attentive_robot)/launch/discovery.launch"/>
   <include file="$(find attentive_robot)/launch/exploration.launch"/>
+  <include file="$(find object_recognition)/launch/recognition.launch"/>
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
 

@@ -34,7 +34,7 @@ import math
 import sys
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -236,10 +236,12 @@ def explore_world(
     keep_views: bool = False,
     progress: bool = False,
     name: str = "",
+    on_movement: Callable[[Movement], None] | None = None,
 ) -> ExplorationRun:
     """Explore one base point of an open world (SimWorld's interface: set_base_point, render, objects, camera)
     with the robot's gaze loop (attentive_robot.exploration.gaze_loop.GazeLoop) until the Explorer is done.
-    explorer_params' limits should be the head's (the scene's)."""
+    explorer_params' limits should be the head's (the scene's). on_movement gets each Movement as it is recorded;
+    its candidate set's origin is (the rendered frame, with ground truth; discovery's FrameResult)."""
     run = run or RunParams()
     wall0 = time.perf_counter()
     world.set_base_point(base_point)
@@ -265,8 +267,10 @@ def explore_world(
         if not movements and not views:
             keep_view(robot.latest())  # the start view: the set the first decision was taken on
 
-    def on_movement(m: Movement) -> None:
+    def record(m: Movement) -> None:
         movements.append(m)
+        if on_movement is not None:
+            on_movement(m)
         if not m.settled:
             failures.append(m.reason)
         keep_view(m.candidates)
@@ -281,7 +285,7 @@ def explore_world(
     loop = GazeLoop(Explorer(explorer_params), robot, robot, run.loop, on_target=on_target)
     robot.on_set = loop.observe
     robot.frame()  # the camera's first frame, at the start
-    loop.run(on_movement)
+    loop.run(record)
 
     pl, tl = explorer_params.pan_limits, explorer_params.tilt_limits
     return ExplorationRun(
@@ -390,7 +394,7 @@ def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.2
 # ------------------------------------------------------------------------------------------------- entry points
 
 
-def _explorer_params(sc, overrides: dict | None) -> ExplorerParams:
+def explorer_params_for(sc, overrides: dict | None) -> ExplorerParams:
     """The shipped explorer settings (ExplorerParams()) with the scene's head limits and camera field of view (what
     the robot can reach and see), then explicit overrides (ExplorerParams field names)."""
     kw = dict(
@@ -421,7 +425,7 @@ def run_exploration(
     world = SimWorld(sc)
     name = str(sc.name)
     try:
-        params = _explorer_params(sc, explorer_overrides)
+        params = explorer_params_for(sc, explorer_overrides)
         result = explore_world(
             world,
             params,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -30,6 +31,8 @@ class BasePointRecord:
     fixations: list[tuple[float, float]] = field(default_factory=list)  # rad, in order
     candidates: list[int] = field(default_factory=list)  # candidates in view at each fixation
     objects: list[tuple[int, str, tuple[float, float]]] = field(default_factory=list)  # ground truth in the field
+    # per labelled fixation: (fixation index, [(candidate id, label, probability, pan, tilt), ...])
+    labels: list[tuple[int, list[tuple[int, str, float, float, float]]]] = field(default_factory=list)
 
     @property
     def scanpath(self) -> np.ndarray:
@@ -57,6 +60,8 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
         "objects_found": objects_found(fix, obj, eps) if len(obj) else 1.0,
         "missed": missed,
         "candidates_per_fixation": float(np.mean(rec.candidates)) if rec.candidates else 0.0,
+        "labelled_fixations": len(rec.labels),
+        "labels": dict(sorted(Counter(label for _, cands in rec.labels for _, label, *_ in cands).items())),
     }
 
 
@@ -79,6 +84,12 @@ def write_report(
             "start_deg": [round(math.degrees(a), 3) for a in rec.start],
             "fixations_deg": [[round(math.degrees(p), 3), round(math.degrees(t), 3)] for p, t in rec.fixations],
             "shortest_order": [int(k) for k in order],
+            "labels": [
+                {"fixation": k, "candidates": [
+                    {"id": i, "label": label, "probability": round(p, 4), "pan_deg": round(math.degrees(pan), 3),
+                     "tilt_deg": round(math.degrees(tilt), 3)} for i, label, p, pan, tilt in cands]}
+                for k, cands in rec.labels
+            ],
         }
         figure = scanpath_figure(rec.mosaic, scan, order)
         for suffix in names:

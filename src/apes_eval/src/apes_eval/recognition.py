@@ -1,0 +1,235 @@
+"""Recognition against ground truth (thesis Table 3.2, DESIGN.md "Recognition"), and its benchmark.
+
+The robot explores a base point with its own gaze loop (apes_eval.exploration.explore_world); at each fixation the
+candidates discovery produced are cropped and labelled in one batch by the recogniser, as the recogniser node does.
+Each candidate's true object is the ground-truth object its mask overlaps with IoU >= 0.5 (else none). Room
+surfaces (wall, floor, ceiling) and labels outside the bundle's classes are `unknown`: the classes are the objects
+of a place.
+- mean_precision: per-class precision (right labels / labels given) over the candidates with a true object, averaged
+  over the object classes that occur (Table 3.2's measure); per_class holds each class's precision and recall.
+- gt_crop_precision: the same on crops of the ground-truth objects visible at the fixations (mask >= 0.5 % of the
+  image), cut by the same crop function: what the classifier does when discovery is perfect.
+- unknown_precision: of the candidates with no true object (none, or a room surface), the fraction labelled unknown.
+By default every bundled scene is evaluated on the base points kept out of the default model's training (HELD_OUT);
+a scene file the model has never seen is evaluated on all its base points.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from apes_eval.dataset import SURFACE_LABELS as ROOM_SURFACES
+from apes_eval.exploration import RunParams, explore_world, explorer_params_for
+from apes_sim.scene import load_scene
+from apes_sim.world import SimWorld
+from object_recognition.crops import crop, mask_bbox
+from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
+from object_recognition.training import per_class_figures
+
+# The bundled scenes' base points the default model is trained on, and those kept out for this evaluation.
+TRAINING = {"lab": (0,), "lounge": (0, 1)}
+HELD_OUT = {"lab": (1,), "lounge": (2,)}
+# Beside them, the robot collects images at this many more places of each bundled scene (training_scene): a place
+# seen from one or two base points only is learned from one or two viewpoints per object.
+EXTRA_VIEWPOINTS = 4
+VIEWPOINT_CLEARANCE_M = 1.0  # from any object's position and from the held-out base points
+WALL_CLEARANCE_M = 1.5
+IOU = 0.5
+MIN_VISIBLE_FRAC = 0.005
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def training_scene(name: str, extra: int = EXTRA_VIEWPOINTS, seed: int = 0):
+    """The bundled scene with `extra` base points added at random free places (VIEWPOINT_CLEARANCE_M from every
+    object's position and from the held-out base points, WALL_CLEARANCE_M inside the walls, heading within 60 deg
+    of the room's x axis), and the indices of the base points to capture for training: TRAINING's and the added."""
+    from dataclasses import replace
+
+    from apes_sim.scene import BasePoint
+
+    sc = load_scene(name)
+    rng = np.random.default_rng(seed)
+    half = np.asarray(sc.room.size_m[:2], dtype=float) / 2.0 - WALL_CLEARANCE_M
+    keep_away = [(o.xyz[0], o.xyz[1]) for o in sc.objects]
+    keep_away += [(sc.base_points[b].x, sc.base_points[b].y) for b in HELD_OUT.get(name, ())]
+    added = []
+    for _ in range(1000 * max(1, extra)):
+        if len(added) == extra:
+            break
+        x, y = rng.uniform(-half, half)
+        if all(math.hypot(x - ax, y - ay) >= VIEWPOINT_CLEARANCE_M for ax, ay in keep_away):
+            added.append(BasePoint(float(x), float(y), float(rng.uniform(-60.0, 60.0))))
+            keep_away.append((x, y))
+    if len(added) < extra:
+        raise ValueError(f"{name}: found {len(added)} free places for training views, wanted {extra}")
+    n = len(sc.base_points)
+    scene = replace(sc, base_points=tuple(sc.base_points) + tuple(added))
+    return scene, [*TRAINING.get(name, ()), *range(n, n + extra)]
+
+
+def true_object(mask: np.ndarray, instance: np.ndarray, iou: float = IOU) -> int:
+    """The id of the ground-truth object whose mask overlaps mask with IoU >= iou, or -1."""
+    m = np.asarray(mask, dtype=bool)
+    ids, counts = np.unique(instance[m], return_counts=True)
+    area = int(m.sum())
+    for i, inter in zip(ids, counts, strict=True):
+        if i < 0:
+            continue
+        union = area + int(np.count_nonzero(instance == i)) - int(inter)
+        if inter / union >= iou:
+            return int(i)
+    return -1
+
+
+def class_of(label: str, classes: Sequence[str], unknown: str = "unknown") -> str:
+    """The recogniser's class of a ground-truth label: room surfaces and labels outside classes are unknown."""
+    return label if label in classes and label not in ROOM_SURFACES else unknown
+
+
+def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int, str]) -> dict[str, list]:
+    """Truth and prediction, as class names, for the candidates and the visible GT objects of one fixation's frame."""
+    classes, unk = recognizer.labels, recognizer.bundle.unknown_label
+    boxes, truth = [], []
+    for c in result.candidates:
+        oid = true_object(c.mask(), frame.instance)
+        boxes.append(c.bbox)
+        truth.append(class_of(labels_by_id[oid], classes, unk) if oid >= 0 else unk)
+    got = [r.label for r in recognizer.recognize(frame.rgb, boxes)] if boxes else []
+    gt_boxes, gt_truth = [], []
+    ids, counts = np.unique(frame.instance, return_counts=True)
+    for oid, n in zip(ids, counts, strict=True):
+        label = labels_by_id.get(int(oid), "")
+        if oid < 0 or label in ROOM_SURFACES or n < MIN_VISIBLE_FRAC * frame.instance.size:
+            continue
+        gt_boxes.append(mask_bbox(frame.instance == oid))
+        gt_truth.append(class_of(label, classes, unk))
+    gt_got = [r.label for r in recognizer.recognize_crops([crop(frame.rgb, b, recognizer.margin) for b in gt_boxes])]
+    return {"truth": truth, "pred": got, "gt_truth": gt_truth, "gt_pred": gt_got}
+
+
+def figures(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str], unknown: str) -> dict[str, Any]:
+    """mean precision over the object classes that occur in truth (unknown excluded), per class, and the fraction of
+    the truly unknown labelled unknown."""
+    index = {name: i for i, name in enumerate(labels)}
+    t = np.array([index[x] for x in truth], dtype=np.int64)
+    p = np.array([index[x] for x in pred], dtype=np.int64)
+    obj = t != index[unknown]
+    fig = per_class_figures(t[obj], p[obj], labels) if obj.any() else {"per_class": {}}
+    per_class = {k: v for k, v in fig["per_class"].items() if v["support"] and k != unknown}
+    mean = float(np.mean([v["precision"] for v in per_class.values()])) if per_class else 0.0
+    unknown_ok = float(np.mean(p[~obj] == index[unknown])) if (~obj).any() else math.nan
+    return {
+        "mean_precision": mean,
+        "per_class": per_class,
+        "unknown_precision": unknown_ok,
+        "objects": int(obj.sum()),
+        "non_objects": int((~obj).sum()),
+    }
+
+
+def eval_recognition(
+    scenes: Sequence[str] | None = None,
+    bundle: str | Path = DEFAULT_BUNDLE,
+    base_points: Sequence[int] | None = None,
+    quick: bool = False,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """The figures of the module docstring over the fixations of the given scenes (default: the bundled ones on
+    HELD_OUT; a scene not in HELD_OUT on all its base points, or on base_points when given)."""
+    recognizer = Recognizer(bundle)
+    unk = recognizer.bundle.unknown_label
+    scenes = list(scenes or HELD_OUT)
+    run = RunParams(render_width=320 if quick else 0)
+    truth, pred, gt_truth, gt_pred = [], [], [], []
+    runs = []
+    t0 = time.perf_counter()
+    for scene in scenes:
+        sc = load_scene(scene)
+        bps = (
+            list(base_points) if base_points is not None else list(HELD_OUT.get(str(scene), range(len(sc.base_points))))
+        )
+        world = SimWorld(sc)
+        try:
+            labels_by_id = {o.id: o.label for o in world.objects()}
+            for b in bps:
+                n0 = len(truth)
+
+                def on_movement(m, labels_by_id=labels_by_id):
+                    if m.candidates is None:
+                        return
+                    frame, result = m.candidates.origin
+                    s = score_fixation(recognizer, frame, result, labels_by_id)
+                    truth.extend(s["truth"])
+                    pred.extend(s["pred"])
+                    gt_truth.extend(s["gt_truth"])
+                    gt_pred.extend(s["gt_pred"])
+
+                explore_world(
+                    world, explorer_params_for(sc, None), None, run, b, name=str(sc.name), on_movement=on_movement
+                )
+                runs.append({"scene": str(sc.name), "base_point": int(b), "candidates": len(truth) - n0})
+                if progress:
+                    _log(
+                        f"[recognition] {sc.name} base point {b}: {len(truth) - n0} candidates at fixations "
+                        f"({time.perf_counter() - t0:.0f} s)"
+                    )
+        finally:
+            world.close()
+    labels = recognizer.labels
+    cand = figures(truth, pred, labels, unk)
+    gt = figures(gt_truth, gt_pred, labels, unk)
+    return {
+        "mean_precision": cand["mean_precision"],
+        "gt_crop_precision": gt["mean_precision"],
+        "unknown_precision": cand["unknown_precision"],
+        "per_class": cand["per_class"],
+        "gt_per_class": gt["per_class"],
+        "candidates": len(truth),
+        "object_candidates": cand["objects"],
+        "gt_crops": len(gt_truth),
+        "runs": runs,
+        "bundle": str(bundle),
+        "backbone": recognizer.bundle.backbone,
+        "thesis_mean_precision": 0.56,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="apes_eval.recognition", description=__doc__.split("\n")[0])
+    ap.add_argument("--scene", action="append", help="scene name or file (repeatable; default: the bundled scenes)")
+    ap.add_argument("--bundle", default=str(DEFAULT_BUNDLE), help="model bundle folder (default: the shipped one)")
+    ap.add_argument("--base-points", help="comma-separated base points (default: those kept out of training)")
+    ap.add_argument("--quick", action="store_true", help="render at 320 px width")
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+    try:
+        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
+        out = eval_recognition(args.scene, args.bundle, bps, args.quick, progress=True)
+    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
+        print(f"error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
+        return 2
+    _log(
+        f"[recognition] mean precision {out['mean_precision']:.3f} on {out['object_candidates']} object candidates, "
+        f"GT crops {out['gt_crop_precision']:.3f}, unknown {out['unknown_precision']:.3f} "
+        f"(thesis: 0.56)"
+    )
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

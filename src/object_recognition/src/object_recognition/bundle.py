@@ -1,0 +1,153 @@
+"""Model bundles (DESIGN.md, "Data that must survive"): a folder with the classifier's tensors (classifier.pt),
+labels.txt (one class per line, `unknown` among them) and meta.json (backbone, input size, normalisation, feature
+size, crop, unknown threshold, training command, seed, dataset hash, validation figures).
+
+Loading reads tensors only (torch.load(weights_only=True)) and checks every part against the others before anything
+is used: a missing, truncated or corrupt file, a class count that differs between the files, or a feature size that
+the backbone does not produce is a BundleError with one line naming the problem. Saving writes a new folder beside
+the target and renames it into place, so a bundle is never half-written and an existing one is replaced whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+FORMAT = "apes-recognition-bundle"
+VERSION = 1
+FILES = ("classifier.pt", "labels.txt", "meta.json")
+TENSORS = ("weight", "bias", "feature_mean", "feature_scale")
+
+
+class BundleError(ValueError):
+    """A model bundle that cannot be used (missing, corrupt, inconsistent)."""
+
+
+@dataclass
+class ModelBundle:
+    """A linear classifier over standardised backbone features: p = softmax(W ((f - mean) / scale) + b).
+
+    labels: class names (C); weight (C, F), bias (C), feature_mean and feature_scale (F) float32; meta: the manifest
+    (backbone, input_size, crop_margin, unknown_label, unknown_threshold, training, ...)."""
+
+    labels: list[str]
+    weight: np.ndarray
+    bias: np.ndarray
+    feature_mean: np.ndarray
+    feature_scale: np.ndarray
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self):
+        c, f = np.shape(self.weight) if np.ndim(self.weight) == 2 else (None, None)
+        if c is None:
+            raise BundleError(f"classifier weight must be 2-D, got shape {np.shape(self.weight)}")
+        if len(self.labels) != c:
+            raise BundleError(f"{len(self.labels)} labels but the classifier has {c} classes")
+        if len(set(self.labels)) != len(self.labels) or not all(self.labels):
+            raise BundleError("labels must be distinct and non-empty")
+        for name, want in (("bias", (c,)), ("feature_mean", (f,)), ("feature_scale", (f,))):
+            if np.shape(getattr(self, name)) != want:
+                raise BundleError(f"{name} has shape {np.shape(getattr(self, name))}, expected {want}")
+        for name in TENSORS:
+            arr = np.asarray(getattr(self, name), dtype=np.float32)
+            if not np.all(np.isfinite(arr)):
+                raise BundleError(f"{name} holds non-finite values")
+            setattr(self, name, arr)
+        if np.any(self.feature_scale <= 0):
+            raise BundleError("feature_scale must be > 0")
+        unknown = self.meta.get("unknown_label", "unknown")
+        if unknown not in self.labels:
+            raise BundleError(f"the classes do not include the unknown class '{unknown}'")
+
+    @property
+    def feature_size(self) -> int:
+        return int(self.weight.shape[1])
+
+    @property
+    def backbone(self) -> str:
+        return str(self.meta.get("backbone", ""))
+
+    @property
+    def unknown_label(self) -> str:
+        return str(self.meta.get("unknown_label", "unknown"))
+
+    def probabilities(self, features: np.ndarray) -> np.ndarray:
+        """(n, C) class probabilities of (n, F) backbone features."""
+        x = (np.asarray(features, dtype=np.float32) - self.feature_mean) / self.feature_scale
+        logits = x @ self.weight.T + self.bias
+        logits -= logits.max(axis=1, keepdims=True)
+        e = np.exp(logits)
+        return e / e.sum(axis=1, keepdims=True)
+
+
+def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
+    """Write the bundle as the folder out_dir, replacing one that is there, atomically (see the module docstring)."""
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        torch.save({k: torch.from_numpy(np.ascontiguousarray(getattr(bundle, k))) for k in TENSORS}, tmp / FILES[0])
+        (tmp / "labels.txt").write_text("".join(f"{label}\n" for label in bundle.labels))
+        meta = dict(bundle.meta, format=FORMAT, version=VERSION, classes=len(bundle.labels))
+        meta["feature_size"] = bundle.feature_size
+        (tmp / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
+        old = None
+        if out.exists():
+            old = out.with_name(f".{out.name}.old.{os.getpid()}")
+            out.rename(old)
+        tmp.rename(out)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def load_bundle(path: str | Path) -> ModelBundle:
+    """The bundle in folder path, checked (BundleError otherwise)."""
+    root = Path(path)
+    if not root.is_dir():
+        raise BundleError(f"no model bundle at {root} (not a folder)")
+    missing = [f for f in FILES if not (root / f).is_file()]
+    if missing:
+        raise BundleError(f"model bundle {root} lacks {', '.join(missing)}")
+    try:
+        meta = json.loads((root / "meta.json").read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise BundleError(f"{root / 'meta.json'}: not valid JSON ({err})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise BundleError(f"{root / 'meta.json'}: not an APES recognition bundle (format {meta.get('format')!r})")
+    if meta.get("version") != VERSION:
+        raise BundleError(f"{root}: bundle version {meta.get('version')!r}, this software reads {VERSION}")
+    try:
+        labels = [line.strip() for line in (root / "labels.txt").read_text().splitlines() if line.strip()]
+    except (OSError, UnicodeDecodeError) as err:
+        raise BundleError(f"{root / 'labels.txt'}: unreadable ({err})") from None
+    if meta.get("classes") != len(labels):
+        raise BundleError(f"{root}: meta.json says {meta.get('classes')} classes, labels.txt has {len(labels)}")
+    try:
+        tensors = torch.load(root / FILES[0], map_location="cpu", weights_only=True)
+    except Exception as err:  # truncated, corrupt, or not a tensor file: torch raises many kinds
+        first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+        raise BundleError(f"{root / FILES[0]}: cannot be read as tensors ({type(err).__name__}: {first})") from None
+    if not isinstance(tensors, dict) or set(tensors) != set(TENSORS):
+        got = sorted(tensors) if isinstance(tensors, dict) else type(tensors).__name__
+        raise BundleError(f"{root / FILES[0]}: expected the tensors {list(TENSORS)}, got {got}")
+    if not all(isinstance(t, torch.Tensor) for t in tensors.values()):
+        raise BundleError(f"{root / FILES[0]}: holds something that is not a tensor")
+    arrays = {k: tensors[k].detach().cpu().numpy() for k in TENSORS}
+    bundle = ModelBundle(labels, meta=meta, **arrays)
+    if meta.get("feature_size") != bundle.feature_size:
+        raise BundleError(
+            f"{root}: meta.json says feature size {meta.get('feature_size')}, the classifier has {bundle.feature_size}"
+        )
+    return bundle

@@ -1,0 +1,27 @@
+"""The recogniser node's own parameters, beside RecognitionParams. Each default is written here once;
+config/recognition.yaml equals them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from apes_common.params import require_at_least
+
+RUNTIMES = ("onnx", "torch")
+
+
+@dataclass(frozen=True)
+class RecognizerNodeParams:
+    """bundle: the model bundle folder ('' = the one shipped with the package, models/default); runtime: onnx
+    (fast) or torch (eager, the reference); threads: CPU threads of the network; use_masks: grey out the pixels
+    outside each candidate's mask in its crop (the bundle decides the context margin)."""
+
+    bundle: str = ""
+    runtime: str = "onnx"
+    threads: int = 2
+    use_masks: bool = False
+
+    def __post_init__(self):
+        if self.runtime not in RUNTIMES:
+            raise ValueError(f"runtime must be one of {RUNTIMES}, got {self.runtime!r}")
+        require_at_least(self, ("threads",), minimum=1)

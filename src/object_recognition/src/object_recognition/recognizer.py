@@ -1,0 +1,85 @@
+"""The recogniser (thesis ch. 3.1, DESIGN.md item 6): the backbone loaded once, every candidate of a fixation cropped
+and classified in one batch, label, probability, the full class distribution and the feature vector from one
+forward pass. `unknown` is the trained unknown class, or any label whose probability is below the bundle's
+threshold. Plain Python, no ROS.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from object_recognition.backbone import load_backbone
+from object_recognition.bundle import BundleError, ModelBundle, load_bundle
+from object_recognition.crops import crop
+
+# The bundle that ships with the package: the bundled class set, trained on the bundled scenes' capture.
+DEFAULT_BUNDLE = Path(__file__).resolve().parents[2] / "models" / "default"
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """label (a class of the bundle, `unknown` when rejected), its probability, the distribution over the bundle's
+    classes (C,) and the backbone feature (F,)."""
+
+    label: str
+    probability: float
+    distribution: np.ndarray
+    feature: np.ndarray
+
+
+class Recognizer:
+    """A bundle with its backbone. threshold: the unknown threshold (None = the bundle's)."""
+
+    def __init__(
+        self,
+        bundle: ModelBundle | str | Path = DEFAULT_BUNDLE,
+        runtime: str = "onnx",
+        threshold: float | None = None,
+        backbone=None,
+        threads: int | None = None,
+    ):
+        self.bundle = bundle if isinstance(bundle, ModelBundle) else load_bundle(bundle)
+        b = self.bundle
+        if backbone is None:
+            backbone = load_backbone(b.backbone, input_size=int(b.meta["input_size"]), runtime=runtime, threads=threads)
+        if backbone.name != b.backbone or backbone.feature_size != b.feature_size:
+            raise BundleError(
+                f"the bundle was trained on {b.backbone} features of size {b.feature_size}, the backbone is "
+                f"{backbone.name} with {backbone.feature_size}"
+            )
+        self.backbone = backbone
+        self.threshold = float(b.meta.get("unknown_threshold", 0.0)) if threshold is None else float(threshold)
+        self.margin = float(b.meta.get("crop_margin", 0.15))
+        self._unknown = b.labels.index(b.unknown_label)
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.bundle.labels)
+
+    @property
+    def feature_size(self) -> int:
+        return self.bundle.feature_size
+
+    def recognize_crops(self, crops: Sequence[np.ndarray]) -> list[Recognition]:
+        """One batched forward pass over (h, w, 3) uint8 RGB crops."""
+        if len(crops) == 0:
+            return []
+        feats = self.backbone.features(list(crops))
+        probs = self.bundle.probabilities(feats)
+        out = []
+        for f, p in zip(feats, probs, strict=True):
+            k = int(np.argmax(p))
+            if p[k] < self.threshold:
+                k = self._unknown
+            out.append(Recognition(self.bundle.labels[k], float(p[k]), p, np.asarray(f, dtype=np.float32)))
+        return out
+
+    def recognize(self, rgb: np.ndarray, boxes, masks: Sequence[np.ndarray | None] | None = None) -> list[Recognition]:
+        """The candidates of one image: boxes (x, y, w, h) px, cropped with the bundle's context margin (masks,
+        optional, per box: pixels outside are greyed, see crops.crop)."""
+        masks = masks if masks is not None else [None] * len(boxes)
+        return self.recognize_crops([crop(rgb, b, self.margin, m) for b, m in zip(boxes, masks, strict=True)])

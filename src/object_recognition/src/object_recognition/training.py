@@ -1,0 +1,344 @@
+"""Training that replaces DIGITS (thesis ch. 3.1): backbone features of an ImageFolder tree, cached on disk, and a
+linear classifier with an `unknown` class fitted on them; a held-out validation split, per-class precision and
+recall, a confusion matrix, and a model bundle. Deterministic for a seed. Plain Python, no ROS.
+
+The classifier is multinomial logistic regression on standardised features (full-batch L-BFGS, L2 penalty, classes
+weighted by inverse frequency so that a class with few crops counts as much as a big one). The backbone stays
+frozen: fine-tuning its last block would need the images in every epoch instead of the cached features, and on the
+simulated scenes the linear classifier already separates the classes (see the README's recognition figures).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+
+from apes_common.files import write_atomic
+from object_recognition.bundle import ModelBundle, save_bundle
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp")
+UNKNOWN = "unknown"
+
+
+@dataclass(frozen=True)
+class TrainParams:
+    """epochs: L-BFGS iterations; weight_decay: L2 penalty on the weights (per sample); val_fraction: share of each
+    class held out for validation (at least one crop of a class with two or more); unknown_threshold: a crop whose
+    best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
+    crop mirrored left to right (a chair seen from its other side; the validation split stays as captured)."""
+
+    epochs: int = 200
+    seed: int = 0
+    weight_decay: float = 1e-3
+    val_fraction: float = 0.2
+    unknown_threshold: float = 0.5
+    batch: int = 32
+    flip: bool = True
+
+    def __post_init__(self):
+        if self.epochs < 1 or self.batch < 1 or not 0.0 <= self.val_fraction < 1.0 or self.weight_decay < 0:
+            raise ValueError(f"invalid training parameters: {self}")
+        if not 0.0 <= self.unknown_threshold < 1.0:
+            raise ValueError(f"unknown_threshold must be in [0, 1), got {self.unknown_threshold}")
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def scan_imagefolder(root: str | Path) -> tuple[list[Path], np.ndarray, list[str]]:
+    """(files, class index per file, class names) of an ImageFolder tree <root>/<class>/*.png; classes sorted, and
+    the tree must hold an `unknown` class (the recogniser's reject class) and at least one other."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"no dataset folder {root}")
+    classes = sorted(d.name for d in root.iterdir() if d.is_dir() and not d.name.startswith("."))
+    files, labels = [], []
+    for i, name in enumerate(classes):
+        for f in sorted((root / name).iterdir()):
+            if f.suffix.lower() in IMAGE_SUFFIXES and f.is_file():
+                files.append(f)
+                labels.append(i)
+    if UNKNOWN not in classes:
+        raise ValueError(f"{root}: the dataset needs an '{UNKNOWN}/' class folder")
+    present = sorted({classes[i] for i in labels})
+    if len(present) < 2 or present != classes:
+        empty = sorted(set(classes) - set(present))
+        raise ValueError(f"{root}: needs images in at least two classes; empty: {', '.join(empty) or 'none'}")
+    return files, np.array(labels, dtype=np.int64), classes
+
+
+def file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def dataset_hash(root: Path, files: Sequence[Path], digests: Sequence[str]) -> str:
+    """sha256 over the relative paths and the contents of every image: any change to the data changes it."""
+    h = hashlib.sha256()
+    for f, d in zip(files, digests, strict=True):
+        h.update(f"{f.relative_to(root).as_posix()}\0{d}\n".encode())
+    return h.hexdigest()
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise ValueError(f"cannot read the image {path}")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def cached_features(
+    backbone,
+    root: Path,
+    files: Sequence[Path],
+    digests: Sequence[str],
+    batch: int = 32,
+    progress: Callable[[int, int], None] | None = None,
+    flipped: bool = False,
+) -> np.ndarray:
+    """(n, F) backbone features of files (mirrored left to right with flipped), from the cache
+    <root>/.features/<backbone>-<size>.npz where the file's content digest is there, computed (batched) and added to
+    the cache otherwise."""
+    digests = [d + (":flip" if flipped else "") for d in digests]
+    cache = root / ".features" / f"{backbone.name}-{backbone.input_size}.npz"
+    known: dict[str, np.ndarray] = {}
+    if cache.is_file():
+        try:
+            with np.load(cache) as z:
+                if z["features"].shape[1] == backbone.feature_size:
+                    known = dict(zip(z["digests"].tolist(), z["features"], strict=True))
+        except (OSError, ValueError, KeyError):
+            known = {}  # a corrupt cache is only a cache: recompute
+    todo = [i for i, d in enumerate(digests) if d not in known]
+    for start in range(0, len(todo), batch):
+        idx = todo[start : start + batch]
+        images = [read_rgb(files[i]) for i in idx]
+        feats = backbone.features([np.ascontiguousarray(im[:, ::-1]) for im in images] if flipped else images)
+        for i, f in zip(idx, feats, strict=True):
+            known[digests[i]] = np.asarray(f, dtype=np.float32)
+        if progress is not None:
+            progress(min(start + batch, len(todo)), len(todo))
+    if todo:
+        cache.parent.mkdir(exist_ok=True)
+        keys = sorted(known)
+        tmp = cache.with_name(f".{cache.name}.tmp.npz")
+        np.savez(tmp, digests=np.array(keys), features=np.stack([known[k] for k in keys]))
+        tmp.replace(cache)
+    return np.stack([known[d] for d in digests]).astype(np.float32)
+
+
+def stratified_split(labels: np.ndarray, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices (train, val): from each class round(val_fraction * n) crops (at least one when it has two or more)."""
+    rng = np.random.default_rng(seed)
+    train, val = [], []
+    for c in np.unique(labels):
+        idx = np.flatnonzero(labels == c)
+        idx = idx[rng.permutation(len(idx))]
+        k = int(round(val_fraction * len(idx)))
+        k = max(k, 1) if val_fraction > 0 and len(idx) >= 2 else k
+        val.extend(idx[:k].tolist())
+        train.extend(idx[k:].tolist())
+    return np.sort(np.array(train, dtype=np.int64)), np.sort(np.array(val, dtype=np.int64))
+
+
+def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams) -> tuple[np.ndarray, ...]:
+    """(weight, bias, feature_mean, feature_scale) of the logistic regression of the module docstring."""
+    torch.manual_seed(params.seed)
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0) + 1e-6
+    xs = torch.from_numpy(((x - mean) / scale).astype(np.float32))
+    yt = torch.from_numpy(y)
+    counts = np.bincount(y, minlength=n_classes).astype(np.float32)
+    cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=torch.from_numpy(cw))
+    lin = torch.nn.Linear(x.shape[1], n_classes)
+    torch.nn.init.zeros_(lin.weight)
+    torch.nn.init.zeros_(lin.bias)
+    opt = torch.optim.LBFGS(
+        lin.parameters(),
+        lr=1.0,
+        max_iter=params.epochs,
+        history_size=20,
+        line_search_fn="strong_wolfe",
+        tolerance_grad=1e-9,
+        tolerance_change=1e-12,
+    )
+
+    def closure():
+        opt.zero_grad()
+        loss = loss_fn(lin(xs), yt) + params.weight_decay * lin.weight.pow(2).sum()
+        loss.backward()
+        return loss
+
+    opt.step(closure)
+    w = lin.weight.detach().numpy().copy()
+    b = lin.bias.detach().numpy().copy()
+    return w, b, mean.astype(np.float32), scale.astype(np.float32)
+
+
+def predict(bundle: ModelBundle, features: np.ndarray, threshold: float | None = None) -> tuple[np.ndarray, ...]:
+    """(class index, probability, distribution) per row; below the threshold the index is the unknown class's."""
+    probs = bundle.probabilities(features)
+    best = probs.argmax(axis=1)
+    p = probs[np.arange(len(best)), best]
+    t = bundle.meta.get("unknown_threshold", 0.0) if threshold is None else threshold
+    best = np.where(p < t, bundle.labels.index(bundle.unknown_label), best)
+    return best, p, probs
+
+
+def per_class_figures(truth: np.ndarray, pred: np.ndarray, labels: Sequence[str]) -> dict[str, Any]:
+    """Confusion matrix (rows truth, columns prediction), per-class precision and recall, their means over the
+    classes that occur in truth, and accuracy."""
+    n = len(labels)
+    conf = np.zeros((n, n), dtype=np.int64)
+    np.add.at(conf, (truth, pred), 1)
+    out: dict[str, Any] = {"per_class": {}, "confusion": conf.tolist(), "labels": list(labels)}
+    precisions, recalls = [], []
+    for i, name in enumerate(labels):
+        tp, npred, ntrue = int(conf[i, i]), int(conf[:, i].sum()), int(conf[i].sum())
+        p = tp / npred if npred else 0.0
+        r = tp / ntrue if ntrue else 0.0
+        out["per_class"][name] = {"precision": p, "recall": r, "support": ntrue, "predicted": npred}
+        if ntrue:
+            precisions.append(p)
+            recalls.append(r)
+    out["mean_precision"] = float(np.mean(precisions)) if precisions else 0.0
+    out["mean_recall"] = float(np.mean(recalls)) if recalls else 0.0
+    out["accuracy"] = float(np.trace(conf) / conf.sum()) if conf.sum() else 0.0
+    return out
+
+
+def confusion_png(confusion, labels: Sequence[str], cell: int = 28) -> np.ndarray:
+    """An RGB image of a confusion matrix: rows truth ("k name" on the left), columns prediction (k on top); each
+    row shaded by its share (the diagonal green, the rest red), the counts written in."""
+    conf = np.asarray(confusion, dtype=float)
+    n = len(labels)
+    font, ink = cv2.FONT_HERSHEY_PLAIN, (0, 0, 0)
+    left = 12 + 8 * max((len(f"{k} {s}") for k, s in enumerate(labels)), default=1)
+    top = 24
+    img = np.full((top + n * cell + 4, left + n * cell + 4, 3), 255, np.uint8)
+    share = conf / np.maximum(conf.sum(axis=1, keepdims=True), 1)
+    for i in range(n):
+        y0 = top + i * cell
+        cv2.putText(img, f"{i} {labels[i]}", (4, y0 + cell - 9), font, 0.9, ink, 1, cv2.LINE_AA)
+        cv2.putText(img, str(i), (left + i * cell + 4, top - 6), font, 0.9, ink, 1, cv2.LINE_AA)
+        for j in range(n):
+            x0 = left + j * cell
+            fade = int(255 - 200 * share[i, j])
+            img[y0 : y0 + cell - 1, x0 : x0 + cell - 1] = (fade, 255, fade) if i == j else (255, fade, fade)
+            if conf[i, j]:
+                cv2.putText(img, str(int(conf[i, j])), (x0 + 2, y0 + cell - 9), font, 0.8, ink, 1, cv2.LINE_AA)
+    return img
+
+
+def _progress_bar(what: str) -> Callable[[int, int], None]:
+    t0 = time.perf_counter()
+
+    shown = [-1]
+
+    def show(done: int, total: int) -> None:
+        step = int(20 * done / max(1, total))
+        if step == shown[0] and done < total:
+            return  # every 5 %: a log file gets a line, not thousands
+        shown[0] = step
+        bar = "#" * int(30 * done / max(1, total))
+        rate = done / max(1e-9, time.perf_counter() - t0)
+        end = "\n" if done >= total else "\r"
+        print(f"[train] {what} [{bar:<30}] {done}/{total} ({rate:.0f}/s)", end=end, file=sys.stderr, flush=True)
+
+    return show
+
+
+def train(
+    data_dir: str | Path,
+    out_dir: str | Path,
+    backbone,
+    params: TrainParams | None = None,
+    command: str = "",
+    crop_margin: float | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Train a bundle on the ImageFolder tree data_dir with the (loaded) backbone and write it to out_dir with
+    confusion.png and report.json beside its files. Returns the report (validation figures, sizes, times)."""
+    from object_recognition.crops import CONTEXT_MARGIN
+
+    params = params or TrainParams()
+    root = Path(data_dir)
+    t0 = time.perf_counter()
+    files, labels, classes = scan_imagefolder(root)
+    digests = [file_digest(f) for f in files]
+    if progress:
+        _log(f"[train] {len(files)} images in {len(classes)} classes under {root}")
+    feats = cached_features(
+        backbone, root, files, digests, params.batch, _progress_bar("features") if progress else None
+    )
+    tr, va = stratified_split(labels, params.val_fraction, params.seed)
+    x, y = feats[tr], labels[tr]
+    if params.flip:
+        show = _progress_bar("mirrored") if progress else None
+        sub = [files[i] for i in tr], [digests[i] for i in tr]
+        mirrored = cached_features(backbone, root, *sub, params.batch, show, flipped=True)
+        x, y = np.concatenate([x, mirrored]), np.concatenate([y, y])
+    t_feat = time.perf_counter() - t0
+    w, b, mean, scale = fit_linear(x, y, len(classes), params)
+    meta = {
+        "backbone": backbone.name,
+        "input_size": int(backbone.input_size),
+        "normalisation": getattr(backbone, "normalisation", {}),
+        "crop_margin": CONTEXT_MARGIN if crop_margin is None else float(crop_margin),
+        "unknown_label": UNKNOWN,
+        "unknown_threshold": params.unknown_threshold,
+        "training": {
+            "command": command,
+            "seed": params.seed,
+            "epochs": params.epochs,
+            "weight_decay": params.weight_decay,
+            "val_fraction": params.val_fraction,
+            "flip": params.flip,
+            "dataset_hash": dataset_hash(root, files, digests),
+            "train_crops": int(len(tr)),
+            "val_crops": int(len(va)),
+        },
+    }
+    bundle = ModelBundle(list(classes), w, b, mean, scale, meta)
+    train_fig = per_class_figures(labels[tr], predict(bundle, feats[tr])[0], classes)
+    val_fig = per_class_figures(labels[va], predict(bundle, feats[va])[0], classes) if len(va) else None
+    bundle.meta["training"]["train_accuracy"] = train_fig["accuracy"]
+    if val_fig is not None:
+        bundle.meta["training"].update(val_accuracy=val_fig["accuracy"], val_mean_precision=val_fig["mean_precision"])
+    out = save_bundle(bundle, out_dir)
+    report = {
+        "bundle": str(out),
+        "classes": len(classes),
+        "images": len(files),
+        "train_crops": int(len(tr)),
+        "val_crops": int(len(va)),
+        "feature_s": t_feat,
+        "train_s": time.perf_counter() - t0,
+        "train_accuracy": train_fig["accuracy"],
+        "validation": val_fig,
+        "dataset_hash": meta["training"]["dataset_hash"],
+    }
+    shown = val_fig or train_fig
+    ok, png = cv2.imencode(".png", cv2.cvtColor(confusion_png(shown["confusion"], classes), cv2.COLOR_RGB2BGR))
+    if ok:
+        write_atomic(out / "confusion.png", png.tobytes())
+    write_atomic(out / "report.json", json.dumps(report, indent=1) + "\n")
+    if progress:
+        for name, f in shown["per_class"].items():
+            _log(f"[train] {name:>12}: precision {f['precision']:.2f} recall {f['recall']:.2f} (n={f['support']})")
+        _log(
+            f"[train] validation accuracy {shown['accuracy']:.3f}, mean precision {shown['mean_precision']:.3f}; "
+            f"bundle {out} ({report['train_s']:.0f} s)"
+        )
+    return report

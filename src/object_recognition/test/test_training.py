@@ -1,0 +1,190 @@
+"""Training on a tiny synthetic ImageFolder tree, the model bundle round trip, and bad bundles."""
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
+from object_recognition.crops import context_window, crop, mask_bbox
+from object_recognition.training import (
+    TrainParams,
+    confusion_png,
+    per_class_figures,
+    predict,
+    scan_imagefolder,
+    stratified_split,
+    train,
+)
+
+COLOURS = {"red": (220, 30, 30), "green": (30, 200, 40), "blue": (30, 40, 220), "unknown": (128, 128, 128)}
+
+
+class ColourBackbone:
+    """A stand-in backbone: mean and spread of each channel (6-D), enough to tell the colour classes apart."""
+
+    name = "colour"
+    input_size = 32
+    feature_size = 6
+    normalisation = {"mean": [0.0, 0.0, 0.0], "std": [1.0, 1.0, 1.0]}
+
+    def __init__(self):
+        self.calls = 0
+
+    def features(self, crops):
+        self.calls += len(crops)
+        return np.array([np.r_[c.reshape(-1, 3).mean(0), c.reshape(-1, 3).std(0)] for c in crops], np.float32)
+
+
+@pytest.fixture
+def dataset(tmp_path):
+    rng = np.random.default_rng(1)
+    root = tmp_path / "data"
+    for name, rgb in COLOURS.items():
+        (root / name).mkdir(parents=True)
+        for k in range(12):
+            img = np.clip(np.array(rgb) + rng.normal(0, 12, (40, 40, 3)), 0, 255).astype(np.uint8)
+            cv2.imwrite(str(root / name / f"{k}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    return root
+
+
+def test_scan_finds_the_classes_and_needs_unknown(dataset, tmp_path):
+    files, labels, classes = scan_imagefolder(dataset)
+    assert classes == ["blue", "green", "red", "unknown"] and len(files) == 48
+    assert np.bincount(labels).tolist() == [12, 12, 12, 12]
+    shutil.rmtree(dataset / "unknown")
+    with pytest.raises(ValueError, match="unknown"):
+        scan_imagefolder(dataset)
+    with pytest.raises(FileNotFoundError):
+        scan_imagefolder(tmp_path / "nothing")
+
+
+def test_split_is_stratified_and_seeded():
+    labels = np.repeat([0, 1, 2], [10, 5, 2])
+    tr, va = stratified_split(labels, 0.2, seed=3)
+    assert sorted(np.r_[tr, va].tolist()) == list(range(17)) and not set(tr) & set(va)
+    assert np.bincount(labels[va]).tolist() == [2, 1, 1]  # round(0.2 n), at least one of a class of two
+    assert np.array_equal(va, stratified_split(labels, 0.2, seed=3)[1])
+    assert not np.array_equal(va, stratified_split(labels, 0.2, seed=4)[1])
+
+
+def test_separable_classes_are_learned_exactly_and_deterministically(dataset, tmp_path):
+    backbone = ColourBackbone()
+    a = train(dataset, tmp_path / "a", backbone, TrainParams(seed=5), command="test")
+    assert a["train_accuracy"] == 1.0 and a["validation"]["accuracy"] == 1.0
+    assert a["validation"]["mean_precision"] == 1.0
+    assert (a["train_crops"], a["val_crops"]) == (40, 8)  # round(0.2 * 12) = 2 of each class held out
+    assert backbone.calls == 48 + 40  # every crop, and the training crops mirrored
+    b = train(dataset, tmp_path / "b", ColourBackbone(), TrainParams(seed=5))
+    wa, wb = (torch.load(p / "a" / "classifier.pt", weights_only=True) for p in (tmp_path, tmp_path))
+    wb = torch.load(tmp_path / "b" / "classifier.pt", weights_only=True)
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)  # the same seed, the same classifier
+    assert a["dataset_hash"] == b["dataset_hash"]
+    # The features are cached: a second training reads them from the cache.
+    again = ColourBackbone()
+    train(dataset, tmp_path / "c", again, TrainParams(seed=5))
+    assert again.calls == 0
+    # A changed image changes the dataset hash and only that image is recomputed.
+    cv2.imwrite(str(dataset / "red" / "0.png"), np.zeros((40, 40, 3), np.uint8))
+    changed = ColourBackbone()
+    c = train(dataset, tmp_path / "c", changed, TrainParams(seed=5, flip=False))
+    assert changed.calls == 1 and c["dataset_hash"] != a["dataset_hash"]
+
+
+def test_the_bundle_round_trips_and_classifies_as_trained(dataset, tmp_path):
+    train(dataset, tmp_path / "m", ColourBackbone(), TrainParams(seed=1), command="./apes train --data x")
+    bundle = load_bundle(tmp_path / "m")
+    meta = json.loads((tmp_path / "m" / "meta.json").read_text())
+    assert bundle.labels == ["blue", "green", "red", "unknown"] and bundle.feature_size == 6
+    assert meta["backbone"] == "colour" and meta["training"]["command"] == "./apes train --data x"
+    assert meta["training"]["seed"] == 1 and len(meta["training"]["dataset_hash"]) == 64
+    assert (tmp_path / "m" / "confusion.png").is_file() and (tmp_path / "m" / "report.json").is_file()
+    green = np.clip(np.array(COLOURS["green"]) + np.random.default_rng(9).normal(0, 12, (40, 40, 3)), 0, 255)
+    feats = ColourBackbone().features([green.astype(np.uint8)])
+    idx, p, dist = predict(bundle, feats)
+    assert bundle.labels[idx[0]] == "green" and p[0] > 0.5 and dist.shape == (1, 4)
+    assert dist.sum() == pytest.approx(1.0)
+    # Nothing is certain enough above a threshold of 1 - 1e-9: unknown.
+    assert bundle.labels[predict(bundle, feats, threshold=1.0 - 1e-12)[0][0]] == "unknown"
+
+
+def _bundle(tmp_path, labels=("a", "unknown"), f=3):
+    c = len(labels)
+    b = ModelBundle(list(labels), np.ones((c, f)), np.zeros(c), np.zeros(f), np.ones(f), {"backbone": "colour"})
+    return save_bundle(b, tmp_path / "bundle")
+
+
+@pytest.mark.parametrize(
+    "damage, message",
+    [
+        (lambda p: (p / "classifier.pt").unlink(), "lacks classifier.pt"),
+        (lambda p: (p / "classifier.pt").write_bytes((p / "classifier.pt").read_bytes()[:50]), "cannot be read"),
+        (lambda p: (p / "classifier.pt").write_bytes(b"\x00garbage" * 20), "cannot be read"),
+        (lambda p: (p / "labels.txt").write_text("a\nb\nunknown\n"), "labels.txt has 3"),
+        (lambda p: (p / "meta.json").write_text("{not json"), "not valid JSON"),
+        (lambda p: (p / "meta.json").write_text('{"format": "other"}'), "not an APES recognition bundle"),
+        (lambda p: torch.save({"weight": torch.ones(2, 3)}, p / "classifier.pt"), "expected the tensors"),
+        (lambda p: torch.save([1, 2], p / "classifier.pt"), "expected the tensors"),
+        (lambda p: shutil.rmtree(p), "no model bundle"),
+    ],
+)
+def test_bad_bundles_are_one_line_errors(tmp_path, damage, message):
+    path = _bundle(tmp_path)
+    assert load_bundle(path).labels == ["a", "unknown"]
+    damage(path)
+    with pytest.raises(BundleError, match=message) as err:
+        load_bundle(path)
+    assert "\n" not in str(err.value)
+
+
+def test_a_bundle_without_unknown_or_with_wrong_shapes_is_refused(tmp_path):
+    with pytest.raises(BundleError, match="unknown"):
+        _bundle(tmp_path, labels=("a", "b"))
+    with pytest.raises(BundleError, match="bias"):
+        ModelBundle(["a", "unknown"], np.ones((2, 3)), np.zeros(3), np.zeros(3), np.ones(3))
+    with pytest.raises(BundleError, match="non-finite"):
+        ModelBundle(["a", "unknown"], np.full((2, 3), np.nan), np.zeros(2), np.zeros(3), np.ones(3))
+
+
+def test_saving_replaces_a_bundle_whole(tmp_path):
+    path = _bundle(tmp_path)
+    _bundle(tmp_path, labels=("x", "y", "unknown"))
+    assert load_bundle(path).labels == ["x", "y", "unknown"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bundle"]  # no temporaries left
+
+
+def test_per_class_figures_by_hand():
+    truth = np.array([0, 0, 0, 1, 1, 2])
+    pred = np.array([0, 0, 1, 1, 2, 2])
+    f = per_class_figures(truth, pred, ["a", "b", "c"])
+    # a: 2 of 2 predictions right, 2 of 3 found; b: 1 of 2, 1 of 2; c: 1 of 2, 1 of 1.
+    assert f["per_class"]["a"]["precision"] == 1.0 and f["per_class"]["a"]["recall"] == pytest.approx(2 / 3)
+    assert f["per_class"]["b"]["precision"] == 0.5 and f["per_class"]["c"]["recall"] == 1.0
+    assert f["mean_precision"] == pytest.approx((1.0 + 0.5 + 0.5) / 3) and f["accuracy"] == pytest.approx(4 / 6)
+    img = confusion_png(f["confusion"], ["a", "b", "c"])
+    assert img.ndim == 3 and img.dtype == np.uint8 and (img < 250).any()
+
+
+def test_crops_are_square_with_the_context_margin():
+    img = np.zeros((100, 200, 3), np.uint8)
+    img[40:60, 50:90] = 255  # a 40 x 20 box
+    # Centre (70, 50), side 40 * 1.5 = 60.
+    assert context_window((50, 40, 40, 20), 200, 100, margin=0.25) == (40, 20, 100, 80)
+    c = crop(img, (50, 40, 40, 20), margin=0.25)
+    assert c.shape == (60, 60, 3)
+    assert c[20:40, 10:50].min() == 255 and c[:20].max() == 0  # the box in the middle, context around it
+    # Beyond the image: replicated border, still square.
+    edge = crop(img, (180, 80, 20, 20), margin=0.5)
+    assert edge.shape == (40, 40, 3)
+    mask = np.zeros((100, 200), bool)
+    mask[45:55, 60:80] = True
+    masked = crop(img, (50, 40, 40, 20), margin=0.25, mask=mask)
+    assert tuple(masked[22, 12]) == (124, 116, 104)  # inside the box, outside the mask: greyed
+    assert mask_bbox(mask) == (60, 45, 20, 10) and mask_bbox(np.zeros((4, 4), bool)) is None
+    with pytest.raises(ValueError):
+        crop(img, (0, 0, 0, 5))
+    with pytest.raises(ValueError):
+        crop(img, (500, 500, 10, 10))
