@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from tiny_scene import with_base_points
 
 from apes_eval.dataset import (
     MANIFEST,
@@ -25,20 +26,7 @@ from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
 
-# Three big plain objects in front of the head, no textures (the exploration test's scene, with a second base point).
-TINY_SCENE = """
-name: tiny
-room: {size_m: [6.0, 6.0, 3.0], floor_texture: none, wall_texture: none,
-       floor_rgb: [0.5, 0.5, 0.5], wall_rgb: [0.85, 0.85, 0.8], ceiling_rgb: [0.95, 0.95, 0.95]}
-objects:
-  - {label: red, model: "builtin:plain_box", xyz: [2.5, 0.9, 0.5], size_m: [0.4, 0.8, 0.8], rgb: [0.9, 0.1, 0.1]}
-  - {label: blue, model: "builtin:plain_box", xyz: [2.5, -1.0, 0.3], size_m: [0.4, 0.9, 0.9], rgb: [0.1, 0.2, 0.9]}
-  - {label: green, model: "builtin:sphere", xyz: [2.2, 0.0, 1.3], size_m: [0.6, 0.6, 0.6], rgb: [0.1, 0.8, 0.2]}
-base_points: [[0.0, 0.0, 0], [0.3, 0.4, 15]]
-camera: {width: 160, height: 120, hfov_deg: 58, vfov_deg: 45, rate_hz: 10}
-head: {height_m: 1.0, pan_limits_deg: [-60, 60], tilt_limits_deg: [-40, 40]}
-seed: 3
-"""
+TINY_SCENE = with_base_points("[[0.0, 0.0, 0], [0.3, 0.4, 15]]")
 RGB = {"red": (0.9, 0.1, 0.1), "blue": (0.1, 0.2, 0.9), "green": (0.1, 0.8, 0.2)}
 CAP = 10
 # Segment at the camera's own size and sweep at 3 deg per frame: a fast run.

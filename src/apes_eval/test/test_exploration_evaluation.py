@@ -9,6 +9,7 @@ import sys
 import cv2
 import numpy as np
 import pytest
+from tiny_scene import TINY_SCENE, with_base_points
 
 from apes_common.geometry import angular_distance, direction_to_vector
 from apes_eval.exploration import (
@@ -32,20 +33,6 @@ from attentive_robot.exploration.scanpath import path_length
 
 R = math.radians
 
-# Three big plain objects in front of the head, no textures: discovery finds them in a few frames at 160x120.
-TINY_SCENE = """
-name: tiny
-room: {size_m: [6.0, 6.0, 3.0], floor_texture: none, wall_texture: none,
-       floor_rgb: [0.5, 0.5, 0.5], wall_rgb: [0.85, 0.85, 0.8], ceiling_rgb: [0.95, 0.95, 0.95]}
-objects:
-  - {label: red, model: "builtin:plain_box", xyz: [2.5, 0.9, 0.5], size_m: [0.4, 0.8, 0.8], rgb: [0.9, 0.1, 0.1]}
-  - {label: blue, model: "builtin:plain_box", xyz: [2.5, -1.0, 0.3], size_m: [0.4, 0.9, 0.9], rgb: [0.1, 0.2, 0.9]}
-  - {label: green, model: "builtin:sphere", xyz: [2.2, 0.0, 1.3], size_m: [0.6, 0.6, 0.6], rgb: [0.1, 0.8, 0.2]}
-base_points: [[0.0, 0.0, 0]]
-camera: {width: 160, height: 120, hfov_deg: 58, vfov_deg: 45, rate_hz: 10}
-head: {height_m: 1.0, pan_limits_deg: [-60, 60], tilt_limits_deg: [-40, 40]}
-seed: 3
-"""
 
 
 def dist(a, b):
@@ -145,7 +132,7 @@ def test_out_dir_holds_the_panorama_and_the_fixation_list(tiny_run):
 
 def test_every_base_point_and_the_spread_of_the_figures(tmp_path):
     scene = tmp_path / "tiny2.yaml"
-    scene.write_text(TINY_SCENE.replace("base_points: [[0.0, 0.0, 0]]", "base_points: [[0.0, 0.0, 0], [0.5, 0.5, 40]]"))
+    scene.write_text(with_base_points("[[0.0, 0.0, 0], [0.5, 0.5, 40]]"))
     params = DiscoveryParams(working_width=160, working_height=120)
     out = eval_exploration_all(scene, explorer_overrides={"max_movements": 3}, discovery_params=params)
     assert out["scene"] == "tiny" and [r["base_point"] for r in out["runs"]] == [0, 1]

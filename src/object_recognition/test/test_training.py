@@ -188,3 +188,31 @@ def test_crops_are_square_with_the_context_margin():
         crop(img, (0, 0, 0, 5))
     with pytest.raises(ValueError):
         crop(img, (500, 500, 10, 10))
+
+
+def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_path):
+    from object_recognition.recognizer import Recognizer
+
+    # No context margin: the stand-in backbone's features are the crop's colour statistics, which context would
+    # change (the real backbone was trained on crops cut with the margin the bundle records).
+    train(dataset, tmp_path / "m", ColourBackbone(), TrainParams(seed=2), crop_margin=0.0)
+    backbone = ColourBackbone()
+    rec = Recognizer(tmp_path / "m", backbone=backbone)
+    assert rec.margin == 0.0
+    rng = np.random.default_rng(4)
+    img = np.clip(rng.normal(128, 12, (120, 200, 3)), 0, 255).astype(np.uint8)
+    img[10:50, 10:50] = np.clip(np.array(COLOURS["red"]) + rng.normal(0, 12, (40, 40, 3)), 0, 255)
+    img[60:110, 120:170] = np.clip(np.array(COLOURS["blue"]) + rng.normal(0, 12, (50, 50, 3)), 0, 255)
+    out = rec.recognize(img, [(10, 10, 40, 40), (120, 60, 50, 50), (80, 5, 30, 30)])
+    assert [r.label for r in out[:2]] == ["red", "blue"] and backbone.calls == 3
+    assert all(r.distribution.shape == (4,) and r.feature.shape == (6,) for r in out)
+    assert out[0].probability == pytest.approx(float(out[0].distribution.max()))
+    strict = Recognizer(tmp_path / "m", backbone=ColourBackbone(), threshold=1.0 - 1e-12)
+    assert [r.label for r in strict.recognize(img, [(10, 10, 40, 40)])] == ["unknown"]
+    assert rec.recognize_crops([]) == []
+
+    class Other(ColourBackbone):
+        feature_size = 8
+
+    with pytest.raises(BundleError, match="trained on colour features of size 6"):
+        Recognizer(tmp_path / "m", backbone=Other())

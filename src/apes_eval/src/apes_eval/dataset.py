@@ -37,6 +37,7 @@ bad arguments or inputs give a one-line error on stderr, a non-zero exit and not
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import re
@@ -52,6 +53,7 @@ import cv2
 import numpy as np
 
 from apes_common.files import write_atomic
+from apes_eval.cli import emit_figures
 from apes_eval.discovery import serpentine_path
 from apes_sim.scene import Scene, load_scene
 from apes_sim.world import SimWorld
@@ -487,25 +489,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     cp.add_argument("--out", required=True, help="dataset folder (created; a capture adds to it)")
     cp.add_argument("--base-points", type=_int_list, default=None, help="e.g. 0,1 (default: all)")
     cp.add_argument("--frames", type=int, default=None, help="frames per base point (default: one sweep)")
-    cp.add_argument("--step-deg", type=float, default=2.0, help="head motion per frame along the sweep")
-    cp.add_argument("--every", type=int, default=4, help="take crops from every k-th frame")
-    cp.add_argument("--per-class", type=int, default=150, help="crops per class and base point at most")
-    cp.add_argument("--seed", type=int, default=0)
+    given = inspect.signature(capture).parameters  # the defaults are capture()'s
+    cp.add_argument("--step-deg", type=float, default=given["step_deg"].default, help="head motion per frame")
+    cp.add_argument("--every", type=int, default=given["every"].default, help="take crops from every k-th frame")
+    cp.add_argument("--per-class", type=int, default=given["per_class"].default,
+                    help="crops per class and base point at most")
+    cp.add_argument("--seed", type=int, default=given["seed"].default)
     cp.add_argument("--classes", type=_name_list, default=None,
                     help="comma-separated classes kept (default: the scene's object labels); others -> unknown")
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a bad argument (2, one line already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
-    try:
-        summary = capture(args.scene, args.out, args.base_points, classes=args.classes, frames=args.frames,
-                          step_deg=args.step_deg, every=args.every, per_class=args.per_class, seed=args.seed,
-                          progress=True)
-    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
-        print(f"error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
-        return 1
-    print(json.dumps(summary))
-    return 0
+    return emit_figures(
+        lambda: capture(args.scene, args.out, args.base_points, classes=args.classes, frames=args.frames,
+                        step_deg=args.step_deg, every=args.every, per_class=args.per_class, seed=args.seed,
+                        progress=True),
+        error_rc=1,
+    )
 
 
 if __name__ == "__main__":

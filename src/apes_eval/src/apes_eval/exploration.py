@@ -44,6 +44,7 @@ import numpy as np
 
 from apes_common.files import write_atomic
 from apes_common.geometry import PinholeCamera, angular_distance
+from apes_eval.cli import emit_figures
 from apes_eval.stitching import EquirectMosaic, scanpath_figure
 from apes_head.gaze import GazeParams, IdealHead, LookAtTracker
 from apes_head.node_params import HeadParams
@@ -532,7 +533,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    try:
+
+    def compute():
         if args.max_movements < 1:
             raise ValueError(f"--max-movements must be >= 1, got {args.max_movements}")
         if args.dwell_s < 0 or args.memory_s < 0:
@@ -546,26 +548,25 @@ def main(argv: Sequence[str] | None = None) -> int:
                 raise ValueError(f"--set {key}: not an ExplorerParams field")
             overrides[key] = json.loads(value)
         if args.base_point == "all":
-            out = eval_exploration_all(args.scene, args.quick, overrides, progress=True)
-            print(json.dumps(out))
-            return 0
+            return eval_exploration_all(args.scene, args.quick, overrides, progress=True)
         if not args.base_point.isdigit():
             raise ValueError(f"--base-point must be an index or 'all', got {args.base_point!r}")
         loop = GazeLoopParams(dwell_s=args.dwell_s, candidate_memory_s=args.memory_s)
         run = RunParams(loop=loop, render_width=320 if args.quick else 0)
-        out = eval_exploration(
+        return eval_exploration(
             args.scene, int(args.base_point), args.seed, args.quick, args.out, run, overrides, progress=True
         )
-    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 2
-    _log(
-        f"[{out['scene']}] path_ratio {out['path_ratio']:.3f}, objects_found {out['objects_found']:.3f} "
-        f"(raster {out['raster_objects_found']:.3f}, random {out['random_objects_found']:.3f}), "
-        f"raster_ratio {out['raster_ratio']:.3f} ({out['movements_to_80']} vs {out['raster_movements_to_80']})"
-    )
-    print(json.dumps(out))
-    return 0
+
+    def summary(out):
+        if "runs" in out:
+            return f"[{out['scene']}] " + ", ".join(f"{k}_mean {out[k + '_mean']:.3f}" for k in SPREAD_KEYS)
+        return (
+            f"[{out['scene']}] path_ratio {out['path_ratio']:.3f}, objects_found {out['objects_found']:.3f} "
+            f"(raster {out['raster_objects_found']:.3f}, random {out['random_objects_found']:.3f}), "
+            f"raster_ratio {out['raster_ratio']:.3f} ({out['movements_to_80']} vs {out['raster_movements_to_80']})"
+        )
+
+    return emit_figures(compute, summary)
 
 
 if __name__ == "__main__":

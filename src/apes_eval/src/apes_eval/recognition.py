@@ -17,7 +17,6 @@ a scene file the model has never seen is evaluated on all its base points.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -28,6 +27,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS as ROOM_SURFACES
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
 from apes_sim.scene import load_scene
@@ -41,7 +41,7 @@ TRAINING = {"lab": (0,), "lounge": (0, 1)}
 HELD_OUT = {"lab": (1,), "lounge": (2,)}
 # Beside them, the robot collects images at this many more places of each bundled scene (training_scene): a place
 # seen from one or two base points only is learned from one or two viewpoints per object.
-EXTRA_VIEWPOINTS = 4
+EXTRA_VIEWPOINTS = 8
 VIEWPOINT_CLEARANCE_M = 1.0  # from any object's position and from the held-out base points
 WALL_CLEARANCE_M = 1.5
 IOU = 0.5
@@ -216,19 +216,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="render at 320 px width")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
-    try:
+
+    def compute():
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        out = eval_recognition(args.scene, args.bundle, bps, args.quick, progress=True)
-    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
-        print(f"error: {type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}", file=sys.stderr)
-        return 2
-    _log(
-        f"[recognition] mean precision {out['mean_precision']:.3f} on {out['object_candidates']} object candidates, "
-        f"GT crops {out['gt_crop_precision']:.3f}, unknown {out['unknown_precision']:.3f} "
-        f"(thesis: 0.56)"
+        return eval_recognition(args.scene, args.bundle, bps, args.quick, progress=True)
+
+    return emit_figures(
+        compute,
+        lambda out: (
+            f"[recognition] mean precision {out['mean_precision']:.3f} on {out['object_candidates']} object "
+            f"candidates, GT crops {out['gt_crop_precision']:.3f}, unknown {out['unknown_precision']:.3f} "
+            "(thesis: 0.56)"
+        ),
     )
-    print(json.dumps(out))
-    return 0
 
 
 if __name__ == "__main__":

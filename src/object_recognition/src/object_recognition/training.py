@@ -15,7 +15,7 @@ import json
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,14 +35,21 @@ class TrainParams:
     """epochs: L-BFGS iterations; weight_decay: L2 penalty on the weights (per sample); val_fraction: share of each
     class held out for validation (at least one crop of a class with two or more); unknown_threshold: a crop whose
     best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
-    crop mirrored left to right (a chair seen from its other side; the validation split stays as captured)."""
+    crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
+    unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
+    weighted by inverse frequency). Measured on the crops of the base points kept out of training, tuned on lab
+    (`apes_eval.recognition.HELD_OUT`): unknown_weight 1 -> 4 with weight_decay 1e-3 -> 1e-2 takes the candidates
+    labelled unknown when they are no object from 0.71 to 0.82 and their mean precision from 0.87 to 0.88, at a
+    cost of 0.06 in the ground-truth crops' (0.97 -> 0.91); the lounge, checked, goes from 0.63 to 0.70."""
 
     epochs: int = 200
     seed: int = 0
-    weight_decay: float = 1e-3
+    weight_decay: float = 1e-2
+    unknown_weight: float = 4.0
     val_fraction: float = 0.2
     unknown_threshold: float = 0.5
     batch: int = 32
+    unknown_class: int | None = None  # index of the unknown class (train() sets it from the class list)
     flip: bool = True
 
     def __post_init__(self):
@@ -160,6 +167,8 @@ def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams
     yt = torch.from_numpy(y)
     counts = np.bincount(y, minlength=n_classes).astype(np.float32)
     cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
+    if params.unknown_class is not None:
+        cw[params.unknown_class] *= params.unknown_weight
     loss_fn = torch.nn.CrossEntropyLoss(weight=torch.from_numpy(cw))
     lin = torch.nn.Linear(x.shape[1], n_classes)
     torch.nn.init.zeros_(lin.weight)
@@ -290,7 +299,7 @@ def train(
         mirrored = cached_features(backbone, root, *sub, params.batch, show, flipped=True)
         x, y = np.concatenate([x, mirrored]), np.concatenate([y, y])
     t_feat = time.perf_counter() - t0
-    w, b, mean, scale = fit_linear(x, y, len(classes), params)
+    w, b, mean, scale = fit_linear(x, y, len(classes), replace(params, unknown_class=classes.index(UNKNOWN)))
     meta = {
         "backbone": backbone.name,
         "input_size": int(backbone.input_size),
@@ -303,6 +312,7 @@ def train(
             "seed": params.seed,
             "epochs": params.epochs,
             "weight_decay": params.weight_decay,
+            "unknown_weight": params.unknown_weight,
             "val_fraction": params.val_fraction,
             "flip": params.flip,
             "dataset_hash": dataset_hash(root, files, digests),
