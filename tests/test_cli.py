@@ -25,3 +25,42 @@ def test_help_lists_the_subcommands():
     assert proc.returncode == 0
     for name in ("demo", "bench", "eval"):
         assert name in proc.stdout
+    for name in ("train", "dataset"):
+        assert name in proc.stdout
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--data", "/nonexistent/data", "--out", "/tmp/x"], "no dataset folder /nonexistent/data"),
+        (["train"], "train needs --data DIR and --out BUNDLE"),
+        (["eval", "recognition", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
+        (["dataset", "capture", "--scene", "no_such_scene", "--out", "/tmp/x"], "no_such_scene"),
+    ],
+)
+def test_bad_inputs_are_one_line_errors(args, message):
+    proc = apes(*args)
+    assert proc.returncode != 0 and proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert message in lines[-1], proc.stderr[-500:]
+
+
+def test_train_writes_a_bundle_from_an_imagefolder_tree(tmp_path):
+    import json
+
+    import cv2
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    for name, rgb in {"red": (220, 30, 30), "blue": (30, 40, 220), "unknown": (128, 128, 128)}.items():
+        (tmp_path / "data" / name).mkdir(parents=True)
+        for k in range(6):
+            img = np.clip(np.array(rgb) + rng.normal(0, 10, (48, 48, 3)), 0, 255).astype(np.uint8)
+            cv2.imwrite(str(tmp_path / "data" / name / f"{k}.png"), img)
+    proc = apes("train", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "m"), "--seed", "3")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["classes"] == 3 and out["images"] == 18 and out["train_accuracy"] == 1.0
+    meta = json.loads((tmp_path / "m" / "meta.json").read_text())
+    assert meta["training"]["seed"] == 3 and meta["training"]["command"].startswith("./apes train --data")
+    assert meta["backbone"] == "mobilenet_v2" and meta["feature_size"] == 1280

@@ -104,13 +104,14 @@ def cmd_train(args: argparse.Namespace) -> int:
     if args.default:
         # The shipped model, from scratch: the bundled scenes' training base points captured, then trained.
         from apes_eval.dataset import capture
-        from apes_eval.recognition import TRAINING
+        from apes_eval.recognition import CAPTURE, TRAINING, training_scene
 
         args.data = args.data or str(ROOT / "out" / "dataset")
         args.out = args.out or _default_bundle()
-        for scene, base_points in TRAINING.items():
-            log(f"apes train: capturing {scene} base points {list(base_points)} into {args.data}")
-            capture(scene, args.data, base_points, progress=True)
+        for name in TRAINING:
+            scene, base_points = training_scene(name)
+            log(f"apes train: capturing {name} at base points {base_points} into {args.data}")
+            capture(scene, args.data, base_points, progress=True, **CAPTURE)
     if not args.data or not args.out:
         raise CliError("train needs --data DIR and --out BUNDLE (or --default)")
     if not Path(args.data).is_dir():

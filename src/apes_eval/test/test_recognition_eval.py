@@ -45,7 +45,12 @@ def test_figures_by_hand():
     assert f["per_class"]["chair"]["precision"] == pytest.approx(1 / 2)
     assert f["per_class"]["table"]["precision"] == 1.0
     assert f["mean_precision"] == pytest.approx((0.5 + 1.0) / 2)
+    assert f["mean_recall"] == pytest.approx((0.5 + 0.5) / 2) and f["unnamed"] == []
     assert f["unknown_precision"] == pytest.approx(2 / 3)
+    # A class never named has no precision: it leaves the mean precision, and its recall of 0 lowers mean_recall.
+    g = figures(["chair", "table"], ["chair", "unknown"], labels, "unknown")
+    assert g["mean_precision"] == 1.0 and g["mean_recall"] == 0.5 and g["unnamed"] == ["table"]
+    assert g["per_class"]["table"]["precision"] is None
     assert (f["objects"], f["non_objects"]) == (4, 3)
 
 

@@ -3,7 +3,7 @@
        another ROS host with machine:=NAME (declare the <machine> in the including launch file). -->
   <arg name="bundle" default="" doc="model bundle folder; empty = the shipped default"/>
   <arg name="fixations" default="exploration/fixation"/>
-  <arg name="machine" default="" doc="a <machine> name to run the recogniser on; empty = this host"/>
+  <arg name="machine" default="" doc="name of a machine tag (declared by the including launch file) to run on; empty = this host"/>
   <node pkg="object_recognition" type="recognizer" name="recognizer" respawn="true" output="screen"
         machine="$(arg machine)">
     <rosparam command="load" file="$(find object_recognition)/config/recognition.yaml"/>

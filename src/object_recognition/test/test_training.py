@@ -164,6 +164,10 @@ def test_per_class_figures_by_hand():
     assert f["per_class"]["a"]["precision"] == 1.0 and f["per_class"]["a"]["recall"] == pytest.approx(2 / 3)
     assert f["per_class"]["b"]["precision"] == 0.5 and f["per_class"]["c"]["recall"] == 1.0
     assert f["mean_precision"] == pytest.approx((1.0 + 0.5 + 0.5) / 3) and f["accuracy"] == pytest.approx(4 / 6)
+    assert f["mean_recall"] == pytest.approx((2 / 3 + 0.5 + 1.0) / 3) and f["unnamed"] == []
+    never = per_class_figures(np.array([0, 1]), np.array([0, 0]), ["a", "b"])
+    assert never["per_class"]["b"]["precision"] is None and never["unnamed"] == ["b"]
+    assert never["mean_precision"] == 0.5 and never["mean_recall"] == 0.5
     img = confusion_png(f["confusion"], ["a", "b", "c"])
     assert img.ndim == 3 and img.dtype == np.uint8 and (img < 250).any()
 

@@ -6,7 +6,9 @@ Each candidate's true object is the ground-truth object its mask overlaps with I
 surfaces (wall, floor, ceiling) and labels outside the bundle's classes are `unknown`: the classes are the objects
 of a place.
 - mean_precision: per-class precision (right labels / labels given) over the candidates with a true object, averaged
-  over the object classes that occur (Table 3.2's measure); per_class holds each class's precision and recall.
+  over the object classes that occur and that the recogniser named at least once (Table 3.2's measure; a class
+  never named has no precision: `unnamed` lists those, and mean_recall, averaged over every class that occurs,
+  counts them as 0); per_class holds each class's precision, recall, support and predictions.
 - gt_crop_precision: the same on crops of the ground-truth objects visible at the fixations (mask >= 0.5 % of the
   image), cut by the same crop function: what the classifier does when discovery is perfect.
 - unknown_precision: of the candidates with no true object (none, or a room surface), the fraction labelled unknown.
@@ -42,6 +44,9 @@ HELD_OUT = {"lab": (1,), "lounge": (2,)}
 # Beside them, the robot collects images at this many more places of each bundled scene (training_scene): a place
 # seen from one or two base points only is learned from one or two viewpoints per object.
 EXTRA_VIEWPOINTS = 8
+# How densely the shipped model's training set is captured (apes_eval.dataset.capture): crops from every 2nd frame,
+# at most 300 per class and place.
+CAPTURE = {"every": 2, "per_class": 300}
 VIEWPOINT_CLEARANCE_M = 1.0  # from any object's position and from the held-out base points
 WALL_CLEARANCE_M = 1.5
 IOU = 0.5
@@ -121,18 +126,20 @@ def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int
 
 
 def figures(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str], unknown: str) -> dict[str, Any]:
-    """mean precision over the object classes that occur in truth (unknown excluded), per class, and the fraction of
-    the truly unknown labelled unknown."""
+    """Mean precision over the object classes that occur in truth and were named, mean recall over those that occur
+    (unknown excluded from both), per class, and the fraction of the truly unknown labelled unknown."""
     index = {name: i for i, name in enumerate(labels)}
     t = np.array([index[x] for x in truth], dtype=np.int64)
     p = np.array([index[x] for x in pred], dtype=np.int64)
     obj = t != index[unknown]
     fig = per_class_figures(t[obj], p[obj], labels) if obj.any() else {"per_class": {}}
     per_class = {k: v for k, v in fig["per_class"].items() if v["support"] and k != unknown}
-    mean = float(np.mean([v["precision"] for v in per_class.values()])) if per_class else 0.0
+    named = [v["precision"] for v in per_class.values() if v["precision"] is not None]
     unknown_ok = float(np.mean(p[~obj] == index[unknown])) if (~obj).any() else math.nan
     return {
-        "mean_precision": mean,
+        "mean_precision": float(np.mean(named)) if named else 0.0,
+        "mean_recall": float(np.mean([v["recall"] for v in per_class.values()])) if per_class else 0.0,
+        "unnamed": sorted(k for k, v in per_class.items() if v["precision"] is None),
         "per_class": per_class,
         "unknown_precision": unknown_ok,
         "objects": int(obj.sum()),
@@ -195,6 +202,9 @@ def eval_recognition(
         "mean_precision": cand["mean_precision"],
         "gt_crop_precision": gt["mean_precision"],
         "unknown_precision": cand["unknown_precision"],
+        "mean_recall": cand["mean_recall"],
+        "gt_crop_recall": gt["mean_recall"],
+        "unnamed": cand["unnamed"],
         "per_class": cand["per_class"],
         "gt_per_class": gt["per_class"],
         "candidates": len(truth),

@@ -94,6 +94,9 @@ def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        mask = os.umask(0)
+        os.umask(mask)
+        tmp.chmod(0o777 & ~mask)  # mkdtemp makes 0700: give the folder the mode mkdir would
         torch.save({k: torch.from_numpy(np.ascontiguousarray(getattr(bundle, k))) for k in TENSORS}, tmp / FILES[0])
         (tmp / "labels.txt").write_text("".join(f"{label}\n" for label in bundle.labels))
         meta = dict(bundle.meta, format=FORMAT, version=VERSION, classes=len(bundle.labels))

@@ -37,15 +37,16 @@ class TrainParams:
     best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
     crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
     unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
-    weighted by inverse frequency). Measured on the crops of the base points kept out of training, tuned on lab
-    (`apes_eval.recognition.HELD_OUT`): unknown_weight 1 -> 4 with weight_decay 1e-3 -> 1e-2 takes the candidates
-    labelled unknown when they are no object from 0.71 to 0.82 and their mean precision from 0.87 to 0.88, at a
-    cost of 0.06 in the ground-truth crops' (0.97 -> 0.91); the lounge, checked, goes from 0.63 to 0.70."""
+    weighted by inverse frequency). Tuned on the lab's held-out base point (`apes_eval.recognition.HELD_OUT`), on
+    the candidates at the fixations of an exploration, with the shipped training set: the smallest weight that
+    labels 80 % of the candidates that are no object `unknown` (4: 0.72, 6: 0.77, 8: 0.82); checked on the lounge's
+    held-out base point (4: 0.71, 8: 0.76). weight_decay 1e-2 instead of 1e-3: on the same crops +0.04 of unknown
+    precision at the same mean precision."""
 
     epochs: int = 200
     seed: int = 0
     weight_decay: float = 1e-2
-    unknown_weight: float = 4.0
+    unknown_weight: float = 8.0
     val_fraction: float = 0.2
     unknown_threshold: float = 0.5
     batch: int = 32
@@ -206,21 +207,27 @@ def predict(bundle: ModelBundle, features: np.ndarray, threshold: float | None =
 
 
 def per_class_figures(truth: np.ndarray, pred: np.ndarray, labels: Sequence[str]) -> dict[str, Any]:
-    """Confusion matrix (rows truth, columns prediction), per-class precision and recall, their means over the
-    classes that occur in truth, and accuracy."""
+    """Confusion matrix (rows truth, columns prediction), per-class precision and recall, and accuracy.
+    mean_recall averages over the classes that occur in truth; mean_precision over those of them that were
+    predicted at least once (a class never predicted has no precision; `unnamed` lists them, and their recall of 0
+    is in mean_recall)."""
     n = len(labels)
     conf = np.zeros((n, n), dtype=np.int64)
     np.add.at(conf, (truth, pred), 1)
     out: dict[str, Any] = {"per_class": {}, "confusion": conf.tolist(), "labels": list(labels)}
-    precisions, recalls = [], []
+    precisions, recalls, unnamed = [], [], []
     for i, name in enumerate(labels):
         tp, npred, ntrue = int(conf[i, i]), int(conf[:, i].sum()), int(conf[i].sum())
-        p = tp / npred if npred else 0.0
+        p = tp / npred if npred else None
         r = tp / ntrue if ntrue else 0.0
         out["per_class"][name] = {"precision": p, "recall": r, "support": ntrue, "predicted": npred}
         if ntrue:
-            precisions.append(p)
             recalls.append(r)
+            if p is None:
+                unnamed.append(name)
+            else:
+                precisions.append(p)
+    out["unnamed"] = unnamed
     out["mean_precision"] = float(np.mean(precisions)) if precisions else 0.0
     out["mean_recall"] = float(np.mean(recalls)) if recalls else 0.0
     out["accuracy"] = float(np.trace(conf) / conf.sum()) if conf.sum() else 0.0
@@ -346,7 +353,8 @@ def train(
     write_atomic(out / "report.json", json.dumps(report, indent=1) + "\n")
     if progress:
         for name, f in shown["per_class"].items():
-            _log(f"[train] {name:>12}: precision {f['precision']:.2f} recall {f['recall']:.2f} (n={f['support']})")
+            p = "  -  " if f["precision"] is None else f"{f['precision']:.2f}"
+            _log(f"[train] {name:>12}: precision {p} recall {f['recall']:.2f} (n={f['support']})")
         _log(
             f"[train] validation accuracy {shown['accuracy']:.3f}, mean precision {shown['mean_precision']:.3f}; "
             f"bundle {out} ({report['train_s']:.0f} s)"
