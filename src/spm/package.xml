@@ -8,6 +8,7 @@
 
   <buildtool_depend>catkin</buildtool_depend>
   <build_depend>message_generation</build_depend>
+  <depend>apes_common</depend>
   <depend>rospy</depend>
   <depend>std_msgs</depend>
   <depend>visualization_msgs</depend>
@@ -16,6 +17,7 @@
   <exec_depend>attentive_robot</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-networkx</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>python3-pytest</test_depend>
 </package>

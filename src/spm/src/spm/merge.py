@@ -1,0 +1,100 @@
+"""Merging a (registered) SSM into an SPM (thesis 3.3, DESIGN.md item 5). Pure: returns a new graph.
+
+Node indices of the result: the SPM's nodes keep their indices 0..m-1; the unmatched SSM nodes follow in SSM order.
+A matched pair (i in SSM, j in SPM) becomes node j with
+- counts: c_j + c_i; votes: votes_j + votes_i; label: the majority vote, a tie keeps the SPM's label when it is
+  among the tied labels (otherwise the lexicographically first of the tied labels);
+- direction: the count-weighted mean of the two unit vectors on the sphere, converted back to (pan, tilt);
+- probability and feature: count-weighted means.
+Edges: the SPM's edges and the SSM's edges mapped to the new indices, unioned, then re-limited to max_edges per node
+by :func:`spm.graph.relimit_edges` (nearest first, both ends with room).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+from apes_common.geometry import direction_to_vector, vector_to_direction
+from spm.graph import SceneGraph, relimit_edges
+from spm.params import SpmParams
+
+
+def majority_label(votes: Counter, preferred: str) -> str:
+    """The most voted label; a tie goes to preferred if it is tied, else to the first tied label in sort order."""
+    if not votes:
+        return preferred
+    top = max(votes.values())
+    tied = sorted(lab for lab, v in votes.items() if v == top)
+    return preferred if preferred in tied else tied[0]
+
+
+def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: SpmParams | None = None) -> SceneGraph:
+    """The SPM with the SSM merged in (module docstring). pairs: (i in SSM, j in SPM[, cost]), one-to-one.
+
+    The SSM must already be in the SPM frame (see :func:`spm.registration.match_registered`).
+    """
+    params = params or SpmParams()
+    pairs = [(int(p[0]), int(p[1])) for p in pairs]
+    si = np.array([p[0] for p in pairs], dtype=np.int64)
+    pj = np.array([p[1] for p in pairs], dtype=np.int64)
+    if len(set(si.tolist())) != len(si) or len(set(pj.tolist())) != len(pj):
+        raise ValueError("pairs must be one-to-one")
+    if len(si) and (si.min() < 0 or si.max() >= len(ssm) or pj.min() < 0 or pj.max() >= len(spm)):
+        raise ValueError("pair index out of range")
+
+    m, n = len(spm), len(ssm)
+    unmatched = np.setdiff1d(np.arange(n), si)
+    new_index = np.empty(n, dtype=np.int64)
+    new_index[si] = pj
+    new_index[unmatched] = m + np.arange(len(unmatched))
+
+    # features: both graphs carry them, or neither; an empty graph adopts the other's
+    if (spm.features is None) != (ssm.features is None):
+        if m == 0 and ssm.features is not None:
+            spm_feat = np.zeros((0, ssm.features.shape[1]))
+        elif n == 0:
+            spm_feat = spm.features
+        else:
+            raise ValueError("one graph has features and the other none")
+    else:
+        spm_feat = spm.features
+    ssm_feat = ssm.features if n else None
+
+    counts = np.concatenate([spm.counts, ssm.counts[unmatched]])
+    probabilities = np.concatenate([spm.probabilities, ssm.probabilities[unmatched]])
+    directions = np.concatenate([spm.directions, ssm.directions[unmatched]]).reshape(-1, 2).copy()
+    features = None
+    if spm_feat is not None:
+        features = spm_feat if ssm_feat is None else np.concatenate([spm_feat, ssm_feat[unmatched]])
+        features = features.copy()
+    labels = [str(x) for x in spm.labels] + [str(x) for x in ssm.labels[unmatched]]
+    votes = [Counter(v) for v in spm.votes] + [Counter(ssm.votes[k]) for k in unmatched]
+
+    if len(si):
+        wp = spm.counts[pj].astype(float)
+        ws = ssm.counts[si].astype(float)
+        tot = wp + ws
+        counts[pj] = spm.counts[pj] + ssm.counts[si]
+        probabilities[pj] = (wp * spm.probabilities[pj] + ws * ssm.probabilities[si]) / tot
+        vec = wp[:, None] * direction_to_vector(spm.pan[pj], spm.tilt[pj])
+        vec += ws[:, None] * direction_to_vector(ssm.pan[si], ssm.tilt[si])
+        pan, tilt = vector_to_direction(vec)  # atan2 needs no normalisation
+        moved = np.any(spm.directions[pj] != ssm.directions[si], axis=1)  # equal directions stay bit-exact
+        directions[pj[moved], 0] = pan[moved]
+        directions[pj[moved], 1] = tilt[moved]
+        if features is not None and ssm_feat is not None:
+            features[pj] = (wp[:, None] * spm_feat[pj] + ws[:, None] * ssm_feat[si]) / tot[:, None]
+        for i, j in pairs:
+            votes[j].update(ssm.votes[i])
+            labels[j] = majority_label(votes[j], str(spm.labels[j]))
+
+    edges = set(spm.edges)
+    for a, b in ssm.edges:
+        x, y = int(new_index[a]), int(new_index[b])
+        if x != y:
+            edges.add((min(x, y), max(x, y)))
+    merged = SceneGraph(directions, labels, counts, votes, probabilities, features, edges)
+    return relimit_edges(merged, params)
