@@ -126,3 +126,13 @@ def test_invalid_pairs_are_refused():
         merge(g, g, [(0, 0), (1, 0)])
     with pytest.raises(ValueError):
         merge(g, g, [(5, 0)])
+
+
+def test_unknown_votes_do_not_relabel_a_named_node():
+    from collections import Counter
+
+    from spm.merge import majority_label
+
+    assert majority_label(Counter(chair=4, unknown=7), "chair") == "chair"
+    assert majority_label(Counter(chair=4, table=5, unknown=9), "chair") == "table"
+    assert majority_label(Counter(unknown=3), "unknown") == "unknown"

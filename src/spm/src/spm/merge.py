@@ -22,8 +22,12 @@ from spm.graph import SceneGraph, relimit_edges
 from spm.params import SpmParams
 
 
-def majority_label(votes: Counter, preferred: str) -> str:
-    """The most voted label; a tie goes to preferred if it is tied, else to the first tied label in sort order."""
+def majority_label(votes: Counter, preferred: str, unknown: str = "unknown") -> str:
+    """The most voted label; a tie goes to preferred if it is tied, else to the first tied label in sort order.
+    `unknown` votes count only when there is no other: a node entered the model because a label of it was coherent,
+    and the times the recogniser was unsure of it must not relabel it unknown."""
+    named = Counter({lab: v for lab, v in votes.items() if lab != unknown and v > 0})
+    votes = named or votes
     if not votes:
         return preferred
     top = max(votes.values())

@@ -58,8 +58,8 @@ class ExplorerParams:
     forgotten), and when the current set has nothing uninhibited it first climbs the APF of the remembered
     uninhibited candidates within memory_radius_deg of the gaze (all of them lie outside the current view). Only
     when there are none does it fall back to coverage. The bound keeps the saccade local: an unbounded memory
-    finds objects sooner still but jumps across the field and back (longer scanpath; see evaluation.py
-    CONFIGURED). Inhibition of return, the ascent and the end condition are the thesis's.
+    finds objects sooner still but jumps across the field and back (longer scanpath; the measurements below).
+    Inhibition of return, the ascent and the end condition are the thesis's.
 
     coverage_order: how the fallback picks among the unseen cells. 'nearest' (DESIGN.md item 3): the unseen cell
     nearest the gaze; greedy, it leaves single cells behind that cost a long jump back at the end of the base
@@ -455,8 +455,9 @@ class Explorer:
 
 class CandidateMemory:
     """The candidate tracks seen at one base point within the last max_age_s seconds, each at its latest
-    observation (base-frame directions); max_age_s = inf keeps every one. The exploration node's (and the
-    evaluation loop's) candidate_memory_s: it feeds the explorer every remembered track as the current set.
+    observation (base-frame directions); max_age_s = inf keeps every one. The gaze loop's candidate_memory_s
+    (GazeLoopParams; the node and the evaluation run the same loop): it feeds the explorer every remembered track
+    as the current set.
 
     Beyond the thesis, whose O(t) is the latest frame's candidates only: with a memory the APF also pulls toward
     candidates seen a moment ago and now out of view, instead of the nearest unseen cell once the view is

@@ -1,0 +1,281 @@
+"""The SSM of one base point, built from the temporary SSMs of its fixations (thesis ch. 3, issue 12 item 1).
+
+Usage: ``model = BasePointModel(params)``; ``model.add(temporary)`` once per fixation, in fixation order, with the
+temporary SSM of :func:`spm.graph.temporary_ssm`; ``model.ssm()`` at the end of the base point (it may be called any
+time; it does not change the model). Angles of the constructor are in DEGREES, like :class:`spm.params.SpmParams`;
+graph directions are (pan, tilt) in radians.
+
+Rules
+-----
+1. Tracking. Every track has a latest direction: the direction of its most recent observation. The nodes of a new
+   temporary SSM are assigned to the existing tracks one-to-one, optimal by angular (great-circle) distance to the
+   tracks' latest directions: :func:`scipy.optimize.linear_sum_assignment` on the (nodes x tracks) distance matrix in
+   which every pair farther than ``track_radius_deg`` (default 25 deg, the inhibition radius epsilon) costs a constant
+   larger than any sum of in-radius distances; assigned pairs beyond the radius are then dropped. So the assignment
+   has the most pairs within the radius and, among those, the least total distance. The radius is inclusive
+   (distance <= radius continues a track). A node that continues no track starts a new one (tracks are numbered in
+   order of creation; new tracks of one fixation in the temporary SSM's node order). A track not observed in a
+   fixation stays alive for the whole base point with its latest direction.
+2. Label coherence (tau_j = ``params.label_coherence``). A track's observations are the temporary nodes assigned to
+   it, in fixation order (a fixation that does not observe the track neither extends nor breaks its run). A label
+   becomes coherent on a track when it is the label of ``label_coherence`` CONSECUTIVE observations of that track.
+   A change of label resets the run; ``unknown`` never counts toward coherence: an ``unknown`` observation ends the
+   run of the label before it and starts no run. A track enters the SSM only if at least one label became coherent
+   on it; tracks whose label never became coherent do NOT enter the SSM (not even as ``unknown``).
+3. Accumulation. Every observation of a track counts, before and after its label became coherent: observation count
+   (sum of the temporary nodes' counts), label votes (a Counter of the observed labels, ``unknown`` and the
+   non-coherent labels included, so sum(votes) == count as in temporary SSMs and merges), mean probability and mean
+   feature (count-weighted over all observations), direction = the mean on the sphere of its observations (the
+   count-weighted sum of their unit vectors, converted back to pan/tilt).
+   The node's label is its coherent label. When several labels became coherent on one track (a later coherent run of
+   another label), the label is the majority of the votes among the coherent labels only (``unknown`` and labels
+   that never became coherent cannot win); a tie goes to the label that became coherent first when it is among the
+   tied, else to the alphabetically first tied label (:func:`spm.merge.majority_label`).
+4. Same-label merge. Two entering tracks with the same label whose directions are closer than ``merge_radius_deg``
+   (strictly; default 12.5 deg = half the inhibition radius) are one object and become one node: repeatedly the
+   closest such pair (ties by the lower indices) is merged, and distances are recomputed from the merged direction,
+   until no same-label pair is closer than the radius. A merged node's counts and votes add, its direction is the
+   count-weighted mean of the two unit vectors (as :mod:`spm.merge` does), its probability and feature are
+   count-weighted means; its label is recomputed with rule 3 over the union of the coherent labels (first coherent
+   of the lower-indexed part wins ties). The merged node takes the position of its lowest-indexed member; nodes are
+   ordered by track creation.
+   Why half the inhibition radius: the tracking radius (the inhibition radius) is the distance within which the
+   exploration treats a direction as already looked at, so one object split into two tracks (a track lost for a
+   fixation and restarted, or two segments of one large object that both got recognised) has its parts well within
+   it; but two real objects of the same class side by side (two chairs at a table) are often closer than 25 deg and
+   must stay apart. Half the radius merges the first and keeps the second: a chair about 0.5 m wide seen from 2 m
+   subtends about 14 deg, so two touching chairs have centres at least ~14 deg apart, more than 12.5 deg.
+5. Edges. The SSM's edges follow the module's edge rule of :mod:`spm.graph` on the final node directions (within
+   ``params.edge_radius_deg``, at most ``params.max_edges`` per node, nearest first): the graph is built by
+   :func:`spm.graph.temporary_ssm`, then given the accumulated counts and votes.
+6. ``label_coherence_disabled=True`` (the issue's "without label tracking" comparison: every temporary label taken as
+   it comes): tracking, accumulation, merge and edges are unchanged, but a track enters the SSM as soon as it has
+   at least one non-``unknown`` observation, labelled with the majority of its non-``unknown`` votes (a tie goes to
+   the first non-``unknown`` label observed when it is tied, else to the alphabetically first tied label).
+
+Features: either every non-empty temporary SSM has features (of one size) or none has; a mix is a ValueError.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from apes_common.geometry import angular_distance, direction_to_vector, vector_to_direction
+from spm.graph import SceneGraph, temporary_ssm
+from spm.merge import majority_label
+from spm.params import SpmParams
+
+UNKNOWN = "unknown"
+INHIBITION_RADIUS_DEG = 25.0  # epsilon of DESIGN.md's parameter table (exploration's inhibition_radius_deg)
+
+
+@dataclass
+class Track:
+    """One object followed across the fixations of a base point (see the module docstring, rules 1-3)."""
+
+    latest: np.ndarray  # (pan, tilt) radians of the latest observation
+    count: int = 0
+    votes: Counter = field(default_factory=Counter)
+    vector_sum: np.ndarray = field(default_factory=lambda: np.zeros(3))  # count-weighted unit vectors
+    probability_sum: float = 0.0
+    feature_sum: np.ndarray | None = None
+    run_label: str | None = None  # label of the current run of consecutive observations (None: no run)
+    run_length: int = 0
+    coherent: list[str] = field(default_factory=list)  # labels that became coherent, in the order they did
+    first_known: str | None = None  # first non-unknown label observed
+
+    def observe(self, direction, label: str, count: int, votes: Counter, probability: float, feature, tau: int):
+        self.latest = np.asarray(direction, dtype=float).copy()
+        self.count += count
+        self.votes.update(votes)
+        self.vector_sum = self.vector_sum + count * direction_to_vector(direction[0], direction[1])
+        self.probability_sum += count * float(probability)
+        if feature is not None:
+            f = count * np.asarray(feature, dtype=float)
+            self.feature_sum = f if self.feature_sum is None else self.feature_sum + f
+        if label == UNKNOWN:
+            self.run_label, self.run_length = None, 0
+            return
+        if self.first_known is None:
+            self.first_known = label
+        if label == self.run_label:
+            self.run_length += 1
+        else:
+            self.run_label, self.run_length = label, 1
+        if self.run_length >= tau and label not in self.coherent:
+            self.coherent.append(label)
+
+
+def _direction(vector_sum: np.ndarray) -> np.ndarray:
+    pan, tilt = vector_to_direction(vector_sum)
+    return np.array([float(pan), float(tilt)])
+
+
+@dataclass
+class _Node:
+    """An entering track (or several merged), before it becomes a node of the SSM."""
+
+    order: int
+    direction: np.ndarray
+    count: int
+    votes: Counter
+    probability: float
+    feature: np.ndarray | None
+    candidates: list[str]  # labels that may win the majority, in tie-break order
+    label: str = ""
+
+    def relabel(self):
+        restricted = Counter({lab: self.votes[lab] for lab in self.candidates})
+        self.label = majority_label(restricted, self.candidates[0])
+
+
+class BasePointModel:
+    """The SSM of one base point from the temporary SSMs of its fixations (rules in the module docstring).
+
+    params: SpmParams (label_coherence, edge_radius_deg, max_edges); track_radius_deg: tracking radius in degrees
+    (default the inhibition radius, 25); merge_radius_deg: same-label merge radius in degrees (default 12.5, half
+    the inhibition radius); label_coherence_disabled: every temporary label taken as it comes (rule 6).
+    """
+
+    def __init__(
+        self,
+        params: SpmParams | None = None,
+        track_radius_deg: float = INHIBITION_RADIUS_DEG,
+        merge_radius_deg: float = INHIBITION_RADIUS_DEG / 2.0,
+        label_coherence_disabled: bool = False,
+    ):
+        if track_radius_deg <= 0 or merge_radius_deg < 0:
+            raise ValueError(f"invalid radii: track {track_radius_deg}, merge {merge_radius_deg}")
+        self.params = params or SpmParams()
+        self.track_radius = math.radians(track_radius_deg)
+        self.merge_radius = math.radians(merge_radius_deg)
+        self.label_coherence_disabled = label_coherence_disabled
+        self.tracks: list[Track] = []
+        self._has_features: bool | None = None
+
+    def add(self, temporary: SceneGraph) -> list[int]:
+        """Add the temporary SSM of the next fixation; returns the track index of each of its nodes."""
+        n = len(temporary)
+        if n == 0:
+            return []
+        has = temporary.features is not None
+        if self._has_features is None:
+            self._has_features = has
+        elif self._has_features != has:
+            raise ValueError("every temporary SSM must have features, or none")
+
+        assigned = np.full(n, -1, dtype=np.int64)
+        m = len(self.tracks)
+        if m:
+            latest = np.array([t.latest for t in self.tracks])
+            d = angular_distance(
+                temporary.pan[:, None], temporary.tilt[:, None], latest[None, :, 0], latest[None, :, 1]
+            )
+            outside = d > self.track_radius
+            cost = np.where(outside, 4.0 * math.pi * (min(n, m) + 1), d)
+            rows, cols = linear_sum_assignment(cost)
+            for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
+                if not outside[i, j]:
+                    assigned[i] = j
+        for i in range(n):
+            if assigned[i] < 0:
+                assigned[i] = len(self.tracks)
+                self.tracks.append(Track(latest=temporary.directions[i].copy()))
+            self.tracks[assigned[i]].observe(
+                temporary.directions[i],
+                str(temporary.labels[i]),
+                int(temporary.counts[i]),
+                temporary.votes[i],
+                float(temporary.probabilities[i]),
+                None if temporary.features is None else temporary.features[i],
+                self.params.label_coherence,
+            )
+        return assigned.tolist()
+
+    def _entering(self) -> list[_Node]:
+        nodes = []
+        for k, t in enumerate(self.tracks):
+            if self.label_coherence_disabled:
+                if t.first_known is None:
+                    continue
+                known = [lab for lab in t.votes if lab != UNKNOWN]
+                candidates = [t.first_known] + sorted(lab for lab in known if lab != t.first_known)
+            else:
+                if not t.coherent:
+                    continue
+                candidates = list(t.coherent)
+            node = _Node(
+                order=k,
+                direction=_direction(t.vector_sum),
+                count=t.count,
+                votes=Counter(t.votes),
+                probability=t.probability_sum / t.count,
+                feature=None if t.feature_sum is None else t.feature_sum / t.count,
+                candidates=candidates,
+            )
+            node.relabel()
+            nodes.append(node)
+        return nodes
+
+    @staticmethod
+    def _join(a: _Node, b: _Node) -> _Node:
+        wa, wb = float(a.count), float(b.count)
+        vec = wa * direction_to_vector(*a.direction) + wb * direction_to_vector(*b.direction)
+        feature = None if a.feature is None else (wa * a.feature + wb * b.feature) / (wa + wb)
+        node = _Node(
+            order=min(a.order, b.order),
+            direction=_direction(vec),
+            count=a.count + b.count,
+            votes=a.votes + b.votes,
+            probability=(wa * a.probability + wb * b.probability) / (wa + wb),
+            feature=feature,
+            candidates=a.candidates + [lab for lab in b.candidates if lab not in a.candidates],
+        )
+        node.relabel()
+        return node
+
+    def _merge_same_label(self, nodes: list[_Node]) -> list[_Node]:
+        nodes = sorted(nodes, key=lambda x: x.order)
+        while len(nodes) > 1:
+            dirs = np.array([x.direction for x in nodes])
+            labels = np.array([x.label for x in nodes])
+            d = angular_distance(dirs[:, None, 0], dirs[:, None, 1], dirs[None, :, 0], dirs[None, :, 1])
+            ok = (labels[:, None] == labels[None, :]) & (d < self.merge_radius)
+            ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
+            if not ok.any():
+                break
+            i_idx, j_idx = np.nonzero(ok)
+            best = np.lexsort((j_idx, i_idx, d[i_idx, j_idx]))[0]
+            i, j = int(i_idx[best]), int(j_idx[best])
+            joined = self._join(nodes[i], nodes[j])
+            nodes = [x for k, x in enumerate(nodes) if k not in (i, j)] + [joined]
+            nodes.sort(key=lambda x: x.order)
+        return nodes
+
+    def ssm(self) -> SceneGraph:
+        """The SSM of the base point so far (module docstring): entering tracks, merged, with edges."""
+        nodes = self._merge_same_label(self._entering())
+        if not nodes:
+            return SceneGraph.empty()
+        features = None if nodes[0].feature is None else np.array([x.feature for x in nodes])
+        g = temporary_ssm(
+            np.array([x.direction for x in nodes]),
+            [x.label for x in nodes],
+            [x.probability for x in nodes],
+            features,
+            self.params,
+        )
+        return SceneGraph(
+            g.directions,
+            g.labels,
+            [x.count for x in nodes],
+            [x.votes for x in nodes],
+            g.probabilities,
+            g.features,
+            g.edges,
+        )

@@ -1,0 +1,201 @@
+"""The SSM of a base point: tracking, label coherence, same-label merge, edges (hand-computed cases)."""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from spm.graph import temporary_ssm
+from spm.params import SpmParams
+from spm.scene_model import BasePointModel
+
+D = math.radians
+
+
+def fixation(nodes, params=None, features=None):
+    """A temporary SSM from (pan_deg, label[, probability]) tuples at tilt 0."""
+    dirs = np.array([[D(n[0]), 0.0] for n in nodes]).reshape(-1, 2)
+    labels = [n[1] for n in nodes]
+    probs = [n[2] if len(n) > 2 else 1.0 for n in nodes]
+    return temporary_ssm(dirs, labels, probs, features, params or SpmParams())
+
+
+def run(labels, pan=0.0, **kw):
+    """One object at pan (deg) observed once per fixation with the given labels."""
+    model = BasePointModel(**kw)
+    for lab in labels:
+        model.add(fixation([(pan, lab)]))
+    return model.ssm()
+
+
+@pytest.mark.parametrize("tau", [2, 3, 4, 5])
+def test_flip_at_observation_tau_minus_one_never_enters(tau):
+    p = SpmParams(label_coherence=tau)
+    # tau - 1 observations of chair, then a flip: the chair run never reaches tau
+    assert len(run(["chair"] * (tau - 1) + ["table"], params=p)) == 0
+    # the flip at observation tau - 1 itself (the run of tau - 2 chairs is broken, then tau - 1 chairs again)
+    labels = ["chair"] * (tau - 2) + ["table"] + ["chair"] * (tau - 1)
+    assert len(run(labels, params=p)) == 0
+
+
+@pytest.mark.parametrize("tau", [1, 2, 4, 5])
+def test_exactly_tau_consecutive_observations_enter(tau):
+    g = run(["chair"] * tau, params=SpmParams(label_coherence=tau))
+    assert list(g.labels) == ["chair"]
+    assert list(g.counts) == [tau]
+    assert g.votes == [Counter(chair=tau)]
+
+
+def test_default_label_coherence_is_four():
+    assert len(run(["chair"] * 3)) == 0
+    assert len(run(["chair"] * 4)) == 1
+
+
+def test_unknown_never_counts_toward_coherence():
+    assert len(run(["unknown"] * 10)) == 0
+    assert len(run(["unknown"] * 10, label_coherence_disabled=True)) == 0
+    # unknown breaks the run: 2 + 2 chairs never make 4
+    assert len(run(["chair", "chair", "unknown", "chair", "chair"])) == 0
+    # ... and does not count: 3 chairs, unknown, 1 chair -> no
+    assert len(run(["chair"] * 3 + ["unknown", "chair"])) == 0
+    # 4 chairs after the unknown make it; every observation is counted, the unknown vote included
+    g = run(["chair", "chair", "unknown", "chair", "chair", "chair", "chair"])
+    assert list(g.labels) == ["chair"]
+    assert list(g.counts) == [7]
+    assert g.votes == [Counter(chair=6, unknown=1)]
+
+
+def test_non_coherent_votes_cannot_win_the_label():
+    # coherent chair, then many unknowns and a scattered table: the label stays chair
+    g = run(["chair"] * 4 + ["unknown"] * 6 + ["table", "unknown", "table"])
+    assert list(g.labels) == ["chair"]
+    assert list(g.counts) == [13]
+    assert g.votes == [Counter(chair=4, unknown=7, table=2)]
+
+
+def test_later_coherent_run_of_another_label_majority_of_votes():
+    assert list(run(["chair"] * 4 + ["table"] * 5).labels) == ["table"]
+    assert list(run(["chair"] * 5 + ["table"] * 4).labels) == ["chair"]
+    # tie between two coherent labels: the one coherent first
+    assert list(run(["table"] * 4 + ["chair"] * 4).labels) == ["table"]
+
+
+def test_disabled_mode_lets_a_single_observation_in():
+    g = run(["cup"], label_coherence_disabled=True)
+    assert list(g.labels) == ["cup"]
+    assert list(g.counts) == [1]
+    assert len(run(["cup"])) == 0
+    # majority of the non-unknown votes, unknown cannot win; tie goes to the label observed first
+    g = run(["unknown", "unknown", "unknown", "cup", "mug", "mug"], label_coherence_disabled=True)
+    assert list(g.labels) == ["mug"]
+    assert list(g.counts) == [6]
+    assert list(run(["mug", "cup"], label_coherence_disabled=True).labels) == ["mug"]
+    assert list(run(["cup", "mug"], label_coherence_disabled=True).labels) == ["cup"]
+
+
+def test_same_label_tracks_5_deg_apart_merge_with_summed_counts():
+    model = BasePointModel()
+    for _ in range(4):  # two chairs in one temporary SSM: one-to-one tracking keeps them two tracks
+        assert model.add(fixation([(0, "chair", 0.5), (5, "chair", 1.0)])) == [0, 1]
+    model.add(fixation([(5, "chair", 1.0)]))  # the second track has 5 observations
+    assert len(model.tracks) == 2
+    g = model.ssm()
+    assert list(g.labels) == ["chair"]
+    assert list(g.counts) == [9]
+    assert g.votes == [Counter(chair=9)]
+    # count-weighted mean on the sphere: (4 * u(0) + 5 * u(5 deg)) -> pan atan2(5 sin 5, 4 + 5 cos 5)
+    expected = math.atan2(5 * math.sin(D(5)), 4 + 5 * math.cos(D(5)))
+    np.testing.assert_allclose(g.directions, [[expected, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(g.probabilities, [(4 * 0.5 + 5 * 1.0) / 9])
+    assert g.edges == set()
+
+
+def test_same_label_tracks_20_deg_apart_do_not_merge():
+    model = BasePointModel()
+    for _ in range(4):
+        model.add(fixation([(0, "chair"), (20, "chair")]))
+    g = model.ssm()
+    assert list(g.labels) == ["chair", "chair"]
+    assert list(g.counts) == [4, 4]
+    np.testing.assert_allclose(g.directions, [[0.0, 0.0], [D(20), 0.0]], atol=1e-12)
+    assert g.edges == set()  # 20 deg > edge_radius 15
+
+
+def test_merge_radius_is_strict_and_needs_the_same_label():
+    for sep, n in [(12.4, 1), (12.6, 2)]:
+        model = BasePointModel()
+        for _ in range(4):
+            model.add(fixation([(0, "chair"), (sep, "chair")]))
+        assert len(model.ssm()) == n
+    model = BasePointModel()
+    for _ in range(4):
+        model.add(fixation([(0, "chair"), (5, "table")]))
+    g = model.ssm()
+    assert list(g.labels) == ["chair", "table"]
+    assert g.edges == {(0, 1)}  # edges by graph.py's rule: 5 deg <= 15
+
+
+def test_merge_is_closest_pair_first_and_recomputed():
+    # chairs at 0, 9, 20 deg: (0,9) at 9 deg is the closest pair and merges first, at 4.5 deg; the merged node is
+    # then 15.5 deg from the third, beyond 12.5: two nodes remain (single linkage on the original directions would
+    # also have joined (9,20) at 11 deg)
+    model = BasePointModel()
+    for _ in range(4):
+        model.add(fixation([(0, "chair"), (9, "chair"), (20, "chair")]))
+    g = model.ssm()
+    assert list(g.counts) == [8, 4]
+    np.testing.assert_allclose(g.directions, [[D(4.5), 0.0], [D(20), 0.0]], atol=1e-12)
+    assert g.edges == set()  # 15.5 deg > edge_radius 15
+
+
+def test_tracking_follows_a_slow_drift_as_one_track():
+    model = BasePointModel()
+    for k in range(30):  # 1 deg per fixation, 29 deg in all: more than the track radius, still one track
+        assert model.add(fixation([(k, "chair")])) == [0]
+    g = model.ssm()
+    assert len(model.tracks) == 1
+    assert list(g.counts) == [30]
+    np.testing.assert_allclose(g.directions, [[D(14.5), 0.0]], atol=1e-12)  # symmetric mean of 0..29 deg
+
+
+def test_node_beyond_the_track_radius_starts_a_new_track():
+    model = BasePointModel()
+    assert model.add(fixation([(0, "chair")])) == [0]
+    assert model.add(fixation([(24.9, "chair")])) == [0]
+    assert model.add(fixation([(24.9 + 25.1, "chair")])) == [1]
+    assert len(model.tracks) == 2
+    # the track radius is a constructor argument in degrees
+    model = BasePointModel(track_radius_deg=10)
+    model.add(fixation([(0, "chair")]))
+    assert model.add(fixation([(10.5, "chair")])) == [1]
+
+
+def test_assignment_is_optimal_not_greedy():
+    model = BasePointModel()
+    model.add(fixation([(0, "a"), (10, "b")]))
+    # greedy nearest would give 6 -> track 1 (4 deg), then 16 -> track 0 (16 deg): 20 deg in all; optimal is 12
+    assert model.add(fixation([(6, "a"), (16, "b")])) == [0, 1]
+    # three nodes, two tracks: the farthest one starts a new track even though it is within the radius
+    assert model.add(fixation([(7, "a"), (17, "b"), (-10, "c")])) == [0, 1, 2]
+
+
+def test_feature_and_probability_means_and_purity():
+    p = SpmParams()
+    model = BasePointModel(p)
+    for k in range(4):
+        dirs = np.array([[0.0, 0.0]])
+        model.add(temporary_ssm(dirs, ["cup"], [0.25 * (k + 1)], np.array([[float(k), 1.0]]), p))
+    g1 = model.ssm()
+    g2 = model.ssm()
+    np.testing.assert_allclose(g1.features, [[1.5, 1.0]])
+    np.testing.assert_allclose(g1.probabilities, [0.625])
+    assert list(g2.counts) == [4]
+    with pytest.raises(ValueError):
+        model.add(fixation([(0, "cup")]))  # no features after temporaries with features
+
+
+def test_empty_inputs():
+    model = BasePointModel()
+    assert model.add(fixation([])) == []
+    assert len(model.ssm()) == 0
