@@ -1,0 +1,405 @@
+"""The place database (DESIGN.md "Data that must survive"): semantic place models in SQLite, WAL mode.
+
+One file holds every place: its SPM (nodes, edges, label votes = observations) and a log of the scene models merged
+into it. The schema version is ``PRAGMA user_version``; :data:`MIGRATIONS` lists the functions that bring a file from
+version k to k + 1 (``MIGRATIONS[0]`` creates schema 1), each applied in its own transaction.
+
+Safety rules:
+- A file is checked read-only before anything is written to it: the 16-byte header ``SQLite format 3\\0``, then
+  ``PRAGMA quick_check`` and the schema version through a ``mode=ro`` URI. A file that is not SQLite, is corrupt, is a
+  SQLite file of something else, or has a schema newer than this code raises :class:`DatabaseError` (one line naming
+  the file) and is left byte-identical: never migrated, never overwritten.
+- :meth:`PlaceDatabase.save` replaces a place's SPM in one ``BEGIN IMMEDIATE ... COMMIT`` transaction, so a process
+  killed in the middle of a save (or merge) leaves the previous SPM intact and readable.
+
+Features are stored as float32 blobs (one per node), so a loaded feature equals the saved one rounded to float32;
+directions and probabilities are stored as float64 and come back exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sqlite3
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from urllib.parse import quote
+
+import networkx as nx
+import numpy as np
+
+from apes_common.files import write_atomic
+from spm.graph import SceneGraph
+
+DEFAULT_PATH = "~/.ros/apes/places.db"
+SQLITE_HEADER = b"SQLite format 3\x00"
+
+
+class DatabaseError(ValueError):
+    """The place database file cannot be used (not SQLite, corrupt, foreign or newer schema); one-line message."""
+
+    def __init__(self, path: str | Path, reason: str):
+        self.path = str(path)
+        self.reason = " ".join(str(reason).split())  # one line, whatever sqlite said
+        super().__init__(f"place database {self.path}: {self.reason}")
+
+
+class UnknownPlaceError(KeyError):
+    """No place of that name is stored."""
+
+    def __init__(self, place: str, known: Sequence[str] = ()):
+        self.place = place
+        self.message = f"unknown place {place!r}" + (
+            f" (known: {', '.join(known)})" if known else " (no places stored)"
+        )
+        super().__init__(self.message)
+
+    def __str__(self) -> str:  # KeyError would print the repr of its argument
+        return self.message
+
+
+def _execute_all(conn: sqlite3.Connection, script: str) -> None:
+    """Run ;-separated statements inside the current transaction (executescript would commit it first)."""
+    for statement in script.split(";"):
+        if statement.strip():
+            conn.execute(statement)
+
+
+def _migrate_to_1(conn: sqlite3.Connection) -> None:
+    _execute_all(
+        conn,
+        """
+        CREATE TABLE places (
+            id INTEGER PRIMARY KEY,
+            name TEXT NOT NULL UNIQUE,
+            feature_dim INTEGER,             -- NULL: the SPM has no features
+            scene_models INTEGER NOT NULL DEFAULT 0,
+            created REAL NOT NULL,
+            updated REAL NOT NULL
+        );
+        CREATE TABLE scene_models (           -- one row per save: a log of the scene models merged into a place
+            id INTEGER PRIMARY KEY,
+            place_id INTEGER NOT NULL REFERENCES places(id) ON DELETE CASCADE,
+            merged INTEGER NOT NULL,          -- scene models merged by this save
+            nodes INTEGER NOT NULL,           -- SPM size after it
+            edges INTEGER NOT NULL,
+            time REAL NOT NULL
+        );
+        CREATE INDEX scene_models_place ON scene_models(place_id);
+        CREATE TABLE nodes (
+            place_id INTEGER NOT NULL REFERENCES places(id) ON DELETE CASCADE,
+            idx INTEGER NOT NULL,
+            pan REAL NOT NULL,                -- radians
+            tilt REAL NOT NULL,
+            label TEXT NOT NULL,
+            count INTEGER NOT NULL,
+            probability REAL NOT NULL,
+            feature BLOB,                     -- float32, feature_dim values, or NULL
+            PRIMARY KEY (place_id, idx)
+        ) WITHOUT ROWID;
+        CREATE TABLE edges (
+            place_id INTEGER NOT NULL REFERENCES places(id) ON DELETE CASCADE,
+            i INTEGER NOT NULL,
+            j INTEGER NOT NULL,
+            PRIMARY KEY (place_id, i, j)
+        ) WITHOUT ROWID;
+        CREATE TABLE observations (           -- label votes: node idx observed n times as label
+            place_id INTEGER NOT NULL REFERENCES places(id) ON DELETE CASCADE,
+            idx INTEGER NOT NULL,
+            label TEXT NOT NULL,
+            n INTEGER NOT NULL,
+            PRIMARY KEY (place_id, idx, label)
+        ) WITHOUT ROWID;
+        """,
+    )
+
+
+Migration = Callable[[sqlite3.Connection], None]
+MIGRATIONS: list[Migration] = [_migrate_to_1]
+SCHEMA_VERSION = len(MIGRATIONS)
+
+
+def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
+    """Check an existing database file without writing to it; returns its schema version (0: empty file).
+
+    Raises DatabaseError when it is not SQLite, fails quick_check, is newer than schema_version, or is a SQLite
+    database of something else (tables but no schema version)."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            header = f.read(len(SQLITE_HEADER))
+    except OSError as e:
+        raise DatabaseError(path, f"cannot read: {e.strerror or e}") from None
+    if not header:
+        return 0  # an empty file is an empty database
+    if header != SQLITE_HEADER:
+        raise DatabaseError(path, "not a SQLite database (bad file header)")
+    # Without a -wal beside it, read it as immutable: a read-only connection would otherwise create -wal and -shm
+    # files it cannot remove. With a -wal (a live or crashed writer), read through it so its commits are seen.
+    immutable = "" if Path(f"{path}-wal").exists() else "&immutable=1"
+    try:
+        conn = sqlite3.connect(f"file:{quote(str(path.resolve()))}?mode=ro{immutable}", uri=True)
+    except sqlite3.Error as e:
+        raise DatabaseError(path, f"cannot open read-only: {e}") from None
+    try:
+        result = [row[0] for row in conn.execute("PRAGMA quick_check")]
+        if result != ["ok"]:
+            raise DatabaseError(path, f"corrupt (quick_check: {'; '.join(map(str, result[:3]))})")
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        tables = conn.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
+    except sqlite3.Error as e:
+        raise DatabaseError(path, f"corrupt ({e})") from None
+    finally:
+        conn.close()
+    if version > schema_version:
+        raise DatabaseError(path, f"schema version {version} is newer than this code ({schema_version}); not opened")
+    if version == 0 and tables:
+        raise DatabaseError(path, "a SQLite database but not an APES place database (no schema version)")
+    return version
+
+
+class PlaceDatabase:
+    """Semantic place models stored in one SQLite file (WAL). Use as a context manager or call close()."""
+
+    def __init__(self, path: str | Path = DEFAULT_PATH, migrations: Sequence[Migration] | None = None):
+        self.path = Path(os.path.expanduser(str(path)))
+        self.migrations = list(MIGRATIONS if migrations is None else migrations)
+        self.schema_version = len(self.migrations)
+        if self.path.exists():
+            check_file(self.path, self.schema_version)  # raises before anything is written
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._conn = sqlite3.connect(str(self.path), isolation_level=None, check_same_thread=False)
+        except sqlite3.Error as e:
+            raise DatabaseError(self.path, f"cannot open: {e}") from None
+        try:
+            mode = self._conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+            if str(mode).lower() != "wal":
+                raise DatabaseError(self.path, f"cannot switch to WAL mode (journal_mode={mode})")
+            self._conn.execute("PRAGMA synchronous=FULL")
+            self._conn.execute("PRAGMA foreign_keys=ON")
+            self._conn.execute("PRAGMA busy_timeout=5000")
+            self._migrate()
+        except BaseException:
+            self._conn.close()
+            raise
+
+    # ----------------------------------------------------------------- lifecycle
+    def _migrate(self) -> None:
+        conn = self._conn
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        if version > self.schema_version:  # another process may have upgraded it since the check
+            raise DatabaseError(self.path, f"schema version {version} is newer than this code ({self.schema_version})")
+        for target in range(version + 1, self.schema_version + 1):
+            conn.execute("BEGIN IMMEDIATE")
+            try:
+                if conn.execute("PRAGMA user_version").fetchone()[0] >= target:  # done by a concurrent opener
+                    conn.execute("COMMIT")
+                    continue
+                migrate = self.migrations[target - 1]
+                migrate(conn)  # must not commit: the schema change and the version bump are one transaction
+                conn.execute(f"PRAGMA user_version = {int(target)}")
+                conn.execute("COMMIT")
+            except BaseException:
+                if conn.in_transaction:
+                    conn.execute("ROLLBACK")
+                raise
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> PlaceDatabase:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ queries
+    def _place_row(self, place: str) -> tuple:
+        row = self._conn.execute(
+            "SELECT id, feature_dim, scene_models, updated FROM places WHERE name = ?", (place,)
+        ).fetchone()
+        if row is None:
+            known = [r[0] for r in self._conn.execute("SELECT name FROM places ORDER BY name")]
+            raise UnknownPlaceError(place, known)
+        return row
+
+    def places(self) -> list[dict]:
+        """Every stored place: name, nodes, edges, scene_models (merged into it), updated (Unix time), by name."""
+        rows = self._conn.execute(
+            """SELECT name,
+                      (SELECT count(*) FROM nodes n WHERE n.place_id = p.id),
+                      (SELECT count(*) FROM edges e WHERE e.place_id = p.id),
+                      scene_models, updated
+               FROM places p ORDER BY name"""
+        ).fetchall()
+        return [dict(name=r[0], nodes=r[1], edges=r[2], scene_models=r[3], updated=r[4]) for r in rows]
+
+    def __contains__(self, place: str) -> bool:
+        return self._conn.execute("SELECT 1 FROM places WHERE name = ?", (place,)).fetchone() is not None
+
+    def load(self, place: str) -> SceneGraph:
+        """The stored SPM of a place; UnknownPlaceError (a KeyError) when there is none."""
+        conn = self._conn
+        conn.execute("BEGIN")  # one snapshot for all the reads
+        try:
+            place_id, feature_dim, _, _ = self._place_row(place)
+            nodes = conn.execute(
+                "SELECT idx, pan, tilt, label, count, probability, feature FROM nodes WHERE place_id = ? ORDER BY idx",
+                (place_id,),
+            ).fetchall()
+            edges = conn.execute("SELECT i, j FROM edges WHERE place_id = ?", (place_id,)).fetchall()
+            obs = conn.execute("SELECT idx, label, n FROM observations WHERE place_id = ?", (place_id,)).fetchall()
+        finally:
+            conn.execute("COMMIT")
+        n = len(nodes)
+        if any(row[0] != k for k, row in enumerate(nodes)):
+            raise DatabaseError(self.path, f"place {place!r}: node indices are not 0..{n - 1}")
+        votes = [Counter() for _ in range(n)]
+        for idx, label, count in obs:
+            votes[idx][label] = count
+        features = None
+        if feature_dim is not None:
+            features = np.zeros((n, feature_dim))
+            for k, row in enumerate(nodes):
+                if row[6] is not None:
+                    features[k] = np.frombuffer(row[6], dtype="<f4")
+        return SceneGraph(
+            np.array([[r[1], r[2]] for r in nodes], dtype=float).reshape(n, 2),
+            np.array([r[3] for r in nodes], dtype=str),
+            np.array([r[4] for r in nodes], dtype=np.int64),
+            votes,
+            np.array([r[5] for r in nodes], dtype=float),
+            features,
+            {(int(i), int(j)) for i, j in edges},
+        )
+
+    # ------------------------------------------------------------------- writes
+    def save(self, place: str, graph: SceneGraph, scene_models: int = 1) -> None:
+        """Replace the stored SPM of a place (creating the place) by graph, in one transaction.
+
+        scene_models: how many scene models this save merges into the place (added to its count and logged)."""
+        if not isinstance(place, str) or not place:
+            raise ValueError(f"place name must be a non-empty string, got {place!r}")
+        n = len(graph)
+        feature_dim = None if graph.features is None else int(graph.features.shape[1])
+        feats = None if graph.features is None else np.ascontiguousarray(graph.features, dtype="<f4")
+        node_rows = [
+            (
+                float(graph.directions[k, 0]),
+                float(graph.directions[k, 1]),
+                str(graph.labels[k]),
+                int(graph.counts[k]),
+                float(graph.probabilities[k]),
+                None if feats is None else feats[k].tobytes(),
+                k,
+            )
+            for k in range(n)
+        ]
+        vote_rows = [(k, str(label), int(c)) for k, v in enumerate(graph.votes) for label, c in v.items()]
+        edge_rows = sorted(graph.edges)
+        now = time.time()
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            row = conn.execute("SELECT id FROM places WHERE name = ?", (place,)).fetchone()
+            if row is None:
+                place_id = conn.execute(
+                    "INSERT INTO places (name, feature_dim, scene_models, created, updated) VALUES (?, ?, 0, ?, ?)",
+                    (place, feature_dim, now, now),
+                ).lastrowid
+            else:
+                place_id = row[0]
+                for table in ("observations", "edges", "nodes"):
+                    conn.execute(f"DELETE FROM {table} WHERE place_id = ?", (place_id,))
+            conn.executemany(
+                "INSERT INTO nodes (place_id, pan, tilt, label, count, probability, feature, idx)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                [(place_id, *r) for r in node_rows],
+            )
+            conn.executemany(
+                "INSERT INTO edges (place_id, i, j) VALUES (?, ?, ?)", [(place_id, i, j) for i, j in edge_rows]
+            )
+            conn.executemany(
+                "INSERT INTO observations (place_id, idx, label, n) VALUES (?, ?, ?, ?)",
+                [(place_id, *r) for r in vote_rows],
+            )
+            conn.execute(
+                "UPDATE places SET feature_dim = ?, scene_models = scene_models + ?, updated = ? WHERE id = ?",
+                (feature_dim, int(scene_models), now, place_id),
+            )
+            conn.execute(
+                "INSERT INTO scene_models (place_id, merged, nodes, edges, time) VALUES (?, ?, ?, ?, ?)",
+                (place_id, int(scene_models), n, len(edge_rows), now),
+            )
+            conn.execute("COMMIT")
+        except BaseException:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+            raise
+
+    def reset(self, place: str) -> bool:
+        """Forget a place (its SPM and its log), in one transaction; False when it was not stored."""
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            row = conn.execute("SELECT id FROM places WHERE name = ?", (place,)).fetchone()
+            if row is not None:
+                for table in ("observations", "edges", "nodes", "scene_models"):
+                    conn.execute(f"DELETE FROM {table} WHERE place_id = ?", (row[0],))
+                conn.execute("DELETE FROM places WHERE id = ?", (row[0],))
+            conn.execute("COMMIT")
+        except BaseException:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+            raise
+        return row is not None
+
+    # ------------------------------------------------------------------ exports
+    def _node_attrs(self, graph: SceneGraph, k: int) -> dict:
+        return dict(
+            label=str(graph.labels[k]),
+            pan_deg=math.degrees(float(graph.directions[k, 0])),
+            tilt_deg=math.degrees(float(graph.directions[k, 1])),
+            count=int(graph.counts[k]),
+            probability=float(graph.probabilities[k]),
+        )
+
+    def to_networkx(self, place: str) -> nx.Graph:
+        """The SPM as a networkx Graph: node k with label, pan_deg, tilt_deg, count, probability, votes (JSON)."""
+        graph = self.load(place)
+        g = nx.Graph(place=place)
+        for k in range(len(graph)):
+            votes = json.dumps(dict(sorted(graph.votes[k].items())), sort_keys=True)
+            g.add_node(k, **self._node_attrs(graph, k), votes=votes)
+        g.add_edges_from(sorted(graph.edges))
+        return g
+
+    def export_graphml(self, place: str, path: str | Path) -> Path:
+        """Write the SPM as GraphML (readable by networkx.read_graphml, node ids "0".."n-1"), atomically."""
+        text = "\n".join(nx.generate_graphml(self.to_networkx(place))) + "\n"
+        return write_atomic(path, text)
+
+    def export_json(self, place: str, path: str | Path) -> Path:
+        """Write the SPM as JSON {place, scene_models, feature_dim, nodes: [...], edges: [[i, j], ...]}, atomically."""
+        graph = self.load(place)
+        _, feature_dim, scene_models, updated = self._place_row(place)
+        nodes = []
+        for k in range(len(graph)):
+            node = dict(id=k, **self._node_attrs(graph, k), votes=dict(sorted(graph.votes[k].items())))
+            if graph.features is not None:
+                node["feature"] = [float(x) for x in graph.features[k]]
+            nodes.append(node)
+        doc = dict(
+            place=place,
+            scene_models=scene_models,
+            updated=updated,
+            feature_dim=feature_dim,
+            nodes=nodes,
+            edges=[[i, j] for i, j in sorted(graph.edges)],
+        )
+        return write_atomic(path, json.dumps(doc, indent=1) + "\n")
