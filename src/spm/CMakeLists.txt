@@ -9,7 +9,7 @@ add_message_files(DIRECTORY msg)
 add_service_files(DIRECTORY srv)
 generate_messages(DEPENDENCIES std_msgs)
 
-catkin_package(CATKIN_DEPENDS rospy std_msgs visualization_msgs message_runtime)
+catkin_package(CATKIN_DEPENDS rospy std_msgs geometry_msgs visualization_msgs diagnostic_msgs message_runtime)
 
 file(GLOB NODES ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
 if(NODES)

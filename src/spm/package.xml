@@ -12,6 +12,8 @@
   <depend>rospy</depend>
   <depend>std_msgs</depend>
   <depend>visualization_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>diagnostic_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>object_recognition</exec_depend>
   <exec_depend>attentive_robot</exec_depend>

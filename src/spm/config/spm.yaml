@@ -6,3 +6,7 @@ match_weights: [1.0, 0.2, 0.2] # alpha_1..3: SSM-SPM matching cost weights (eq. 
 match_threshold: 2.0           # tau_m (ch. 3): max matching cost
 literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (DESIGN.md item 4)
 database: ~/.ros/apes/places.db
+place: default                 # the place merged into at start-up (loaded when stored)
+frame_id: base_link            # frame of the published directions and markers
+head_height_m: 0.59            # head pan-tilt centre above frame_id's origin, m (centre of the marker sphere)
+marker_radius_m: 1.2           # radius of the marker sphere around the head, m

@@ -75,3 +75,26 @@ def test_edges_are_normalised_and_validated():
         SceneGraph(line([0, 1]), ["a", "b"], [1, 1], [Counter(), Counter()], [1, 1], None, {(0, 2)})
     assert len(SceneGraph.empty()) == 0
     assert len(temporary_ssm(np.zeros((0, 2)), [], [], None, SpmParams())) == 0
+
+
+def test_where_is_answers_with_directions_most_confident_first():
+    from collections import Counter
+
+    import numpy as np
+
+    from spm.graph import SceneGraph
+    from spm.query import vote_shares, where_is
+
+    g = SceneGraph(
+        directions=np.radians([[10.0, 0.0], [-20.0, 5.0], [40.0, -3.0]]),
+        labels=["cup", "cup", "book"],
+        counts=[2, 8, 4],
+        votes=[Counter(cup=1, unknown=1), Counter(cup=8), Counter(book=4)],
+        probabilities=[0.5, 0.9, 0.8],
+    )
+    assert vote_shares(g).tolist() == [0.5, 1.0, 1.0]
+    pan, tilt, conf = where_is(g, "cup", label_coherence=4)
+    # node 1: share 1 x min(1, 8/4) = 1; node 0: share 0.5 x min(1, 2/4) = 0.25.
+    assert np.allclose(np.degrees(pan), [-20.0, 10.0]) and np.allclose(np.degrees(tilt), [5.0, 0.0])
+    assert conf == [1.0, 0.25]
+    assert where_is(g, "sofa", 4) == ([], [], [])

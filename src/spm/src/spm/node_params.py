@@ -1,0 +1,24 @@
+"""The spm node's own parameters, beside SpmParams. Each default is written here once; config/spm.yaml equals them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from apes_common.params import require_at_least
+
+
+@dataclass(frozen=True)
+class SpmNodeParams:
+    """place: the place the node merges into at start-up (loaded from the database when stored); frame_id: the frame
+    of the published directions and markers; head_height_m: height of the head's pan-tilt centre above frame_id's
+    origin, m (the markers' sphere centre); marker_radius_m: radius of the marker sphere around the head, m."""
+
+    place: str = "default"
+    frame_id: str = "base_link"
+    head_height_m: float = 0.59
+    marker_radius_m: float = 1.2
+
+    def __post_init__(self):
+        if not self.place:
+            raise ValueError("place must be a non-empty name")
+        require_at_least(self, ("marker_radius_m",), minimum=0.0, strict=True)

@@ -1,0 +1,116 @@
+"""Scene graphs <-> spm messages, and the SPM as markers on the sphere around the head. Message classes only, no
+rospy: the node calls these at its edge.
+
+Markers (namespace: what): ``nodes``: one SPHERE per node at head + marker_radius * direction, coloured by label
+(:func:`label_rgba`, a stable colour per label); ``labels``: one TEXT_VIEW_FACING per node, "label xN" just above its
+sphere; ``edges``: one LINE_LIST of all edges (absent when the graph has none). The array starts with a DELETEALL so a
+smaller SPM leaves no stale markers.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import hashlib
+from collections import Counter
+
+import numpy as np
+from geometry_msgs.msg import Point, Quaternion, Vector3
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from apes_common.geometry import direction_to_vector
+from spm.graph import SceneGraph
+from spm.msg import SceneEdge, SceneNode
+from spm.msg import SceneGraph as SceneGraphMsg
+from spm.query import vote_shares
+
+UNKNOWN_RGBA = (0.6, 0.6, 0.6, 1.0)
+EDGE_RGBA = (0.9, 0.9, 0.9, 0.8)
+TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
+
+
+def graph_to_msg(graph: SceneGraph, place: str, kind: int, base_point: int, frame_id: str, stamp) -> SceneGraphMsg:
+    """The graph as a spm/SceneGraph message; label_probability is each node's vote share of its label."""
+    msg = SceneGraphMsg(place=place, kind=kind, base_point=int(base_point))
+    msg.header.frame_id, msg.header.stamp = frame_id, stamp
+    shares = vote_shares(graph)
+    for k in range(len(graph)):
+        msg.nodes.append(
+            SceneNode(
+                id=k,
+                label=str(graph.labels[k]),
+                label_probability=float(shares[k]),
+                pan=float(graph.directions[k, 0]),
+                tilt=float(graph.directions[k, 1]),
+                observations=int(graph.counts[k]),
+            )
+        )
+    d = graph.directions
+    for i, j in sorted(graph.edges):
+        # great-circle distance from the unit vectors (the same value spm.graph's edge rule measured)
+        dot = float(np.clip(direction_to_vector(d[i, 0], d[i, 1]) @ direction_to_vector(d[j, 0], d[j, 1]), -1, 1))
+        msg.edges.append(SceneEdge(source=i, target=j, angular_distance=float(np.arccos(dot))))
+    return msg
+
+
+def graph_from_msg(msg: SceneGraphMsg) -> SceneGraph:
+    """A SceneGraph from a message (no features; each node's votes: its observations for its label)."""
+    n = len(msg.nodes)
+    return SceneGraph(
+        np.array([[x.pan, x.tilt] for x in msg.nodes], dtype=float).reshape(n, 2),
+        [x.label for x in msg.nodes],
+        [x.observations for x in msg.nodes],
+        [Counter({x.label: int(x.observations)}) for x in msg.nodes],
+        [x.label_probability for x in msg.nodes],
+        None,
+        {(int(e.source), int(e.target)) for e in msg.edges},
+    )
+
+
+def label_rgba(label: str, unknown: str = "unknown") -> tuple[float, float, float, float]:
+    """A stable colour for a label (the same in every run and process): hue from a hash of the name."""
+    if label == unknown:
+        return UNKNOWN_RGBA
+    h = int.from_bytes(hashlib.sha1(label.encode()).digest()[:4], "big") / 2**32
+    r, g, b = colorsys.hsv_to_rgb(h, 0.75, 0.95)
+    return (r, g, b, 1.0)
+
+
+def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, scale, rgba) -> Marker:
+    m = Marker(ns=ns, id=mid, type=kind, action=Marker.ADD)
+    m.header.frame_id, m.header.stamp = frame_id, stamp
+    m.pose.orientation = Quaternion(0.0, 0.0, 0.0, 1.0)
+    m.scale = Vector3(*(float(s) for s in scale))
+    m.color = ColorRGBA(*(float(c) for c in rgba))
+    return m
+
+
+def node_positions(graph: SceneGraph, head_height_m: float, radius_m: float) -> np.ndarray:
+    """(n, 3) marker positions: the head centre (0, 0, head_height) plus radius times each node's direction."""
+    if len(graph) == 0:
+        return np.zeros((0, 3))
+    return np.array([0.0, 0.0, head_height_m]) + radius_m * direction_to_vector(graph.pan, graph.tilt)
+
+
+def spm_markers(graph: SceneGraph, frame_id: str, stamp, head_height_m: float, radius_m: float) -> MarkerArray:
+    """The graph as markers on the sphere around the head (module docstring)."""
+    out = MarkerArray()
+    out.markers.append(Marker(action=Marker.DELETEALL, ns=""))
+    xyz = node_positions(graph, head_height_m, radius_m)
+    size = 0.06 * radius_m
+    for k in range(len(graph)):
+        label = str(graph.labels[k])
+        m = _marker("nodes", k, Marker.SPHERE, frame_id, stamp, (size, size, size), label_rgba(label))
+        m.pose.position = Point(*(float(v) for v in xyz[k]))
+        out.markers.append(m)
+        t = _marker("labels", k, Marker.TEXT_VIEW_FACING, frame_id, stamp, (0, 0, 0.8 * size), TEXT_RGBA)
+        t.pose.position = Point(float(xyz[k, 0]), float(xyz[k, 1]), float(xyz[k, 2]) + 1.2 * size)
+        t.text = f"{label} x{int(graph.counts[k])}"
+        out.markers.append(t)
+    if graph.edges:
+        e = _marker("edges", 0, Marker.LINE_LIST, frame_id, stamp, (0.15 * size, 0, 0), EDGE_RGBA)
+        for i, j in sorted(graph.edges):
+            e.points.append(Point(*(float(v) for v in xyz[i])))
+            e.points.append(Point(*(float(v) for v in xyz[j])))
+        out.markers.append(e)
+    return out

@@ -1,0 +1,178 @@
+#!/usr/bin/env python3
+"""rostest: the labelled candidates of a scripted base point (3 objects over 5 fixations) give an SSM on spm/ssm
+and an SPM of 3 labelled nodes on spm/graph, markers (spheres, texts, a line list), a where_is answer and a stored
+place; a second base point with the objects shifted 5 deg in pan merges into the same 3 nodes (observations doubled);
+export writes a file; a reset empties the SPM."""
+
+import math
+import sys
+import threading
+import time
+import unittest
+from pathlib import Path
+
+import networkx as nx
+import numpy as np
+import rospy
+import rostest
+from std_msgs.msg import UInt32
+from visualization_msgs.msg import Marker, MarkerArray
+
+from attentive_robot.msg import ObjectCandidate
+from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
+from spm.msg import SceneGraph
+from spm.srv import ExportPlace, ListPlaces, ResetPlace, WhereIs
+
+PLACE = "rostest_lab"
+FIXATIONS = 5
+# label -> (pan, tilt) in degrees, and a feature direction per label
+OBJECTS = {"cup": (0.0, -5.0), "book": (10.0, 0.0), "chair": (-10.0, 3.0)}
+FEATURES = {"cup": [1.0, 0.0, 0.0, 0.0], "book": [0.0, 1.0, 0.0, 0.0], "chair": [0.0, 0.0, 1.0, 0.0]}
+
+
+def fixation(base_point, index, pan_shift_deg, rng):
+    msg = LabelledCandidateArray(fixation_index=index, base_point=base_point, backbone="scripted")
+    msg.header.stamp, msg.header.frame_id = rospy.Time.now(), "base_link"
+    for k, (label, (pan, tilt)) in enumerate(sorted(OBJECTS.items())):
+        noise = rng.normal(0.0, 0.3, 2)  # degrees
+        cand = ObjectCandidate(
+            id=100 * base_point + k,
+            pan=math.radians(pan + pan_shift_deg + noise[0]),
+            tilt=math.radians(tilt + noise[1]),
+        )
+        feature = (np.array(FEATURES[label]) + rng.normal(0.0, 0.01, 4)).tolist()
+        msg.candidates.append(LabelledCandidate(candidate=cand, label=label, probability=0.9, feature=feature))
+    return msg
+
+
+class SpmNodeTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.cond = threading.Condition()
+        cls.graphs, cls.ssms, cls.markers = [], [], []
+        rospy.Subscriber("spm/graph", SceneGraph, cls.collect(cls.graphs))
+        rospy.Subscriber("spm/ssm", SceneGraph, cls.collect(cls.ssms))
+        rospy.Subscriber("spm/markers", MarkerArray, cls.collect(cls.markers))
+        cls.labelled_pub = rospy.Publisher("recognition/labelled_candidates", LabelledCandidateArray, queue_size=50)
+        cls.done_pub = rospy.Publisher("exploration/done", UInt32, queue_size=1, latch=True)
+        cls.database = Path(rospy.get_param("/spm/database"))
+        for name in ("list_places", "where_is", "export_place", "reset_place"):
+            rospy.wait_for_service("spm/" + name, timeout=60.0)
+        deadline = time.time() + 30
+        while (
+            cls.labelled_pub.get_num_connections() == 0 or cls.done_pub.get_num_connections() == 0
+        ) and time.time() < deadline:
+            time.sleep(0.1)
+        cls.list_places = rospy.ServiceProxy("spm/list_places", ListPlaces)
+        cls.where_is = rospy.ServiceProxy("spm/where_is", WhereIs)
+        cls.export_place = rospy.ServiceProxy("spm/export_place", ExportPlace)
+        cls.reset_place = rospy.ServiceProxy("spm/reset_place", ResetPlace)
+
+    @classmethod
+    def tearDownClass(cls):
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{cls.database}{suffix}").unlink(missing_ok=True)
+
+    @classmethod
+    def collect(cls, store):
+        def callback(msg):
+            with cls.cond:
+                store.append(msg)
+                cls.cond.notify_all()
+
+        return callback
+
+    def wait_for(self, store, predicate, what, timeout=20.0):
+        deadline = time.time() + timeout
+        with self.cond:
+            while time.time() < deadline:
+                found = [m for m in store if predicate(m)]
+                if found:
+                    return found[-1]
+                self.cond.wait(0.1)
+        self.fail(f"timed out waiting for {what}")
+
+    def run_base_point(self, base_point, pan_shift_deg):
+        rng = np.random.default_rng(base_point)
+        for k in range(FIXATIONS):
+            self.labelled_pub.publish(fixation(base_point, k, pan_shift_deg, rng))
+            time.sleep(0.05)
+        time.sleep(0.5)  # the fixations are on another topic than done: let them arrive first
+        self.done_pub.publish(UInt32(base_point))
+
+    def test_1_first_base_point_makes_the_spm(self):
+        self.run_base_point(0, 0.0)
+        ssm = self.wait_for(self.ssms, lambda m: m.base_point == 0, "the SSM of base point 0")
+        self.assertEqual(ssm.kind, SceneGraph.SSM)
+        self.assertEqual(sorted(n.label for n in ssm.nodes), sorted(OBJECTS))
+        spm = self.wait_for(self.graphs, lambda m: len(m.nodes) == 3, "an SPM of 3 nodes")
+        self.assertEqual(spm.kind, SceneGraph.SPM)
+        self.assertEqual(spm.place, PLACE)
+        self.assertEqual(spm.base_point, 1)  # base points merged
+        self.assertEqual(sorted(n.label for n in spm.nodes), sorted(OBJECTS))
+        self.assertTrue(all(n.observations == FIXATIONS for n in spm.nodes))
+        self.assertTrue(spm.edges, "objects within edge_radius have edges")
+        for e in spm.edges:
+            self.assertLessEqual(e.angular_distance, math.radians(15.0) + 1e-9)
+
+        markers = self.wait_for(
+            self.markers, lambda m: sum(x.type == Marker.SPHERE for x in m.markers) == 3, "3 sphere markers"
+        )
+        kinds = [x.type for x in markers.markers]
+        self.assertEqual(kinds.count(Marker.TEXT_VIEW_FACING), 3)
+        self.assertEqual(kinds.count(Marker.LINE_LIST), 1)
+        texts = sorted(x.text.split()[0] for x in markers.markers if x.type == Marker.TEXT_VIEW_FACING)
+        self.assertEqual(texts, sorted(OBJECTS))
+        for x in markers.markers:
+            if x.type == Marker.SPHERE:  # on the sphere of 1.2 m around the head at 0.59 m
+                p = x.pose.position
+                self.assertAlmostEqual(math.sqrt(p.x**2 + p.y**2 + (p.z - 0.59) ** 2), 1.2, places=6)
+                self.assertEqual(x.header.frame_id, "base_link")
+        spheres = {x.id: x.color for x in markers.markers if x.type == Marker.SPHERE}
+        colours = {(round(c.r, 3), round(c.g, 3), round(c.b, 3)) for c in spheres.values()}
+        self.assertEqual(len(colours), 3, "one colour per label")
+
+        answer = self.where_is("book")
+        self.assertTrue(answer.found)
+        self.assertEqual(len(answer.pan), 1)
+        self.assertAlmostEqual(math.degrees(answer.pan[0]), 10.0, delta=1.0)
+        self.assertAlmostEqual(math.degrees(answer.tilt[0]), 0.0, delta=1.0)
+        self.assertAlmostEqual(answer.confidence[0], 1.0, places=5)  # 5 of 5 votes, 5 >= label_coherence 4
+        self.assertFalse(self.where_is("giraffe").found)
+
+        places = self.list_places()
+        self.assertIn(PLACE, places.places)
+        k = places.places.index(PLACE)
+        self.assertEqual((places.node_counts[k], places.base_points[k]), (3, 1))
+
+    def test_2_a_shifted_base_point_merges_into_the_same_nodes(self):
+        self.run_base_point(1, 5.0)
+        self.wait_for(self.ssms, lambda m: m.base_point == 1, "the SSM of base point 1")
+        spm = self.wait_for(self.graphs, lambda m: m.base_point == 2, "the SPM after 2 base points")
+        self.assertEqual(len(spm.nodes), 3)
+        self.assertEqual(sorted(n.label for n in spm.nodes), sorted(OBJECTS))
+        self.assertTrue(all(n.observations == 2 * FIXATIONS for n in spm.nodes))
+        places = self.list_places()
+        k = places.places.index(PLACE)
+        self.assertEqual((places.node_counts[k], places.base_points[k]), (3, 2))
+
+    def test_3_export_and_reset(self):
+        path = f"{self.database}.graphml"
+        out = self.export_place(place="", format="graphml", path=path)
+        try:
+            self.assertTrue(out.success, out.message)
+            g = nx.read_graphml(out.path)
+            self.assertEqual(sorted(d["label"] for _, d in g.nodes(data=True)), sorted(OBJECTS))
+        finally:
+            Path(path).unlink(missing_ok=True)
+        self.assertFalse(self.export_place(place="", format="csv", path="").success)
+        out = self.reset_place(place=PLACE, delete=True)
+        self.assertTrue(out.success, out.message)
+        self.wait_for(self.graphs, lambda m: len(m.nodes) == 0 and m.base_point == 0, "an empty SPM")
+        self.assertNotIn(PLACE, self.list_places().places)
+        self.assertFalse(self.where_is("book").found)
+
+
+if __name__ == "__main__":
+    rospy.init_node("spm_node_test")
+    rostest.rosrun("spm", "spm_node", SpmNodeTest, sys.argv)
