@@ -7,7 +7,7 @@
   <arg name="database" default="~/.ros/apes/places.db" doc="SQLite place database (~ is expanded)"/>
   <arg name="labelled_candidates" default="recognition/labelled_candidates"/>
   <arg name="done" default="exploration/done"/>
-  <node pkg="spm" type="spm_node" name="spm" required="false" output="screen">
+  <node pkg="spm" type="spm_node" name="spm" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/spm.yaml"/>
     <param name="place" value="$(arg place)"/>
     <param name="database" value="$(arg database)"/>
