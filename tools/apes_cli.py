@@ -41,6 +41,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from apes_eval.discovery_bench import run_discovery_bench
 
         return emit(run_discovery_bench(seconds=args.seconds))
+    if args.what == "spm":
+        from spm.bench import run_spm_bench
+
+        return emit(run_spm_bench())
     if args.what == "recognition":
         from apes_eval.recognition_bench import run_recognition_bench
 
@@ -202,7 +206,7 @@ def parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
-    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition"])
+    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm"])
     bench.add_argument("--seconds", type=float, default=10.0, help="measuring time per case")
     bench.set_defaults(func=cmd_bench)
 
