@@ -64,3 +64,43 @@ def test_train_writes_a_bundle_from_an_imagefolder_tree(tmp_path):
     meta = json.loads((tmp_path / "m" / "meta.json").read_text())
     assert meta["training"]["seed"] == 3 and meta["training"]["command"].startswith("./apes train --data")
     assert meta["backbone"] == "mobilenet_v2" and meta["feature_size"] == 1280
+
+
+def test_place_commands_read_the_database_without_a_master(tmp_path):
+    import json
+    from collections import Counter
+
+    import numpy as np
+
+    from spm.database import PlaceDatabase
+    from spm.graph import SceneGraph
+
+    db = tmp_path / "places.db"
+    g = SceneGraph(
+        directions=np.radians([[10.0, 0.0], [-20.0, 5.0]]),
+        labels=["cup", "book"],
+        counts=[3, 5],
+        votes=[Counter(cup=3), Counter(book=5)],
+        probabilities=[0.9, 0.8],
+        edges={(0, 1)},
+    )
+    PlaceDatabase(db).save("lab", g)
+    listed = json.loads(apes("place", "list", "--database", str(db)).stdout.strip().splitlines()[-1])
+    assert [p["name"] for p in listed["places"]] == ["lab"] and listed["places"][0]["nodes"] == 2
+    shown = json.loads(apes("place", "show", "lab", "--database", str(db)).stdout.strip().splitlines()[-1])
+    assert [(n["label"], n["pan_deg"], n["observations"]) for n in shown["nodes"]] == [
+        ("cup", 10.0, 3),
+        ("book", -20.0, 5),
+    ]
+    assert shown["edges"] == [[0, 1]]
+    out = tmp_path / "lab.json"
+    proc = apes("place", "export", "lab", "--database", str(db), "--format", "json", "--out", str(out))
+    assert proc.returncode == 0 and json.loads(out.read_text())
+    proc = apes("place", "show", "kitchen", "--database", str(db))
+    assert proc.returncode != 0 and proc.stdout == "" and "kitchen" in proc.stderr.strip().splitlines()[-1]
+    bad = tmp_path / "bad.db"
+    bad.write_bytes(b"\x00not a database" * 10)
+    before = bad.read_bytes()
+    proc = apes("place", "list", "--database", str(bad))
+    assert proc.returncode != 0 and proc.stdout == "" and len(proc.stderr.strip().splitlines()) >= 1
+    assert "bad.db" in proc.stderr.strip().splitlines()[-1] and bad.read_bytes() == before

@@ -142,6 +142,44 @@ def _validation_summary(report: dict) -> dict:
     }
 
 
+def cmd_place(args: argparse.Namespace) -> int:
+    """./apes place list|show|export: the place database at a terminal, without a ROS master."""
+    import math
+
+    from spm.database import PlaceDatabase
+    from spm.params import SpmParams
+
+    path = Path(args.database or SpmParams().database).expanduser()
+    if not path.is_file():
+        raise CliError(f"no place database at {path}")
+    db = PlaceDatabase(path)
+    if args.action == "list":
+        return emit({"database": str(path), "places": db.places()})
+    if not args.place:
+        raise CliError(f"place {args.action} needs a place name")
+    try:
+        if args.action == "show":
+            g = db.load(args.place)
+            nodes = [
+                {
+                    "id": k,
+                    "label": str(g.labels[k]),
+                    "pan_deg": round(math.degrees(g.pan[k]), 3),
+                    "tilt_deg": round(math.degrees(g.tilt[k]), 3),
+                    "observations": int(g.counts[k]),
+                    "probability": round(float(g.probabilities[k]), 4),
+                }
+                for k in range(len(g))
+            ]
+            return emit({"place": args.place, "nodes": nodes, "edges": sorted([list(e) for e in g.edges])})
+        out = Path(args.out or f"{args.place}.{args.format}")
+        (db.export_graphml if args.format == "graphml" else db.export_json)(args.place, out)
+        log(f"apes place: wrote {out}")
+        return emit({"place": args.place, "format": args.format, "path": str(out.resolve())})
+    except KeyError as err:
+        raise CliError(str(err).strip("'\"")) from None
+
+
 def cmd_dataset(args: argparse.Namespace) -> int:
     from apes_eval import dataset
 
@@ -191,7 +229,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset,place}")
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
@@ -252,6 +290,14 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--input-size", type=int, help="network input, px (default: RecognitionParams)")
     tr.add_argument("--weights", help="backbone weights file (googlenet: required)")
     tr.set_defaults(func=cmd_train)
+
+    pl = sub.add_parser("place", help="the place database: place list | show NAME | export NAME --format F --out FILE")
+    pl.add_argument("action", choices=["list", "show", "export"])
+    pl.add_argument("place", nargs="?", help="place name (show, export)")
+    pl.add_argument("--database", help="place database file (default: SpmParams' ~/.ros/apes/places.db)")
+    pl.add_argument("--format", choices=["json", "graphml"], default="json", help="export format")
+    pl.add_argument("--out", help="export file (default: PLACE.FORMAT here)")
+    pl.set_defaults(func=cmd_place)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
     ds.add_argument("action", choices=["capture"])
