@@ -37,7 +37,7 @@ class TrainParams:
     best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
     crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
     unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
-    weighted by inverse frequency). Tuned on the lab's held-out base point (`apes_eval.recognition.HELD_OUT`), on
+    weighted by inverse frequency). Tuned on the lab's held-out base point (the evaluation harness's HELD_OUT), on
     the candidates at the fixations of an exploration, with the shipped training set: the smallest weight that
     labels 80 % of the candidates that are no object `unknown` (4: 0.72, 6: 0.77, 8: 0.82); checked on the lounge's
     held-out base point (4: 0.71, 8: 0.76). weight_decay 1e-2 instead of 1e-3: on the same crops +0.04 of unknown

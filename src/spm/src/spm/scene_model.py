@@ -1,4 +1,4 @@
-"""The SSM of one base point, built from the temporary SSMs of its fixations (thesis ch. 3, issue 12 item 1).
+"""The SSM of one base point, built from the temporary SSMs of its fixations (thesis ch. 3).
 
 Usage: ``model = BasePointModel(params)``; ``model.add(temporary)`` once per fixation, in fixation order, with the
 temporary SSM of :func:`spm.graph.temporary_ssm`; ``model.ssm()`` at the end of the base point (it may be called any
