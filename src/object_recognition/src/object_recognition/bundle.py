@@ -79,6 +79,14 @@ class ModelBundle:
     def unknown_label(self) -> str:
         return str(self.meta.get("unknown_label", "unknown"))
 
+    def decide(self, probabilities: np.ndarray, threshold: float | None = None) -> np.ndarray:
+        """The class index of each row of (n, C) probabilities: the most probable class, or the unknown class when
+        its probability is below threshold (None: the bundle's unknown_threshold)."""
+        t = float(self.meta.get("unknown_threshold", 0.0)) if threshold is None else float(threshold)
+        best = np.asarray(probabilities).argmax(axis=1)
+        top = np.asarray(probabilities)[np.arange(len(best)), best]
+        return np.where(top < t, self.labels.index(self.unknown_label), best)
+
     def probabilities(self, features: np.ndarray) -> np.ndarray:
         """(n, C) class probabilities of (n, F) backbone features."""
         x = (np.asarray(features, dtype=np.float32) - self.feature_mean) / self.feature_scale

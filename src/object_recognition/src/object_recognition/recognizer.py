@@ -54,7 +54,6 @@ class Recognizer:
         self.backbone = backbone
         self.threshold = float(b.meta.get("unknown_threshold", 0.0)) if threshold is None else float(threshold)
         self.margin = float(b.meta.get("crop_margin", 0.15))
-        self._unknown = b.labels.index(b.unknown_label)
 
     @property
     def labels(self) -> list[str]:
@@ -70,13 +69,11 @@ class Recognizer:
             return []
         feats = self.backbone.features(list(crops))
         probs = self.bundle.probabilities(feats)
-        out = []
-        for f, p in zip(feats, probs, strict=True):
-            k = int(np.argmax(p))
-            if p[k] < self.threshold:
-                k = self._unknown
-            out.append(Recognition(self.bundle.labels[k], float(p[k]), p, np.asarray(f, dtype=np.float32)))
-        return out
+        chosen = self.bundle.decide(probs, self.threshold)
+        return [
+            Recognition(self.bundle.labels[k], float(p[k]), p, np.asarray(f, dtype=np.float32))
+            for f, p, k in zip(feats, probs, chosen, strict=True)
+        ]
 
     def recognize(self, rgb: np.ndarray, boxes, masks: Sequence[np.ndarray | None] | None = None) -> list[Recognition]:
         """The candidates of one image: boxes (x, y, w, h) px, cropped with the bundle's context margin (masks,

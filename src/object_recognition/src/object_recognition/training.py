@@ -199,11 +199,7 @@ def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams
 def predict(bundle: ModelBundle, features: np.ndarray, threshold: float | None = None) -> tuple[np.ndarray, ...]:
     """(class index, probability, distribution) per row; below the threshold the index is the unknown class's."""
     probs = bundle.probabilities(features)
-    best = probs.argmax(axis=1)
-    p = probs[np.arange(len(best)), best]
-    t = bundle.meta.get("unknown_threshold", 0.0) if threshold is None else threshold
-    best = np.where(p < t, bundle.labels.index(bundle.unknown_label), best)
-    return best, p, probs
+    return bundle.decide(probs, threshold), probs.max(axis=1), probs
 
 
 def per_class_figures(truth: np.ndarray, pred: np.ndarray, labels: Sequence[str]) -> dict[str, Any]:
