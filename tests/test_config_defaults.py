@@ -53,9 +53,11 @@ def test_yaml_equals_the_dataclass_defaults(yaml_path):
 
 
 def test_thesis_values_of_the_design_table():
-    spm = SpmParams()
+    spm = SpmParams.thesis()
     assert (spm.edge_radius_deg, spm.max_edges, spm.label_coherence) == (15.0, 4, 4)
-    assert spm.match_weights == (1.0, 0.2, 0.2) and spm.match_threshold == 2.0
+    assert spm.match_weights == (1.0, 0.2, 0.2) and spm.match_threshold == 2.0 and spm.literal_label_term
+    shipped = SpmParams()  # measured deviations, documented in SpmParams
+    assert (shipped.label_coherence, shipped.match_threshold, shipped.literal_label_term) == (2, 1.0, False)
     rec = RecognitionParams()
     assert (rec.cluster_threshold, rec.cluster_min_size, rec.unknown_label) == (10.0, 150, "unknown")
     head = GazeParams()

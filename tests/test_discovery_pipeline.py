@@ -98,8 +98,11 @@ def test_memory_stays_bounded_over_many_frames(world):
 
 def test_head_motion_is_compensated_in_directions():
     # The same object seen at two head pans has the same direction, not the same pixel.
-    world = SyntheticWorld(PinholeCamera.from_fov(320, 240, 58.0, 45.0), resolution_deg=0.2,
-                           objects=[(3.0, 2.0, 12.0, (200, 40, 40), "rect")])
+    world = SyntheticWorld(
+        PinholeCamera.from_fov(320, 240, 58.0, 45.0),
+        resolution_deg=0.2,
+        objects=[(3.0, 2.0, 12.0, (200, 40, 40), "rect")],
+    )
     pipe = _pipeline(world)
     found = []
     for pan in (0.0, 6 * DEG):

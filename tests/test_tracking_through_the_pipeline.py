@@ -13,11 +13,13 @@ from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipelin
 DEG = math.pi / 180.0
 
 
-
 def _world(hidden_shape_first=False):
     camera = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
-    shapes = [(-12.0, 4.0, 12.0, (200, 40, 40), "rect"), (10.0, -6.0, 11.0, (40, 160, 60), "ellipse"),
-              (2.0, 12.0, 9.0, (40, 60, 200), "box")]
+    shapes = [
+        (-12.0, 4.0, 12.0, (200, 40, 40), "rect"),
+        (10.0, -6.0, 11.0, (40, 160, 60), "ellipse"),
+        (2.0, 12.0, 9.0, (40, 60, 200), "box"),
+    ]
     return SyntheticWorld(camera, seed=3, resolution_deg=0.3, objects=shapes, noise=1.5), camera
 
 

@@ -91,6 +91,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
         scenes = [args.scene] if args.scene else None
         return emit(eval_recognition(scenes, args.bundle or _default_bundle(), bps, args.quick, progress=True))
+    if args.what == "spm":
+        from apes_eval.place_model import eval_place_model
+
+        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
+        bundle = args.bundle or _default_bundle()
+        return emit(
+            eval_place_model(args.scene or "lab", bundle, bps, quick=args.quick, out_dir=args.out, progress=True)
+        )
     raise CliError(f"unknown evaluation '{args.what}'")
 
 
@@ -143,18 +151,28 @@ def _validation_summary(report: dict) -> dict:
 
 
 def cmd_place(args: argparse.Namespace) -> int:
-    """./apes place list|show|export: the place database at a terminal, without a ROS master."""
+    """./apes place list|show|export|recognize: the place database at a terminal, without a ROS master."""
     import math
 
     from spm.database import PlaceDatabase
+    from spm.graph_file import read_graph
     from spm.params import SpmParams
+    from spm.place_recognition import recognize_place
 
     path = Path(args.database or SpmParams().database).expanduser()
     if not path.is_file():
         raise CliError(f"no place database at {path}")
+    if args.action == "recognize" and not args.ssm:
+        raise CliError("place recognize needs --ssm FILE")
+    ssm = read_graph(args.ssm)[0] if args.action == "recognize" else None  # a bad file fails before the database
     db = PlaceDatabase(path)
     if args.action == "list":
         return emit({"database": str(path), "places": db.places()})
+    if args.action == "recognize":
+        result = recognize_place(ssm, {p["name"]: db.load(p["name"]) for p in db.places()}).as_dict()
+        named = result["place"] or "no stored place"
+        log(f"apes place: {named} (confidence {result['confidence']:.3f}, margin {result['margin']:.3f})")
+        return emit({"ssm": str(args.ssm), "database": str(path), **result})
     if not args.place:
         raise CliError(f"place {args.action} needs a place name")
     try:
@@ -249,21 +267,27 @@ def parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
-    ev.add_argument("what", choices=["discovery", "exploration", "recognition"])
+    ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm"])
     ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
     ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
     ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
-    ev.add_argument("--quick", action="store_true", help="exploration: render at 320 px for a faster run")
-    ev.add_argument("--out", help="exploration: also write the panorama with the scanpath and fixations here")
+    ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
+    ev.add_argument(
+        "--out",
+        help="exploration: also write the panorama with the scanpath and fixations here; spm: places.db and each "
+        "base point's ssm_<b>.json",
+    )
     ev.add_argument(
         "--all-base-points",
         action="store_true",
         help="exploration: every base point of the scene, with the mean, min and max of the figures",
     )
-    ev.add_argument("--bundle", help="recognition: model bundle folder (default: the shipped one)")
+    ev.add_argument("--bundle", help="recognition, spm: model bundle folder (default: the shipped one)")
     ev.add_argument(
-        "--base-points", help="recognition: comma-separated base points (default: those kept out of training)"
+        "--base-points",
+        help="recognition: comma-separated base points (default: those kept out of training); spm: the mission's "
+        "base points in order (default: all)",
     )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
@@ -291,12 +315,18 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--weights", help="backbone weights file (googlenet: required)")
     tr.set_defaults(func=cmd_train)
 
-    pl = sub.add_parser("place", help="the place database: place list | show NAME | export NAME --format F --out FILE")
-    pl.add_argument("action", choices=["list", "show", "export"])
+    pl = sub.add_parser(
+        "place",
+        help="the place database: place list | show NAME | export NAME --format F --out FILE | recognize --ssm FILE",
+    )
+    pl.add_argument("action", choices=["list", "show", "export", "recognize"])
     pl.add_argument("place", nargs="?", help="place name (show, export)")
     pl.add_argument("--database", help="place database file (default: SpmParams' ~/.ros/apes/places.db)")
     pl.add_argument("--format", choices=["json", "graphml"], default="json", help="export format")
     pl.add_argument("--out", help="export file (default: PLACE.FORMAT here)")
+    pl.add_argument(
+        "--ssm", help="recognize: a scene graph JSON file (./apes eval spm --out, place export --format json)"
+    )
     pl.set_defaults(func=cmd_place)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")

@@ -30,8 +30,13 @@ TINY_SCENE = with_base_points("[[0.0, 0.0, 0], [0.3, 0.4, 15]]")
 RGB = {"red": (0.9, 0.1, 0.1), "blue": (0.1, 0.2, 0.9), "green": (0.1, 0.8, 0.2)}
 CAP = 10
 # Segment at the camera's own size and sweep at 3 deg per frame: a fast run.
-KW = dict(discovery_params=DiscoveryParams(working_width=160, working_height=120), step_deg=3.0, every=2,
-          per_class=CAP, seed=7)
+KW = dict(
+    discovery_params=DiscoveryParams(working_width=160, working_height=120),
+    step_deg=3.0,
+    every=2,
+    per_class=CAP,
+    seed=7,
+)
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +63,7 @@ def rgb_of(path: Path) -> np.ndarray:
 
 def centre_mean(img: np.ndarray) -> np.ndarray:
     h, w = img.shape[:2]
-    return img[int(h * 0.4):int(h * 0.6) + 1, int(w * 0.4):int(w * 0.6) + 1].reshape(-1, 3).mean(axis=0)
+    return img[int(h * 0.4) : int(h * 0.6) + 1, int(w * 0.4) : int(w * 0.6) + 1].reshape(-1, 3).mean(axis=0)
 
 
 def chromaticity(rgb) -> np.ndarray:
@@ -187,8 +192,25 @@ def test_another_base_point_adds_to_the_dataset(captured, scene_file, tmp_path):
 
 def test_main_prints_the_summary_last(scene_file, tmp_path, capsys):
     out = tmp_path / "cli"
-    rc = main(["capture", "--scene", str(scene_file), "--out", str(out), "--base-points", "1", "--frames", "24",
-               "--every", "6", "--per-class", "4", "--seed", "1"])
+    rc = main(
+        [
+            "capture",
+            "--scene",
+            str(scene_file),
+            "--out",
+            str(out),
+            "--base-points",
+            "1",
+            "--frames",
+            "24",
+            "--every",
+            "6",
+            "--per-class",
+            "4",
+            "--seed",
+            "1",
+        ]
+    )
     captured = capsys.readouterr()
     assert rc == 0, captured.err
     summary = json.loads(captured.out.strip().splitlines()[-1])
@@ -196,12 +218,15 @@ def test_main_prints_the_summary_last(scene_file, tmp_path, capsys):
     assert summary["crops"] == len(read_manifest(out)) and all(n <= 4 for n in summary["per_class"].values())
 
 
-@pytest.mark.parametrize("args", [
-    ["--scene", "no_such_scene"],
-    ["--scene", "{scene}", "--base-points", "5"],
-    ["--scene", "{scene}", "--per-class", "0"],
-    ["--scene", "{scene}", "--base-points", "a,b"],
-])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--scene", "no_such_scene"],
+        ["--scene", "{scene}", "--base-points", "5"],
+        ["--scene", "{scene}", "--per-class", "0"],
+        ["--scene", "{scene}", "--base-points", "a,b"],
+    ],
+)
 def test_main_bad_inputs_one_line_error_nothing_written(args, scene_file, tmp_path, capsys):
     out = tmp_path / "never"
     rc = main(["capture", "--out", str(out)] + [a.format(scene=scene_file) for a in args])

@@ -80,6 +80,7 @@ def test_label_image_fast_path_equals_masks(cand, gt):
     a = score_frame(masks, gt, min_visible_frac=0.02)
     b = score_labels(cand, gt, min_visible_frac=0.02)
     c = score_frame(cand, gt, min_visible_frac=0.02)
+
     def counts(s):
         return (s.visible, s.visible_hit, s.candidates, s.candidates_hit)
 
@@ -158,7 +159,7 @@ def _square_video(tmp_path, name, sizes):
     for half in sizes:
         f = np.full((120, 160, 3), 90, np.uint8)
         if half:
-            f[60 - half:60 + half, 80 - half:80 + half] = (220, 30, 30)
+            f[60 - half : 60 + half, 80 - half : 80 + half] = (220, 30, 30)
         frames.append(f)
     path = tmp_path / name
     _write_video(path, frames)

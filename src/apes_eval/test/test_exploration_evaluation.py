@@ -34,7 +34,6 @@ from attentive_robot.exploration.scanpath import path_length
 R = math.radians
 
 
-
 def dist(a, b):
     return float(angular_distance(a[0], a[1], b[0], b[1]))
 
@@ -138,9 +137,7 @@ def test_every_base_point_and_the_spread_of_the_figures(tmp_path):
     assert out["scene"] == "tiny" and [r["base_point"] for r in out["runs"]] == [0, 1]
     # Each run is the single-base-point evaluation of that base point (the loop is deterministic).
     for b, r in enumerate(out["runs"]):
-        _, fig = run_exploration(
-            scene, base_point=b, explorer_overrides={"max_movements": 3}, discovery_params=params
-        )
+        _, fig = run_exploration(scene, base_point=b, explorer_overrides={"max_movements": 3}, discovery_params=params)
         assert r == {"base_point": b, **{k: fig[k] for k in SPREAD_KEYS}}
     for k in SPREAD_KEYS:
         values = [r[k] for r in out["runs"]]

@@ -1,5 +1,6 @@
 """The SSM of a base point: tracking, label coherence, same-label merge, edges (hand-computed cases)."""
 
+import functools
 import math
 from collections import Counter
 
@@ -47,12 +48,16 @@ def test_exactly_tau_consecutive_observations_enter(tau):
     assert g.votes == [Counter(chair=tau)]
 
 
-def test_default_label_coherence_is_four():
-    assert len(run(["chair"] * 3)) == 0
-    assert len(run(["chair"] * 4)) == 1
+def test_label_coherence_is_two_shipped_and_four_in_the_thesis_values():
+    assert len(run(["chair"])) == 0
+    assert len(run(["chair"] * 2)) == 1
+    thesis = SpmParams.thesis()
+    assert len(run(["chair"] * 3, params=thesis)) == 0
+    assert len(run(["chair"] * 4, params=thesis)) == 1
 
 
 def test_unknown_never_counts_toward_coherence():
+    run = functools.partial(globals()["run"], params=SpmParams(label_coherence=4))
     assert len(run(["unknown"] * 10)) == 0
     assert len(run(["unknown"] * 10, label_coherence_disabled=True)) == 0
     # unknown breaks the run: 2 + 2 chairs never make 4
@@ -151,19 +156,29 @@ def test_merge_is_closest_pair_first_and_recomputed():
 
 def test_tracking_follows_a_slow_drift_as_one_track():
     model = BasePointModel()
-    for k in range(30):  # 1 deg per fixation, 29 deg in all: more than the track radius, still one track
-        assert model.add(fixation([(k, "chair")])) == [0]
+    for k in range(30):  # 0.5 deg per fixation, 14.5 deg in all: more than the track radius, still one track
+        assert model.add(fixation([(0.5 * k, "chair")])) == [0]
     g = model.ssm()
     assert len(model.tracks) == 1
     assert list(g.counts) == [30]
-    np.testing.assert_allclose(g.directions, [[D(14.5), 0.0]], atol=1e-12)  # symmetric mean of 0..29 deg
+    np.testing.assert_allclose(g.directions, [[D(7.25), 0.0]], atol=1e-12)  # symmetric mean of 0..14.5 deg
+
+
+def test_track_reference_is_the_mean_direction_not_the_latest():
+    model = BasePointModel()
+    for pan in (0.0, 0.0, 0.0, 12.0):  # mean after these: 3 deg
+        assert model.add(fixation([(pan, "chair")])) == [0]
+    # 15 deg is 3 deg from the latest observation but 12 deg from the mean: within 12.5, the same track
+    assert model.add(fixation([(15.0, "chair")])) == [0]
+    # 18.5 deg is 13.1 deg from the mean of (0, 0, 0, 12, 15) = 5.4 deg: a new track, though 3.5 deg from the latest
+    assert model.add(fixation([(18.5, "chair")])) == [1]
 
 
 def test_node_beyond_the_track_radius_starts_a_new_track():
     model = BasePointModel()
     assert model.add(fixation([(0, "chair")])) == [0]
-    assert model.add(fixation([(24.9, "chair")])) == [0]
-    assert model.add(fixation([(24.9 + 25.1, "chair")])) == [1]
+    assert model.add(fixation([(12.4, "chair")])) == [0]  # the default radius is 12.5 deg, half the inhibition radius
+    assert model.add(fixation([(6.2 + 12.6, "chair")])) == [1]  # 12.6 deg from the mean (6.2 deg)
     assert len(model.tracks) == 2
     # the track radius is a constructor argument in degrees
     model = BasePointModel(track_radius_deg=10)
@@ -176,8 +191,17 @@ def test_assignment_is_optimal_not_greedy():
     model.add(fixation([(0, "a"), (10, "b")]))
     # greedy nearest would give 6 -> track 1 (4 deg), then 16 -> track 0 (16 deg): 20 deg in all; optimal is 12
     assert model.add(fixation([(6, "a"), (16, "b")])) == [0, 1]
-    # three nodes, two tracks: the farthest one starts a new track even though it is within the radius
-    assert model.add(fixation([(7, "a"), (17, "b"), (-10, "c")])) == [0, 1, 2]
+    # track means now 3 and 13 deg. Three nodes, two tracks: -5 deg is within the radius of track 0 (8 deg), but
+    # 7 -> 0, 17 -> 1, -5 new costs 4 + 4 + 12.5; -5 -> 0, 7 -> 1, 17 new costs 8 + 6 + 12.5
+    assert model.add(fixation([(7, "a"), (17, "b"), (-5, "c")])) == [0, 1, 2]
+
+
+def test_no_pair_is_forced_when_a_new_track_costs_less():
+    model = BasePointModel()
+    model.add(fixation([(0, "a"), (12, "b")]))
+    # pairing both (11.9 -> track 0, 24 -> track 1: 11.9 + 12 = 23.9 deg) would maximise the pairs; 11.9 -> track 1
+    # (0.1 deg) and 24 starting a new track (12.5) costs 12.6: the node at 24 starts track 2
+    assert model.add(fixation([(11.9, "a"), (24, "b")])) == [1, 2]
 
 
 def test_feature_and_probability_means_and_purity():

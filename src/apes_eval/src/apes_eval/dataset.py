@@ -71,6 +71,7 @@ _ATTEMPTS = 12  # random boxes tried per part or surface patch
 
 # ------------------------------------------------------------------------------------------------------- the sweep
 
+
 def sweep_rows_deg(tilt_limits_deg: Sequence[float], vfov_deg: float, overlap: float = ROW_OVERLAP) -> list[float]:
     """Tilts (deg, top row first) of the sweep rows: the images of the rows cover the tilt range of the limits, one
     row's image overlapping the next by `overlap` of the vertical field of view; the rows lie within the limits."""
@@ -100,6 +101,7 @@ def sweep_path(scene: Scene, frames: int | None = None, step_deg: float = 2.0) -
 
 
 # ------------------------------------------------------------------------------------------------------- crops
+
 
 @dataclass
 class _Item:
@@ -159,7 +161,7 @@ def _part_box(rng, mask: np.ndarray, bbox, area_frac: tuple[float, float], iou: 
         if min(bw, bh) < MIN_BOX_PX or not area_frac[0] <= bw * bh / (w * h) <= area_frac[1]:
             continue
         bx, by = x + int(rng.integers(0, w - bw + 1)), y + int(rng.integers(0, h - bh + 1))
-        inter = int(mask[by:by + bh, bx:bx + bw].sum())
+        inter = int(mask[by : by + bh, bx : bx + bw].sum())
         if inter >= 0.5 * bw * bh and inter / (bw * bh + mask_area - inter) < iou:
             return bx, by, bw, bh
     return None
@@ -174,7 +176,7 @@ def _surface_box(rng, instance: np.ndarray, surface_ids: np.ndarray, purity: flo
         if min(bw, bh) < MIN_BOX_PX or bw > width:
             continue
         bx, by = int(rng.integers(0, width - bw + 1)), int(rng.integers(0, height - bh + 1))
-        ids, counts = np.unique(instance[by:by + bh, bx:bx + bw], return_counts=True)
+        ids, counts = np.unique(instance[by : by + bh, bx : bx + bw], return_counts=True)
         best = int(np.argmax(counts))
         if ids[best] in surface_ids and counts[best] >= purity * bw * bh:
             return (bx, by, bw, bh), int(ids[best])
@@ -182,6 +184,7 @@ def _surface_box(rng, instance: np.ndarray, surface_ids: np.ndarray, purity: flo
 
 
 # ------------------------------------------------------------------------------------------------------- manifest
+
 
 def read_manifest(out_dir: str | Path) -> list[dict]:
     """The records of `<out_dir>/manifest.json` ([] when there is none); ValueError when it is not a manifest."""
@@ -209,8 +212,9 @@ def _commit(out: Path, scene: str, bp: int, files: list[tuple[str, bytes]], reco
     """Write one base point's crops and the merged manifest; remove what the replaced records left behind."""
     old = read_manifest(out)
     replaced = [r for r in old if r["scene"] == scene and r["base_point"] == bp]
-    merged = sorted([r for r in old if not (r["scene"] == scene and r["base_point"] == bp)] + records,
-                    key=lambda r: r["file"])
+    merged = sorted(
+        [r for r in old if not (r["scene"] == scene and r["base_point"] == bp)] + records, key=lambda r: r["file"]
+    )
     fresh: list[Path] = []  # files this commit creates: removed again if it fails before the manifest is written
     try:
         for rel, data in files:
@@ -235,6 +239,7 @@ def _commit(out: Path, scene: str, bp: int, files: list[tuple[str, bytes]], reco
 
 
 # ------------------------------------------------------------------------------------------------------- capture
+
 
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
@@ -329,8 +334,7 @@ def capture(
     """
     t_start = time.perf_counter()
     sc = scene if isinstance(scene, Scene) else load_scene(scene)
-    bps, classes = _check_args(sc, base_points, classes, frames, every, per_class, min_visible_frac,
-                               border_keep_frac)
+    bps, classes = _check_args(sc, base_points, classes, frames, every, per_class, min_visible_frac, border_keep_frac)
     path = sweep_path(sc, frames, step_deg)
     name = re.sub(r"[^A-Za-z0-9_.-]+", "_", sc.name)
     out = Path(out_dir)
@@ -340,14 +344,32 @@ def capture(
     committed = False
     try:
         with SimWorld(sc) as world:
-            keep = set(classes) if classes is not None else {
-                o.label for o in world.objects() if o.label not in SURFACE_LABELS
-            }
+            keep = (
+                set(classes)
+                if classes is not None
+                else {o.label for o in world.objects() if o.label not in SURFACE_LABELS}
+            )
             keep.discard(UNKNOWN)
             for bp in bps:
                 files, records = _capture_base_point(
-                    world, name, bp, path, keep, every, per_class, seed, min_visible_frac, border_keep_frac, iou,
-                    parts_per_frame, surfaces_per_frame, part_area, surface_purity, discovery_params, progress)
+                    world,
+                    name,
+                    bp,
+                    path,
+                    keep,
+                    every,
+                    per_class,
+                    seed,
+                    min_visible_frac,
+                    border_keep_frac,
+                    iou,
+                    parts_per_frame,
+                    surfaces_per_frame,
+                    part_area,
+                    surface_purity,
+                    discovery_params,
+                    progress,
+                )
                 merged = _commit(out, name, bp, files, records)
                 committed = True
                 per_class_total.update(r["label"] for r in records)
@@ -373,10 +395,25 @@ def capture(
     }
 
 
-def _capture_base_point(world: SimWorld, name: str, bp: int, path: np.ndarray, keep: set[str], every: int,
-                        per_class: int, seed: int, min_visible_frac: float, border_keep_frac: float, iou: float,
-                        parts_per_frame: int, surfaces_per_frame: int, part_area, surface_purity: float,
-                        params: DiscoveryParams | None, progress: bool) -> tuple[list[tuple[str, bytes]], list[dict]]:
+def _capture_base_point(
+    world: SimWorld,
+    name: str,
+    bp: int,
+    path: np.ndarray,
+    keep: set[str],
+    every: int,
+    per_class: int,
+    seed: int,
+    min_visible_frac: float,
+    border_keep_frac: float,
+    iou: float,
+    parts_per_frame: int,
+    surfaces_per_frame: int,
+    part_area,
+    surface_purity: float,
+    params: DiscoveryParams | None,
+    progress: bool,
+) -> tuple[list[tuple[str, bytes]], list[dict]]:
     """Sweep one base point; (files [(relative path, PNG bytes)], manifest records) of the crops it keeps."""
     world.set_base_point(bp)
     rng = np.random.default_rng((seed, bp))
@@ -407,11 +444,24 @@ def _capture_base_point(world: SimWorld, name: str, bp: int, path: np.ndarray, k
         masks = {j: fr.instance == j for j in visible}
         for n, j in enumerate(visible):
             box = mask_bbox(masks[j])
-            new.append(_Item(i, fr.pan, fr.tilt, "gt", n, box, j, labels[j], int(area[j]),
-                             _touches_border(box, cam.width, cam.height)))
+            new.append(
+                _Item(
+                    i,
+                    fr.pan,
+                    fr.tilt,
+                    "gt",
+                    n,
+                    box,
+                    j,
+                    labels[j],
+                    int(area[j]),
+                    _touches_border(box, cam.width, cam.height),
+                )
+            )
         for n, (k, j) in enumerate(sorted(_candidate_objects(res, gt_ids, n_ids, iou).items())):
-            new.append(_Item(i, fr.pan, fr.tilt, "cand", n, tuple(res.candidates[k].bbox), j,
-                             labels[j] if j >= 0 else ""))
+            new.append(
+                _Item(i, fr.pan, fr.tilt, "cand", n, tuple(res.candidates[k].bbox), j, labels[j] if j >= 0 else "")
+            )
         n = 0
         for _ in range(parts_per_frame if visible else 0):
             j = visible[int(rng.integers(len(visible)))]
@@ -453,15 +503,26 @@ def _capture_base_point(world: SimWorld, name: str, bp: int, path: np.ndarray, k
         if not ok:
             raise RuntimeError(f"cannot encode {rel} as PNG")
         files.append((rel, png.tobytes()))
-        records.append({
-            "file": rel, "scene": name, "base_point": bp, "frame": it.frame, "pan": round(float(it.pan), 6),
-            "tilt": round(float(it.tilt), 6), "source": it.source, "label": it.label, "object_id": int(it.object_id),
-            "object_label": it.object_label, "bbox": [int(v) for v in it.bbox],
-        })
+        records.append(
+            {
+                "file": rel,
+                "scene": name,
+                "base_point": bp,
+                "frame": it.frame,
+                "pan": round(float(it.pan), 6),
+                "tilt": round(float(it.tilt), 6),
+                "source": it.source,
+                "label": it.label,
+                "object_id": int(it.object_id),
+                "object_label": it.object_label,
+                "bbox": [int(v) for v in it.bbox],
+            }
+        )
     return files, records
 
 
 # ------------------------------------------------------------------------------------------------------ CLI
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors (DESIGN: CLI contract)."""
@@ -492,19 +553,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     given = inspect.signature(capture).parameters  # the defaults are capture()'s
     cp.add_argument("--step-deg", type=float, default=given["step_deg"].default, help="head motion per frame")
     cp.add_argument("--every", type=int, default=given["every"].default, help="take crops from every k-th frame")
-    cp.add_argument("--per-class", type=int, default=given["per_class"].default,
-                    help="crops per class and base point at most")
+    cp.add_argument(
+        "--per-class", type=int, default=given["per_class"].default, help="crops per class and base point at most"
+    )
     cp.add_argument("--seed", type=int, default=given["seed"].default)
-    cp.add_argument("--classes", type=_name_list, default=None,
-                    help="comma-separated classes kept (default: the scene's object labels); others -> unknown")
+    cp.add_argument(
+        "--classes",
+        type=_name_list,
+        default=None,
+        help="comma-separated classes kept (default: the scene's object labels); others -> unknown",
+    )
     try:
         args = ap.parse_args(argv)
     except SystemExit as exc:  # --help (0) or a bad argument (2, one line already printed)
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     return emit_figures(
-        lambda: capture(args.scene, args.out, args.base_points, classes=args.classes, frames=args.frames,
-                        step_deg=args.step_deg, every=args.every, per_class=args.per_class, seed=args.seed,
-                        progress=True),
+        lambda: capture(
+            args.scene,
+            args.out,
+            args.base_points,
+            classes=args.classes,
+            frames=args.frames,
+            step_deg=args.step_deg,
+            every=args.every,
+            per_class=args.per_class,
+            seed=args.seed,
+            progress=True,
+        ),
         error_rc=1,
     )
 

@@ -45,6 +45,7 @@ from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipelin
 
 # ---------------------------------------------------------------------------------------------------------- scoring
 
+
 @dataclass
 class FrameScore:
     visible: int  # visible GT objects
@@ -115,16 +116,21 @@ def _as_masks(candidate_masks, shape: tuple[int, int]) -> list[np.ndarray]:
     return masks
 
 
-def score_labels(candidate_labels: np.ndarray, gt_instance: np.ndarray, min_visible_frac: float = 0.005,
-                 iou: float = 0.5) -> FrameScore:
+def score_labels(
+    candidate_labels: np.ndarray, gt_instance: np.ndarray, min_visible_frac: float = 0.005, iou: float = 0.5
+) -> FrameScore:
     """score_frame for a label image of disjoint candidates (-1: none), in one contingency table."""
     cand = np.asarray(candidate_labels)
     values = np.unique(cand)
     return score_regions([(cand, values[values >= 0])], gt_instance, min_visible_frac, iou)
 
 
-def score_regions(levels: Sequence[tuple[np.ndarray, np.ndarray]], gt_instance: np.ndarray,
-                  min_visible_frac: float = 0.005, iou: float = 0.5) -> FrameScore:
+def score_regions(
+    levels: Sequence[tuple[np.ndarray, np.ndarray]],
+    gt_instance: np.ndarray,
+    min_visible_frac: float = 0.005,
+    iou: float = 0.5,
+) -> FrameScore:
     """score_frame for candidates given as labels of label images: [(label image (H, W), candidate labels), ...].
 
     Candidates of different label images may overlap (segmentation levels); within one image they are disjoint,
@@ -165,8 +171,9 @@ def score_regions(levels: Sequence[tuple[np.ndarray, np.ndarray]], gt_instance: 
     )
 
 
-def score_result(result: FrameResult, gt_instance: np.ndarray, min_visible_frac: float = 0.005,
-                 iou: float = 0.5) -> FrameScore:
+def score_result(
+    result: FrameResult, gt_instance: np.ndarray, min_visible_frac: float = 0.005, iou: float = 0.5
+) -> FrameScore:
     """Score a pipeline FrameResult's candidates (all levels) against the GT instance image."""
     levels = []
     for level in range(len(result.levels)):
@@ -194,8 +201,13 @@ def summarise(scores: Sequence[FrameScore]) -> dict:
 
 # --------------------------------------------------------------------------------------------------- runners
 
-def serpentine_path(frames: int, step_deg: float = 2.0, pan_deg: tuple[float, float] = (-90.0, 90.0),
-                    tilt_rows_deg: Sequence[float] = (30.0, 0.0, -30.0)) -> np.ndarray:
+
+def serpentine_path(
+    frames: int,
+    step_deg: float = 2.0,
+    pan_deg: tuple[float, float] = (-90.0, 90.0),
+    tilt_rows_deg: Sequence[float] = (30.0, 0.0, -30.0),
+) -> np.ndarray:
     """(frames, 2) head angles (pan, tilt) in rad along a serpentine over the field, step_deg per frame.
 
     Rows sweep pan from left to right and back at the given tilts, joined by vertical moves; a run longer than the
@@ -232,8 +244,15 @@ def open_world(scene: str):
     return SimWorld(sc), str(getattr(sc, "name", scene))
 
 
-def eval_scene(scene, frames: int = 300, params: DiscoveryParams | None = None, base_point: int = 0,
-               step_deg: float = 2.0, progress: bool = False, world=None) -> dict:
+def eval_scene(
+    scene,
+    frames: int = 300,
+    params: DiscoveryParams | None = None,
+    base_point: int = 0,
+    step_deg: float = 2.0,
+    progress: bool = False,
+    world=None,
+) -> dict:
     """Run the look-around sweep in a simulated scene and score coherent candidates per frame.
 
     scene: an apes_sim scene name or path, 'synthetic', or (with world=...) just a name for the report.
@@ -260,8 +279,10 @@ def eval_scene(scene, frames: int = 300, params: DiscoveryParams | None = None, 
             scores.append(score_result(res, fr.instance))
             if progress and (i + 1) % 25 == 0:
                 s = summarise(scores)
-                _log(f"[{name}] frame {i + 1}/{frames}: recall {s['recall']:.3f} precision {s['precision']:.3f} "
-                     f"candidates/frame {s['candidates_per_frame']:.1f} ({time.perf_counter() - t_start:.0f} s)")
+                _log(
+                    f"[{name}] frame {i + 1}/{frames}: recall {s['recall']:.3f} precision {s['precision']:.3f} "
+                    f"candidates/frame {s['candidates_per_frame']:.1f} ({time.perf_counter() - t_start:.0f} s)"
+                )
     finally:
         if own:
             world.close()
@@ -275,8 +296,15 @@ def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     return inter / max(1, min(np.count_nonzero(a), np.count_nonzero(b)))
 
 
-def eval_video(path: str, pan_deg: float = 0.0, tilt_deg: float = 0.0, params: DiscoveryParams | None = None,
-               max_frames: int | None = None, hfov_deg: float = 58.0, progress: bool = False) -> dict:
+def eval_video(
+    path: str,
+    pan_deg: float = 0.0,
+    tilt_deg: float = 0.0,
+    params: DiscoveryParams | None = None,
+    max_frames: int | None = None,
+    hfov_deg: float = 58.0,
+    progress: bool = False,
+) -> dict:
     """Candidate stability on a real video with a fixed head (camera: hfov_deg, square pixels)."""
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
@@ -309,8 +337,9 @@ def eval_video(path: str, pan_deg: float = 0.0, tilt_deg: float = 0.0, params: D
                 best_life[c.id] = max(best_life.get(c.id, 0), c.lifespan)
             counter.update(res)
             if progress and frames % 50 == 0:
-                _log(f"[video] frame {frames}: candidates/frame {cands_total / frames:.1f}, "
-                     f"switches {counter.switches}")
+                _log(
+                    f"[video] frame {frames}: candidates/frame {cands_total / frames:.1f}, switches {counter.switches}"
+                )
     finally:
         cap.release()
     if frames == 0:
@@ -370,13 +399,18 @@ class SwitchCounter:
 
 # ------------------------------------------------------------------------------------------------------ CLI
 
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="apes_eval.discovery", description=__doc__.split("\n")[0])
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--scene", help="apes_sim scene name or path, or 'synthetic'")
     src.add_argument("--video", help="a video file for the stability evaluation")
-    ap.add_argument("--frames", type=int, default=None,
-                    help="frames to run (scene: default 300, one sweep at 2 deg/frame; video: default all)")
+    ap.add_argument(
+        "--frames",
+        type=int,
+        default=None,
+        help="frames to run (scene: default 300, one sweep at 2 deg/frame; video: default all)",
+    )
     ap.add_argument("--step-deg", type=float, default=2.0, help="head motion per frame along the sweep")
     ap.add_argument("--pan-deg", type=float, default=0.0)
     ap.add_argument("--tilt-deg", type=float, default=0.0)
@@ -388,11 +422,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.frames is not None and args.frames < 1:
             raise ValueError(f"--frames must be >= 1, got {args.frames}")
         if args.scene is not None:
-            out = eval_scene(args.scene, frames=args.frames or 300, params=params, step_deg=args.step_deg,
-                             progress=True)
+            out = eval_scene(
+                args.scene, frames=args.frames or 300, params=params, step_deg=args.step_deg, progress=True
+            )
         else:
-            out = eval_video(args.video, args.pan_deg, args.tilt_deg, params=params, max_frames=args.frames,
-                             progress=True)
+            out = eval_video(
+                args.video, args.pan_deg, args.tilt_deg, params=params, max_frames=args.frames, progress=True
+            )
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2

@@ -60,8 +60,9 @@ def bench_frames(
     return frames, angles, camera, source
 
 
-def run_discovery_bench(seconds: float = 20.0, params: DiscoveryParams | None = None, frames: int = 24,
-                        baseline_frames: int = 6) -> dict:
+def run_discovery_bench(
+    seconds: float = 20.0, params: DiscoveryParams | None = None, frames: int = 24, baseline_frames: int = 6
+) -> dict:
     """Time the pipeline and segmentation alone on the same frames for about `seconds` (one core)."""
     cv2.setNumThreads(1)
     t_setup = time.perf_counter()
@@ -143,8 +144,10 @@ def main(argv=None) -> int:
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
-    _log(f"pipeline {out['fps']:.1f} fps, segmentation alone {out['segmentation_fps']:.1f} fps, overhead "
-         f"{out['overhead_pct']:.1f} %, thesis method {out['thesis_fps']:.1f} fps")
+    _log(
+        f"pipeline {out['fps']:.1f} fps, segmentation alone {out['segmentation_fps']:.1f} fps, overhead "
+        f"{out['overhead_pct']:.1f} %, thesis method {out['thesis_fps']:.1f} fps"
+    )
     print(json.dumps(out))
     return 0
 

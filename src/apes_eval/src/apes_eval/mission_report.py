@@ -85,9 +85,19 @@ def write_report(
             "fixations_deg": [[round(math.degrees(p), 3), round(math.degrees(t), 3)] for p, t in rec.fixations],
             "shortest_order": [int(k) for k in order],
             "labels": [
-                {"fixation": k, "candidates": [
-                    {"id": i, "label": label, "probability": round(p, 4), "pan_deg": round(math.degrees(pan), 3),
-                     "tilt_deg": round(math.degrees(tilt), 3)} for i, label, p, pan, tilt in cands]}
+                {
+                    "fixation": k,
+                    "candidates": [
+                        {
+                            "id": i,
+                            "label": label,
+                            "probability": round(p, 4),
+                            "pan_deg": round(math.degrees(pan), 3),
+                            "tilt_deg": round(math.degrees(tilt), 3),
+                        }
+                        for i, label, p, pan, tilt in cands
+                    ],
+                }
                 for k, cands in rec.labels
             ],
         }

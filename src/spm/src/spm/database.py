@@ -19,7 +19,6 @@ directions and probabilities are stored as float64 and come back exactly.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sqlite3
 import time
@@ -33,6 +32,7 @@ import numpy as np
 
 from apes_common.files import write_atomic
 from spm.graph import SceneGraph
+from spm.graph_file import node_attrs, write_graph
 
 DEFAULT_PATH = "~/.ros/apes/places.db"
 SQLITE_HEADER = b"SQLite format 3\x00"
@@ -360,22 +360,13 @@ class PlaceDatabase:
         return row is not None
 
     # ------------------------------------------------------------------ exports
-    def _node_attrs(self, graph: SceneGraph, k: int) -> dict:
-        return dict(
-            label=str(graph.labels[k]),
-            pan_deg=math.degrees(float(graph.directions[k, 0])),
-            tilt_deg=math.degrees(float(graph.directions[k, 1])),
-            count=int(graph.counts[k]),
-            probability=float(graph.probabilities[k]),
-        )
-
     def to_networkx(self, place: str) -> nx.Graph:
         """The SPM as a networkx Graph: node k with label, pan_deg, tilt_deg, count, probability, votes (JSON)."""
         graph = self.load(place)
         g = nx.Graph(place=place)
         for k in range(len(graph)):
             votes = json.dumps(dict(sorted(graph.votes[k].items())), sort_keys=True)
-            g.add_node(k, **self._node_attrs(graph, k), votes=votes)
+            g.add_node(k, **node_attrs(graph, k), votes=votes)
         g.add_edges_from(sorted(graph.edges))
         return g
 
@@ -388,18 +379,5 @@ class PlaceDatabase:
         """Write the SPM as JSON {place, scene_models, feature_dim, nodes: [...], edges: [[i, j], ...]}, atomically."""
         graph = self.load(place)
         _, feature_dim, scene_models, updated = self._place_row(place)
-        nodes = []
-        for k in range(len(graph)):
-            node = dict(id=k, **self._node_attrs(graph, k), votes=dict(sorted(graph.votes[k].items())))
-            if graph.features is not None:
-                node["feature"] = [float(x) for x in graph.features[k]]
-            nodes.append(node)
-        doc = dict(
-            place=place,
-            scene_models=scene_models,
-            updated=updated,
-            feature_dim=feature_dim,
-            nodes=nodes,
-            edges=[[i, j] for i, j in sorted(graph.edges)],
-        )
-        return write_atomic(path, json.dumps(doc, indent=1) + "\n")
+        meta = dict(place=place, scene_models=scene_models, updated=updated, feature_dim=feature_dim)
+        return write_graph(path, graph, **meta)

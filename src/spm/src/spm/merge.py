@@ -35,6 +35,17 @@ def majority_label(votes: Counter, preferred: str, unknown: str = "unknown") -> 
     return preferred if preferred in tied else tied[0]
 
 
+def merged_indices(n_ssm: int, n_spm: int, pairs: Iterable[Sequence]) -> np.ndarray:
+    """(n_ssm,) int: the index in the merged graph of each SSM node (module docstring: a matched node becomes its
+    SPM node, the unmatched follow the SPM's n_spm nodes in SSM order)."""
+    si = np.array([int(p[0]) for p in pairs], dtype=np.int64)
+    out = np.empty(n_ssm, dtype=np.int64)
+    out[si] = np.array([int(p[1]) for p in pairs], dtype=np.int64)
+    unmatched = np.setdiff1d(np.arange(n_ssm), si)
+    out[unmatched] = n_spm + np.arange(len(unmatched))
+    return out
+
+
 def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: SpmParams | None = None) -> SceneGraph:
     """The SPM with the SSM merged in (module docstring). pairs: (i in SSM, j in SPM[, cost]), one-to-one.
 
@@ -51,9 +62,7 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
 
     m, n = len(spm), len(ssm)
     unmatched = np.setdiff1d(np.arange(n), si)
-    new_index = np.empty(n, dtype=np.int64)
-    new_index[si] = pj
-    new_index[unmatched] = m + np.arange(len(unmatched))
+    new_index = merged_indices(n, m, pairs)
 
     # features: both graphs carry them, or neither; an empty graph adopts the other's
     if (spm.features is None) != (ssm.features is None):

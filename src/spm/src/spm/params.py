@@ -2,23 +2,51 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 
 @dataclass(frozen=True)
 class SpmParams:
-    """Thesis defaults. Angles in degrees as in the thesis's Table A.2; code converts to radians at use."""
+    """The shipped values; SpmParams.thesis() is the thesis's (Table A.2). Angles in degrees as in the thesis;
+    code converts to radians at use.
+
+    Where the shipped values differ, measured on full simulated missions (./apes eval spm, lab and lounge; the
+    office scene checked, never tuned on; README "Semantic place models"):
+    - label_coherence 2, not 4. The thesis sets tau_j from "the average number of temporary SSMs in which object
+      candidates appear" on its robot (4). The same rule here gives 2: this explorer's fixations are about one image
+      apart (coverage cells of 40 deg), so an object is in view of 2-5 fixations, and at 4 almost no object
+      becomes coherent (lab: 0 nodes).
+    - match_threshold 1.0, not 2.0. With a1 = 1 a threshold of 2 admits pairs whose labels differ, which were wrong
+      matches in most cases (lounge match precision 0.60 against 0.83); at 1.0 only same-label pairs, or a
+      different-label pair that agrees perfectly in direction and neighbours, can match.
+    - match_radius_deg 15 (= tau_d, the edge radius; the thesis has no such gate, its cost has no pan term):
+      after registration a pair farther apart on the sphere is not one object. 25 deg let neighbouring objects of
+      one class match (lab match precision 0.88 against 1.0).
+    """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
     max_edges: int = 4  # N_r: max spatial relations per node
-    label_coherence: int = 4  # tau_j: consecutive temporary SSMs a label must persist
+    label_coherence: int = 2  # tau_j: consecutive observations a label must persist (thesis 4)
     match_weights: tuple[float, float, float] = (1.0, 0.2, 0.2)  # alpha_1..3 of eq. 3.1
-    match_threshold: float = 2.0  # tau_m (ch. 3): max SSM-SPM matching cost
+    match_threshold: float = 1.0  # tau_m (ch. 3): max SSM-SPM matching cost (thesis 2)
+    match_radius_deg: float = 15.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
     literal_label_term: bool = False  # eq. 3.1's third term as printed (DESIGN.md item 4) instead of the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 
     def __post_init__(self):
-        if self.edge_radius_deg <= 0 or self.max_edges < 1 or self.label_coherence < 1 or self.match_threshold <= 0:
+        if (
+            self.edge_radius_deg <= 0
+            or self.max_edges < 1
+            or self.label_coherence < 1
+            or self.match_threshold <= 0
+            or self.match_radius_deg <= 0
+        ):
             raise ValueError(f"invalid SPM parameters: {self}")
         if len(self.match_weights) != 3 or any(w < 0 for w in self.match_weights):
             raise ValueError(f"match_weights must be 3 non-negative numbers, got {self.match_weights}")
+
+    @classmethod
+    def thesis(cls) -> SpmParams:
+        """The thesis's values (Table A.2 and ch. 3), eq. 3.1's label term as printed; the registration gate
+        match_radius_deg has no thesis value and keeps the shipped one."""
+        return replace(cls(), label_coherence=4, match_threshold=2.0, literal_label_term=True)

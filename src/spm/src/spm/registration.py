@@ -21,7 +21,7 @@ import numpy as np
 
 from apes_common.geometry import wrap_angle
 from spm.graph import SceneGraph
-from spm.matching import Pair, match
+from spm.matching import Pair, assign, cost_matrix, cost_matrix_loops
 from spm.params import SpmParams
 
 
@@ -79,10 +79,60 @@ class Registration:
     initial_pairs: list[Pair]
 
 
+def pan_gap(ssm: SceneGraph, spm: SceneGraph, dpan: float) -> np.ndarray:
+    """(n, m) |wrap(pan_i + dpan - pan_j)|: the pan difference once the SSM is shifted by dpan."""
+    return np.abs(wrap_angle(ssm.pan[:, None] + dpan - spm.pan[None, :]))
+
+
+def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: SpmParams) -> float | None:
+    """The pan offset that the most same-label admissible pairs agree on, or None when there is no such pair.
+
+    Each same-label pair (i, j) with c_ij <= match_threshold votes for wrap(pan_j - pan_i); every SSM node casts one
+    vote in all, shared among its pairs; the votes within +-match_radius_deg of an offset are its support, on a
+    1-degree grid, and the best supported offset wins (ties: the smallest |offset|). Why not the median of the
+    first assignment: eq. 3.1 has no pan term, so before registration a chair pairs with any chair at its tilt, and
+    the median of such pairs is noise; the offset that the most objects agree on is not."""
+    same = (ssm.labels[:, None] == spm.labels[None, :]) & (cost <= params.match_threshold)
+    i, j = np.nonzero(same)
+    if len(i) == 0:
+        return None
+    weight = 1.0 / same.sum(axis=1)[i]
+    offset_deg = np.degrees(wrap_angle(spm.pan[j] - ssm.pan[i]))
+    grid = np.arange(-180, 180)
+    votes = np.bincount(np.round(offset_deg).astype(np.int64) % 360, weights=weight, minlength=360)
+    r = min(179, int(params.match_radius_deg))
+    window = np.convolve(np.concatenate([votes[-r:], votes, votes[:r]]), np.ones(2 * r + 1), mode="valid")
+    support = np.roll(window, 180)  # index 0 of window is offset 0 deg; grid starts at -180
+    best = np.flatnonzero(support >= support.max() - 1e-9)
+    return math.radians(float(grid[best[np.argmin(np.abs(grid[best]))]]))
+
+
+def registered_cost(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, dpan: float, params: SpmParams) -> np.ndarray:
+    """Eq. 3.1's cost once the pan frame is known: the pan difference of the shifted SSM enters like the tilt
+    difference (a2 per tau_d), and pairs farther apart than match_radius_deg on the sphere are gated out (inf)."""
+    a2 = params.match_weights[1]
+    gap = pan_gap(ssm, spm, dpan)
+    out = cost + (a2 / math.radians(params.edge_radius_deg)) * gap
+    tilt = np.abs(ssm.tilt[:, None] - spm.tilt[None, :])
+    far = np.hypot(gap, tilt) > math.radians(params.match_radius_deg)
+    return np.where(far, np.inf, out)
+
+
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
-    """Match, estimate the offset from the matches, shift the SSM into the SPM frame, match again (final pairs)."""
-    first = match(ssm, spm, params, loops=loops)
+    """Register the SSM on the SPM and match them (DESIGN.md item 5):
+    1. eq. 3.1 costs (no pan term) and the consensus pan offset of the same-label pairs (consensus_pan);
+    2. the gated assignment on the costs with that pan (registered_cost): the initial matches;
+    3. the signed robust offset (register: medians in pan and tilt) over the initial matches, the SSM shifted by it;
+    4. the final gated assignment on the shifted SSM's costs with its pan (offset 0): the final pairs.
+    Without any same-label admissible pair there is no registration (offset 0) and no pair."""
+    cost_fn = cost_matrix_loops if loops else cost_matrix
+    cost = cost_fn(ssm, spm, params)
+    pan0 = consensus_pan(ssm, spm, cost, params) if cost.size else None
+    if pan0 is None:
+        return Registration([], 0.0, 0.0, ssm.copy(), [])
+    first = assign(registered_cost(ssm, spm, cost, pan0, params), params.match_threshold)
     dpan, dtilt = register(ssm.directions, spm.directions, first)
     shifted = shift(ssm, dpan, dtilt)
-    final = match(shifted, spm, params, loops=loops)
+    final_cost = registered_cost(shifted, spm, cost_fn(shifted, spm, params), 0.0, params)
+    final = assign(final_cost, params.match_threshold)
     return Registration(final, dpan, dtilt, shifted, first)

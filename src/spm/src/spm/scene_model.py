@@ -7,15 +7,19 @@ graph directions are (pan, tilt) in radians.
 
 Rules
 -----
-1. Tracking. Every track has a latest direction: the direction of its most recent observation. The nodes of a new
-   temporary SSM are assigned to the existing tracks one-to-one, optimal by angular (great-circle) distance to the
-   tracks' latest directions: :func:`scipy.optimize.linear_sum_assignment` on the (nodes x tracks) distance matrix in
-   which every pair farther than ``track_radius_deg`` (default 25 deg, the inhibition radius epsilon) costs a constant
-   larger than any sum of in-radius distances; assigned pairs beyond the radius are then dropped. So the assignment
-   has the most pairs within the radius and, among those, the least total distance. The radius is inclusive
-   (distance <= radius continues a track). A node that continues no track starts a new one (tracks are numbered in
-   order of creation; new tracks of one fixation in the temporary SSM's node order). A track not observed in a
-   fixation stays alive for the whole base point with its latest direction.
+1. Tracking. While the base stands, the head only turns, so an object keeps its direction: every track's reference
+   is the mean on the sphere of its observations' directions (as rule 3's direction). The nodes of a new temporary
+   SSM are assigned to the existing tracks one-to-one by :func:`scipy.optimize.linear_sum_assignment`, minimising
+   the total cost in which a node that continues a track costs its angular (great-circle) distance to the track's
+   reference, allowed only within ``track_radius_deg``, and a node that starts a new track costs the radius itself.
+   No pair is forced: a node continues a track only where that lowers the total, i.e. always within the radius
+   unless another node needs the track more. The radius is inclusive. Tracks are numbered in order of creation
+   (new tracks of one fixation in the temporary SSM's node order). A track not observed in a fixation stays alive
+   for the whole base point.
+   Why ``track_radius_deg`` defaults to half the inhibition radius (12.5 deg): measured on the bundled scenes' own
+   missions, a candidate lies within 10 deg of another view of the same object across fixations 87-93 % of the time
+   (median 2-3.5 deg) and within 10 deg of another object's only 3 % (17 % within 25 deg); at the full 25 deg
+   tracks of neighbouring objects (a mug beside a monitor) swap and mix their labels.
 2. Label coherence (tau_j = ``params.label_coherence``). A track's observations are the temporary nodes assigned to
    it, in fixation order (a fixation that does not observe the track neither extends nor breaks its run). A label
    becomes coherent on a track when it is the label of ``label_coherence`` CONSECUTIVE observations of that track.
@@ -39,10 +43,10 @@ Rules
    count-weighted means; its label is recomputed with rule 3 over the union of the coherent labels (first coherent
    of the lower-indexed part wins ties). The merged node takes the position of its lowest-indexed member; nodes are
    ordered by track creation.
-   Why half the inhibition radius: the tracking radius (the inhibition radius) is the distance within which the
-   exploration treats a direction as already looked at, so one object split into two tracks (a track lost for a
-   fixation and restarted, or two segments of one large object that both got recognised) has its parts well within
-   it; but two real objects of the same class side by side (two chairs at a table) are often closer than 25 deg and
+   Why half the inhibition radius (the tracking radius): the inhibition radius is the distance within which the
+   exploration treats a direction as already looked at, so one object split into two tracks (two segments of one
+   large object that both got recognised, or two candidates of one object in one fixation, which one-to-one
+   tracking must separate) has its parts well within it; but two real objects of the same class side by side (two chairs at a table) are often closer than 25 deg and
    must stay apart. Half the radius merges the first and keeps the second: a chair about 0.5 m wide seen from 2 m
    subtends about 14 deg, so two touching chairs have centres at least ~14 deg apart, more than 12.5 deg.
 5. Edges. The SSM's edges follow the module's edge rule of :mod:`spm.graph` on the final node directions (within
@@ -128,6 +132,7 @@ class _Node:
     feature: np.ndarray | None
     candidates: list[str]  # labels that may win the majority, in tie-break order
     label: str = ""
+    tracks: list[int] = field(default_factory=list)  # the tracks it is made of, ascending
 
     def relabel(self):
         restricted = Counter({lab: self.votes[lab] for lab in self.candidates})
@@ -138,14 +143,14 @@ class BasePointModel:
     """The SSM of one base point from the temporary SSMs of its fixations (rules in the module docstring).
 
     params: SpmParams (label_coherence, edge_radius_deg, max_edges); track_radius_deg: tracking radius in degrees
-    (default the inhibition radius, 25); merge_radius_deg: same-label merge radius in degrees (default 12.5, half
+    (default 12.5, half the inhibition radius); merge_radius_deg: same-label merge radius in degrees (default 12.5, half
     the inhibition radius); label_coherence_disabled: every temporary label taken as it comes (rule 6).
     """
 
     def __init__(
         self,
         params: SpmParams | None = None,
-        track_radius_deg: float = INHIBITION_RADIUS_DEG,
+        track_radius_deg: float = INHIBITION_RADIUS_DEG / 2.0,
         merge_radius_deg: float = INHIBITION_RADIUS_DEG / 2.0,
         label_coherence_disabled: bool = False,
     ):
@@ -172,15 +177,14 @@ class BasePointModel:
         assigned = np.full(n, -1, dtype=np.int64)
         m = len(self.tracks)
         if m:
-            latest = np.array([t.latest for t in self.tracks])
-            d = angular_distance(
-                temporary.pan[:, None], temporary.tilt[:, None], latest[None, :, 0], latest[None, :, 1]
-            )
+            ref = np.array([_direction(t.vector_sum) for t in self.tracks])
+            d = angular_distance(temporary.pan[:, None], temporary.tilt[:, None], ref[None, :, 0], ref[None, :, 1])
             outside = d > self.track_radius
-            cost = np.where(outside, 4.0 * math.pi * (min(n, m) + 1), d)
+            # columns m.. are "start a new track", one per node, at the cost of the radius
+            cost = np.hstack([np.where(outside, 4.0 * math.pi, d), np.full((n, n), self.track_radius)])
             rows, cols = linear_sum_assignment(cost)
             for i, j in zip(rows.tolist(), cols.tolist(), strict=True):
-                if not outside[i, j]:
+                if j < m and not outside[i, j]:
                     assigned[i] = j
         for i in range(n):
             if assigned[i] < 0:
@@ -217,6 +221,7 @@ class BasePointModel:
                 probability=t.probability_sum / t.count,
                 feature=None if t.feature_sum is None else t.feature_sum / t.count,
                 candidates=candidates,
+                tracks=[k],
             )
             node.relabel()
             nodes.append(node)
@@ -235,6 +240,7 @@ class BasePointModel:
             probability=(wa * a.probability + wb * b.probability) / (wa + wb),
             feature=feature,
             candidates=a.candidates + [lab for lab in b.candidates if lab not in a.candidates],
+            tracks=sorted(a.tracks + b.tracks),
         )
         node.relabel()
         return node
@@ -259,9 +265,14 @@ class BasePointModel:
 
     def ssm(self) -> SceneGraph:
         """The SSM of the base point so far (module docstring): entering tracks, merged, with edges."""
+        return self.build()[0]
+
+    def build(self) -> tuple[SceneGraph, list[list[int]]]:
+        """The SSM (as :meth:`ssm`) and, for each of its nodes, the indices of the tracks it is made of (the values
+        :meth:`add` returned for its observations), ascending."""
         nodes = self._merge_same_label(self._entering())
         if not nodes:
-            return SceneGraph.empty()
+            return SceneGraph.empty(), []
         features = None if nodes[0].feature is None else np.array([x.feature for x in nodes])
         g = temporary_ssm(
             np.array([x.direction for x in nodes]),
@@ -270,7 +281,7 @@ class BasePointModel:
             features,
             self.params,
         )
-        return SceneGraph(
+        graph = SceneGraph(
             g.directions,
             g.labels,
             [x.count for x in nodes],
@@ -279,3 +290,4 @@ class BasePointModel:
             g.features,
             g.edges,
         )
+        return graph, [list(x.tracks) for x in nodes]

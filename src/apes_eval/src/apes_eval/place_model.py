@@ -1,0 +1,251 @@
+"""The semantic place model of a whole simulated mission against ground truth (issue figures of the SPM).
+
+The mission is the robot's: at every base point of the scene in order, the gaze loop explores
+(apes_eval.exploration.explore_world: sim camera, discovery, the explorer), at every fixation the candidates of the
+fixation's frame are labelled in one batch (object_recognition.recognizer.Recognizer, as the recogniser node does)
+and added to the place (spm.place_model.PlaceModel, the class the spm node runs); at the end of the base point its
+SSM is merged into the SPM. The same run feeds a second PlaceModel without label tracking (every temporary label
+taken as it comes), so both variants see exactly the same fixations and labels.
+
+Ground truth (so that the figures mean one thing):
+- a candidate's true object is the ground-truth object its mask overlaps with IoU >= 0.5, or none;
+- an SSM or SPM node's true object is the majority of its observations' true objects, over the observations that
+  have one (none only when no observation has; a tie goes to the object observed first): a segment that covers
+  less than half of an object is a view of it, not evidence against it; an SPM node's observations are those of
+  every SSM node merged into it;
+- room surfaces (wall, floor, ceiling) are not true objects: a node on one should be `unknown`;
+- a node's true label is its true object's class (apes_eval.recognition.class_of: `unknown` for none, a surface or
+  a label outside the bundle's classes).
+Figures (on the final SPM unless said):
+- label_accuracy: nodes whose label equals their true label / nodes labelled other than `unknown`;
+- duplicate_rate: true objects with more than one node / true objects with at least one node;
+- match_precision: SSM-to-SPM matches whose two nodes (the SPM node as it was before the merge) have the same true
+  object, none excluded / all matches (1.0 when there are none, with `matches` 0);
+- coverage: true objects with a correctly labelled node / true objects in view of any base point, i.e. of the
+  bundle's classes and visible (>= 0.5 % of the image) in at least one fixation's frame;
+- nodes, true_objects (the coverage denominator), matches; the same with the prefix `untracked_` for the variant
+  without label tracking; per base point the SSM's size and its match figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections import Counter, defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from apes_eval.cli import emit_figures
+from apes_eval.dataset import SURFACE_LABELS
+from apes_eval.exploration import RunParams, explore_world, explorer_params_for
+from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, true_object
+from apes_sim.scene import load_scene
+from apes_sim.world import SimWorld
+from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
+from spm.database import PlaceDatabase
+from spm.graph_file import write_graph
+from spm.params import SpmParams
+from spm.place_model import BasePointMerge, PlaceModel
+
+NONE = -1  # the true object of a candidate that overlaps no object with IoU >= IOU
+VARIANTS = {"": False, "untracked_": True}  # figure prefix -> label_coherence_disabled
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def majority(observations: Sequence[int]) -> int:
+    """The most frequent object among the observations that have one (NONE when none has); a tie goes to the object
+    observed first."""
+    objects = [o for o in observations if o != NONE]
+    return Counter(objects).most_common(1)[0][0] if objects else NONE
+
+
+class TruthLedger:
+    """The true objects observed by the nodes of one variant's place model (module docstring)."""
+
+    def __init__(self):
+        self.tracks: dict[int, dict[int, list[int]]] = defaultdict(lambda: defaultdict(list))  # b -> track -> ids
+        self.spm_nodes: list[list[int]] = []  # per SPM node: the true objects of its observations
+        self.match_right = 0
+        self.matches = 0
+
+    def observe(self, base_point: int, tracks: Sequence[int], truth: Sequence[int]) -> None:
+        for t, oid in zip(tracks, truth, strict=True):
+            self.tracks[base_point][t].append(int(oid))
+
+    def merged(self, result: BasePointMerge) -> dict[str, Any]:
+        """Account for one committed merge; returns that base point's figures."""
+        tracks = self.tracks.pop(result.base_point, {})
+        ssm_obs = [[oid for t in members for oid in tracks.get(t, [])] for members in result.members]
+        right = total = 0
+        if result.registration is not None:
+            for i, j, _ in result.registration.pairs:
+                a, b = majority(ssm_obs[i]), majority(self.spm_nodes[j])
+                total += 1
+                right += int(a == b and a != NONE)
+        self.match_right += right
+        self.matches += total
+        nodes = [list(x) for x in self.spm_nodes] + [[] for _ in range(len(result.spm) - len(self.spm_nodes))]
+        for i, k in enumerate(result.node_index.tolist()):
+            nodes[k].extend(ssm_obs[i])
+        self.spm_nodes = nodes
+        return {"ssm_nodes": len(result.ssm), "matches": total, "match_precision": right / total if total else 1.0}
+
+
+def place_figures(model: PlaceModel, ledger: TruthLedger, objects: dict[int, str], in_view: set[int], classes, unk):
+    """label_accuracy, duplicate_rate, coverage, nodes, true_objects of a place (module docstring)."""
+    spm = model.spm
+    truth = [majority(obs) for obs in ledger.spm_nodes]
+    true_label = [class_of(objects[o], classes, unk) if o != NONE else unk for o in truth]
+    labelled = [k for k in range(len(spm)) if str(spm.labels[k]) != unk]
+    correct = [k for k in labelled if str(spm.labels[k]) == true_label[k]]
+    per_object = Counter(o for o in truth if o != NONE and objects[o] not in SURFACE_LABELS)
+    countable = {o for o in in_view if class_of(objects[o], classes, unk) != unk}
+    covered = {truth[k] for k in correct} & countable
+    return {
+        "label_accuracy": len(correct) / len(labelled) if labelled else 0.0,
+        "duplicate_rate": sum(1 for n in per_object.values() if n > 1) / len(per_object) if per_object else 0.0,
+        "match_precision": ledger.match_right / ledger.matches if ledger.matches else 1.0,
+        "coverage": len(covered) / len(countable) if countable else 0.0,
+        "nodes": len(spm),
+        "true_objects": len(countable),
+        "matches": ledger.matches,
+    }
+
+
+def eval_place_model(
+    scene="lab",
+    bundle: str | Path = DEFAULT_BUNDLE,
+    base_points: Sequence[int] | None = None,
+    params: SpmParams | None = None,
+    quick: bool = False,
+    out_dir: str | Path | None = None,
+    progress: bool = False,
+    recognizer=None,
+) -> dict[str, Any]:
+    """The figures of the module docstring for a mission over base_points (default all) of a scene (an apes_sim
+    name or a YAML path). out_dir: write there places.db (the place as `<scene>` and `<scene>-untracked`) and each
+    base point's SSM as ssm_<b>.json (spm.graph_file). recognizer: one with Recognizer's interface (labels,
+    bundle.unknown_label, recognize) instead of Recognizer(bundle)."""
+    params = params or SpmParams()
+    bundle_name = "" if recognizer is not None else str(bundle)
+    recognizer = recognizer or Recognizer(bundle)
+    classes, unk = recognizer.labels, recognizer.bundle.unknown_label
+    sc = load_scene(scene)
+    name = str(sc.name)
+    bps = list(range(len(sc.base_points))) if base_points is None else [int(b) for b in base_points]
+    for b in bps:
+        if not 0 <= b < len(sc.base_points):
+            raise ValueError(f"{name} has base points 0..{len(sc.base_points) - 1}, not {b}")
+    out = Path(out_dir) if out_dir is not None else None
+    db = None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        db = PlaceDatabase(out / "places.db")
+    models = {v: PlaceModel(params, label_coherence_disabled=off) for v, off in VARIANTS.items()}
+    ledgers = {v: TruthLedger() for v in VARIANTS}
+    run = RunParams(render_width=320 if quick else 0)
+    in_view: set[int] = set()
+    per_base_point = []
+    t0 = time.perf_counter()
+    world = SimWorld(sc)
+    try:
+        objects = {o.id: o.label for o in world.objects()}
+        for b in bps:
+            fixations = 0
+
+            def on_movement(m, b=b):
+                nonlocal fixations
+                if m.candidates is None:
+                    return
+                frame, result = m.candidates.origin
+                ids, counts = np.unique(frame.instance, return_counts=True)
+                in_view.update(
+                    int(i)
+                    for i, n in zip(ids, counts, strict=True)
+                    if i >= 0 and n >= MIN_VISIBLE_FRAC * frame.instance.size
+                )
+                cands = [c for c in result.candidates if math.isfinite(c.pan) and math.isfinite(c.tilt)]
+                if not cands:
+                    return
+                fixations += 1
+                truth = [true_object(c.mask(), frame.instance, IOU) for c in cands]
+                recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
+                dirs = [(c.pan, c.tilt) for c in cands]
+                labels = [r.label for r in recs]
+                probs = [r.probability for r in recs]
+                feats = np.array([r.feature for r in recs])
+                for v, model in models.items():
+                    ledgers[v].observe(b, model.add_fixation(b, dirs, labels, probs, feats), truth)
+
+            explore_world(world, explorer_params_for(sc, None), None, run, b, name=name, on_movement=on_movement)
+            row: dict[str, Any] = {"base_point": b, "fixations": fixations}
+            for v, model in models.items():
+                result = model.merge_base_point(b)
+                if result is None:
+                    continue
+                if db is not None:
+                    db.save(name + ("-untracked" if v else ""), result.spm)
+                model.commit(result)
+                row.update({v + k: x for k, x in ledgers[v].merged(result).items()})
+                if out is not None and not v:
+                    write_graph(out / f"ssm_{b}.json", result.ssm, scene=name, base_point=b)
+            per_base_point.append(row)
+            if progress:
+                _log(
+                    f"[spm] {name} base point {b}: {fixations} fixations, SSM {row.get('ssm_nodes', 0)} nodes, "
+                    f"{row.get('matches', 0)} matches, SPM {len(models[''].spm)} nodes "
+                    f"({time.perf_counter() - t0:.0f} s)"
+                )
+    finally:
+        world.close()
+        if db is not None:
+            db.close()
+    figures: dict[str, Any] = {"scene": name}
+    for v, model in models.items():
+        figures.update({v + k: x for k, x in place_figures(model, ledgers[v], objects, in_view, classes, unk).items()})
+    figures.update(
+        base_points=per_base_point,
+        bundle=bundle_name,
+        thesis_correct_nodes=[61, 81],
+        wall_s=time.perf_counter() - t0,
+    )
+    return figures
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="apes_eval.place_model", description=__doc__.split("\n")[0])
+    ap.add_argument("--scene", default="lab", help="scene name or YAML file (default lab)")
+    ap.add_argument("--bundle", default=str(DEFAULT_BUNDLE), help="model bundle folder (default: the shipped one)")
+    ap.add_argument("--base-points", help="comma-separated base points, in mission order (default: all)")
+    ap.add_argument("--quick", action="store_true", help="render at 320 px width")
+    ap.add_argument("--out", help="folder for places.db and each base point's ssm_<b>.json")
+    args = ap.parse_args(argv)
+    cv2.setNumThreads(1)
+
+    def compute():
+        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
+        return eval_place_model(args.scene, args.bundle, bps, quick=args.quick, out_dir=args.out, progress=True)
+
+    return emit_figures(
+        compute,
+        lambda o: (
+            f"[spm] {o['scene']}: label_accuracy {o['label_accuracy']:.3f}, duplicate_rate {o['duplicate_rate']:.3f}, "
+            f"match_precision {o['match_precision']:.3f}, coverage {o['coverage']:.3f} ({o['nodes']} nodes, "
+            f"{o['true_objects']} objects); untracked {o['untracked_label_accuracy']:.3f} / "
+            f"{o['untracked_duplicate_rate']:.3f} / {o['untracked_match_precision']:.3f} / "
+            f"{o['untracked_coverage']:.3f}"
+        ),
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""The semantic place model of one place, built base point by base point (thesis ch. 3): what the spm node runs and
+what the place-model evaluation runs, written once.
+
+Usage::
+
+    place = PlaceModel(params, spm=stored_graph, merged=stored_count)
+    place.add_fixation(b, directions, labels, probabilities, features)   # per fixation of base point b
+    result = place.merge_base_point(b)     # the SSM of b merged into the SPM; nothing changes yet
+    database.save(name, result.spm)        # persist first ...
+    place.commit(result)                   # ... then make it current (a failed save keeps the old SPM)
+
+Each base point has its own :class:`spm.scene_model.BasePointModel` fed with the temporary SSM of every fixation
+(:func:`spm.graph.temporary_ssm`). At the end of the base point its SSM is merged: into an empty SPM it becomes the
+SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`) and merged
+(:func:`spm.merge.merge`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from spm.graph import SceneGraph, temporary_ssm
+from spm.merge import merge, merged_indices
+from spm.params import SpmParams
+from spm.registration import Registration, match_registered
+from spm.scene_model import BasePointModel
+
+
+@dataclass
+class BasePointMerge:
+    """One base point's SSM merged into the SPM (not yet committed).
+
+    ssm: the base point's SSM in its own frame; members: per SSM node, the track indices it is made of (the values
+    add_fixation returned); registration: the match (None when the SPM was empty); spm: the merged SPM; node_index:
+    (len(ssm),) the index in spm of each SSM node; previous: the SPM it was merged into."""
+
+    base_point: int
+    ssm: SceneGraph
+    members: list[list[int]]
+    registration: Registration | None
+    spm: SceneGraph
+    node_index: np.ndarray
+    previous: SceneGraph
+
+
+class PlaceModel:
+    """The SPM of a place and the open base points being explored (module docstring).
+
+    params: SpmParams; spm: the stored SPM to continue (default empty); merged: how many base points it holds;
+    label_coherence_disabled: each base point's model takes every temporary label as it comes (BasePointModel)."""
+
+    def __init__(
+        self,
+        params: SpmParams | None = None,
+        spm: SceneGraph | None = None,
+        merged: int = 0,
+        label_coherence_disabled: bool = False,
+    ):
+        self.params = params or SpmParams()
+        self.spm = spm if spm is not None else SceneGraph.empty()
+        self.merged = int(merged)
+        self.label_coherence_disabled = label_coherence_disabled
+        self.open: dict[int, BasePointModel] = {}
+
+    def add_fixation(
+        self,
+        base_point: int,
+        directions,
+        labels: Sequence[str],
+        probabilities,
+        features=None,
+    ) -> list[int]:
+        """Add the labelled candidates of one fixation of base_point, in fixation order; returns the track index of
+        each candidate in that base point's model. A fixation whose features differ in kind from the earlier ones
+        of its base point (some with, some without) is a ValueError and changes nothing."""
+        temp = temporary_ssm(directions, labels, probabilities, features, self.params)
+        model = self.open.get(base_point)
+        if model is None:
+            model = BasePointModel(self.params, label_coherence_disabled=self.label_coherence_disabled)
+        tracks = model.add(temp)
+        self.open[base_point] = model
+        return tracks
+
+    def merge_base_point(self, base_point: int) -> BasePointMerge | None:
+        """The SSM of base_point merged into the current SPM, without changing anything (see commit); None when the
+        base point has no fixation with candidates."""
+        model = self.open.get(base_point)
+        if model is None:
+            return None
+        ssm, members = model.build()
+        if len(self.spm) == 0:
+            return BasePointMerge(
+                base_point, ssm, members, None, ssm.copy(), np.arange(len(ssm), dtype=np.int64), self.spm
+            )
+        reg = match_registered(ssm, self.spm, self.params)
+        new = merge(self.spm, reg.ssm, reg.pairs, self.params)
+        return BasePointMerge(
+            base_point, ssm, members, reg, new, merged_indices(len(ssm), len(self.spm), reg.pairs), self.spm
+        )
+
+    def commit(self, result: BasePointMerge) -> None:
+        """Make a merge current: its SPM replaces the SPM it was merged into and its base point closes. A merge
+        computed against another SPM than the current one is a ValueError (it would lose what came in between)."""
+        if result.previous is not self.spm:
+            raise ValueError(f"base point {result.base_point} was merged into an SPM that is no longer current")
+        self.spm = result.spm
+        self.merged += 1
+        self.open.pop(result.base_point, None)
+
+    def discard(self, base_point: int) -> bool:
+        """Forget an open base point; False when it was not open."""
+        return self.open.pop(base_point, None) is not None

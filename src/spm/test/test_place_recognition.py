@@ -1,0 +1,71 @@
+"""Place recognition: a scene model names the place it comes from, with a confidence and a margin."""
+
+import math
+
+import numpy as np
+import pytest
+
+from spm.graph import temporary_ssm
+from spm.params import SpmParams
+from spm.place_recognition import recognize_place, score_place
+
+D = math.radians
+P = SpmParams()
+
+
+def place(objects, offset_deg=0.0, noise_deg=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    dirs = np.array([(D(p - offset_deg), D(t)) for p, t, _ in objects]) + rng.normal(0, D(noise_deg), (len(objects), 2))
+    return temporary_ssm(dirs, [lab for *_, lab in objects], np.full(len(objects), 0.9), None, P)
+
+
+LAB = [
+    (-40, -10, "chair"),
+    (-20, -10, "table"),
+    (0, 5, "monitor"),
+    (15, 5, "monitor"),
+    (30, 25, "whiteboard"),
+    (50, -5, "bin"),
+    (70, 10, "bookshelf"),
+]
+LOUNGE = [
+    (-50, -10, "sofa"),
+    (-20, -15, "table"),
+    (-5, -10, "chair"),
+    (20, 5, "plant"),
+    (45, 20, "picture"),
+    (60, 0, "door"),
+    (80, -5, "chair"),
+]
+
+
+def test_a_view_of_a_place_names_it_with_a_margin():
+    places = {"lab": place(LAB), "lounge": place(LOUNGE)}
+    ssm = place(LAB[1:6], offset_deg=30.0, noise_deg=1.0)  # another base point: turned 30 deg, part of the room
+    result = recognize_place(ssm, places, P)
+    assert result.best == "lab"
+    assert [s.place for s in result.ranking] == ["lab", "lounge"]
+    assert result.confidence > 0.8  # all five nodes explained, each nearly perfectly
+    assert result.margin == pytest.approx(result.ranking[0].score - result.ranking[1].score)
+    assert result.margin > 0.5
+    assert math.degrees(result.ranking[0].dpan) == pytest.approx(30.0, abs=2.0)
+    ssm = place(LOUNGE[2:], offset_deg=-20.0, noise_deg=1.0)
+    assert recognize_place(ssm, places, P).best == "lounge"
+
+
+def test_score_by_hand():
+    spm = place([(0, 0, "a"), (30, 0, "b")])
+    ssm = place([(0, 0, "a"), (30, 6, "b"), (60, 0, "c")])
+    # a matches at cost 0; b: its tilt differs by 6 deg after the median registration (dtilt = 3 deg over the two
+    # pairs, so each differs by 3 deg): cost 0.2 * 3 / 15 = 0.04 each; c has no partner. Neighbour terms: a and b
+    # are 30 deg apart, beyond the edge radius, so no edges.
+    s = score_place(ssm, spm, P)
+    assert s.matches == 2
+    assert s.score == pytest.approx(((1 - 0.04 / 1.0) + (1 - 0.04 / 1.0)) / 3)
+
+
+def test_nothing_in_common_names_no_place():
+    places = {"lab": place(LAB)}
+    result = recognize_place(place([(0, 0, "plant"), (20, 0, "sofa")]), places, P)
+    assert result.best == "" and result.confidence == 0.0 and result.ranking[0].matches == 0
+    assert recognize_place(place(LAB), {}, P).best == ""
