@@ -45,10 +45,11 @@ Rules
    ordered by track creation.
    Why half the inhibition radius (the tracking radius): the inhibition radius is the distance within which the
    exploration treats a direction as already looked at, so one object split into two tracks (two segments of one
-   large object that both got recognised, or two candidates of one object in one fixation, which one-to-one
-   tracking must separate) has its parts well within it; but two real objects of the same class side by side (two chairs at a table) are often closer than 25 deg and
-   must stay apart. Half the radius merges the first and keeps the second: a chair about 0.5 m wide seen from 2 m
-   subtends about 14 deg, so two touching chairs have centres at least ~14 deg apart, more than 12.5 deg.
+   large object that both got recognised, or two candidates of one object in one fixation, which one-to-one tracking
+   must separate) has its parts well within it; but two real objects of the same class side by side (two chairs at a
+   table) are often closer than 25 deg and must stay apart. Half the radius merges the first and keeps the second: a
+   chair about 0.5 m wide seen from 2 m subtends about 14 deg, so two touching chairs have centres at least ~14 deg
+   apart, more than 12.5 deg.
 5. Edges. The SSM's edges follow the module's edge rule of :mod:`spm.graph` on the final node directions (within
    ``params.edge_radius_deg``, at most ``params.max_edges`` per node, nearest first): the graph is built by
    :func:`spm.graph.temporary_ssm`, then given the accumulated counts and votes.
