@@ -97,7 +97,15 @@ def cmd_eval(args: argparse.Namespace) -> int:
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
         bundle = args.bundle or _default_bundle()
         return emit(
-            eval_place_model(args.scene or "lab", bundle, bps, quick=args.quick, out_dir=args.out, progress=True)
+            eval_place_model(
+                args.scene or "lab",
+                bundle,
+                bps,
+                quick=args.quick,
+                out_dir=args.out,
+                progress=True,
+                second_looks=not args.no_second_looks,
+            )
         )
     raise CliError(f"unknown evaluation '{args.what}'")
 
@@ -289,6 +297,7 @@ def parser() -> argparse.ArgumentParser:
         help="recognition: comma-separated base points (default: those kept out of training); spm: the mission's "
         "base points in order (default: all)",
     )
+    ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")

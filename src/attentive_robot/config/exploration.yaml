@@ -27,6 +27,9 @@ candidate_memory_s: 0.0       # > 0: the APF sees the candidates of the last N s
 dwell_s: 0.5                  # after settling, frames this long before the fixation's candidate set (5 at 10 Hz = coherence)
 start_wait_s: 3.0             # the first movement waits this long for the first candidates
 candidate_wait_s: 2.0         # after the dwell, wait this long for a fresh candidate set, then fixate without one
+second_look_rounds: 2         # beyond the thesis (0 = thesis): once the explorer is done, rounds of looks at what the
+                              # place model saw but has not named coherently (spm/pending_looks)
+second_look_radius_deg: 20.0  # one second look serves every reported direction within this radius
 # node (attentive_robot.node_params.ExplorationNodeParams)
 autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
 base_point: 0                 # base point of "start" without a number
@@ -41,3 +44,4 @@ head_height_m: 0.59           # head (pan and tilt axes) above base_link, the ma
 marker_radius_m: 1.0          # radius of the sphere the markers are drawn on
 apf_image_width: 180          # exploration/apf_image size (the field's pan by tilt)
 apf_image_height: 180
+second_look_wait_s: 3.0       # wait this long for the place model's report before a round of second looks

@@ -7,7 +7,13 @@ import pytest
 
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.explorer import Explorer, ExplorerParams
-from attentive_robot.exploration.gaze_loop import CandidateSet, GazeLoop, GazeLoopParams, HeadOutcome
+from attentive_robot.exploration.gaze_loop import (
+    CandidateSet,
+    GazeLoop,
+    GazeLoopParams,
+    HeadOutcome,
+    cover_directions,
+)
 
 R = math.radians
 FRAME_DT = 0.1
@@ -175,3 +181,81 @@ def test_params_are_validated():
     with pytest.raises(ValueError, match="dwell_s"):
         GazeLoopParams(dwell_s=-0.1)
     assert GazeLoopParams(candidate_memory_s=math.inf).candidate_memory_s == math.inf
+
+
+class DoneAfter(Explorer):
+    """An explorer that is done after `after` fixations (or at max_movements)."""
+
+    def __init__(self, after, max_movements=10):
+        super().__init__(ExplorerParams.thesis(max_movements=max_movements))
+        self.after = after
+
+    @property
+    def done(self):
+        return len(self.fixations) >= min(self.after, self.params.max_movements)
+
+
+class Reports:
+    """A SecondLookSource that reports the given rounds of directions (degrees) and logs its calls."""
+
+    def __init__(self, *rounds):
+        self.rounds = [[(R(p), R(t)) for p, t in r] for r in rounds]
+        self.calls = []
+
+    def pending(self, fixations):
+        self.calls.append(fixations)
+        return self.rounds[len(self.calls) - 1] if len(self.calls) <= len(self.rounds) else []
+
+
+def second_look_loop(source, after=2, max_movements=10, **params):
+    robot = FakeRobot(lambda t, k: SHOWN)
+    loop = GazeLoop(DoneAfter(after, max_movements), robot, robot, GazeLoopParams(**params), second_looks=source)
+    robot.loop = loop
+    robot.frame()
+    return loop, robot
+
+
+def test_second_looks_cover_the_reported_directions_in_rounds():
+    # round 1: (50, 0) and (58, 5) are 9.4 deg apart, one look serves both; (-40, 0) needs its own
+    # round 2: (57, 2) lies within 20 deg of round 1's look at (50, 0) and (-45, 3) of (-40, 0): looked at again;
+    # (0, 60) is new and far from both: not
+    source = Reports([(50, 0), (58, 5), (-40, 0)], [(57, 2), (-45, 3), (0, 60)])
+    loop, robot = second_look_loop(source)
+    movements = loop.run()
+    explored, again = movements[:2], movements[2:]
+    assert all(m.target.source != "second_look" for m in explored)
+    assert [m.target.source for m in again] == ["second_look"] * 4
+    assert source.calls == [2, 4]  # each round asks with the fixations taken so far
+    looks = [tuple(round(math.degrees(a), 6) for a in m.target.direction) for m in again]
+    # round 1 from the gaze after the explorer's last fixation, (10, -35): (50, 0) is 52 deg away and (-40, 0) 60,
+    # so the shortest open path visits 50 first
+    assert [m.direction for m in explored][-1] == pytest.approx((R(10), R(-35)), abs=R(0.1))
+    assert looks[:2] == [(50.0, 0.0), (-40.0, 0.0)]
+    # round 2 from (-40, 0): -45 first, then 57
+    assert looks[2:] == [(-45.0, 3.0), (57.0, 2.0)]
+    assert [m.index for m in movements] == list(range(6)) and len(loop.explorer.fixations) == 6
+    assert loop.done and loop.step() is None and len(source.calls) == 2
+
+
+def test_nothing_reported_ends_the_base_point_and_zero_rounds_never_ask():
+    source = Reports([])
+    loop, _ = second_look_loop(source)
+    assert len(loop.run()) == 2 and source.calls == [2] and loop.done
+    source = Reports([(50, 0)])
+    loop, _ = second_look_loop(source, second_look_rounds=0)
+    assert len(loop.run()) == 2 and source.calls == []
+
+
+def test_second_looks_stop_at_max_movements():
+    source = Reports([(50, 0), (-40, 0), (0, 40)])
+    loop, _ = second_look_loop(source, after=2, max_movements=3)
+    movements = loop.run()
+    assert len(movements) == 3 and movements[2].target.source == "second_look" and loop.done
+
+
+def test_cover_directions_by_hand():
+    pts = [(R(0), 0.0), (R(15), 0.0), (R(30), 0.0), (R(100), 0.0)]
+    # 15 deg covers its two neighbours: it is chosen first (3 covered), then 100 alone
+    assert cover_directions(pts, R(16)) == [1, 3]
+    assert cover_directions(pts, R(1)) == [0, 1, 2, 3]
+    assert cover_directions([], R(10)) == []

@@ -20,14 +20,17 @@ from attentive_robot.discovery.rag import (
 )
 
 # 8 x 6 image: label 0 = left 3 columns, label 1 = top right 5x3 block, label 2 = bottom right 5x3 block.
-LABELS = np.array([
-    [0, 0, 0, 1, 1, 1, 1, 1],
-    [0, 0, 0, 1, 1, 1, 1, 1],
-    [0, 0, 0, 1, 1, 1, 1, 1],
-    [0, 0, 0, 2, 2, 2, 2, 2],
-    [0, 0, 0, 2, 2, 2, 2, 2],
-    [0, 0, 0, 2, 2, 2, 2, 2],
-], dtype=np.int32)
+LABELS = np.array(
+    [
+        [0, 0, 0, 1, 1, 1, 1, 1],
+        [0, 0, 0, 1, 1, 1, 1, 1],
+        [0, 0, 0, 1, 1, 1, 1, 1],
+        [0, 0, 0, 2, 2, 2, 2, 2],
+        [0, 0, 0, 2, 2, 2, 2, 2],
+        [0, 0, 0, 2, 2, 2, 2, 2],
+    ],
+    dtype=np.int32,
+)
 COLOURS = np.array([(200, 30, 30), (30, 200, 30), (30, 30, 200)], np.uint8)
 
 
@@ -207,7 +210,18 @@ def test_merged_graph_equals_a_graph_built_from_the_merged_labels(raw, data):
     g, camera = _graph(labels=labels)
     merged = merged_graph(g, lut, 0.0, 0.0)
     direct = build_rag(lut[labels].astype(np.int32), rgb, g.grid, 0.0, 0.0)
-    for name in ("area_px", "centroid", "radius_px", "bbox", "rgb", "edges", "boundary_len", "pan", "tilt",
-                 "angular_radius", "solid_angle"):
+    for name in (
+        "area_px",
+        "centroid",
+        "radius_px",
+        "bbox",
+        "rgb",
+        "edges",
+        "boundary_len",
+        "pan",
+        "tilt",
+        "angular_radius",
+        "solid_angle",
+    ):
         np.testing.assert_allclose(getattr(merged, name), getattr(direct, name), err_msg=name)
     np.testing.assert_array_equal(merged.labels, direct.labels)

@@ -47,8 +47,10 @@ def test_ids_survive_known_camera_pan_on_directions():
     first, _ = tracker.update_signatures(_sig(SHAPES))
     for k in range(1, 20):
         # Directions are fixed in the world; the camera pans, so only tiny measurement noise changes them.
-        noisy = [(p + 0.3 * math.sin(k + i), t, a * (1 + 0.05 * math.cos(k)), L, aa, bb)
-                 for i, (p, t, a, L, aa, bb) in enumerate(SHAPES)]
+        noisy = [
+            (p + 0.3 * math.sin(k + i), t, a * (1 + 0.05 * math.cos(k)), L, aa, bb)
+            for i, (p, t, a, L, aa, bb) in enumerate(SHAPES)
+        ]
         ids, _ = tracker.update_signatures(_sig(noisy[::-1]))  # node order changes between frames
         assert ids[::-1].tolist() == first.tolist()
 

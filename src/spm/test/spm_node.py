@@ -2,7 +2,8 @@
 """rostest: the labelled candidates of a scripted base point (3 objects over 5 fixations) give an SSM on spm/ssm
 and an SPM of 3 labelled nodes on spm/graph, markers (spheres, texts, a line list), a where_is answer and a stored
 place; a second base point with the objects shifted 5 deg in pan merges into the same 3 nodes (observations doubled);
-export writes a file; a reset empties the SPM."""
+spm/pending_looks reports the objects not yet coherent after each fixation; recognize_place names the place of
+base point 1's SSM; export writes a file; a reset empties the SPM."""
 
 import math
 import sys
@@ -18,10 +19,10 @@ import rostest
 from std_msgs.msg import UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
-from attentive_robot.msg import ObjectCandidate
+from attentive_robot.msg import LookTargets, ObjectCandidate
 from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
 from spm.msg import SceneGraph
-from spm.srv import ExportPlace, ListPlaces, ResetPlace, WhereIs
+from spm.srv import ExportPlace, ListPlaces, RecognizePlace, ResetPlace, WhereIs
 
 PLACE = "rostest_lab"
 FIXATIONS = 5
@@ -49,14 +50,15 @@ class SpmNodeTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.cond = threading.Condition()
-        cls.graphs, cls.ssms, cls.markers = [], [], []
+        cls.graphs, cls.ssms, cls.markers, cls.pending = [], [], [], []
+        rospy.Subscriber("spm/pending_looks", LookTargets, cls.collect(cls.pending))
         rospy.Subscriber("spm/graph", SceneGraph, cls.collect(cls.graphs))
         rospy.Subscriber("spm/ssm", SceneGraph, cls.collect(cls.ssms))
         rospy.Subscriber("spm/markers", MarkerArray, cls.collect(cls.markers))
         cls.labelled_pub = rospy.Publisher("recognition/labelled_candidates", LabelledCandidateArray, queue_size=50)
         cls.done_pub = rospy.Publisher("exploration/done", UInt32, queue_size=1, latch=True)
         cls.database = Path(rospy.get_param("/spm/database"))
-        for name in ("list_places", "where_is", "export_place", "reset_place"):
+        for name in ("list_places", "where_is", "export_place", "reset_place", "recognize_place"):
             rospy.wait_for_service("spm/" + name, timeout=60.0)
         deadline = time.time() + 30
         while (
@@ -67,6 +69,7 @@ class SpmNodeTest(unittest.TestCase):
         cls.where_is = rospy.ServiceProxy("spm/where_is", WhereIs)
         cls.export_place = rospy.ServiceProxy("spm/export_place", ExportPlace)
         cls.reset_place = rospy.ServiceProxy("spm/reset_place", ResetPlace)
+        cls.recognize_place = rospy.ServiceProxy("spm/recognize_place", RecognizePlace)
 
     @classmethod
     def tearDownClass(cls):
@@ -137,7 +140,16 @@ class SpmNodeTest(unittest.TestCase):
         self.assertEqual(len(answer.pan), 1)
         self.assertAlmostEqual(math.degrees(answer.pan[0]), 10.0, delta=1.0)
         self.assertAlmostEqual(math.degrees(answer.tilt[0]), 0.0, delta=1.0)
-        self.assertAlmostEqual(answer.confidence[0], 1.0, places=5)  # 5 of 5 votes, 5 >= label_coherence 4
+        self.assertAlmostEqual(answer.confidence[0], 1.0, places=5)  # 5 of 5 votes, 5 >= label_coherence 2
+
+        # after fixation 0 every object was seen once (label_coherence 2): all three pending; after the last none
+        first = self.wait_for(self.pending, lambda m: m.base_point == 0 and m.fixations == 1, "pending after 1")
+        self.assertEqual(len(first.pan), 3)
+        got = sorted(math.degrees(p) for p in first.pan)
+        for g, want in zip(got, sorted(p for p, _ in OBJECTS.values()), strict=True):
+            self.assertAlmostEqual(g, want, delta=1.5)  # 0.3 deg of noise per observation
+        last = self.wait_for(self.pending, lambda m: m.base_point == 0 and m.fixations == FIXATIONS, "pending after 5")
+        self.assertEqual((len(last.pan), len(last.tilt)), (0, 0))
         self.assertFalse(self.where_is("giraffe").found)
 
         places = self.list_places()
@@ -155,6 +167,11 @@ class SpmNodeTest(unittest.TestCase):
         places = self.list_places()
         k = places.places.index(PLACE)
         self.assertEqual((places.node_counts[k], places.base_points[k]), (3, 2))
+        ssm = self.wait_for(self.ssms, lambda m: m.base_point == 1, "the SSM of base point 1")
+        answer = self.recognize_place(ssm=ssm)
+        self.assertEqual(answer.place, PLACE)
+        self.assertGreater(answer.confidence, 0.9)
+        self.assertIn(PLACE, answer.places)
 
     def test_3_export_and_reset(self):
         path = f"{self.database}.graphml"

@@ -122,10 +122,15 @@ def test_consensus_offset_beats_the_median_of_label_only_matches():
     assert match_registered(other, spm, p).pairs == []
 
 
-def test_registered_cost_adds_the_pan_term_and_gates_by_radius():
-    p = SpmParams()
-    spm = SceneGraph([(0.0, 0.0)], ["chair"], [1], [{}], [1.0])
-    ssm = SceneGraph([(D(10), 0.0), (D(16), 0.0)], ["chair", "chair"], [1, 1], [{}] * 2, [1.0] * 2)
+def test_registered_cost_adds_the_pan_arc_and_gates_by_distance_on_the_sphere():
+    p = SpmParams(match_radius_deg=15.0)
+    spm = SceneGraph([(0.0, 0.0), (0.0, D(60))], ["chair", "light"], [1, 1], [{}] * 2, [1.0] * 2)
+    ssm = SceneGraph(
+        [(D(10), 0.0), (D(16), 0.0), (D(25), D(60))], ["chair", "chair", "light"], [1] * 3, [{}] * 3, [1.0] * 3
+    )
     c = registered_cost(ssm, spm, cost_matrix(ssm, spm, p), 0.0, p)
-    assert c[0, 0] == pytest.approx(0.2 * 10 / 15)  # a2 per tau_d of pan difference
+    assert c[0, 0] == pytest.approx(0.2 * 10 / 15)  # a2 per tau_d of pan difference, at tilt 0 the whole arc
     assert c[1, 0] == np.inf  # 16 deg > match_radius_deg 15
+    # at tilt 60 deg a pan difference of 25 deg is an arc of 12.5 deg (cos 60 = 0.5): costs that, and passes
+    # the gate (the great-circle distance is 12.4 deg)
+    assert c[2, 1] == pytest.approx(0.2 * 12.5 / 15)

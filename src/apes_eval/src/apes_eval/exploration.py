@@ -238,11 +238,13 @@ def explore_world(
     progress: bool = False,
     name: str = "",
     on_movement: Callable[[Movement], None] | None = None,
+    second_looks=None,
 ) -> ExplorationRun:
     """Explore one base point of an open world (SimWorld's interface: set_base_point, render, objects, camera)
     with the robot's gaze loop (attentive_robot.exploration.gaze_loop.GazeLoop) until the Explorer is done.
     explorer_params' limits should be the head's (the scene's). on_movement gets each Movement as it is recorded;
-    its candidate set's origin is (the rendered frame, with ground truth; discovery's FrameResult)."""
+    its candidate set's origin is (the rendered frame, with ground truth; discovery's FrameResult). second_looks: the
+    gaze loop's SecondLookSource (None: the explorer's fixations only, as the exploration figures are taken)."""
     run = run or RunParams()
     wall0 = time.perf_counter()
     world.set_base_point(base_point)
@@ -283,7 +285,7 @@ def explore_world(
                 f"{m.target.source}, {n} candidates, {robot.frames} frames ({time.perf_counter() - wall0:.0f} s)"
             )
 
-    loop = GazeLoop(Explorer(explorer_params), robot, robot, run.loop, on_target=on_target)
+    loop = GazeLoop(Explorer(explorer_params), robot, robot, run.loop, on_target=on_target, second_looks=second_looks)
     robot.on_set = loop.observe
     robot.frame()  # the camera's first frame, at the start
     loop.run(record)

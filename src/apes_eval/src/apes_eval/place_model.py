@@ -68,6 +68,17 @@ def majority(observations: Sequence[int]) -> int:
     return Counter(objects).most_common(1)[0][0] if objects else NONE
 
 
+class PendingTracks:
+    """The gaze loop's SecondLookSource from a place model, as the exploration node gets it from the spm node: the
+    tracks of the base point whose label is not coherent yet (synchronous here: every fixation is already in)."""
+
+    def __init__(self, model: PlaceModel, base_point: int):
+        self.model, self.base_point = model, base_point
+
+    def pending(self, fixations: int) -> list[tuple[float, float]]:
+        return [(float(p), float(t)) for p, t in self.model.pending(self.base_point)]
+
+
 class TruthLedger:
     """The true objects observed by the nodes of one variant's place model (module docstring)."""
 
@@ -130,11 +141,17 @@ def eval_place_model(
     out_dir: str | Path | None = None,
     progress: bool = False,
     recognizer=None,
+    second_looks: bool = True,
+    explorer_overrides: dict | None = None,
+    discovery_params=None,
 ) -> dict[str, Any]:
     """The figures of the module docstring for a mission over base_points (default all) of a scene (an apes_sim
     name or a YAML path). out_dir: write there places.db (the place as `<scene>` and `<scene>-untracked`) and each
     base point's SSM as ssm_<b>.json (spm.graph_file). recognizer: one with Recognizer's interface (labels,
-    bundle.unknown_label, recognize) instead of Recognizer(bundle)."""
+    bundle.unknown_label, recognize) instead of Recognizer(bundle). second_looks: the mission's second looks at the
+    tracks whose label is not coherent yet (the gaze loop's, fed by the tracked place model as the spm node feeds
+    the exploration node); False: the explorer's fixations only. explorer_overrides, discovery_params: as
+    apes_eval.exploration's (None: the shipped configuration)."""
     params = params or SpmParams()
     bundle_name = "" if recognizer is not None else str(bundle)
     recognizer = recognizer or Recognizer(bundle)
@@ -160,10 +177,10 @@ def eval_place_model(
     try:
         objects = {o.id: o.label for o in world.objects()}
         for b in bps:
-            fixations = 0
+            fixations = looks_again = 0
 
             def on_movement(m, b=b):
-                nonlocal fixations
+                nonlocal fixations, looks_again
                 if m.candidates is None:
                     return
                 frame, result = m.candidates.origin
@@ -177,6 +194,7 @@ def eval_place_model(
                 if not cands:
                     return
                 fixations += 1
+                looks_again += m.target.source == "second_look"
                 truth = [true_object(c.mask(), frame.instance, IOU) for c in cands]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
                 dirs = [(c.pan, c.tilt) for c in cands]
@@ -186,8 +204,17 @@ def eval_place_model(
                 for v, model in models.items():
                     ledgers[v].observe(b, model.add_fixation(b, dirs, labels, probs, feats), truth)
 
-            explore_world(world, explorer_params_for(sc, None), None, run, b, name=name, on_movement=on_movement)
-            row: dict[str, Any] = {"base_point": b, "fixations": fixations}
+            explore_world(
+                world,
+                explorer_params_for(sc, explorer_overrides),
+                discovery_params,
+                run,
+                b,
+                name=name,
+                on_movement=on_movement,
+                second_looks=PendingTracks(models[""], b) if second_looks else None,
+            )
+            row: dict[str, Any] = {"base_point": b, "fixations": fixations, "second_looks": looks_again}
             for v, model in models.items():
                 result = model.merge_base_point(b)
                 if result is None:
@@ -228,12 +255,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--base-points", help="comma-separated base points, in mission order (default: all)")
     ap.add_argument("--quick", action="store_true", help="render at 320 px width")
     ap.add_argument("--out", help="folder for places.db and each base point's ssm_<b>.json")
+    ap.add_argument("--no-second-looks", action="store_true", help="the explorer's fixations only")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
 
     def compute():
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        return eval_place_model(args.scene, args.bundle, bps, quick=args.quick, out_dir=args.out, progress=True)
+        return eval_place_model(
+            args.scene,
+            args.bundle,
+            bps,
+            quick=args.quick,
+            out_dir=args.out,
+            progress=True,
+            second_looks=not args.no_second_looks,
+        )
 
     return emit_figures(
         compute,

@@ -32,7 +32,10 @@ class ExplorationNodeParams:
     cancelled. image_match_s: the fixation's image is the buffered image within this of the candidates' stamp;
     image_buffer: images kept for that match. reset_discovery: "start" also resets discovery's tracks. frame_id: frame
     of the fixations and markers. head_height_m: the pan and tilt axes above base_link (apes.urdf), the centre of the
-    markers' sphere of marker_radius_m. apf_image_width/height: size of exploration/apf_image (pan by tilt)."""
+    markers' sphere of marker_radius_m. apf_image_width/height: size of exploration/apf_image (pan by tilt).
+    second_look_wait_s: before a round of second looks, wait this long for the report (LookTargets on
+    spm/pending_looks) that takes every fixation so far into account; without a publisher there is no wait and no
+    second look."""
 
     autostart: bool = False
     base_point: int = 0
@@ -47,9 +50,11 @@ class ExplorationNodeParams:
     marker_radius_m: float = 1.0
     apf_image_width: int = 180
     apf_image_height: int = 180
+    second_look_wait_s: float = 3.0
 
     def __post_init__(self):
         require_at_least(self, ("base_point", "look_at_timeout_s", "look_at_tolerance_deg", "result_slack_s"))
+        require_at_least(self, ("second_look_wait_s",))
         require_at_least(self, ("image_match_s", "head_height_m"))
         require_at_least(self, ("image_buffer", "apf_image_width", "apf_image_height"), minimum=1)
         require_at_least(self, ("marker_radius_m",), strict=True)

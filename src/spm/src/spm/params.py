@@ -19,9 +19,11 @@ class SpmParams:
     - match_threshold 1.0, not 2.0. With a1 = 1 a threshold of 2 admits pairs whose labels differ, which were wrong
       matches in most cases (lounge match precision 0.60 against 0.83); at 1.0 only same-label pairs, or a
       different-label pair that agrees perfectly in direction and neighbours, can match.
-    - match_radius_deg 15 (= tau_d, the edge radius; the thesis has no such gate, its cost has no pan term):
-      after registration a pair farther apart on the sphere is not one object. 25 deg let neighbouring objects of
-      one class match (lab match precision 0.88 against 1.0).
+    - match_radius_deg 25 (the inhibition radius epsilon; the thesis has no such gate, its cost has no pan term):
+      after registration a pair farther apart on the sphere is not one object. The base moves between base
+      points and the registration turns the SSM by one offset only, so near objects keep a parallax of 10-25 deg:
+      15 deg left them unmatched, as duplicates (lab 0.115 against 0.077, lounge 0.17 against 0.09), and no
+      wrong match came with 25 (match precision 1.0 on both).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
@@ -29,7 +31,7 @@ class SpmParams:
     label_coherence: int = 2  # tau_j: consecutive observations a label must persist (thesis 4)
     match_weights: tuple[float, float, float] = (1.0, 0.2, 0.2)  # alpha_1..3 of eq. 3.1
     match_threshold: float = 1.0  # tau_m (ch. 3): max SSM-SPM matching cost (thesis 2)
-    match_radius_deg: float = 15.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
+    match_radius_deg: float = 25.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
     literal_label_term: bool = False  # eq. 3.1's third term as printed (DESIGN.md item 4) instead of the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 

@@ -84,6 +84,11 @@ class PlaceModel:
         self.open[base_point] = model
         return tracks
 
+    def pending(self, base_point: int) -> np.ndarray:
+        """(k, 2) directions (pan, tilt) rad worth another look at an open base point (BasePointModel.pending)."""
+        model = self.open.get(base_point)
+        return np.zeros((0, 2)) if model is None else model.pending()
+
     def merge_base_point(self, base_point: int) -> BasePointMerge | None:
         """The SSM of base_point merged into the current SPM, without changing anything (see commit); None when the
         base point has no fixation with candidates."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apes_common.geometry import wrap_angle
+from apes_common.geometry import angular_distance, wrap_angle
 from spm.graph import SceneGraph
 from spm.matching import Pair, assign, cost_matrix, cost_matrix_loops
 from spm.params import SpmParams
@@ -88,10 +88,11 @@ def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: Sp
     """The pan offset that the most same-label admissible pairs agree on, or None when there is no such pair.
 
     Each same-label pair (i, j) with c_ij <= match_threshold votes for wrap(pan_j - pan_i); every SSM node casts one
-    vote in all, shared among its pairs; the votes within +-match_radius_deg of an offset are its support, on a
-    1-degree grid, and the best supported offset wins (ties: the smallest |offset|). Why not the median of the
-    first assignment: eq. 3.1 has no pan term, so before registration a chair pairs with any chair at its tilt, and
-    the median of such pairs is noise; the offset that the most objects agree on is not."""
+    vote in all, shared among its pairs; an offset's support is the sum of the votes weighted by a triangular kernel of
+    half-width match_radius_deg (1 at the offset, 0 at the radius), on a 1-degree grid, and the best supported offset
+    wins (ties: the smallest |offset|): the densest agreement, not the edge of a wide window. Why not the median of the
+    first assignment: eq. 3.1 has no pan term, so before registration a chair pairs with any chair at its tilt, and the
+    median of such pairs is noise; the offset that the most objects agree on is not."""
     same = (ssm.labels[:, None] == spm.labels[None, :]) & (cost <= params.match_threshold)
     i, j = np.nonzero(same)
     if len(i) == 0:
@@ -101,21 +102,23 @@ def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: Sp
     grid = np.arange(-180, 180)
     votes = np.bincount(np.round(offset_deg).astype(np.int64) % 360, weights=weight, minlength=360)
     r = min(179, int(params.match_radius_deg))
-    window = np.convolve(np.concatenate([votes[-r:], votes, votes[:r]]), np.ones(2 * r + 1), mode="valid")
+    kernel = 1.0 - np.abs(np.arange(-r, r + 1)) / (r + 1.0)
+    window = np.convolve(np.concatenate([votes[-r:], votes, votes[:r]]), kernel, mode="valid")
     support = np.roll(window, 180)  # index 0 of window is offset 0 deg; grid starts at -180
     best = np.flatnonzero(support >= support.max() - 1e-9)
     return math.radians(float(grid[best[np.argmin(np.abs(grid[best]))]]))
 
 
 def registered_cost(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, dpan: float, params: SpmParams) -> np.ndarray:
-    """Eq. 3.1's cost once the pan frame is known: the pan difference of the shifted SSM enters like the tilt
-    difference (a2 per tau_d), and pairs farther apart than match_radius_deg on the sphere are gated out (inf)."""
+    """Eq. 3.1's cost once the pan frame is known: the pan difference of the SSM shifted by dpan enters like the
+    tilt difference, as an arc (|wrap(pan_i + dpan - pan_j)| cos of the mean tilt, a2 per tau_d), and pairs farther
+    apart on the sphere than match_radius_deg are gated out (inf)."""
     a2 = params.match_weights[1]
-    gap = pan_gap(ssm, spm, dpan)
-    out = cost + (a2 / math.radians(params.edge_radius_deg)) * gap
-    tilt = np.abs(ssm.tilt[:, None] - spm.tilt[None, :])
-    far = np.hypot(gap, tilt) > math.radians(params.match_radius_deg)
-    return np.where(far, np.inf, out)
+    mean_tilt = 0.5 * (ssm.tilt[:, None] + spm.tilt[None, :])
+    arc = pan_gap(ssm, spm, dpan) * np.cos(mean_tilt)
+    out = cost + (a2 / math.radians(params.edge_radius_deg)) * arc
+    d = angular_distance(ssm.pan[:, None] + dpan, ssm.tilt[:, None], spm.pan[None, :], spm.tilt[None, :])
+    return np.where(d > math.radians(params.match_radius_deg), np.inf, out)
 
 
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:

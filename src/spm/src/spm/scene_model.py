@@ -264,6 +264,15 @@ class BasePointModel:
             nodes.sort(key=lambda x: x.order)
         return nodes
 
+    def pending(self) -> np.ndarray:
+        """(k, 2) directions (pan, tilt) rad of the tracks seen with a label but on which no label has become
+        coherent yet: what another look could name (unknown-only tracks are not pending; in
+        label_coherence_disabled mode nothing is)."""
+        if self.label_coherence_disabled:
+            return np.zeros((0, 2))
+        dirs = [_direction(t.vector_sum) for t in self.tracks if not t.coherent and t.first_known is not None]
+        return np.array(dirs, dtype=float).reshape(-1, 2)
+
     def ssm(self) -> SceneGraph:
         """The SSM of the base point so far (module docstring): entering tracks, merged, with edges."""
         return self.build()[0]

@@ -112,8 +112,15 @@ class DiscoveryParams:
     @classmethod
     def thesis(cls, width: int = 640, height: int = 480) -> DiscoveryParams:
         """The literal thesis method: one segmentation at full resolution with the thesis k, no additions."""
-        return cls(working_width=width, working_height=height, seg_k_working=None, extra_levels=(),
-                   merge_sliver_ratio=0.0, merge_delta_e=0.0, min_candidate_frac=0.0)
+        return cls(
+            working_width=width,
+            working_height=height,
+            seg_k_working=None,
+            extra_levels=(),
+            merge_sliver_ratio=0.0,
+            merge_delta_e=0.0,
+            min_candidate_frac=0.0,
+        )
 
     @classmethod
     def from_dict(cls, values: dict) -> DiscoveryParams:
@@ -150,7 +157,7 @@ class Candidate:
     def crop(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The bbox crop of an input-resolution image and the candidate's mask within it."""
         x, y, w, h = self.bbox
-        return rgb[y:y + h, x:x + w], self.mask()[y:y + h, x:x + w]
+        return rgb[y : y + h, x : x + w], self.mask()[y : y + h, x : x + w]
 
 
 @dataclass
@@ -239,11 +246,19 @@ class DiscoveryPipeline:
         ids = itertools.count()
 
         def tracker() -> SegmentTracker:
-            return SegmentTracker(p.sig_weights, p.seg_match_threshold, p.track_window, p.coherence_lifespan, scale,
-                                  ids)
+            return SegmentTracker(
+                p.sig_weights, p.seg_match_threshold, p.track_window, p.coherence_lifespan, scale, ids
+            )
 
-        self.levels = [_Level(0, GraphSegmenter(p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width,
-                                                p.working_height, p.seg_k_working), tracker())]
+        self.levels = [
+            _Level(
+                0,
+                GraphSegmenter(
+                    p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width, p.working_height, p.seg_k_working
+                ),
+                tracker(),
+            )
+        ]
         for i, (w, h, k, min_size) in enumerate(p.extra_levels, start=1):
             self.levels.append(_Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker()))
 
@@ -317,14 +332,34 @@ class DiscoveryPipeline:
                 if res.reported[j]:
                     x, y, w, h = (int(v) for v in g.bbox[j])
                     r, gg, b = (float(v) for v in g.rgb[j])
-                    candidates.append(Candidate(
-                        id=int(res.track_ids[j]), pan=float(g.pan[j]), tilt=float(g.tilt[j]),
-                        angular_radius=float(g.angular_radius[j]), solid_angle=float(g.solid_angle[j]),
-                        area_px=int(g.area_px[j]), mean_rgb=(r, gg, b), lifespan=int(res.lifespans[j]),
-                        bbox=(x, y, w, h), centroid_px=(cu, cv), label=j, level=lv.index, graph=g))
+                    candidates.append(
+                        Candidate(
+                            id=int(res.track_ids[j]),
+                            pan=float(g.pan[j]),
+                            tilt=float(g.tilt[j]),
+                            angular_radius=float(g.angular_radius[j]),
+                            solid_angle=float(g.solid_angle[j]),
+                            area_px=int(g.area_px[j]),
+                            mean_rgb=(r, gg, b),
+                            lifespan=int(res.lifespans[j]),
+                            bbox=(x, y, w, h),
+                            centroid_px=(cu, cv),
+                            label=j,
+                            level=lv.index,
+                            graph=g,
+                        )
+                    )
                 elif not coherent[j]:
-                    segments.append(Segment(int(res.track_ids[j]), float(g.pan[j]), float(g.tilt[j]), (cu, cv),
-                                            int(res.lifespans[j]), lv.index))
+                    segments.append(
+                        Segment(
+                            int(res.track_ids[j]),
+                            float(g.pan[j]),
+                            float(g.tilt[j]),
+                            (cu, cv),
+                            int(res.lifespans[j]),
+                            lv.index,
+                        )
+                    )
         t7 = time.perf_counter()
         timings["dedup"] = (t7 - t6) * 1e3
         timings["total"] = (t7 - t_start) * 1e3
@@ -355,8 +390,9 @@ def debug_image(rgb: np.ndarray, result: FrameResult, boundaries: bool = True) -
         out[edge] = (160, 160, 160)
     size = max(8, rgb.shape[1] // 40)
     for s in result.segments:
-        cv2.drawMarker(out, (int(round(s.centroid_px[0])), int(round(s.centroid_px[1]))), (255, 0, 0),
-                       cv2.MARKER_CROSS, size, 2)
+        cv2.drawMarker(
+            out, (int(round(s.centroid_px[0])), int(round(s.centroid_px[1]))), (255, 0, 0), cv2.MARKER_CROSS, size, 2
+        )
     for c in result.candidates:
         pt = (int(round(c.centroid_px[0])), int(round(c.centroid_px[1])))
         cv2.drawMarker(out, pt, (0, 255, 0), cv2.MARKER_CROSS, size + 4, 2)

@@ -59,8 +59,9 @@ class PixelGrid:
         self.weighted_y = (cover * vv).ravel()
         self.solid_angle = (pixel_solid_angles(camera, uu, vv) * cover).ravel()
         # Per-pixel weights in the order of _CONSTANT_COLUMNS, and a one-hot CSR skeleton for label_sums.
-        self.constants = np.stack([self.cover, self.weighted_x, self.weighted_y, np.ones_like(self.cover),
-                                   self.solid_angle], axis=1)
+        self.constants = np.stack(
+            [self.cover, self.weighted_x, self.weighted_y, np.ones_like(self.cover), self.solid_angle], axis=1
+        )
         self.ones = np.ones(self.width * self.height)
         self.indptr = np.arange(self.width * self.height + 1, dtype=np.int64)
         # Input row/column -> working row/column, for masks at the input resolution.
@@ -190,7 +191,7 @@ def label_sums(labels: np.ndarray, rgb: np.ndarray, grid: PixelGrid, n: int) -> 
     onehot = sp.csr_matrix((grid.ones, labels.ravel(), grid.indptr), shape=(labels.size, n))
     out = np.empty((n, 8))
     out[:, _CONSTANT_COLUMNS] = onehot.T @ grid.constants
-    out[:, _SUM_R:_SUM_B + 1] = onehot.T @ rgb.reshape(-1, 3)
+    out[:, _SUM_R : _SUM_B + 1] = onehot.T @ rgb.reshape(-1, 3)
     return out
 
 
@@ -221,7 +222,7 @@ class RegionStats:
 
     @property
     def lab(self) -> np.ndarray:
-        return rgb_to_lab(self.sums[:, _SUM_R:_SUM_B + 1] / self.sums[:, _COUNT:_COUNT + 1])
+        return rgb_to_lab(self.sums[:, _SUM_R : _SUM_B + 1] / self.sums[:, _COUNT : _COUNT + 1])
 
 
 def region_stats(labels: np.ndarray, rgb: np.ndarray, grid: PixelGrid) -> RegionStats:
@@ -244,8 +245,9 @@ def region_stats(labels: np.ndarray, rgb: np.ndarray, grid: PixelGrid) -> Region
     edges, counts, _ = adjacency(a, b, n)
     border_idx = np.flatnonzero(boundary_mask(dh, dv))
     border_labels = labels.ravel()[border_idx]
-    return RegionStats(labels, sums, edges, counts, border_idx, border_labels,
-                       np.bincount(border_labels, minlength=n), grid)
+    return RegionStats(
+        labels, sums, edges, counts, border_idx, border_labels, np.bincount(border_labels, minlength=n), grid
+    )
 
 
 def merge_stats(stats: RegionStats | RegionGraph, lut: np.ndarray) -> RegionStats:
@@ -258,8 +260,16 @@ def merge_stats(stats: RegionStats | RegionGraph, lut: np.ndarray) -> RegionStat
     lut = np.asarray(lut, dtype=np.int64)
     m = int(lut.max()) + 1
     if m == stats.n and np.array_equal(lut, np.arange(stats.n)):
-        return RegionStats(stats.labels, stats.sums, stats.edges, stats.boundary_len, stats.border_idx,
-                           stats.border_labels, stats.boundary_px, stats.grid)
+        return RegionStats(
+            stats.labels,
+            stats.sums,
+            stats.edges,
+            stats.boundary_len,
+            stats.border_idx,
+            stats.border_labels,
+            stats.boundary_px,
+            stats.grid,
+        )
     onehot = np.zeros((m, stats.n))
     onehot[lut, np.arange(stats.n)] = 1.0
     sums = onehot @ stats.sums
@@ -270,8 +280,16 @@ def merge_stats(stats: RegionStats | RegionGraph, lut: np.ndarray) -> RegionStat
     edges = np.stack([keys // m, keys % m], axis=1) if keys.size else np.zeros((0, 2), np.int64)
     counts = np.bincount(inverse, weights=stats.boundary_len[keep], minlength=keys.size).astype(np.int64)
     border_labels = lut[stats.border_labels]
-    return RegionStats(lut[stats.labels].astype(np.int32), sums, edges, counts, stats.border_idx, border_labels,
-                       np.bincount(border_labels, minlength=m), stats.grid)
+    return RegionStats(
+        lut[stats.labels].astype(np.int32),
+        sums,
+        edges,
+        counts,
+        stats.border_idx,
+        border_labels,
+        np.bincount(border_labels, minlength=m),
+        stats.grid,
+    )
 
 
 def assemble(stats: RegionStats, head_pan: float, head_tilt: float) -> RegionGraph:
@@ -283,7 +301,7 @@ def assemble(stats: RegionStats, head_pan: float, head_tilt: float) -> RegionGra
     area = sums[:, _AREA]
     cu = sums[:, _SUM_U] / area
     cv = sums[:, _SUM_V] / area
-    mean_rgb = sums[:, _SUM_R:_SUM_B + 1] / sums[:, _COUNT:_COUNT + 1]
+    mean_rgb = sums[:, _SUM_R : _SUM_B + 1] / sums[:, _COUNT : _COUNT + 1]
     # Radius and bounding box from boundary pixels only: the extremes of a pixel set lie on its boundary.
     bl = stats.border_labels
     by, bx = np.divmod(stats.border_idx, w)
@@ -339,10 +357,12 @@ def edge_strengths(graph: RegionGraph | RegionStats, gradient: np.ndarray) -> np
     """Mean gradient magnitude along each edge's boundary, in the order of graph.edges."""
     labels = graph.labels
     a, b, dh, dv = neighbour_pairs(labels)
-    g = np.concatenate([
-        0.5 * (gradient[:, :-1][dh] + gradient[:, 1:][dh]),
-        0.5 * (gradient[:-1, :][dv] + gradient[1:, :][dv]),
-    ])
+    g = np.concatenate(
+        [
+            0.5 * (gradient[:, :-1][dh] + gradient[:, 1:][dh]),
+            0.5 * (gradient[:-1, :][dv] + gradient[1:, :][dv]),
+        ]
+    )
     _, counts, inverse = adjacency(a, b, graph.n)
     if counts.shape[0] != graph.edges.shape[0]:
         raise ValueError("graph does not belong to this label image")
@@ -390,8 +410,12 @@ def merge_slivers(stats: RegionGraph | RegionStats, sliver_ratio: float) -> np.n
     return np.unique(parent, return_inverse=True)[1]
 
 
-def merge_similar(graph: RegionGraph | RegionStats, max_delta_e: float, edge_strength: np.ndarray | None = None,
-                  max_edge_strength: float = np.inf) -> np.ndarray:
+def merge_similar(
+    graph: RegionGraph | RegionStats,
+    max_delta_e: float,
+    edge_strength: np.ndarray | None = None,
+    max_edge_strength: float = np.inf,
+) -> np.ndarray:
     """A compact label lookup table (n,) merging adjacent segments whose mean colours differ by less than
     max_delta_e (CIE76 Delta E on the pooled mean RGB) and whose shared boundary is weaker than max_edge_strength.
 
@@ -403,7 +427,7 @@ def merge_similar(graph: RegionGraph | RegionStats, max_delta_e: float, edge_str
         return np.arange(n)
     weak = np.ones(graph.edges.shape[0], bool) if edge_strength is None else edge_strength < max_edge_strength
     count = graph.sums[:, _COUNT].copy()
-    rgb_sum = graph.sums[:, _SUM_R:_SUM_B + 1].copy()
+    rgb_sum = graph.sums[:, _SUM_R : _SUM_B + 1].copy()
     lab = graph.lab.copy()
     parent = np.arange(n)
     version = [0] * n

@@ -52,8 +52,13 @@ class Signatures:
 
     @classmethod
     def of(cls, graph: RegionGraph) -> Signatures:
-        return cls(graph.pan.copy(), graph.tilt.copy(), graph.solid_angle.copy(), graph.lab.copy(),
-                   graph.degree.astype(np.float64))
+        return cls(
+            graph.pan.copy(),
+            graph.tilt.copy(),
+            graph.solid_angle.copy(),
+            graph.lab.copy(),
+            graph.degree.astype(np.float64),
+        )
 
     @property
     def n(self) -> int:
@@ -178,8 +183,9 @@ class SegmentTracker:
         if rows:
             # The previous frame's graph first (eq. B.1 and the optimal one-to-one assignment).
             last = rows[-1]
-            r, c = gated_assignment(signature_distance(sig, last.signatures, self.weights, self.position_scale),
-                                    self.match_threshold)
+            r, c = gated_assignment(
+                signature_distance(sig, last.signatures, self.weights, self.position_scale), self.match_threshold
+            )
             ids[r] = last.track_ids[c]
         free = np.flatnonzero(ids < 0)
         if free.size and len(rows) > 1:

@@ -9,6 +9,15 @@ set (the exploration starts with the arrival of candidates). Every candidate set
 goes through observe(): passing views count for coverage, and with candidate_memory_s > 0 the explorer sees the
 candidates of the last candidate_memory_s seconds instead of the latest set only (CandidateMemory).
 
+Second looks (beyond the thesis; GazeLoopParams.second_look_rounds, 0 = the thesis): when the explorer is done, a
+SecondLookSource (optional) reports the directions of what was seen but not yet named with confidence (on the robot
+the place model's tracks whose label has not become coherent). The loop looks again, in rounds: each round covers
+the reported directions with as few looks as it can (cover_directions: one look serves every direction within
+second_look_radius_deg of it), visits them along the shortest open path from the gaze, and records each as a
+fixation (source 'second_look') exactly like the explorer's; a later round only revisits reported directions
+within the radius of the previous round's looks, so the new things a look reveals do not start an endless tour.
+The base point ends after the last round, when nothing is reported, or at max_movements fixations.
+
 The head and the candidate source are small interfaces (Head, CandidateSource). The node implements them with the
 LookAt action and the candidate topic; the evaluation with the simulated head and camera. Either may raise from
 any of their calls to abandon the movement in progress (the node's pause and stop): nothing is then recorded.
@@ -23,9 +32,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
+import numpy as np
+
+from apes_common.geometry import angular_distance
 from apes_common.params import require_at_least
 from attentive_robot.exploration.apf import Candidates
 from attentive_robot.exploration.explorer import CandidateMemory, Explorer, Fixation
+from attentive_robot.exploration.scanpath import shortest_open_path
 
 
 @dataclass(frozen=True)
@@ -37,15 +50,22 @@ class GazeLoopParams:
         a set before fixating without one. start_wait_s: how long the first movement waits for the first candidates.
     candidate_memory_s: > 0, the explorer sees every candidate track of that many seconds instead of the latest set
         only (beyond the thesis, CandidateMemory; 0 = the thesis's O(t)).
+    second_look_rounds: rounds of second looks once the explorer is done (module docstring; 0: none, the thesis).
+        Two, because a label must be seen on label_coherence (2) consecutive observations of an object.
+    second_look_radius_deg: one second look serves every reported direction within this radius of it: the central
+        part of the view (58 x 45 deg), where a candidate is whole and recognised best.
     """
 
     dwell_s: float = 0.5
     start_wait_s: float = 3.0
     candidate_wait_s: float = 2.0
     candidate_memory_s: float = 0.0
+    second_look_rounds: int = 2
+    second_look_radius_deg: float = 20.0
 
     def __post_init__(self):
-        require_at_least(self, ("dwell_s", "start_wait_s", "candidate_wait_s"))
+        require_at_least(self, ("dwell_s", "start_wait_s", "candidate_wait_s", "second_look_rounds"))
+        require_at_least(self, ("second_look_radius_deg",), strict=True)
         require_at_least(self, ("candidate_memory_s",), finite=False)  # inf: every track of the base point
 
 
@@ -88,6 +108,28 @@ class CandidateSource(Protocol):
         from now; None when none came."""
 
 
+class SecondLookSource(Protocol):
+    def pending(self, fixations: int) -> list[tuple[float, float]]:
+        """The directions (pan, tilt) rad to look at again, as known once the first `fixations` fixations of the
+        base point have been taken into account (may wait for that)."""
+
+
+def cover_directions(directions, radius: float) -> list[int]:
+    """Indices of a small subset of directions such that every direction lies within radius (rad, inclusive) of
+    one of them: greedy set cover, each step the direction that covers the most not yet covered ones (ties: the
+    lower index). Greedy is within a log factor of the optimum, and the sets are small."""
+    d = np.asarray(directions, dtype=float).reshape(-1, 2)
+    near = angular_distance(d[:, None, 0], d[:, None, 1], d[None, :, 0], d[None, :, 1]) <= radius
+    left = np.ones(len(d), dtype=bool)
+    chosen = []
+    while left.any():
+        gain = (near & left[None, :]).sum(axis=1)
+        k = int(np.argmax(gain))
+        chosen.append(k)
+        left &= ~near[k]
+    return chosen
+
+
 @dataclass(frozen=True)
 class Movement:
     """One movement of the loop: the k-th fixation (from 0), the target it was sent to (Explorer.Fixation: its
@@ -111,6 +153,7 @@ class GazeLoop:
     candidates; a gaze() that waits must release it (threading.Condition.wait does). on_target(current,
     target) is called once a movement's target is chosen, before the head moves; warn(text) gets what a user
     should hear about (no candidates at the start, a movement that did not settle, a fixation without candidates).
+    second_looks: the SecondLookSource of the module docstring (None: no second looks).
     """
 
     def __init__(
@@ -122,7 +165,9 @@ class GazeLoop:
         lock=None,
         on_target: Callable[[tuple[float, float], Fixation], None] | None = None,
         warn: Callable[[str], None] | None = None,
+        second_looks: SecondLookSource | None = None,
     ):
+        self.second_looks = second_looks
         self.explorer = explorer
         self.head = head
         self.source = source
@@ -143,6 +188,9 @@ class GazeLoop:
             self.start_stamp = float(start_stamp)
             self.start_direction: tuple[float, float] | None = None
             self._started = False
+            self._planned: list[tuple[float, float]] = []  # second looks of the round in progress
+            self._round = 0
+            self._previous_round: list[tuple[float, float]] = []
 
     def observe(self, candidate_set: CandidateSet) -> CandidateSet:
         """A candidate set arrived: its view counts for coverage, and it is merged into the memory (if any).
@@ -157,8 +205,42 @@ class GazeLoop:
 
     @property
     def done(self) -> bool:
+        """The explorer is done and no second look is planned or due."""
         with self._lock:
-            return self.explorer.done
+            if self._round == 0 and not self.explorer.done:
+                return False
+            if self.second_looks is None or self._at_max():
+                return True
+            return not self._planned and self._round >= self.params.second_look_rounds
+
+    def _at_max(self) -> bool:
+        return len(self.explorer.fixations) >= self.explorer.params.max_movements
+
+    def _second_look(self, current: tuple[float, float]) -> Fixation | None:
+        """The next second look, planning a new round when the last one is spent; None when there is none."""
+        p = self.params
+        if self._at_max():
+            return None
+        while not self._planned:
+            if self.second_looks is None or self._round >= p.second_look_rounds:
+                return None
+            reported = [tuple(map(float, d)) for d in self.second_looks.pending(len(self.explorer.fixations))]
+            radius = math.radians(p.second_look_radius_deg)
+            if self._round > 0 and reported:
+                prev = np.array(self._previous_round).reshape(-1, 2)
+                rep = np.array(reported)
+                dist = angular_distance(rep[:, None, 0], rep[:, None, 1], prev[None, :, 0], prev[None, :, 1])
+                reported = [d for d, ok in zip(reported, (dist <= radius).any(axis=1), strict=True) if ok]
+            self._round += 1
+            if not reported:
+                self._round = p.second_look_rounds  # nothing left to verify: no further round
+                return None
+            looks = [reported[k] for k in cover_directions(reported, radius)]
+            order, _ = shortest_open_path([current, *looks])
+            self._planned = [looks[k - 1] for k in order[1:]]
+            self._previous_round = list(self._planned)
+        pan, tilt = self._planned.pop(0)
+        return Fixation(pan, tilt, "second_look")
 
     def step(self) -> Movement | None:
         """One movement, or None when the base point is done (nothing is then moved or recorded)."""
@@ -174,7 +256,10 @@ class GazeLoop:
                 self.explorer.update_candidates(latest.candidates)
             if self.start_direction is None:
                 self.start_direction = current
-            target = self.explorer.next_fixation(current)
+            # once second looks have begun the exploration is over, whatever they reveal
+            target = self.explorer.next_fixation(current) if self._round == 0 and not self.explorer.done else None
+        if target is None:
+            target = self._second_look(current)
         if target is None:
             return None
         self._on_target(current, target)

@@ -1,0 +1,124 @@
+"""./apes eval spm's harness: the ground-truth bookkeeping by hand, and a whole mission on a tiny scene of plain
+objects with a recogniser that names them by colour (independent of the shipped model), so the figures are known."""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+from tiny_scene import with_base_points
+
+from apes_eval.place_model import NONE, TruthLedger, eval_place_model, majority
+from object_recognition.recognizer import Recognition
+from spm.graph import SceneGraph
+from spm.graph_file import read_graph
+from spm.place_model import BasePointMerge
+from spm.registration import Registration
+
+
+def test_majority_ignores_candidates_without_an_object():
+    assert majority([NONE, NONE, 4, NONE]) == 4
+    assert majority([3, 4, 4, 3]) == 3  # a tie: the first observed
+    assert majority([NONE, NONE]) == NONE and majority([]) == NONE
+
+
+def g(n):
+    return SceneGraph(np.zeros((n, 2)), ["a"] * n, [1] * n, [Counter(a=1)] * n, [1.0] * n)
+
+
+def test_ledger_by_hand():
+    led = TruthLedger()
+    # base point 0: tracks 0, 1, 2 saw objects 7, 7/NONE, 8; its SSM's nodes are tracks [0, 1] and [2]
+    led.observe(0, [0, 1, 2], [7, NONE, 8])
+    led.observe(0, [0, 1], [7, 7])
+    first = BasePointMerge(0, g(2), [[0, 1], [2]], None, g(2), np.array([0, 1]), g(0))
+    assert led.merged(first) == {"ssm_nodes": 2, "matches": 0, "match_precision": 1.0}
+    assert led.spm_nodes == [[7, 7, NONE, 7], [8]]
+    # base point 1: its node 0 (object 8) matches SPM node 1 (right), node 1 (object 7) matches node 0 (right),
+    # node 2 (object 9) matches nothing and is appended
+    led.observe(1, [0, 1, 2], [8, 7, 9])
+    reg = Registration([(0, 1, 0.1), (1, 0, 0.2)], 0.0, 0.0, g(3), [])
+    second = BasePointMerge(1, g(3), [[0], [1], [2]], reg, g(3), np.array([1, 0, 2]), g(2))
+    assert led.merged(second) == {"ssm_nodes": 3, "matches": 2, "match_precision": 1.0}
+    assert led.spm_nodes == [[7, 7, NONE, 7, 7], [8, 8], [9]]
+    # a wrong match: object 9's node onto the node of object 8
+    led.observe(2, [0], [9])
+    reg = Registration([(0, 1, 0.3)], 0.0, 0.0, g(1), [])
+    assert led.merged(BasePointMerge(2, g(1), [[0]], reg, g(3), np.array([1]), g(3)))["match_precision"] == 0.0
+    assert (led.match_right, led.matches) == (2, 3)
+
+
+class ColourRecogniser:
+    """Names a crop red, green or blue when one channel dominates its centre, else unknown (the Recognizer API)."""
+
+    labels = ["blue", "green", "red", "unknown"]
+
+    class bundle:
+        unknown_label = "unknown"
+
+    def recognize(self, rgb, boxes, masks=None):
+        out = []
+        for x, y, w, h in boxes:
+            c = rgb[y + h // 4 : y + max(h // 4 + 1, 3 * h // 4), x + w // 4 : x + max(w // 4 + 1, 3 * w // 4)]
+            mean = c.reshape(-1, 3).mean(axis=0)
+            k = int(np.argmax(mean))
+            strong = mean[k] > 1.6 * np.delete(mean, k).max()
+            label = ("red", "green", "blue")[k] if strong else "unknown"
+            dist = np.zeros(4)
+            dist[self.labels.index(label)] = 1.0
+            out.append(Recognition(label, 1.0, dist, mean / 255.0))
+        return out
+
+
+@pytest.fixture(scope="module")
+def mission(tmp_path_factory):
+    from attentive_robot.discovery.pipeline import DiscoveryParams
+
+    folder = tmp_path_factory.mktemp("spm")
+    scene = folder / "tiny.yaml"
+    scene.write_text(with_base_points("[[0.0, 0.0, 0], [0.0, 0.3, 20]]"))
+    fig = eval_place_model(
+        scene,
+        recognizer=ColourRecogniser(),
+        out_dir=folder / "out",
+        explorer_overrides={"max_movements": 8},
+        discovery_params=DiscoveryParams(working_width=160, working_height=120),
+    )
+    return fig, folder / "out"
+
+
+def test_tiny_mission_figures(mission):
+    fig, _ = mission
+    assert fig["scene"] == "tiny" and fig["true_objects"] == 3  # the three boxes; walls and floor are no objects
+    # every box has a correctly named node, none has two
+    assert fig["coverage"] == 1.0 and fig["duplicate_rate"] == 0.0
+    # a segment of a box (less than half of it: no true object) may be named by its colour and count as wrong
+    assert fig["label_accuracy"] >= 0.7 and 3 <= fig["nodes"] <= 4
+    # the second base point turned 20 deg and moved 0.3 m: its three boxes' nodes match the first's
+    assert fig["matches"] >= 3 and fig["match_precision"] == 1.0
+    assert [r["base_point"] for r in fig["base_points"]] == [0, 1]
+    assert all(0 < r["fixations"] <= 8 for r in fig["base_points"])
+    for k in ("label_accuracy", "duplicate_rate", "match_precision", "coverage", "nodes", "true_objects"):
+        assert "untracked_" + k in fig
+
+
+def test_tiny_mission_outputs(mission):
+    fig, out = mission
+    ssm, meta = read_graph(out / "ssm_1.json")
+    assert meta == {"scene": "tiny", "base_point": 1} and {"blue", "green", "red"} <= set(ssm.labels)
+    from spm.database import PlaceDatabase
+
+    with PlaceDatabase(out / "places.db") as db:
+        names = {p["name"]: p for p in db.places()}
+        assert set(names) == {"tiny", "tiny-untracked"} and names["tiny"]["scene_models"] == 2
+        assert len(db.load("tiny")) == fig["nodes"]
+    # the second base point's directions, registered: each SPM node within the match radius of one SSM node
+    spm = PlaceDatabase(out / "places.db").load("tiny")
+    most = {}  # each box's main node: the most observed of its label
+    for k in range(len(spm)):
+        if spm.counts[k] > most.get(str(spm.labels[k]), (0, 0))[0]:
+            most[str(spm.labels[k])] = (spm.counts[k], spm.pan[k])
+    first = {lab: pan for lab, (_, pan) in most.items()}
+    for lab, p in zip(ssm.labels, ssm.pan, strict=True):
+        if str(lab) in first:  # the SSM is in its own frame: about the base's 20 deg turn apart
+            assert abs(math.degrees(first[str(lab)] - p) - 20.0) < 15.0
