@@ -35,6 +35,8 @@ def test_help_lists_the_subcommands():
         (["train", "--data", "/nonexistent/data", "--out", "/tmp/x"], "no dataset folder /nonexistent/data"),
         (["train"], "train needs --data DIR and --out BUNDLE"),
         (["eval", "recognition", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
+        (["eval", "spm", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
+        (["eval", "spm", "--scene", "lab", "--base-points", "7"], "lab has base points 0..1, not 7"),
         (["dataset", "capture", "--scene", "no_such_scene", "--out", "/tmp/x"], "no_such_scene"),
     ],
 )
@@ -104,3 +106,39 @@ def test_place_commands_read_the_database_without_a_master(tmp_path):
     proc = apes("place", "list", "--database", str(bad))
     assert proc.returncode != 0 and proc.stdout == "" and len(proc.stderr.strip().splitlines()) >= 1
     assert "bad.db" in proc.stderr.strip().splitlines()[-1] and bad.read_bytes() == before
+
+
+def test_place_recognize_names_the_place_of_a_view_from_another_base_point(tmp_path):
+    """Real scene models: each bundled scene's place built by `./apes eval spm` from some base points, and the SSM of
+    a base point that was not used (tests/data/places, README there)."""
+    import json
+
+    from spm.database import PlaceDatabase
+    from spm.graph_file import read_graph
+
+    data = ROOT / "tests" / "data" / "places"
+    db = tmp_path / "places.db"
+    with PlaceDatabase(db) as store:
+        for name in ("lab", "lounge"):
+            store.save(name, read_graph(data / f"{name}_place.json")[0])
+    for name, other in (("lab", "lounge"), ("lounge", "lab")):
+        proc = apes("place", "recognize", "--ssm", str(data / f"{name}_unseen_ssm.json"), "--database", str(db))
+        assert proc.returncode == 0, proc.stderr
+        out = json.loads(proc.stdout.strip().splitlines()[-1])
+        assert out["place"] == name and out["margin"] > 0.1
+        assert [s["place"] for s in out["scores"]] == [name, other]
+
+
+def test_place_recognize_bad_inputs_are_one_line_errors(tmp_path):
+    from spm.database import PlaceDatabase
+
+    db = tmp_path / "places.db"
+    PlaceDatabase(db).close()
+    proc = apes("place", "recognize", "--database", str(db))
+    assert proc.returncode == 1 and "needs --ssm" in proc.stderr.strip().splitlines()[-1]
+    bad = tmp_path / "ssm.json"
+    bad.write_text('{"nodes": 3}')
+    proc = apes("place", "recognize", "--ssm", str(bad), "--database", str(db))
+    assert proc.returncode == 1 and proc.stdout == ""
+    assert "ssm.json: not a scene graph file" in proc.stderr.strip().splitlines()[-1]
+    assert bad.read_text() == '{"nodes": 3}'

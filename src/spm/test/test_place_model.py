@@ -134,3 +134,17 @@ def test_registered_cost_adds_the_pan_arc_and_gates_by_distance_on_the_sphere():
     # at tilt 60 deg a pan difference of 25 deg is an arc of 12.5 deg (cos 60 = 0.5): costs that, and passes
     # the gate (the great-circle distance is 12.4 deg)
     assert c[2, 1] == pytest.approx(0.2 * 12.5 / 15)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_vectorised_registration_equals_the_loop_costs(seed):
+    from spm.matching import random_graph
+
+    rng = np.random.default_rng(seed)
+    p = SpmParams()
+    spm = random_graph(60, rng, p, n_labels=6, spread_deg=90.0)
+    ssm = random_graph(30, rng, p, n_labels=6, spread_deg=90.0)
+    fast, slow = match_registered(ssm, spm, p), match_registered(ssm, spm, p, loops=True)
+    assert (fast.dpan, fast.dtilt) == pytest.approx((slow.dpan, slow.dtilt), abs=1e-12)
+    assert [(i, j) for i, j, _ in fast.pairs] == [(i, j) for i, j, _ in slow.pairs]
+    np.testing.assert_allclose([c for *_, c in fast.pairs], [c for *_, c in slow.pairs], atol=1e-9)

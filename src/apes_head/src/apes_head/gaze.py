@@ -101,9 +101,7 @@ class LookAtTracker:
                 while len(self._window) > 1 and self._window[1][0] <= horizon:
                     self._window.popleft()  # keep one sample at or before the window's start
                 held = now - self._still_since >= self.params.settle_time_s - 1e-9  # 1e-9: sums of 1/rate steps
-                if held and self._band() <= math.radians(
-                    self.params.settle_speed_deg_s * self.params.settle_time_s
-                ):
+                if held and self._band() <= math.radians(self.params.settle_speed_deg_s * self.params.settle_time_s):
                     return LookAtOutcome(True, True, measured[0], measured[1], self.distance(measured))
             else:
                 self._still_since = None

@@ -41,10 +41,17 @@ class SyntheticWorld:
     region has a GT instance id. `hidden` ids are rendered as the background behind them.
     """
 
-    def __init__(self, camera: PinholeCamera | None = None, n_objects: int = 14, seed: int = 0,
-                 resolution_deg: float = 0.1, pan_limit_deg: float = 130.0, tilt_limit_deg: float = 75.0,
-                 noise: float = 2.0,
-                 objects: Sequence[tuple[float, float, float, tuple[int, int, int], str]] | None = None):
+    def __init__(
+        self,
+        camera: PinholeCamera | None = None,
+        n_objects: int = 14,
+        seed: int = 0,
+        resolution_deg: float = 0.1,
+        pan_limit_deg: float = 130.0,
+        tilt_limit_deg: float = 75.0,
+        noise: float = 2.0,
+        objects: Sequence[tuple[float, float, float, tuple[int, int, int], str]] | None = None,
+    ):
         self.camera = camera or PinholeCamera.xtion()
         self.res = math.radians(resolution_deg)
         self.pan_limit = math.radians(pan_limit_deg)
@@ -85,7 +92,7 @@ class SyntheticWorld:
             sel = (pan[None, :] >= corners[k]) & (pan[None, :] < corners[k + 1])
             shade = 0.85 + 0.15 * np.cos(pan[None, :] - 0.5 * (corners[k] + corners[k + 1])) - 0.1 * tilt_g
             m = np.broadcast_to(sel, (h, w)) & (tilt_g > floor_edge[None, :]) & (tilt_g < ceil_edge[None, :])
-            rgb[m] = (np.array(col, np.float32)[None, :] * np.broadcast_to(shade, (h, w))[m][:, None])
+            rgb[m] = np.array(col, np.float32)[None, :] * np.broadcast_to(shade, (h, w))[m][:, None]
             inst[m] = 2 + k
         floor = tilt_g <= floor_edge[None, :]
         plank = (np.floor((pan[None, :] * 4.0) + np.floor(tilt_g * 12.0) * 0.37) % 3).astype(np.float32)
@@ -99,8 +106,13 @@ class SyntheticWorld:
         for i, label in enumerate(["floor", "ceiling", "wall", "wall", "wall", "wall"]):
             where = np.argwhere(inst == i)
             yc, xc = where.mean(axis=0) if where.size else (h / 2, w / 2)
-            self._objects.append(SyntheticObject(i, label, (float(self.pan_limit - (xc + 0.5) * self.res),
-                                                            float(self.tilt_limit - (yc + 0.5) * self.res))))
+            self._objects.append(
+                SyntheticObject(
+                    i,
+                    label,
+                    (float(self.pan_limit - (xc + 0.5) * self.res), float(self.tilt_limit - (yc + 0.5) * self.res)),
+                )
+            )
         return rgb, inst
 
     def _random_objects(self, n: int):

@@ -79,11 +79,6 @@ class Registration:
     initial_pairs: list[Pair]
 
 
-def pan_gap(ssm: SceneGraph, spm: SceneGraph, dpan: float) -> np.ndarray:
-    """(n, m) |wrap(pan_i + dpan - pan_j)|: the pan difference once the SSM is shifted by dpan."""
-    return np.abs(wrap_angle(ssm.pan[:, None] + dpan - spm.pan[None, :]))
-
-
 def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: SpmParams) -> float | None:
     """The pan offset that the most same-label admissible pairs agree on, or None when there is no such pair.
 
@@ -112,13 +107,17 @@ def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: Sp
 def registered_cost(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, dpan: float, params: SpmParams) -> np.ndarray:
     """Eq. 3.1's cost once the pan frame is known: the pan difference of the SSM shifted by dpan enters like the
     tilt difference, as an arc (|wrap(pan_i + dpan - pan_j)| cos of the mean tilt, a2 per tau_d), and pairs farther
-    apart on the sphere than match_radius_deg are gated out (inf)."""
-    a2 = params.match_weights[1]
-    mean_tilt = 0.5 * (ssm.tilt[:, None] + spm.tilt[None, :])
-    arc = pan_gap(ssm, spm, dpan) * np.cos(mean_tilt)
-    out = cost + (a2 / math.radians(params.edge_radius_deg)) * arc
-    d = angular_distance(ssm.pan[:, None] + dpan, ssm.tilt[:, None], spm.pan[None, :], spm.tilt[None, :])
-    return np.where(d > math.radians(params.match_radius_deg), np.inf, out)
+    apart on the sphere than match_radius_deg are gated out (inf), as are pairs whose eq. 3.1 cost is already above
+    match_threshold (inadmissible either way; only the admissible entries are computed)."""
+    out = np.full(cost.shape, np.inf)
+    i, j = np.nonzero(cost <= params.match_threshold)
+    if len(i):
+        pan_i = ssm.pan[i] + dpan
+        arc = np.abs(wrap_angle(pan_i - spm.pan[j])) * np.cos(0.5 * (ssm.tilt[i] + spm.tilt[j]))
+        c = cost[i, j] + (params.match_weights[1] / math.radians(params.edge_radius_deg)) * arc
+        far = angular_distance(pan_i, ssm.tilt[i], spm.pan[j], spm.tilt[j]) > math.radians(params.match_radius_deg)
+        out[i, j] = np.where(far, np.inf, c)
+    return out
 
 
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
@@ -136,6 +135,12 @@ def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops:
     first = assign(registered_cost(ssm, spm, cost, pan0, params), params.match_threshold)
     dpan, dtilt = register(ssm.directions, spm.directions, first)
     shifted = shift(ssm, dpan, dtilt)
-    final_cost = registered_cost(shifted, spm, cost_fn(shifted, spm, params), 0.0, params)
+    if loops:
+        shifted_cost = cost_fn(shifted, spm, params)
+    else:  # only eq. 3.1's tilt term moves with the shift: update it instead of recomputing the whole matrix
+        tilt_weight = params.match_weights[1] / math.radians(params.edge_radius_deg)
+        moved = np.abs(shifted.tilt[:, None] - spm.tilt[None, :]) - np.abs(ssm.tilt[:, None] - spm.tilt[None, :])
+        shifted_cost = cost + tilt_weight * moved
+    final_cost = registered_cost(shifted, spm, shifted_cost, 0.0, params)
     final = assign(final_cost, params.match_threshold)
     return Registration(final, dpan, dtilt, shifted, first)
