@@ -31,21 +31,28 @@ def test_ledger_by_hand():
     # base point 0: tracks 0, 1, 2 saw objects 7, 7/NONE, 8; its SSM's nodes are tracks [0, 1] and [2]
     led.observe(0, [0, 1, 2], [7, NONE, 8])
     led.observe(0, [0, 1], [7, 7])
-    first = BasePointMerge(0, g(2), [[0, 1], [2]], None, g(2), np.array([0, 1]), g(0))
+    first = BasePointMerge(0, g(2), [[0, 1], [2]], None, g(2), np.array([0, 1]), g(0), np.array([], dtype=int))
     assert led.merged(first) == {"ssm_nodes": 2, "matches": 0, "match_precision": 1.0}
     assert led.spm_nodes == [[7, 7, NONE, 7], [8]]
     # base point 1: its node 0 (object 8) matches SPM node 1 (right), node 1 (object 7) matches node 0 (right),
     # node 2 (object 9) matches nothing and is appended
     led.observe(1, [0, 1, 2], [8, 7, 9])
     reg = Registration([(0, 1, 0.1), (1, 0, 0.2)], 0.0, 0.0, g(3), [])
-    second = BasePointMerge(1, g(3), [[0], [1], [2]], reg, g(3), np.array([1, 0, 2]), g(2))
+    second = BasePointMerge(1, g(3), [[0], [1], [2]], reg, g(3), np.array([1, 0, 2]), g(2), np.array([0, 1]))
     assert led.merged(second) == {"ssm_nodes": 3, "matches": 2, "match_precision": 1.0}
     assert led.spm_nodes == [[7, 7, NONE, 7, 7], [8, 8], [9]]
     # a wrong match: object 9's node onto the node of object 8
     led.observe(2, [0], [9])
     reg = Registration([(0, 1, 0.3)], 0.0, 0.0, g(1), [])
-    assert led.merged(BasePointMerge(2, g(1), [[0]], reg, g(3), np.array([1]), g(3)))["match_precision"] == 0.0
+    third = BasePointMerge(2, g(1), [[0]], reg, g(3), np.array([1]), g(3), np.array([0, 1, 2]))
+    assert led.merged(third)["match_precision"] == 0.0
     assert (led.match_right, led.matches) == (2, 3)
+    assert led.spm_nodes == [[7, 7, NONE, 7, 7], [8, 8, 9], [9]]
+    # a join: SPM nodes 1 and 2 became one (node 1), and the new SSM node 0 was appended as node 2
+    led.observe(3, [0], [5])
+    fourth = BasePointMerge(3, g(1), [[0]], None, g(3), np.array([2]), g(3), np.array([0, 1, 1]))
+    led.merged(fourth)
+    assert led.spm_nodes == [[7, 7, NONE, 7, 7], [8, 8, 9, 9], [5]]
 
 
 class ColourRecogniser:

@@ -136,3 +136,30 @@ def test_unknown_votes_do_not_relabel_a_named_node():
     assert majority_label(Counter(chair=4, unknown=7), "chair") == "chair"
     assert majority_label(Counter(chair=4, table=5, unknown=9), "chair") == "table"
     assert majority_label(Counter(unknown=3), "unknown") == "unknown"
+
+
+def test_join_same_label_by_hand():
+    from spm.merge import join_same_label
+
+    g = node_graph(
+        [0.0, 10.0, 30.0, 5.0, 40.0],
+        ["shelf", "shelf", "shelf", "chair", "chair"],
+        [2, 6, 1, 3, 3],
+        [Counter(shelf=2), Counter(shelf=5, unknown=1), Counter(shelf=1), Counter(chair=3), Counter(chair=3)],
+        [0.5, 0.8, 0.9, 0.7, 0.7],
+        None,
+        [(0, 3), (1, 2), (3, 4)],
+    )
+    out, index = join_same_label(g, D(12.5), SpmParams())
+    # shelves at 0 and 10 deg (10 < 12.5) join into node 0; the shelf at 30 is 22 deg from their mean; the chairs
+    # are 35 deg apart
+    np.testing.assert_array_equal(index, [0, 0, 1, 2, 3])
+    assert list(out.labels) == ["shelf", "shelf", "chair", "chair"]
+    np.testing.assert_array_equal(out.counts, [8, 1, 3, 3])
+    assert out.votes[0] == Counter(shelf=7, unknown=1)
+    assert math.degrees(out.pan[0]) == pytest.approx(7.5, abs=0.01)  # count-weighted mean of 0 and 10 deg
+    assert out.probabilities[0] == pytest.approx((2 * 0.5 + 6 * 0.8) / 8)
+    assert out.edges == {(0, 2), (0, 1), (2, 3)}  # (1, 2) became (0, 1)
+    # nothing closer than the radius: unchanged
+    same, idx = join_same_label(g, D(5.0), SpmParams())
+    np.testing.assert_array_equal(idx, np.arange(5)) and np.testing.assert_array_equal(same.counts, g.counts)

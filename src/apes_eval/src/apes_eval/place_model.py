@@ -104,7 +104,9 @@ class TruthLedger:
                 right += int(a == b and a != NONE)
         self.match_right += right
         self.matches += total
-        nodes = [list(x) for x in self.spm_nodes] + [[] for _ in range(len(result.spm) - len(self.spm_nodes))]
+        nodes: list[list[int]] = [[] for _ in range(len(result.spm))]
+        for k, obs in zip(result.spm_index.tolist(), self.spm_nodes, strict=True):
+            nodes[k].extend(obs)
         for i, k in enumerate(result.node_index.tolist()):
             nodes[k].extend(ssm_obs[i])
         self.spm_nodes = nodes

@@ -17,7 +17,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from apes_common.geometry import direction_to_vector, vector_to_direction
+from apes_common.geometry import angular_distance, direction_to_vector, vector_to_direction
 from spm.graph import SceneGraph, relimit_edges
 from spm.params import SpmParams
 
@@ -111,3 +111,59 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
             edges.add((min(x, y), max(x, y)))
     merged = SceneGraph(directions, labels, counts, votes, probabilities, features, edges)
     return relimit_edges(merged, params)
+
+
+def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None = None) -> tuple[SceneGraph, np.ndarray]:
+    """Nodes of one label closer than radius (rad, strictly) are one object: the SSM's same-label rule
+    (spm.scene_model, rule 4) applied to a merged SPM, where views of a large object from two base points (a
+    whiteboard, a bookshelf) can land as two nodes a few degrees apart. Repeatedly the closest such pair (ties by
+    the lower indices) joins into its lower-indexed node: counts and votes add, direction, probability and feature
+    are count-weighted means, the label is the majority of the votes (a tie keeps the lower node's); the other node
+    is removed and the later ones move down. Edges are remapped and re-limited.
+
+    Returns the graph and (len(graph),) the new index of each old node."""
+    params = params or SpmParams()
+    g = graph.copy()
+    index = np.arange(len(g), dtype=np.int64)  # old node -> current node
+    while len(g) > 1:
+        d = angular_distance(g.pan[:, None], g.tilt[:, None], g.pan[None, :], g.tilt[None, :])
+        ok = (g.labels[:, None] == g.labels[None, :]) & (d < radius)
+        ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
+        if not ok.any():
+            break
+        ii, jj = np.nonzero(ok)
+        best = np.lexsort((jj, ii, d[ii, jj]))[0]
+        i, j = int(ii[best]), int(jj[best])
+        wi, wj = float(g.counts[i]), float(g.counts[j])
+        vec = wi * direction_to_vector(g.pan[i], g.tilt[i]) + wj * direction_to_vector(g.pan[j], g.tilt[j])
+        pan, tilt = vector_to_direction(vec)
+        directions = g.directions.copy()
+        directions[i] = (float(pan), float(tilt))
+        votes = [Counter(v) for v in g.votes]
+        votes[i] = votes[i] + votes[j]
+        counts = g.counts.copy()
+        counts[i] += counts[j]
+        probabilities = g.probabilities.copy()
+        probabilities[i] = (wi * g.probabilities[i] + wj * g.probabilities[j]) / (wi + wj)
+        features = None if g.features is None else g.features.copy()
+        if features is not None:
+            features[i] = (wi * g.features[i] + wj * g.features[j]) / (wi + wj)
+        labels = [str(x) for x in g.labels]
+        labels[i] = majority_label(votes[i], labels[i])
+        keep = np.array([k for k in range(len(g)) if k != j])
+        renumber = np.full(len(g), -1, dtype=np.int64)
+        renumber[keep] = np.arange(len(keep))
+        renumber[j] = renumber[i]
+        edges = {(min(renumber[a], renumber[b]), max(renumber[a], renumber[b])) for a, b in g.edges}
+        edges = {(int(a), int(b)) for a, b in edges if a != b}
+        g = SceneGraph(
+            directions[keep],
+            [labels[k] for k in keep],
+            counts[keep],
+            [votes[k] for k in keep],
+            probabilities[keep],
+            None if features is None else features[keep],
+            edges,
+        )
+        index = renumber[index]
+    return relimit_edges(g, params), index

@@ -11,8 +11,9 @@ Usage::
 
 Each base point has its own :class:`spm.scene_model.BasePointModel` fed with the temporary SSM of every fixation
 (:func:`spm.graph.temporary_ssm`). At the end of the base point its SSM is merged: into an empty SPM it becomes the
-SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`) and merged
-(:func:`spm.merge.merge`).
+SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`), merged
+(:func:`spm.merge.merge`), and nodes of one label closer than the same-label radius of the SSM (12.5 deg) are joined
+(:func:`spm.merge.join_same_label`: two base points' views of one large object).
 """
 
 from __future__ import annotations
@@ -23,10 +24,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from spm.graph import SceneGraph, temporary_ssm
-from spm.merge import merge, merged_indices
+import math
+
+from spm.merge import join_same_label, merge, merged_indices
 from spm.params import SpmParams
 from spm.registration import Registration, match_registered
-from spm.scene_model import BasePointModel
+from spm.scene_model import INHIBITION_RADIUS_DEG, BasePointModel
+
+SAME_LABEL_RADIUS_DEG = INHIBITION_RADIUS_DEG / 2.0  # BasePointModel's merge radius (rule 4)
 
 
 @dataclass
@@ -35,7 +40,8 @@ class BasePointMerge:
 
     ssm: the base point's SSM in its own frame; members: per SSM node, the track indices it is made of (the values
     add_fixation returned); registration: the match (None when the SPM was empty); spm: the merged SPM; node_index:
-    (len(ssm),) the index in spm of each SSM node; previous: the SPM it was merged into."""
+    (len(ssm),) the index in spm of each SSM node; previous: the SPM it was merged into; spm_index:
+    (len(previous),) the index in spm of each of its nodes (nodes move when same-label nodes join)."""
 
     base_point: int
     ssm: SceneGraph
@@ -44,6 +50,7 @@ class BasePointMerge:
     spm: SceneGraph
     node_index: np.ndarray
     previous: SceneGraph
+    spm_index: np.ndarray
 
 
 class PlaceModel:
@@ -96,15 +103,15 @@ class PlaceModel:
         if model is None:
             return None
         ssm, members = model.build()
-        if len(self.spm) == 0:
-            return BasePointMerge(
-                base_point, ssm, members, None, ssm.copy(), np.arange(len(ssm), dtype=np.int64), self.spm
-            )
+        m = len(self.spm)
+        if m == 0:  # the SSM's same-label nodes are joined already (BasePointModel)
+            index = np.arange(len(ssm), dtype=np.int64)
+            return BasePointMerge(base_point, ssm, members, None, ssm.copy(), index, self.spm, index[:0])
         reg = match_registered(ssm, self.spm, self.params)
-        new = merge(self.spm, reg.ssm, reg.pairs, self.params)
-        return BasePointMerge(
-            base_point, ssm, members, reg, new, merged_indices(len(ssm), len(self.spm), reg.pairs), self.spm
-        )
+        merged = merge(self.spm, reg.ssm, reg.pairs, self.params)
+        new, joined = join_same_label(merged, math.radians(SAME_LABEL_RADIUS_DEG), self.params)
+        node_index = joined[merged_indices(len(ssm), m, reg.pairs)]
+        return BasePointMerge(base_point, ssm, members, reg, new, node_index, self.spm, joined[:m])
 
     def commit(self, result: BasePointMerge) -> None:
         """Make a merge current: its SPM replaces the SPM it was merged into and its base point closes. A merge
