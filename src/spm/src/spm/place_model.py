@@ -18,14 +18,13 @@ SPM; otherwise it is matched with registration (:func:`spm.registration.match_re
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from spm.graph import SceneGraph, temporary_ssm
-import math
-
 from spm.merge import join_same_label, merge, merged_indices
 from spm.params import SpmParams
 from spm.registration import Registration, match_registered
