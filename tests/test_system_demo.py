@@ -1,5 +1,5 @@
-"""System test on the simulator: `./apes demo` runs the whole mission (sim camera, head, discovery, exploration)
-through roslaunch and writes its outputs."""
+"""System test on the simulator: `./apes demo` runs the whole mission (sim camera, head, discovery, exploration,
+recognition, the place model) through roslaunch and writes its outputs."""
 
 import json
 import math
@@ -67,6 +67,18 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp
         assert pano[y, x].sum() > 0, (p, t)
     assert (pano.sum(axis=2) > 0).mean() > 0.1
     assert np.abs(figure.astype(int) - pano.astype(int)).sum() > 0  # the paths are drawn over it
+    # The place model: both base points merged into the place of the scene, stored, exported and drawn.
+    from spm.database import PlaceDatabase
+
+    with PlaceDatabase(out / "places.db") as db:
+        (place,) = [p for p in db.places() if p["name"] == "lab"]
+        assert place["scene_models"] == 2
+        stored = db.load("lab")
+    exported = json.loads((out / "spm.json").read_text())
+    assert exported["place"] == "lab" and len(exported["nodes"]) == len(stored) == summary["spm"]["nodes"]
+    assert sorted(summary["spm"]["labels"]) == sorted({str(x) for x in stored.labels})
+    drawn = cv2.imread(str(out / "spm_panorama.png"))
+    assert drawn is not None and drawn.shape == pano.shape
 
 
 def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):

@@ -221,6 +221,10 @@ def _free_port() -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """The mission on the simulated robot, through roslaunch (a private master), outputs under --out."""
     out = Path(args.out).resolve()
+    if args.base_points == "all":
+        from apes_sim.scene import load_scene
+
+        args.base_points = json.dumps(list(range(len(load_scene(args.scene).base_points))))
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").unlink(missing_ok=True)  # a summary of an earlier run must not pass for this one's
     port = _free_port()
@@ -261,7 +265,9 @@ def parser() -> argparse.ArgumentParser:
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
     demo.add_argument("--out", default=str(ROOT / "out" / "demo"), help="output folder")
     demo.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
-    demo.add_argument("--base-points", default="[0]", help="base points to explore, e.g. [0,1]")
+    demo.add_argument(
+        "--base-points", default="all", help="base points to explore, in order, e.g. [0,1] (default: all of the scene)"
+    )
     demo.add_argument(
         "--max-movements", type=int, default=0, help="movements per base point; 0 = the exploration's configured value"
     )

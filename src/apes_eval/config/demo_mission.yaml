@@ -6,4 +6,5 @@ base_points: [0]      # base points to explore, in order
 timeout_s: 900.0      # a base point not done by then is an error
 stitch_every: 2       # every n-th camera frame goes into the panorama
 deg_per_px: 0.25      # panorama resolution
-label_wait_s: 10.0     # after a base point, wait this long for the labels of its last fixations
+label_wait_s: 10.0    # after a base point, wait this long for the labels of its last fixations
+spm_wait_s: 30.0      # then this long for the place model to merge it

@@ -1,7 +1,7 @@
 <launch>
   <!-- The APES mission on the simulated robot: sim + head (firmware in simavr) + discovery + exploration +
-       recognition, driven by demo_mission, which writes the results under out_dir and then ends the launch.
-       `./apes demo` runs this. -->
+       recognition + the place model, driven by demo_mission, which writes the results under out_dir (the place
+       database too, unless database:= says otherwise) and then ends the launch. `./apes demo` runs this. -->
   <arg name="scene" default="lab"/>
   <arg name="head" default="simavr" doc="simavr | ideal"/>
   <arg name="out_dir" default="$(env PWD)/out/demo"/>
@@ -10,6 +10,7 @@
   <arg name="tilt_limits_deg" default="[-60.0, 60.0]" doc="exploration field: the bundled scenes' head limits"/>
   <arg name="max_movements" default="0" doc="movements per base point; 0 = the exploration's configured value"/>
   <arg name="gui" default="false"/>
+  <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
     <arg name="scene" value="$(arg scene)"/>
@@ -20,6 +21,9 @@
   <include file="$(find attentive_robot)/launch/discovery.launch"/>
   <include file="$(find attentive_robot)/launch/exploration.launch"/>
   <include file="$(find object_recognition)/launch/recognition.launch"/>
+  <include file="$(find spm)/launch/spm.launch">
+    <arg name="database" value="$(arg database)"/>
+  </include>
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
 

@@ -11,3 +11,4 @@ place: default                 # the place merged into at start-up (loaded when 
 frame_id: base_link            # frame of the published directions and markers
 head_height_m: 0.59            # head pan-tilt centre above frame_id's origin, m (centre of the marker sphere)
 marker_radius_m: 1.2           # radius of the marker sphere around the head, m
+label_wait_s: 10.0             # a done base point waits this long for the labels of all its fixations

@@ -16,7 +16,7 @@ import networkx as nx
 import numpy as np
 import rospy
 import rostest
-from std_msgs.msg import UInt32
+from std_msgs.msg import String, UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from attentive_robot.msg import LookTargets, ObjectCandidate
@@ -57,12 +57,13 @@ class SpmNodeTest(unittest.TestCase):
         rospy.Subscriber("spm/markers", MarkerArray, cls.collect(cls.markers))
         cls.labelled_pub = rospy.Publisher("recognition/labelled_candidates", LabelledCandidateArray, queue_size=50)
         cls.done_pub = rospy.Publisher("exploration/done", UInt32, queue_size=1, latch=True)
+        cls.state_pub = rospy.Publisher("exploration/state", String, queue_size=1, latch=True)
         cls.database = Path(rospy.get_param("/spm/database"))
         for name in ("list_places", "where_is", "export_place", "reset_place", "recognize_place"):
             rospy.wait_for_service("spm/" + name, timeout=60.0)
         deadline = time.time() + 30
         while (
-            cls.labelled_pub.get_num_connections() == 0 or cls.done_pub.get_num_connections() == 0
+            min(p.get_num_connections() for p in (cls.labelled_pub, cls.done_pub, cls.state_pub)) == 0
         ) and time.time() < deadline:
             time.sleep(0.1)
         cls.list_places = rospy.ServiceProxy("spm/list_places", ListPlaces)
@@ -97,11 +98,14 @@ class SpmNodeTest(unittest.TestCase):
 
     def run_base_point(self, base_point, pan_shift_deg):
         rng = np.random.default_rng(base_point)
+        # The exploration's state and done can come before the recogniser's last labels: publish them first
+        self.state_pub.publish(String(f"done base_point={base_point} fixations={FIXATIONS}"))
+        self.done_pub.publish(UInt32(base_point))
+        time.sleep(0.3)
         for k in range(FIXATIONS):
             self.labelled_pub.publish(fixation(base_point, k, pan_shift_deg, rng))
             time.sleep(0.05)
-        time.sleep(0.5)  # the fixations are on another topic than done: let them arrive first
-        self.done_pub.publish(UInt32(base_point))
+        # the node merged nothing yet: it waits for the labels of all FIXATIONS fixations
 
     def test_1_first_base_point_makes_the_spm(self):
         self.run_base_point(0, 0.0)

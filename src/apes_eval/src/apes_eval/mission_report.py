@@ -12,6 +12,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from apes_common.files import write_atomic
@@ -19,6 +20,7 @@ from apes_common.geometry import angular_distance
 from apes_eval.stitching import EquirectMosaic, save_rgb, scanpath_figure
 from attentive_robot.exploration.baselines import objects_found
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
+from spm.display import label_rgba
 
 
 @dataclass
@@ -65,12 +67,39 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
     }
 
 
+def spm_figure(mosaic: EquirectMosaic, graph, unknown: str = "unknown") -> np.ndarray:
+    """An RGB copy of the mosaic with a place model drawn over it (thesis Figs. 3.7-3.9): edges as great-circle arcs
+    (white), each node a disc in its label's colour (spm.display.label_rgba, as in rviz) with "label xN" beside it.
+    graph: an spm.graph.SceneGraph in the mosaic's frame (the SPM's is its first base point's)."""
+    figure = mosaic.copy()
+    thick = max(1, figure.width // 600)
+    for i, j in sorted(graph.edges):
+        figure.draw_path(graph.directions[[i, j]], (255, 255, 255), thick)
+    img = figure._image
+    for k in range(len(graph)):
+        x, y = (int(round(float(c))) for c in figure.direction_to_mosaic_px(graph.pan[k], graph.tilt[k]))
+        label = str(graph.labels[k])
+        colour = tuple(int(255 * c) for c in label_rgba(label, unknown)[:3])
+        cv2.circle(img, (x, y), 5 * thick + 2, colour, -1, cv2.LINE_AA)
+        cv2.circle(img, (x, y), 5 * thick + 2, (0, 0, 0), 1, cv2.LINE_AA)
+        text = f"{label} x{int(graph.counts[k])}"
+        for c, w in (((0, 0, 0), 3), (colour, 1)):  # outlined, readable on any background
+            cv2.putText(img, text, (x + 8, y - 6), cv2.FONT_HERSHEY_SIMPLEX, 0.4 * thick, c, w, cv2.LINE_AA)
+    return img
+
+
 def write_report(
-    out_dir: Path, scene: str, records: list[BasePointRecord], inhibition_radius_deg: float, extra: dict | None = None
+    out_dir: Path,
+    scene: str,
+    records: list[BasePointRecord],
+    inhibition_radius_deg: float,
+    extra: dict | None = None,
+    spm=None,
 ) -> dict:
     """Write, per base point b: panorama_b<b>.png, panorama_scanpath_b<b>.png (scanpath blue, shortest red),
-    fixations_b<b>.json; the first base point also as panorama.png / panorama_scanpath.png / fixations.json; and
-    summary.json. Every file is written whole or not at all. Returns the summary."""
+    fixations_b<b>.json; the first base point also as panorama.png / panorama_scanpath.png / fixations.json; with
+    spm (the place model, an spm.graph.SceneGraph in the first base point's frame) spm_panorama.png (spm_figure) and
+    its figures in the summary; and summary.json. Every file is written whole or not at all. Returns the summary."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict = {"scene": scene, "base_points": [], **(extra or {})}
@@ -110,6 +139,14 @@ def write_report(
     if summary["base_points"]:
         first = summary["base_points"][0]
         summary.update({k: first[k] for k in ("movements", "path_ratio", "objects_found")})
+    if spm is not None:
+        summary["spm"] = {
+            "nodes": len(spm),
+            "edges": len(spm.edges),
+            "labels": dict(sorted(Counter(str(x) for x in spm.labels).items())),
+        }
+        if records:
+            save_rgb(out_dir / "spm_panorama.png", spm_figure(records[0].mosaic, spm))
     summary["outputs"] = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith("."))
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1).encode())
     return summary

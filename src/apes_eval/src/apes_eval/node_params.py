@@ -12,7 +12,8 @@ class MissionParams:
     """demo_mission. out_dir: where the outputs go; scene: the simulated scene (for the report); base_points: the
     base points to explore, in order; timeout_s: a base point not done by then is an error; stitch_every: every
     n-th camera frame goes into the panorama; deg_per_px: the panorama's resolution; label_wait_s: after a base
-    point, how long to wait for the labels of its last fixations (the recogniser answers a moment later)."""
+    point, how long to wait for the labels of its last fixations (the recogniser answers a moment later);
+    spm_wait_s: then how long to wait for the place model to merge it."""
 
     out_dir: str = "out/demo"
     scene: str = "lab"
@@ -21,10 +22,11 @@ class MissionParams:
     stitch_every: int = 2
     deg_per_px: float = 0.25
     label_wait_s: float = 10.0
+    spm_wait_s: float = 30.0
 
     def __post_init__(self):
         if not self.base_points or min(self.base_points) < 0:
             raise ValueError("base_points must be base point indices >= 0, at least one")
         require_at_least(self, ("stitch_every",), minimum=1)
         require_at_least(self, ("timeout_s", "deg_per_px"), strict=True)
-        require_at_least(self, ("label_wait_s",))
+        require_at_least(self, ("label_wait_s", "spm_wait_s"))

@@ -11,14 +11,19 @@ from apes_common.params import require_at_least
 class SpmNodeParams:
     """place: the place the node merges into at start-up (loaded from the database when stored); frame_id: the frame
     of the published directions and markers; head_height_m: height of the head's pan-tilt centre above frame_id's
-    origin, m (the markers' sphere centre); marker_radius_m: radius of the marker sphere around the head, m."""
+    origin, m (the markers' sphere centre); marker_radius_m: radius of the marker sphere around the head, m;
+    label_wait_s: when a base point is done, wait up to this long for the labels of all its fixations (the
+    recogniser answers after the exploration's last fixation; the count comes from exploration/state) before
+    merging it."""
 
     place: str = "default"
     frame_id: str = "base_link"
     head_height_m: float = 0.59
     marker_radius_m: float = 1.2
+    label_wait_s: float = 10.0
 
     def __post_init__(self):
         if not self.place:
             raise ValueError("place must be a non-empty name")
         require_at_least(self, ("marker_radius_m",), minimum=0.0, strict=True)
+        require_at_least(self, ("label_wait_s",))

@@ -9,8 +9,6 @@ smaller SPM leaves no stale markers.
 
 from __future__ import annotations
 
-import colorsys
-import hashlib
 from collections import Counter
 
 import numpy as np
@@ -19,12 +17,12 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_common.geometry import direction_to_vector
+from spm.display import label_rgba
 from spm.graph import SceneGraph
 from spm.msg import SceneEdge, SceneNode
 from spm.msg import SceneGraph as SceneGraphMsg
 from spm.query import vote_shares
 
-UNKNOWN_RGBA = (0.6, 0.6, 0.6, 1.0)
 EDGE_RGBA = (0.9, 0.9, 0.9, 0.8)
 TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
 
@@ -65,15 +63,6 @@ def graph_from_msg(msg: SceneGraphMsg) -> SceneGraph:
         None,
         {(int(e.source), int(e.target)) for e in msg.edges},
     )
-
-
-def label_rgba(label: str, unknown: str = "unknown") -> tuple[float, float, float, float]:
-    """A stable colour for a label (the same in every run and process): hue from a hash of the name."""
-    if label == unknown:
-        return UNKNOWN_RGBA
-    h = int.from_bytes(hashlib.sha1(label.encode()).digest()[:4], "big") / 2**32
-    r, g, b = colorsys.hsv_to_rgb(h, 0.75, 0.95)
-    return (r, g, b, 1.0)
 
 
 def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, scale, rgba) -> Marker:
