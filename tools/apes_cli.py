@@ -206,6 +206,38 @@ def cmd_place(args: argparse.Namespace) -> int:
         raise CliError(str(err).strip("'\"")) from None
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    """./apes report: the HTML page of a mission's output folder, or of a stored place."""
+    from apes_eval.report import write_html_report
+
+    if bool(args.mission) == bool(args.place):
+        raise CliError("report needs --mission DIR or --place NAME")
+    if args.mission:
+        folder = Path(args.mission)
+        if not folder.is_dir():
+            raise CliError(f"no mission folder {folder}")
+        page = write_html_report(folder)
+        log(f"apes report: wrote {page}")
+        return emit({"report": str(page.resolve())})
+    from apes_eval.report import write_place_report
+    from spm.database import PlaceDatabase
+    from spm.params import SpmParams
+
+    path = Path(args.database or SpmParams().database).expanduser()
+    if not path.is_file():
+        raise CliError(f"no place database at {path}")
+    if not args.out:
+        raise CliError("report --place needs --out DIR")
+    with PlaceDatabase(path) as db:
+        try:
+            graph = db.load(args.place)
+        except KeyError as err:
+            raise CliError(str(err).strip("'\"")) from None
+    page = write_place_report(args.out, args.place, graph)
+    log(f"apes report: wrote {page}")
+    return emit({"report": str(page.resolve()), "place": args.place, "nodes": len(graph)})
+
+
 def cmd_dataset(args: argparse.Namespace) -> int:
     from apes_eval import dataset
 
@@ -226,7 +258,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         args.base_points = json.dumps(list(range(len(load_scene(args.scene).base_points))))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").unlink(missing_ok=True)  # a summary of an earlier run must not pass for this one's
+    for old in ("summary.json", "mission.bag", "mission.bag.active"):  # an earlier run's must not pass for this one's
+        (out / old).unlink(missing_ok=True)
     port = _free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
     cmd = [
@@ -241,6 +274,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"base_points:={args.base_points}",
         f"max_movements:={args.max_movements}",
         f"camera_width:={args.camera_width}",
+        f"record:={'false' if args.no_record else 'true'}",
     ]
     log(f"apes demo: {' '.join(cmd)}")
     try:
@@ -259,7 +293,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset,place}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset,place,report}")
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
@@ -273,6 +307,7 @@ def parser() -> argparse.ArgumentParser:
     )
     demo.add_argument("--camera-width", type=int, default=0, help="camera image width; 0 = the scene's")
     demo.add_argument("--timeout", type=float, default=1800.0, help="give up after this many seconds")
+    demo.add_argument("--no-record", action="store_true", help="do not record the mission to OUT/mission.bag")
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
@@ -343,6 +378,13 @@ def parser() -> argparse.ArgumentParser:
         "--ssm", help="recognize: a scene graph JSON file (./apes eval spm --out, place export --format json)"
     )
     pl.set_defaults(func=cmd_place)
+
+    rp = sub.add_parser("report", help="the HTML report: report --mission DIR | --place NAME --out DIR")
+    rp.add_argument("--mission", help="a mission's output folder (./apes demo --out): writes its report.html")
+    rp.add_argument("--place", help="a stored place: its model drawn and tabled")
+    rp.add_argument("--database", help="place database file (default: SpmParams' ~/.ros/apes/places.db)")
+    rp.add_argument("--out", help="--place: the folder to write report.html and spm.png to")
+    rp.set_defaults(func=cmd_report)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
     ds.add_argument("action", choices=["capture"])

@@ -11,6 +11,7 @@
   <arg name="max_movements" default="0" doc="movements per base point; 0 = the exploration's configured value"/>
   <arg name="gui" default="false"/>
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
+  <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
     <arg name="scene" value="$(arg scene)"/>
@@ -26,6 +27,13 @@
   </include>
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
+
+  <!-- The camera (both topics), the head, what discovery, exploration, recognition and the place model made, the
+       ground truth (for offline evaluation) and /apes/mission_info (scene, parameters, code revision). -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+        args="-O $(arg out_dir)/mission.bag --lz4 /apes/mission_info /camera/rgb/image_raw /camera/rgb/camera_info
+              /joint_states /discovery/candidates /exploration/fixation /exploration/state /exploration/done
+              /recognition/labelled_candidates /spm/graph /spm/ssm /spm/pending_looks /ground_truth/objects"/>
 
   <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>

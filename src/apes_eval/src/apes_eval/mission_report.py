@@ -17,6 +17,7 @@ import numpy as np
 
 from apes_common.files import write_atomic
 from apes_common.geometry import angular_distance
+from apes_eval.report import write_html_report
 from apes_eval.stitching import EquirectMosaic, save_rgb, scanpath_figure
 from attentive_robot.exploration.baselines import objects_found
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
@@ -31,19 +32,25 @@ class BasePointRecord:
     mosaic: EquirectMosaic
     start: tuple[float, float] = (0.0, 0.0)  # gaze direction when the exploration started, rad
     fixations: list[tuple[float, float]] = field(default_factory=list)  # rad, in order
+    sources: list[str] = field(default_factory=list)  # what chose each fixation (Fixation.source)
     candidates: list[int] = field(default_factory=list)  # candidates in view at each fixation
     objects: list[tuple[int, str, tuple[float, float]]] = field(default_factory=list)  # ground truth in the field
     # per labelled fixation: (fixation index, [(candidate id, label, probability, pan, tilt), ...])
     labels: list[tuple[int, list[tuple[int, str, float, float, float]]]] = field(default_factory=list)
 
     @property
+    def explored(self) -> list[tuple[float, float]]:
+        """The explorer's fixations: the second looks after it left out (what the exploration figures measure)."""
+        return [f for k, f in enumerate(self.fixations) if k >= len(self.sources) or self.sources[k] != "second_look"]
+
+    @property
     def scanpath(self) -> np.ndarray:
-        return np.array([self.start, *self.fixations], dtype=float).reshape(-1, 2)
+        return np.array([self.start, *self.explored], dtype=float).reshape(-1, 2)
 
 
 def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> dict:
     scan = rec.scanpath
-    fix = np.array(rec.fixations, dtype=float).reshape(-1, 2)
+    fix = np.array(rec.explored, dtype=float).reshape(-1, 2)
     obj = np.array([d for _, _, d in rec.objects], dtype=float).reshape(-1, 2)
     eps = math.radians(inhibition_radius_deg)
     missed = sorted(
@@ -56,6 +63,7 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
     return {
         "base_point": rec.base_point,
         "movements": len(fix),
+        "second_looks": len(rec.fixations) - len(fix),
         "path_ratio": path_ratio(scan) if len(scan) > 1 else 1.0,
         "path_length_deg": math.degrees(path_length(scan)),
         "objects": len(obj),
@@ -99,7 +107,8 @@ def write_report(
     """Write, per base point b: panorama_b<b>.png, panorama_scanpath_b<b>.png (scanpath blue, shortest red),
     fixations_b<b>.json; the first base point also as panorama.png / panorama_scanpath.png / fixations.json; with
     spm (the place model, an spm.graph.SceneGraph in the first base point's frame) spm_panorama.png (spm_figure) and
-    its figures in the summary; and summary.json. Every file is written whole or not at all. Returns the summary."""
+    its figures in the summary; summary.json; and report.html (apes_eval.report). Every file is written whole or not
+    at all. Returns the summary."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict = {"scene": scene, "base_points": [], **(extra or {})}
@@ -111,7 +120,12 @@ def write_report(
             "scene": scene,
             "base_point": rec.base_point,
             "start_deg": [round(math.degrees(a), 3) for a in rec.start],
-            "fixations_deg": [[round(math.degrees(p), 3), round(math.degrees(t), 3)] for p, t in rec.fixations],
+            "fixations_deg": [[round(math.degrees(p), 3), round(math.degrees(t), 3)] for p, t in rec.explored],
+            "second_looks_deg": [
+                [round(math.degrees(p), 3), round(math.degrees(t), 3)]
+                for (p, t), src in zip(rec.fixations, rec.sources, strict=False)
+                if src == "second_look"
+            ],
             "shortest_order": [int(k) for k in order],
             "labels": [
                 {
@@ -147,6 +161,8 @@ def write_report(
         }
         if records:
             save_rgb(out_dir / "spm_panorama.png", spm_figure(records[0].mosaic, spm))
-    summary["outputs"] = sorted(p.name for p in out_dir.iterdir() if not p.name.startswith("."))
+    names = {p.name for p in out_dir.iterdir() if not p.name.startswith(".")} | {"summary.json", "report.html"}
+    summary["outputs"] = sorted(names)
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1).encode())
+    write_html_report(out_dir, summary)
     return summary

@@ -1,0 +1,184 @@
+"""The mission report: one HTML page over the figures a mission wrote (apes_eval.mission_report), with tables in
+the form of the thesis's beside its numbers. Pure Python: the page links the PNGs of its own folder, so the folder
+can be copied or served as it is.
+
+Sections: the mission (scene, base points, time, outputs); per base point the panorama with the scanpath against the
+shortest path through the same fixations (thesis Figs. 2.6-2.7) and its exploration figures (the thesis's Table 2.1
+measures where the mission has them); the place model drawn over the first base point's panorama (Figs. 3.7-3.9) with
+its labels, beside the thesis's laboratory SPM (81 nodes, 61 correct).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+from apes_common.files import write_atomic
+
+# The thesis's own figures the report sets beside the mission's (chapter 2 and 3).
+THESIS = {
+    "objects_found": "most objects of the scene within 49 movements (Fig. 2.7)",
+    "spm_nodes": 81,
+    "spm_correct": 61,
+    "recognition_mean_precision": 0.56,
+}
+
+STYLE = """
+body { font-family: sans-serif; margin: 2em; max-width: 1400px; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; }
+th, td { border: 1px solid #bbb; padding: 0.25em 0.6em; text-align: left; }
+th { background: #eee; }
+img { max-width: 100%; border: 1px solid #ccc; }
+.note { color: #555; }
+"""
+
+
+def _table(rows: list[tuple], header: tuple) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.3f}"
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {v}" for k, v in value.items())
+    if isinstance(value, list | tuple):
+        return ", ".join(str(v) for v in value)
+    return str(value)
+
+
+def _image(folder: Path, name: str, caption: str) -> str:
+    if not (folder / name).is_file():
+        return f'<p class="note">({html.escape(name)} was not written)</p>'
+    src, text = html.escape(name), html.escape(caption)
+    return f'<figure><img src="{src}" alt="{text}"><figcaption>{text}</figcaption></figure>'
+
+
+def html_report(folder: str | Path, summary: dict) -> str:
+    """The page for a mission's output folder and its summary (mission_report.write_report's)."""
+    folder = Path(folder)
+    scene = summary.get("scene", "?")
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>APES mission: {html.escape(scene)}</title>"]
+    parts.append(f"<style>{STYLE}</style></head><body><h1>APES mission: {html.escape(scene)}</h1>")
+    bps = summary.get("base_points", [])
+    mission = [
+        ("scene", scene),
+        ("base points", [b["base_point"] for b in bps]),
+        ("wall time, s", summary.get("wall_s", "")),
+        ("camera frames", summary.get("frames", "")),
+    ]
+    if summary.get("errors"):
+        mission.append(("errors", "; ".join(summary["errors"])))
+    parts.append(_table(mission, ("mission", "")))
+
+    parts.append("<h2>Visual exploration</h2>")
+    rows = [
+        (
+            b["base_point"],
+            b["movements"],
+            b["path_ratio"],
+            b["objects_found"],
+            b["objects"],
+            b["candidates_per_fixation"],
+            b["labelled_fixations"],
+        )
+        for b in bps
+    ]
+    header = (
+        "base point",
+        "movements",
+        "path ratio (scanpath / shortest)",
+        "objects found",
+        "objects in the field",
+        "candidates per fixation",
+        "labelled fixations",
+    )
+    parts.append(_table(rows, header))
+    parts.append(f'<p class="note">Thesis: {html.escape(THESIS["objects_found"])}.</p>')
+    for b in bps:
+        k = b["base_point"]
+        parts.append(f"<h3>Base point {k}</h3>")
+        caption = (
+            f"Base point {k}: the stitched views, the scanpath (blue) and the shortest path through the same "
+            "fixations (red)"
+        )
+        parts.append(_image(folder, f"panorama_scanpath_b{k}.png", caption))
+        if b.get("labels"):
+            parts.append(_table(sorted(b["labels"].items()), ("label at the fixations", "candidates")))
+        if b.get("missed"):
+            parts.append(
+                f'<p class="note">Not fixated (within the inhibition radius): {html.escape(_fmt(b["missed"]))}</p>'
+            )
+
+    spm = summary.get("spm")
+    parts.append("<h2>Semantic place model</h2>")
+    if spm:
+        caption = (
+            f"The place model of {scene} over the first base point's panorama: nodes coloured by label, edges white"
+        )
+        parts.append(_image(folder, "spm_panorama.png", caption))
+        rows = [
+            ("nodes", spm["nodes"], THESIS["spm_nodes"]),
+            ("edges", spm["edges"], ""),
+            ("labelled other than unknown", sum(v for k, v in spm["labels"].items() if k != "unknown"), ""),
+            ("correct (thesis, by inspection)", "see ./apes eval spm", THESIS["spm_correct"]),
+        ]
+        parts.append(_table(rows, ("place model", "this mission", "thesis (laboratory, Fig. 3.9)")))
+        parts.append(_table(sorted(spm["labels"].items()), ("label", "nodes")))
+    else:
+        parts.append('<p class="note">No place model was merged in this mission.</p>')
+    outputs = summary.get("outputs", [])
+    if outputs:
+        links = " ".join(f'<a href="{html.escape(o)}">{html.escape(o)}</a>' for o in outputs)
+        parts.append(f"<h2>Files</h2><p>{links}</p>")
+    parts.append("</body></html>\n")
+    return "".join(parts)
+
+
+def write_html_report(folder: str | Path, summary: dict | None = None) -> Path:
+    """Write folder/report.html for the mission in folder (summary: its summary.json when None), atomically."""
+    folder = Path(folder)
+    if summary is None:
+        path = folder / "summary.json"
+        if not path.is_file():
+            raise FileNotFoundError(f"no mission summary at {path}")
+        try:
+            summary = json.loads(path.read_text())
+        except (ValueError, UnicodeDecodeError) as err:
+            raise ValueError(f"{path}: not a mission summary ({str(err).splitlines()[0]})") from None
+    return write_atomic(folder / "report.html", html_report(folder, summary))
+
+
+def write_place_report(folder: str | Path, place: str, graph, deg_per_px: float = 0.25) -> Path:
+    """Write folder/spm.png (the place model on the viewing sphere, pan and tilt over +-180 x +-90 deg, no camera
+    views) and folder/report.html with its nodes, for a place read from the database."""
+    import math
+
+    from apes_eval.mission_report import spm_figure
+    from apes_eval.stitching import EquirectMosaic, save_rgb
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    pans = [math.degrees(p) for p in graph.pan] or [0.0]
+    tilts = [math.degrees(t) for t in graph.tilt] or [0.0]
+    margin = 20.0
+    pan_range = (max(-180.0, min(pans) - margin), min(180.0, max(pans) + margin))
+    tilt_range = (max(-90.0, min(tilts) - margin), min(90.0, max(tilts) + margin))
+    save_rgb(folder / "spm.png", spm_figure(EquirectMosaic(pan_range, tilt_range, deg_per_px), graph))
+    rows = [
+        (k, str(graph.labels[k]), math.degrees(graph.pan[k]), math.degrees(graph.tilt[k]), int(graph.counts[k]))
+        for k in range(len(graph))
+    ]
+    page = [
+        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>APES place: {html.escape(place)}</title>",
+        f"<style>{STYLE}</style></head><body><h1>APES place: {html.escape(place)}</h1>",
+        _image(folder, "spm.png", f"The place model of {place} on the viewing sphere (pan left, tilt up)"),
+        _table(rows, ("node", "label", "pan, deg", "tilt, deg", "observations")),
+        f'<p class="note">{len(graph)} nodes, {len(graph.edges)} edges; thesis laboratory: '
+        f"{THESIS['spm_nodes']} nodes, {THESIS['spm_correct']} correct.</p>",
+        "</body></html>\n",
+    ]
+    return write_atomic(folder / "report.html", "".join(page))

@@ -1,0 +1,94 @@
+"""The mission report: the page of a mission folder links every figure it names, each one decodes as an image, and
+the tables carry the mission's figures beside the thesis's; a stored place's report draws every node."""
+
+import json
+from collections import Counter
+from html.parser import HTMLParser
+
+import cv2
+import numpy as np
+import pytest
+
+from apes_eval.report import html_report, write_html_report, write_place_report
+from spm.graph import SceneGraph
+
+
+class Images(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.src, self.cells = [], []
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "img":
+            self.src.append(dict(attrs)["src"])
+
+    def handle_data(self, data):
+        self.cells.append(data.strip())
+
+
+SUMMARY = {
+    "scene": "lab",
+    "wall_s": 12.5,
+    "frames": 100,
+    "base_points": [
+        {
+            "base_point": b,
+            "movements": 5 + b,
+            "path_ratio": 1.1,
+            "objects_found": 0.75,
+            "objects": 8,
+            "candidates_per_fixation": 12.0,
+            "labelled_fixations": 5 + b,
+            "labels": {"chair": 3, "unknown": 9},
+            "missed": ["bin"],
+        }
+        for b in (0, 1)
+    ],
+    "spm": {"nodes": 7, "edges": 5, "labels": {"chair": 4, "table": 3}},
+}
+
+
+def test_the_page_links_each_figure_and_each_decodes(tmp_path):
+    for name in ("panorama_scanpath_b0.png", "panorama_scanpath_b1.png", "spm_panorama.png"):
+        cv2.imwrite(str(tmp_path / name), np.full((20, 30, 3), 128, np.uint8))
+    (tmp_path / "summary.json").write_text(json.dumps(SUMMARY))
+    page = write_html_report(tmp_path)
+    parser = Images()
+    parser.feed(page.read_text())
+    assert parser.src == ["panorama_scanpath_b0.png", "panorama_scanpath_b1.png", "spm_panorama.png"]
+    for src in parser.src:
+        assert cv2.imread(str(tmp_path / src)) is not None
+    text = " ".join(parser.cells)
+    assert "81" in text and "61" in text  # the thesis's laboratory SPM beside the mission's
+    assert "chair 3, unknown 9" not in text  # labels are a table, not a dict dump
+    assert "1.100" in text and "0.750" in text
+
+
+def test_a_missing_figure_is_said_not_linked(tmp_path):
+    page = html_report(tmp_path, SUMMARY)
+    assert "<img" not in page and "spm_panorama.png was not written" in page
+
+
+def test_a_folder_without_a_summary_is_an_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no mission summary"):
+        write_html_report(tmp_path)
+    (tmp_path / "summary.json").write_text("{not json")
+    with pytest.raises(ValueError, match="not a mission summary"):
+        write_html_report(tmp_path)
+
+
+def test_place_report_draws_every_node(tmp_path):
+    g = SceneGraph(
+        np.radians([[10.0, 0.0], [-20.0, 5.0], [40.0, -10.0]]),
+        ["cup", "book", "cup"],
+        [3, 5, 2],
+        [Counter(cup=3), Counter(book=5), Counter(cup=2)],
+        [0.9, 0.8, 0.7],
+        edges={(0, 1)},
+    )
+    page = write_place_report(tmp_path, "lab", g)
+    img = cv2.imread(str(tmp_path / "spm.png"))
+    assert img is not None and img.shape[1] == int(round((40 + 20 + 20 + 20) / 0.25))  # pan span + margins
+    parser = Images()
+    parser.feed(page.read_text())
+    assert parser.src == ["spm.png"] and "book" in parser.cells and "3 nodes, 1 edges" in " ".join(parser.cells)
