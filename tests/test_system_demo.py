@@ -79,6 +79,25 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp
     assert sorted(summary["spm"]["labels"]) == sorted({str(x) for x in stored.labels})
     drawn = cv2.imread(str(out / "spm_panorama.png"))
     assert drawn is not None and drawn.shape == pano.shape
+    # Its figures against ground truth, live: the scorer rebuilt the spm node's model from the same labels.
+    live = summary["spm_figures"]
+    assert live["nodes"] == summary["spm"]["nodes"] and live["fixations_without_instances"] == 0
+    assert [b["base_point"] for b in live["base_points"]] == [0, 1]
+    # The bag: the same figures offline, with no master (rosbags), and the mission's own description.
+    proc = subprocess.run(
+        [str(ROOT / "apes"), "eval", "spm", "--bag", str(out / "mission.bag")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={k: v for k, v in __import__("os").environ.items() if k != "ROS_MASTER_URI"},
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    offline = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert offline["scene"] == "lab" and offline["labelled_fixations"] == 6
+    for key in ("label_accuracy", "duplicate_rate", "match_precision", "coverage", "nodes", "untracked_nodes"):
+        assert offline[key] == live[key], key
+    page = (out / "report.html").read_text()
+    assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page
 
 
 def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):

@@ -91,6 +91,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
         scenes = [args.scene] if args.scene else None
         return emit(eval_recognition(scenes, args.bundle or _default_bundle(), bps, args.quick, progress=True))
+    if args.what == "spm" and args.bag:
+        from apes_eval.bag_eval import eval_place_model_bag
+
+        return emit(eval_place_model_bag(args.bag, args.bundle))
     if args.what == "spm":
         from apes_eval.place_model import eval_place_model
 
@@ -339,6 +343,7 @@ def parser() -> argparse.ArgumentParser:
         "base points in order (default: all)",
     )
     ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
+    ev.add_argument("--bag", help="spm: evaluate a recorded mission (./apes demo's mission.bag) offline, no master")
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")

@@ -33,7 +33,8 @@
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
         args="-O $(arg out_dir)/mission.bag --lz4 /apes/mission_info /camera/rgb/image_raw /camera/rgb/camera_info
               /joint_states /discovery/candidates /exploration/fixation /exploration/state /exploration/done
-              /recognition/labelled_candidates /spm/graph /spm/ssm /spm/pending_looks /ground_truth/objects"/>
+              /recognition/labelled_candidates /spm/graph /spm/ssm /spm/pending_looks /ground_truth/objects
+              /ground_truth/instances"/>
 
   <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>

@@ -92,3 +92,15 @@ def test_place_report_draws_every_node(tmp_path):
     parser = Images()
     parser.feed(page.read_text())
     assert parser.src == ["spm.png"] and "book" in parser.cells and "3 nodes, 1 edges" in " ".join(parser.cells)
+
+
+def test_a_bag_that_cannot_be_evaluated_is_a_one_line_error(tmp_path):
+    from apes_eval.bag_eval import BagError, eval_place_model_bag
+
+    with pytest.raises(BagError, match="no such bag"):
+        eval_place_model_bag(tmp_path / "none.bag")
+    bad = tmp_path / "bad.bag"
+    bad.write_bytes(b"not a bag at all" * 10)
+    with pytest.raises(BagError, match="not a readable bag") as err:
+        eval_place_model_bag(bad)
+    assert "\n" not in str(err.value) and bad.read_bytes() == b"not a bag at all" * 10

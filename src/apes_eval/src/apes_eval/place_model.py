@@ -134,6 +134,102 @@ def place_figures(model: PlaceModel, ledger: TruthLedger, objects: dict[int, str
     }
 
 
+class MissionScorer:
+    """The ground-truth figures of a mission from what its fixations gave: per fixation the labelled candidates
+    (directions, labels, probabilities, features), each candidate's true object and the objects in view. It builds
+    the place model itself, with and without label tracking (PlaceModel is deterministic: from the same labelled
+    candidates it is the spm node's model), and keeps the ledgers. One class for the simulated mission of
+    eval_place_model, the live demo mission and a recorded bag (apes_eval.bag_eval), so the three count alike.
+
+    objects: ground-truth id -> label; classes, unknown: the recogniser's."""
+
+    def __init__(self, objects: dict[int, str], classes, unknown: str = "unknown", params: SpmParams | None = None):
+        self.objects = dict(objects)
+        self.classes, self.unknown = list(classes), unknown
+        self.models = {v: PlaceModel(params, label_coherence_disabled=off) for v, off in VARIANTS.items()}
+        self.ledgers = {v: TruthLedger() for v in VARIANTS}
+        self.in_view: set[int] = set()
+        self.rows: list[dict[str, Any]] = []
+        self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
+
+    def view(self, instance: np.ndarray) -> None:
+        """An instance image of a fixation (id per pixel, -1 none): the objects covering >= 0.5 % are in view."""
+        ids, counts = np.unique(instance, return_counts=True)
+        self.in_view.update(
+            int(i) for i, n in zip(ids, counts, strict=True) if i >= 0 and n >= MIN_VISIBLE_FRAC * instance.size
+        )
+
+    def fixation(self, base_point: int, directions, labels, probabilities, features, truth, second_look=False):
+        """One fixation's labelled candidates and their true objects (NONE where none)."""
+        if not len(labels):
+            return
+        count = self._fixations.setdefault(base_point, [0, 0])
+        count[0] += 1
+        count[1] += bool(second_look)
+        for v, model in self.models.items():
+            tracks = model.add_fixation(base_point, directions, labels, probabilities, features)
+            self.ledgers[v].observe(base_point, tracks, truth)
+
+    def end_base_point(self, base_point: int) -> dict[str, BasePointMerge | None]:
+        """Merge the base point into each variant's place (committed); its figures go to rows. Returns the merges."""
+        fixations, looks = self._fixations.pop(base_point, [0, 0])
+        row: dict[str, Any] = {"base_point": base_point, "fixations": fixations, "second_looks": looks}
+        results = {}
+        for v, model in self.models.items():
+            result = results[v] = model.merge_base_point(base_point)
+            if result is None:
+                continue
+            model.commit(result)
+            row.update({v + k: x for k, x in self.ledgers[v].merged(result).items()})
+        self.rows.append(row)
+        return results
+
+    def figures(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for v, model in self.models.items():
+            fig = place_figures(model, self.ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
+            out.update({v + k: x for k, x in fig.items()})
+        out["base_points"] = list(self.rows)
+        return out
+
+
+def mask_of(candidate, shape) -> np.ndarray:
+    """The full-image mask of an ObjectCandidate message (its bbox-cropped mono8 mask; the whole bbox when the
+    message carries no mask)."""
+    from apes_common.image_conversion import image_to_numpy
+
+    full = np.zeros(shape, dtype=bool)
+    x, y = int(candidate.bbox.x_offset), int(candidate.bbox.y_offset)
+    w, h = int(candidate.bbox.width), int(candidate.bbox.height)
+    if candidate.mask.width == 0 or candidate.mask.height == 0:
+        full[y : y + h, x : x + w] = True
+        return full
+    crop = image_to_numpy(candidate.mask) > 0
+    h, w = min(crop.shape[0], shape[0] - y), min(crop.shape[1], shape[1] - x)
+    full[y : y + h, x : x + w] = crop[:h, :w]
+    return full
+
+
+def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, second_look: bool = False) -> None:
+    """One recognition/labelled_candidates message and the instance image of its fixation's frame (ids, -1 none)."""
+    scorer.view(instance)
+    cands = msg.candidates
+    if not cands:
+        return
+    truth = [true_object(mask_of(c.candidate, instance.shape), instance, IOU) for c in cands]
+    feats = [list(c.feature) for c in cands]
+    features = np.array(feats, dtype=float) if all(len(f) == len(feats[0]) > 0 for f in feats) else None
+    scorer.fixation(
+        int(msg.base_point),
+        [(c.candidate.pan, c.candidate.tilt) for c in cands],
+        [c.label for c in cands],
+        [c.probability for c in cands],
+        features,
+        truth,
+        second_look,
+    )
+
+
 def eval_place_model(
     scene="lab",
     bundle: str | Path = DEFAULT_BUNDLE,
@@ -169,42 +265,32 @@ def eval_place_model(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         db = PlaceDatabase(out / "places.db")
-    models = {v: PlaceModel(params, label_coherence_disabled=off) for v, off in VARIANTS.items()}
-    ledgers = {v: TruthLedger() for v in VARIANTS}
     run = RunParams(render_width=320 if quick else 0)
-    in_view: set[int] = set()
-    per_base_point = []
     t0 = time.perf_counter()
     world = SimWorld(sc)
     try:
-        objects = {o.id: o.label for o in world.objects()}
+        scorer = MissionScorer({o.id: o.label for o in world.objects()}, classes, unk, params)
         for b in bps:
-            fixations = looks_again = 0
 
             def on_movement(m, b=b):
-                nonlocal fixations, looks_again
                 if m.candidates is None:
                     return
                 frame, result = m.candidates.origin
-                ids, counts = np.unique(frame.instance, return_counts=True)
-                in_view.update(
-                    int(i)
-                    for i, n in zip(ids, counts, strict=True)
-                    if i >= 0 and n >= MIN_VISIBLE_FRAC * frame.instance.size
-                )
+                scorer.view(frame.instance)
                 cands = [c for c in result.candidates if math.isfinite(c.pan) and math.isfinite(c.tilt)]
                 if not cands:
                     return
-                fixations += 1
-                looks_again += m.target.source == "second_look"
                 truth = [true_object(c.mask(), frame.instance, IOU) for c in cands]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
-                dirs = [(c.pan, c.tilt) for c in cands]
-                labels = [r.label for r in recs]
-                probs = [r.probability for r in recs]
-                feats = np.array([r.feature for r in recs])
-                for v, model in models.items():
-                    ledgers[v].observe(b, model.add_fixation(b, dirs, labels, probs, feats), truth)
+                scorer.fixation(
+                    b,
+                    [(c.pan, c.tilt) for c in cands],
+                    [r.label for r in recs],
+                    [r.probability for r in recs],
+                    np.array([r.feature for r in recs]),
+                    truth,
+                    m.target.source == "second_look",
+                )
 
             explore_world(
                 world,
@@ -214,39 +300,29 @@ def eval_place_model(
                 b,
                 name=name,
                 on_movement=on_movement,
-                second_looks=PendingTracks(models[""], b) if second_looks else None,
+                second_looks=PendingTracks(scorer.models[""], b) if second_looks else None,
             )
-            row: dict[str, Any] = {"base_point": b, "fixations": fixations, "second_looks": looks_again}
-            for v, model in models.items():
-                result = model.merge_base_point(b)
+            results = scorer.end_base_point(b)
+            for v, result in results.items():
                 if result is None:
                     continue
                 if db is not None:
                     db.save(name + ("-untracked" if v else ""), result.spm)
-                model.commit(result)
-                row.update({v + k: x for k, x in ledgers[v].merged(result).items()})
                 if out is not None and not v:
                     write_graph(out / f"ssm_{b}.json", result.ssm, scene=name, base_point=b)
-            per_base_point.append(row)
             if progress:
+                row = scorer.rows[-1]
                 _log(
-                    f"[spm] {name} base point {b}: {fixations} fixations, SSM {row.get('ssm_nodes', 0)} nodes, "
-                    f"{row.get('matches', 0)} matches, SPM {len(models[''].spm)} nodes "
+                    f"[spm] {name} base point {b}: {row['fixations']} fixations, SSM {row.get('ssm_nodes', 0)} "
+                    f"nodes, {row.get('matches', 0)} matches, SPM {len(scorer.models[''].spm)} nodes "
                     f"({time.perf_counter() - t0:.0f} s)"
                 )
     finally:
         world.close()
         if db is not None:
             db.close()
-    figures: dict[str, Any] = {"scene": name}
-    for v, model in models.items():
-        figures.update({v + k: x for k, x in place_figures(model, ledgers[v], objects, in_view, classes, unk).items()})
-    figures.update(
-        base_points=per_base_point,
-        bundle=bundle_name,
-        thesis_correct_nodes=[61, 81],
-        wall_s=time.perf_counter() - t0,
-    )
+    figures: dict[str, Any] = {"scene": name, **scorer.figures()}
+    figures.update(bundle=bundle_name, thesis_correct_nodes=[61, 81], wall_s=time.perf_counter() - t0)
     return figures
 
 

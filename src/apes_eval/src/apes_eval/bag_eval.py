@@ -1,0 +1,139 @@
+"""Offline evaluation of a recorded mission (`./apes demo` records OUT/mission.bag; `demo.launch record:=true`), with
+the pure-Python rosbags reader: no ROS master, no simulator.
+
+The place model's figures (apes_eval.place_model) come from the bag's labelled candidates
+(/recognition/labelled_candidates, with their candidates' masks), the instance image of each fixation's frame
+(/ground_truth/instances at the same stamp: id + 1 per pixel, 0 = nothing), the objects' labels
+(/ground_truth/objects) and the fixations' sources (/exploration/fixation, for the second looks). Base points are
+scored in the order they first appear, each once all its labelled fixations are in, as the spm node merges them.
+The same MissionScorer scores the live mission, so the figures are the mission's own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from apes_common.image_conversion import image_to_numpy
+from apes_eval.place_model import MissionScorer, score_labelled_message
+from object_recognition.bundle import load_bundle
+from object_recognition.recognizer import DEFAULT_BUNDLE
+from spm.params import SpmParams
+
+LABELLED = "/recognition/labelled_candidates"
+INSTANCES = "/ground_truth/instances"
+OBJECTS = "/ground_truth/objects"
+FIXATIONS = "/exploration/fixation"
+INFO = "/apes/mission_info"
+
+
+class BagError(ValueError):
+    """A bag that cannot be evaluated: one line naming the file and what is missing."""
+
+    def __init__(self, path, reason: str):
+        super().__init__(f"{path}: {reason}")
+
+
+def _reader(path: Path):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    return AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
+
+
+def _stamp(header) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def mission_info(path: str | Path) -> dict:
+    """The /apes/mission_info of a bag (scene, parameters, revision), {} when it has none."""
+    import json
+
+    path = Path(path)
+    with _reader(path) as reader:
+        conns = [c for c in reader.connections if c.topic == INFO]
+        for conn, _, raw in reader.messages(connections=conns):
+            return json.loads(reader.deserialize(raw, conn.msgtype).data)
+    return {}
+
+
+def eval_place_model_bag(
+    path: str | Path, bundle: str | Path | None = None, params: SpmParams | None = None
+) -> dict[str, Any]:
+    """The place-model figures of apes_eval.place_model for the mission recorded in a bag (module docstring)."""
+    path = Path(path)
+    if not path.is_file():
+        raise BagError(path, "no such bag")
+    try:
+        reader = _reader(path)
+        reader.open()
+    except Exception as err:  # rosbags raises its own errors for a file that is not a bag
+        why = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise BagError(path, f"not a readable bag ({why})") from None
+    try:
+        topics = {c.topic: c for c in reader.connections}
+        for need in (LABELLED, INSTANCES, OBJECTS):
+            if need not in topics:
+                raise BagError(path, f"no {need} recorded (record it, as demo.launch record:=true does)")
+        info = {}
+        if INFO in topics:
+            import json
+
+            for conn, _, raw in reader.messages(connections=[topics[INFO]]):
+                info = json.loads(reader.deserialize(raw, conn.msgtype).data)
+        bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+        labels = list(load_bundle(bundle_path).labels)
+        unknown = "unknown"
+        spm_params = params or _spm_params(info)
+
+        labelled, objects, sources = [], {}, {}
+        for conn, _, raw in reader.messages(connections=[topics[LABELLED], topics[OBJECTS]]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == OBJECTS:
+                objects.update({int(o.id): str(o.label) for o in msg.objects})
+            else:
+                labelled.append(msg)
+        if FIXATIONS in topics:
+            for conn, _, raw in reader.messages(connections=[topics[FIXATIONS]]):
+                msg = reader.deserialize(raw, conn.msgtype)
+                sources[(int(msg.base_point), int(msg.index))] = str(getattr(msg, "source", ""))
+        wanted = {_stamp(m.header) for m in labelled}
+        instances = {}
+        for conn, _, raw in reader.messages(connections=[topics[INSTANCES]]):
+            msg = reader.deserialize(raw, conn.msgtype)
+            s = _stamp(msg.header)
+            if s in wanted:
+                instances[s] = image_to_numpy(msg).astype(np.int64) - 1  # id + 1 in the image, 0 = nothing
+    finally:
+        reader.close()
+
+    scorer = MissionScorer(objects, labels, unknown, spm_params)
+    order = list(dict.fromkeys(int(m.base_point) for m in labelled))
+    missing = 0
+    for b in order:
+        for msg in (m for m in labelled if int(m.base_point) == b):
+            instance = instances.get(_stamp(msg.header))
+            if instance is None:
+                missing += 1
+                continue
+            look = sources.get((b, int(msg.fixation_index))) == "second_look"
+            score_labelled_message(scorer, msg, instance, look)
+        scorer.end_base_point(b)
+    out = {"bag": str(path), "scene": info.get("scene", ""), **scorer.figures()}
+    out.update(labelled_fixations=len(labelled), fixations_without_instances=missing, revision=info.get("revision"))
+    return out
+
+
+def _spm_params(info: dict) -> SpmParams:
+    """The spm node's SpmParams as the bag's mission_info recorded them (the defaults for what it lacks)."""
+    from dataclasses import fields
+
+    given = (info.get("parameters", {}) or {}).get("spm", {}) or {}
+    kw = {}
+    for f in fields(SpmParams):
+        if f.name in given:
+            value = given[f.name]
+            kw[f.name] = tuple(value) if isinstance(value, list) else value
+    return SpmParams(**kw)
