@@ -8,12 +8,14 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp_path):
-    out = tmp_path / "demo"
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mission") / "demo"
     proc = subprocess.run(
         [
             str(ROOT / "apes"),
@@ -36,7 +38,11 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(tmp
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    return out, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(demo):
+    out, summary = demo
     assert summary["scene"] == "lab" and summary["movements"] == 3
     # Both base points, in order; the un-suffixed files are the first's.
     assert [b["base_point"] for b in summary["base_points"]] == [0, 1]
@@ -112,3 +118,49 @@ def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith("apes demo: error:") and "no base point 7 (scene has 2)" in last
     assert json.loads((out / "summary.json").read_text())["base_points"] == []
+
+
+def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
+    """replay.launch: the recorded fixations through a fresh recogniser and spm node in simulated time give the
+    mission's place model again (the same labels, so the same model)."""
+    import os
+    import signal
+    import socket
+    import time
+
+    from spm.database import DatabaseError, PlaceDatabase
+
+    out, summary = demo
+    with socket.socket() as sock:
+        sock.bind(("localhost", 0))
+        port = sock.getsockname()[1]
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    replay = tmp_path / "replay"
+    cmd = ["roslaunch", "-p", str(port), "apes_eval", "replay.launch", f"bag:={out / 'mission.bag'}"]
+    proc = subprocess.Popen(
+        [*cmd, f"out_dir:={replay}", "rate:=2"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    stored = None
+    try:
+        deadline = time.time() + 150
+        while time.time() < deadline and proc.poll() is None:
+            time.sleep(2)
+            if not (replay / "places.db").is_file():
+                continue  # the spm node creates it
+            try:
+                with PlaceDatabase(replay / "places.db") as db:
+                    places = {p["name"]: p for p in db.places()}
+                    if places.get("replay", {}).get("scene_models") == 2:
+                        stored = db.load("replay")
+                        break
+            except DatabaseError:
+                pass  # the spm node has not created it yet
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    assert stored is not None, "the replay did not merge both base points"
+    assert len(stored) == summary["spm"]["nodes"]
+    assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])
