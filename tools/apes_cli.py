@@ -279,6 +279,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"max_movements:={args.max_movements}",
         f"camera_width:={args.camera_width}",
         f"record:={'false' if args.no_record else 'true'}",
+        f"gui:={'true' if args.gui else 'false'}",
     ]
     log(f"apes demo: {' '.join(cmd)}")
     try:
@@ -312,6 +313,7 @@ def parser() -> argparse.ArgumentParser:
     demo.add_argument("--camera-width", type=int, default=0, help="camera image width; 0 = the scene's")
     demo.add_argument("--timeout", type=float, default=1800.0, help="give up after this many seconds")
     demo.add_argument("--no-record", action="store_true", help="do not record the mission to OUT/mission.bag")
+    demo.add_argument("--gui", action="store_true", help="open rviz with the shipped configuration")
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")

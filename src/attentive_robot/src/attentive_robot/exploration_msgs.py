@@ -15,16 +15,19 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_common.geometry import direction_to_vector
 from attentive_robot.exploration.apf import Candidates
-from attentive_robot.exploration.display import great_circle_path, sphere_points, z_to_direction_quaternion
+from attentive_robot.exploration.display import (
+    CANDIDATE_RGBA,
+    FIXATION_RGBA,
+    INHIBITED_CANDIDATE_RGBA,
+    INHIBITED_RGBA,
+    PLAN_RGBA,
+    TARGET_RGBA,
+    UNSEEN_RGBA,
+    great_circle_path,
+    sphere_points,
+    z_to_direction_quaternion,
+)
 from attentive_robot.ros_msgs import candidate_views
-
-FIXATION_RGBA = (0.1, 0.3, 1.0, 1.0)  # blue, as the scanpath of Fig. 2.6
-TARGET_RGBA = (1.0, 0.0, 1.0, 1.0)
-INHIBITED_RGBA = (1.0, 0.35, 0.1, 0.18)  # translucent: the scene stays visible through the discs
-CANDIDATE_RGBA = (0.1, 0.9, 0.2, 1.0)  # green crosses of Fig. 2.4
-INHIBITED_CANDIDATE_RGBA = (0.55, 0.55, 0.55, 1.0)
-UNSEEN_RGBA = (1.0, 1.0, 1.0, 0.6)  # coverage cells no view has seen yet
-PLAN_RGBA = (1.0, 0.6, 0.0, 0.8)  # orange: the coverage tour the explorer plans next
 
 
 def candidates_from_msg(msg) -> Candidates:

@@ -17,6 +17,15 @@ from apes_common.geometry import direction_to_vector
 if TYPE_CHECKING:
     from attentive_robot.exploration.explorer import Explorer
 
+# The exploration's marker colours (RGBA in [0, 1]), in rviz (exploration_msgs) and wherever they are looked for.
+FIXATION_RGBA = (0.1, 0.3, 1.0, 1.0)  # blue, as the scanpath of Fig. 2.6
+TARGET_RGBA = (1.0, 0.0, 1.0, 1.0)
+INHIBITED_RGBA = (1.0, 0.35, 0.1, 0.18)  # translucent: the scene stays visible through the discs
+CANDIDATE_RGBA = (0.1, 0.9, 0.2, 1.0)  # green crosses of Fig. 2.4
+INHIBITED_CANDIDATE_RGBA = (0.55, 0.55, 0.55, 1.0)
+UNSEEN_RGBA = (1.0, 1.0, 1.0, 0.6)  # coverage cells no view has seen yet
+PLAN_RGBA = (1.0, 0.6, 0.0, 0.8)  # orange: the coverage tour the explorer plans next
+
 
 def great_circle_path(directions, max_step: float = math.radians(2.0)) -> np.ndarray:
     """(M, 2) directions (pan, tilt) rad along the great-circle arcs joining consecutive directions, points no

@@ -1,0 +1,102 @@
+"""rviz with the shipped configuration during a short simulated mission (`./apes demo --gui`), under Xvfb: the
+screenshot is not blank and shows the place model's markers in their labels' colours (spm.display.label_rgba)."""
+
+import colorsys
+import json
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from attentive_robot.exploration.display import (
+    CANDIDATE_RGBA,
+    FIXATION_RGBA,
+    INHIBITED_RGBA,
+    PLAN_RGBA,
+    TARGET_RGBA,
+)
+from spm.display import label_rgba
+
+# the exploration's marker colours: a label of a hue near one of these would not tell the place model apart
+OTHER_HUES = [
+    colorsys.rgb_to_hsv(*c[:3])[0] * 360.0
+    for c in (CANDIDATE_RGBA, FIXATION_RGBA, INHIBITED_RGBA, PLAN_RGBA, TARGET_RGBA)
+]
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_display() -> int:
+    for n in range(90, 140):
+        if not Path(f"/tmp/.X11-unix/X{n}").exists() and not Path(f"/tmp/.X{n}-lock").exists():
+            return n
+    raise RuntimeError("no free X display number")
+
+
+def hue_mask(img_bgr: np.ndarray, rgba, tol_deg: float = 6.0) -> np.ndarray:
+    """Saturated, not dark pixels whose hue is within tol of the colour's (rviz shades the spheres)."""
+    hsv = cv2.cvtColor(img_bgr, cv2.COLOR_BGR2HSV).astype(float)
+    h = colorsys.rgb_to_hsv(*rgba[:3])[0] * 180.0  # OpenCV hue: 0..180
+    dh = np.abs(hsv[..., 0] - h)
+    dh = np.minimum(dh, 180.0 - dh)
+    return (dh <= tol_deg / 2.0) & (hsv[..., 1] > 120) & (hsv[..., 2] > 60)
+
+
+def test_rviz_shows_the_place_model_during_a_mission(tmp_path):
+    for tool in ("Xvfb", "rviz", "import"):
+        assert shutil.which(tool), f"{tool} is not installed (tools/apt-packages.txt: rviz xvfb imagemagick)"
+    n = free_display()
+    xvfb = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1280x800x24", "-nolisten", "tcp"])
+    env = dict(os.environ, DISPLAY=f":{n}")
+    out = tmp_path / "demo"
+    shots = []
+    try:
+        time.sleep(1.0)
+        demo = subprocess.Popen(
+            [str(ROOT / "apes"), "demo", "--gui", "--head", "ideal", "--max-movements", "3"]
+            + ["--base-points", "[0, 1]", "--camera-width", "320", "--no-record", "--out", str(out)]
+            + ["--timeout", "240"],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.DEVNULL,
+            text=True,
+        )
+        deadline = time.time() + 300
+        while demo.poll() is None and time.time() < deadline:
+            time.sleep(1.5)
+            shot = tmp_path / f"shot_{len(shots):03d}.png"
+            subprocess.run(["import", "-display", f":{n}", "-window", "root", str(shot)], env=env, timeout=20)
+            if shot.is_file():
+                shots.append(shot)
+        stdout, _ = demo.communicate(timeout=60)
+        assert demo.returncode == 0, "the mission failed"
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=10)
+    summary = json.loads(stdout.strip().splitlines()[-1])
+
+    def hue(lab):
+        return colorsys.rgb_to_hsv(*label_rgba(lab)[:3])[0] * 360.0
+
+    def apart(a, b):
+        return min(abs(a - b), 360.0 - abs(a - b))
+
+    labels = [
+        lab
+        for lab in summary["spm"]["labels"]
+        if lab != "unknown" and all(apart(hue(lab), h) > 12.0 for h in OTHER_HUES)
+    ]
+    assert len(labels) >= 2, f"too few place-model labels of a distinctive colour: {summary['spm']['labels']}"
+    images = [cv2.imread(str(s)) for s in shots]
+    images = [im for im in images if im is not None]
+    assert images, "no screenshot"
+    # not blank: rviz drew its panels and the 3-D view
+    assert max(float(im.std()) for im in images) > 10.0
+    # the markers of the place model in their labels' colours: in some screenshot, at least two of its labels'
+    # colours (none near an exploration marker's) each cover a sphere's worth of pixels
+    shown = max(sum(int(hue_mask(im, label_rgba(lab)).sum()) >= 15 for lab in labels) for im in images)
+    assert shown >= 2, (shown, labels)
