@@ -18,7 +18,7 @@ from attentive_robot.exploration.gaze_loop import GazeLoopParams
 from attentive_robot.node_params import DiscoveryNodeParams, ExplorationNodeParams
 from object_recognition.node_params import RecognizerNodeParams
 from object_recognition.params import RecognitionParams
-from spm.node_params import SpmNodeParams
+from spm.node_params import MissionNodeParams, SpmNodeParams
 from spm.params import SpmParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,6 +34,7 @@ CONFIGS = {
     "src/apes_eval/config/demo_mission.yaml": (MissionParams,),
     "src/object_recognition/config/recognition.yaml": (RecognitionParams, RecognizerNodeParams),
     "src/spm/config/spm.yaml": (SpmParams, SpmNodeParams),
+    "src/spm/config/place_mission.yaml": (MissionNodeParams,),
 }
 
 

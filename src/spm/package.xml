@@ -17,6 +17,7 @@
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>object_recognition</exec_depend>
   <exec_depend>attentive_robot</exec_depend>
+  <exec_depend>apes_head</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

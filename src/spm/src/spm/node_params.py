@@ -27,3 +27,25 @@ class SpmNodeParams:
             raise ValueError("place must be a non-empty name")
         require_at_least(self, ("marker_radius_m",), minimum=0.0, strict=True)
         require_at_least(self, ("label_wait_s",))
+
+
+PROMPTS = ("console", "topic")
+
+
+@dataclass(frozen=True)
+class MissionNodeParams:
+    """place_mission. base_points: the base points of the place, in the order the robot visits them; prompt:
+    console (Enter on the terminal; falls back to the topic without one) or topic (mission/next); timeout_s: a base
+    point not done by then is stopped and reported; merge_wait_s: how long the place model may take to merge it."""
+
+    base_points: tuple[int, ...] = (0, 1)
+    prompt: str = "console"
+    timeout_s: float = 900.0
+    merge_wait_s: float = 60.0
+
+    def __post_init__(self):
+        if not self.base_points or min(self.base_points) < 0:
+            raise ValueError("base_points must be base point indices >= 0, at least one")
+        if self.prompt not in PROMPTS:
+            raise ValueError(f"prompt must be one of {PROMPTS}, got {self.prompt!r}")
+        require_at_least(self, ("timeout_s", "merge_wait_s"), strict=True)

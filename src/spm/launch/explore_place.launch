@@ -1,0 +1,46 @@
+<launch>
+  <!-- The APES robot explores a place: over each base point, explore, label, build the SSM, merge it into the
+       place's SPM, store it, then the operator moves the robot to the next base point (Enter on this terminal, or
+       `rostopic pub -1 /mission/next std_msgs/UInt32 <b>` from anywhere on the ROS network, or a navigation
+       stack's message). The head on the Arduino's serial port; any camera driver's topics by remapping (the thesis
+       used openni2_launch: camera/rgb/image_raw and camera/rgb/camera_info); recognition on another ROS host with
+       recognition_machine:=NAME (declare <machine name="NAME" address="..." env-loader="..."/> in a launch file
+       that includes this one).
+       roslaunch spm explore_place.launch place:=lab base_points:=[0,1,2] port:=/dev/serial/by-id/... -->
+  <arg name="place" default="default" doc="the place: its stored SPM is continued, a new name starts empty"/>
+  <arg name="base_points" default="[0, 1]" doc="the base points, in the order the robot visits them"/>
+  <arg name="database" default="~/.ros/apes/places.db"/>
+  <arg name="port" default="/dev/ttyACM0" doc="serial port of the head's Arduino (prefer /dev/serial/by-id/...)"/>
+  <arg name="head" default="serial" doc="serial | simavr | ideal"/>
+  <arg name="image" default="camera/rgb/image_raw" doc="the camera driver's colour image"/>
+  <arg name="camera_info" default="camera/rgb/camera_info" doc="its camera_info"/>
+  <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
+  <arg name="recognition_machine" default="" doc="a declared machine to run the recogniser on; empty = here"/>
+  <arg name="prompt" default="console" doc="console | topic (mission/next only)"/>
+
+  <include file="$(find apes_head)/launch/head.launch">
+    <arg name="head" value="$(arg head)"/>
+    <arg name="port" value="$(arg port)"/>
+  </include>
+  <include file="$(find attentive_robot)/launch/discovery.launch">
+    <arg name="image" value="$(arg image)"/>
+    <arg name="camera_info" value="$(arg camera_info)"/>
+  </include>
+  <include file="$(find attentive_robot)/launch/exploration.launch">
+    <arg name="image" value="$(arg image)"/>
+    <arg name="camera_info" value="$(arg camera_info)"/>
+  </include>
+  <include file="$(find object_recognition)/launch/recognition.launch">
+    <arg name="bundle" value="$(arg bundle)"/>
+    <arg name="machine" value="$(arg recognition_machine)"/>
+  </include>
+  <include file="$(find spm)/launch/spm.launch">
+    <arg name="place" value="$(arg place)"/>
+    <arg name="database" value="$(arg database)"/>
+  </include>
+  <node pkg="spm" type="place_mission" name="place_mission" respawn="true" output="screen">
+    <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
+    <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
+    <param name="prompt" value="$(arg prompt)"/>
+  </node>
+</launch>

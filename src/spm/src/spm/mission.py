@@ -1,0 +1,84 @@
+"""The mission over the base points of a place on the robot (thesis ch. 3: explore, build the SSM, merge it into the
+SPM, store it, go to the next base point), without ROS: the place_mission node gives it its I/O.
+
+Per base point b: wait until the robot stands there (the first one: where it stands at launch; later ones: the
+operator moves the base and says so, `arrived(b)`), command the exploration ("start b"), wait until the exploration
+reports the base point done, then until the place model has merged it (its count of merged base points grew), then
+the next. A base point that does not finish or is not merged in time is reported and the mission goes on with the
+next: what was stored stays stored (the spm node saves each merge in one transaction).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+
+@dataclass
+class MissionIO:
+    """What the mission needs from the robot. command(text): exploration/command; state(): the latest
+    exploration/state text; merged(): base points merged into the current place so far (None before the place model
+    has reported); arrived(b): block until the robot stands at base point b (False: the operator ended the
+    mission); log(text): progress for the operator; clock(): seconds; shutdown(): True once the node is stopping."""
+
+    command: Callable[[str], None]
+    state: Callable[[], str]
+    merged: Callable[[], int | None]
+    arrived: Callable[[int], bool]
+    log: Callable[[str], None] = print
+    clock: Callable[[], float] = time.monotonic
+    shutdown: Callable[[], bool] = lambda: False
+    sleep: Callable[[float], None] = time.sleep
+
+
+@dataclass
+class MissionResult:
+    done: list[int] = field(default_factory=list)  # base points explored and merged
+    errors: list[str] = field(default_factory=list)
+
+
+def _wait(io: MissionIO, pred, timeout: float) -> bool:
+    deadline = io.clock() + timeout
+    while not io.shutdown():
+        if pred():
+            return True
+        if io.clock() >= deadline:
+            return False
+        io.sleep(0.05)
+    return False
+
+
+def run_mission(io: MissionIO, base_points: Sequence[int], timeout_s: float = 900.0, merge_wait_s: float = 60.0):
+    """The mission of the module docstring over base_points, in order; returns what was done."""
+    result = MissionResult()
+    for k, b in enumerate(base_points):
+        if k > 0 and not io.arrived(b):
+            io.log(f"mission ended by the operator before base point {b}")
+            break
+        if io.shutdown():
+            break
+        before = io.merged() or 0
+        io.log(f"base point {b}: exploring")
+        io.command(f"start {b}")
+        if not _wait(io, lambda b=b: io.state().startswith("exploring") or _done(io.state(), b), 30.0):
+            result.errors.append(f"base point {b}: the exploration did not start")
+            io.log(result.errors[-1])
+            continue
+        if not _wait(io, lambda b=b: _done(io.state(), b), timeout_s):
+            io.command("stop")
+            result.errors.append(f"base point {b}: not done within {timeout_s:.0f} s")
+            io.log(result.errors[-1])
+            continue
+        io.log(f"base point {b}: explored ({io.state()}); merging it into the place model")
+        if not _wait(io, lambda before=before: (io.merged() or 0) > before, merge_wait_s):
+            result.errors.append(f"base point {b}: not merged into the place model within {merge_wait_s:.0f} s")
+            io.log(result.errors[-1])
+            continue
+        result.done.append(int(b))
+        io.log(f"base point {b}: merged ({io.merged()} base points in the place)")
+    return result
+
+
+def _done(state: str, b: int) -> bool:
+    return state.startswith("done") and f"base_point={b} " in state + " "
