@@ -137,9 +137,8 @@ def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
     replay = tmp_path / "replay"
     cmd = ["roslaunch", "-p", str(port), "apes_eval", "replay.launch", f"bag:={out / 'mission.bag'}"]
-    proc = subprocess.Popen(
-        [*cmd, f"out_dir:={replay}", "rate:=2"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
-    )
+    log = (tmp_path / "replay.log").open("w")  # a file, not a pipe: a full pipe would stall roslaunch
+    proc = subprocess.Popen([*cmd, f"out_dir:={replay}", "rate:=2"], env=env, stdout=log, stderr=subprocess.STDOUT)
     stored = None
     try:
         deadline = time.time() + 150
@@ -161,6 +160,9 @@ def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
             proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
             proc.kill()
-    assert stored is not None, "the replay did not merge both base points"
+        log.close()
+    assert stored is not None, (
+        "the replay did not merge both base points: " + (tmp_path / "replay.log").read_text()[-2000:]
+    )
     assert len(stored) == summary["spm"]["nodes"]
     assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])

@@ -12,10 +12,11 @@
   <arg name="place" default="replay" doc="the place the replayed mission builds"/>
   <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
   <arg name="rate" default="1.0" doc="playback speed"/>
+  <arg name="delay" default="10" doc="seconds before the play starts: the recogniser loads its network first"/>
   <param name="use_sim_time" value="true"/>
 
   <node pkg="rosbag" type="play" name="play" output="log"
-        args="--clock --rate $(arg rate) $(arg bag) --topics /exploration/fixation /exploration/state
+        args="--clock --delay $(arg delay) --rate $(arg rate) $(arg bag) --topics /exploration/fixation /exploration/state
               /exploration/done /camera/rgb/image_raw /camera/rgb/camera_info /joint_states /discovery/candidates
               /ground_truth/objects /ground_truth/instances /apes/mission_info"/>
   <include file="$(find object_recognition)/launch/recognition.launch">

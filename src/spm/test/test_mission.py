@@ -32,9 +32,9 @@ class FakeRobot:
                 self.started = (b, self.t)
                 self.text = f"exploring base_point={b} fixations=0"
 
-        def arrived(b):
-            self.arrivals.append(b)
-            return operator(b)
+        def arrived(b, first):
+            self.arrivals.append((b, first))
+            return first or operator(b)
 
         return MissionIO(
             command=command,
@@ -52,7 +52,7 @@ def test_every_base_point_is_explored_and_merged_in_order_and_the_operator_asked
     result = run_mission(robot.io(), [0, 2, 1])
     assert result.done == [0, 2, 1] and result.errors == []
     assert robot.commands == ["start 0", "start 2", "start 1"]
-    assert robot.arrivals == [2, 1]  # not before the first: the robot stands there at launch
+    assert robot.arrivals == [(0, True), (2, False), (1, False)]
     assert robot.count == 3
 
 
@@ -68,4 +68,4 @@ def test_a_base_point_not_done_is_stopped_and_the_operator_can_end_the_mission()
     result = run_mission(robot.io(operator=lambda b: False), [0, 1], timeout_s=2.0)
     assert result.done == [] and result.errors == ["base point 0: not done within 2 s"]
     assert robot.commands == ["start 0", "stop"]
-    assert robot.logs[-1] == "mission ended by the operator before base point 1"
+    assert robot.logs[-1] == "mission ended before base point 1"

@@ -1,11 +1,13 @@
 """The mission over the base points of a place on the robot (thesis ch. 3: explore, build the SSM, merge it into the
 SPM, store it, go to the next base point), without ROS: the place_mission node gives it its I/O.
 
-Per base point b: wait until the robot stands there (the first one: where it stands at launch; later ones: the
-operator moves the base and says so, `arrived(b)`), command the exploration ("start b"), wait until the exploration
-reports the base point done, then until the place model has merged it (its count of merged base points grew), then
-the next. A base point that does not finish or is not merged in time is reported and the mission goes on with the
-next: what was stored stays stored (the spm node saves each merge in one transaction).
+Per base point b: wait until the robot stands there (`arrived(b, first)`: on the robot the first is where it stands
+at launch and the operator moves the base to the later ones; in simulation the simulator moves it), command the
+exploration ("start b"), wait until the exploration reports the base point done (`explored(b)`), then until the
+place model has merged it (its count of merged base points grew; `merged_into(b)`), then the next. The robot's
+place_mission node and the simulated demo mission both run it. A base point that does not finish or is not merged in
+time is reported and the mission goes on with the next: what was stored stays stored (the spm node saves each merge
+in one transaction).
 """
 
 from __future__ import annotations
@@ -19,13 +21,16 @@ from dataclasses import dataclass, field
 class MissionIO:
     """What the mission needs from the robot. command(text): exploration/command; state(): the latest
     exploration/state text; merged(): base points merged into the current place so far (None before the place model
-    has reported); arrived(b): block until the robot stands at base point b (False: the operator ended the
-    mission); log(text): progress for the operator; clock(): seconds; shutdown(): True once the node is stopping."""
+    has reported); arrived(b, first): block until the robot stands at base point b (False: the mission ends there);
+    explored(b), merged_into(b): told when b is done and when it is merged; log(text): progress for the operator;
+    clock(): seconds; shutdown(): True once the node is stopping."""
 
     command: Callable[[str], None]
     state: Callable[[], str]
     merged: Callable[[], int | None]
-    arrived: Callable[[int], bool]
+    arrived: Callable[[int, bool], bool]
+    explored: Callable[[int], None] = lambda b: None
+    merged_into: Callable[[int], None] = lambda b: None
     log: Callable[[str], None] = print
     clock: Callable[[], float] = time.monotonic
     shutdown: Callable[[], bool] = lambda: False
@@ -53,8 +58,8 @@ def run_mission(io: MissionIO, base_points: Sequence[int], timeout_s: float = 90
     """The mission of the module docstring over base_points, in order; returns what was done."""
     result = MissionResult()
     for k, b in enumerate(base_points):
-        if k > 0 and not io.arrived(b):
-            io.log(f"mission ended by the operator before base point {b}")
+        if not io.arrived(b, k == 0):
+            io.log(f"mission ended before base point {b}")
             break
         if io.shutdown():
             break
@@ -70,12 +75,14 @@ def run_mission(io: MissionIO, base_points: Sequence[int], timeout_s: float = 90
             result.errors.append(f"base point {b}: not done within {timeout_s:.0f} s")
             io.log(result.errors[-1])
             continue
+        io.explored(b)
         io.log(f"base point {b}: explored ({io.state()}); merging it into the place model")
         if not _wait(io, lambda before=before: (io.merged() or 0) > before, merge_wait_s):
             result.errors.append(f"base point {b}: not merged into the place model within {merge_wait_s:.0f} s")
             io.log(result.errors[-1])
             continue
         result.done.append(int(b))
+        io.merged_into(b)
         io.log(f"base point {b}: merged ({io.merged()} base points in the place)")
     return result
 
