@@ -166,3 +166,44 @@ def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     )
     assert len(stored) == summary["spm"]["nodes"]
     assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])
+
+
+def test_a_place_model_node_killed_between_base_points_respawns_and_the_mission_goes_on(tmp_path):
+    """The spm node dies (SIGKILL) once base point 0 is merged: roslaunch respawns it, it goes on with the mission's
+    place, base point 1 is merged into it, and base point 0's merge is still there."""
+    import os
+    import signal
+    import time
+
+    from spm.database import DatabaseError, PlaceDatabase
+
+    out = tmp_path / "demo"
+    cmd = [str(ROOT / "apes"), "demo", "--head", "ideal", "--max-movements", "3", "--base-points", "[0, 1]"]
+    cmd += ["--camera-width", "320", "--no-record", "--out", str(out), "--timeout", "240"]
+    demo = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    killed = False
+    deadline = time.time() + 200
+    while demo.poll() is None and time.time() < deadline and not killed:
+        time.sleep(0.5)
+        if not (out / "places.db").is_file():
+            continue
+        try:
+            with PlaceDatabase(out / "places.db") as db:
+                merged = {p["name"]: p["scene_models"] for p in db.places()}
+        except DatabaseError:
+            continue
+        if merged.get("lab") == 1:
+            pids = subprocess.run(
+                ["pgrep", "-f", "spm_node .*__name:=spm"], capture_output=True, text=True
+            ).stdout.split()
+            for pid in pids:
+                os.kill(int(pid), signal.SIGKILL)
+            killed = bool(pids)
+    stdout, _ = demo.communicate(timeout=240)
+    assert killed, "the spm node was not found to kill"
+    assert demo.returncode == 0
+    summary = json.loads(stdout.strip().splitlines()[-1])
+    with PlaceDatabase(out / "places.db") as db:
+        (lab,) = [p for p in db.places() if p["name"] == "lab"]
+    assert lab["scene_models"] == 2  # base point 0's merge kept, base point 1 merged after the respawn
+    assert summary["spm"]["nodes"] == lab["nodes"]
