@@ -17,6 +17,8 @@
   <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
   <arg name="recognition_machine" default="" doc="a declared machine to run the recogniser on; empty = here"/>
   <arg name="prompt" default="console" doc="console | topic (mission/next only)"/>
+  <arg name="record" default="false" doc="true: record the mission to bag (rosbag, lz4)"/>
+  <arg name="bag" default="$(env HOME)/apes_$(arg place).bag" doc="the bag record:=true writes"/>
 
   <include file="$(find apes_head)/launch/head.launch">
     <arg name="head" value="$(arg head)"/>
@@ -38,6 +40,12 @@
     <arg name="place" value="$(arg place)"/>
     <arg name="database" value="$(arg database)"/>
   </include>
+  <!-- The camera (as remapped), the head, and what discovery, exploration, recognition and the place model made:
+       ./apes eval and replay.launch read it. -->
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
+        args="-O $(arg bag) --lz4 $(arg image) $(arg camera_info) /joint_states /discovery/candidates
+              /exploration/fixation /exploration/state /exploration/done /recognition/labelled_candidates /spm/graph
+              /spm/ssm /spm/pending_looks /head/telemetry /diagnostics"/>
   <node pkg="spm" type="place_mission" name="place_mission" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
