@@ -102,6 +102,23 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
     assert offline["scene"] == "lab" and offline["labelled_fixations"] == 6
     for key in ("label_accuracy", "duplicate_rate", "match_precision", "coverage", "nodes", "untracked_nodes"):
         assert offline[key] == live[key], key
+    for what in ("exploration", "recognition"):  # the other evaluations read the bag too
+        proc = subprocess.run(
+            [str(ROOT / "apes"), "eval", what, "--bag", str(out / "mission.bag")],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        got = json.loads(proc.stdout.strip().splitlines()[-1])
+        if what == "exploration":  # the mission report's own figures, from the bag
+            keys = ("base_point", "movements", "second_looks", "path_ratio", "objects_found", "objects")
+            assert [{k: b[k] for k in keys} for b in got["base_points"]] == [
+                {k: b[k] for k in keys} for b in summary["base_points"]
+            ]
+        else:
+            labelled = sum(sum(b["labels"].values()) for b in summary["base_points"])
+            assert got["candidates"] == labelled and 0.0 <= got["mean_precision"] <= 1.0
     page = (out / "report.html").read_text()
     assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page
 

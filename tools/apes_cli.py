@@ -53,6 +53,16 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    if args.bag and args.what == "recognition":
+        from apes_eval.bag_eval import eval_recognition_bag
+
+        return emit(eval_recognition_bag(args.bag, args.bundle))
+    if args.bag and args.what == "exploration":
+        from apes_eval.bag_eval import eval_exploration_bag
+
+        return emit(eval_exploration_bag(args.bag))
+    if args.bag and args.what == "discovery":
+        raise CliError("eval discovery --bag: not built yet (use --scene or --video)")
     if args.what == "discovery":
         from attentive_robot.discovery import evaluation
         from attentive_robot.discovery.pipeline import DiscoveryParams
@@ -345,7 +355,9 @@ def parser() -> argparse.ArgumentParser:
         "base points in order (default: all)",
     )
     ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
-    ev.add_argument("--bag", help="spm: evaluate a recorded mission (./apes demo's mission.bag) offline, no master")
+    ev.add_argument(
+        "--bag", help="spm, recognition, exploration: evaluate a recorded mission (./apes demo's mission.bag) offline"
+    )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")

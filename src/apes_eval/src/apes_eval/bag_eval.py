@@ -11,6 +11,7 @@ The same MissionScorer scores the live mission, so the figures are the mission's
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,8 @@ INSTANCES = "/ground_truth/instances"
 OBJECTS = "/ground_truth/objects"
 FIXATIONS = "/exploration/fixation"
 INFO = "/apes/mission_info"
+STATE = "/exploration/state"
+JOINTS = "/joint_states"
 
 
 class BagError(ValueError):
@@ -137,3 +140,121 @@ def _spm_params(info: dict) -> SpmParams:
             value = given[f.name]
             kw[f.name] = tuple(value) if isinstance(value, list) else value
     return SpmParams(**kw)
+
+
+def _read(path: Path, topics: Sequence[str]) -> tuple[dict, dict[str, list]]:
+    """(mission_info, topic -> [(bag time ns, message)]) of the given topics, in bag order."""
+    import json
+
+    path = Path(path)
+    if not path.is_file():
+        raise BagError(path, "no such bag")
+    try:
+        reader = _reader(path)
+        reader.open()
+    except Exception as err:
+        why = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise BagError(path, f"not a readable bag ({why})") from None
+    out: dict[str, list] = {t: [] for t in topics}
+    info = {}
+    try:
+        conns = [c for c in reader.connections if c.topic in out or c.topic == INFO]
+        for conn, t, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == INFO:
+                info = json.loads(msg.data)
+            else:
+                out[conn.topic].append((t, msg))
+    finally:
+        reader.close()
+    return info, out
+
+
+def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> dict[str, Any]:
+    """apes_eval.recognition's candidate figures (mean_precision, unknown_precision, per_class, mean_recall) for
+    the labelled fixations of a recorded mission, each candidate's true object from the instance image of its frame.
+    (The ground-truth crops' figures need the simulator's renders: ./apes eval recognition.)"""
+    from apes_eval.place_model import mask_of, true_object
+    from apes_eval.recognition import class_of, figures
+
+    info, got = _read(Path(path), [LABELLED, INSTANCES, OBJECTS])
+    for need in (LABELLED, INSTANCES, OBJECTS):
+        if not got[need]:
+            raise BagError(path, f"no {need} recorded (record it, as demo.launch record:=true does)")
+    bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+    labels = list(load_bundle(bundle_path).labels)
+    objects = {int(o.id): str(o.label) for _, m in got[OBJECTS] for o in m.objects}
+    instances = {_stamp(m.header): m for _, m in got[INSTANCES]}
+    truth, pred, missing = [], [], 0
+    for _, msg in got[LABELLED]:
+        inst = instances.get(_stamp(msg.header))
+        if inst is None:
+            missing += 1
+            continue
+        instance = image_to_numpy(inst).astype(np.int64) - 1
+        for c in msg.candidates:
+            oid = true_object(mask_of(c.candidate, instance.shape), instance)
+            truth.append(class_of(objects[oid], labels) if oid >= 0 else "unknown")
+            pred.append(str(c.label))
+    fig = figures(truth, pred, labels, "unknown")
+    return {
+        "bag": str(path),
+        "scene": info.get("scene", ""),
+        "mean_precision": fig["mean_precision"],
+        "unknown_precision": fig["unknown_precision"],
+        "mean_recall": fig["mean_recall"],
+        "unnamed": fig["unnamed"],
+        "per_class": fig["per_class"],
+        "candidates": len(truth),
+        "object_candidates": fig["objects"],
+        "fixations_without_instances": missing,
+        "thesis_mean_precision": 0.56,
+    }
+
+
+def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
+    """The mission report's exploration figures per base point (apes_eval.mission_report.base_point_figures: path
+    ratio of the explorer's scanpath, objects found within the inhibition radius, ...) from a recorded mission: the
+    fixations with their sources, the head's direction when each base point started, the ground-truth objects in the
+    field, and the exploration's limits and inhibition radius as mission_info recorded them."""
+    import math
+
+    from apes_eval.mission_report import BasePointRecord, base_point_figures
+    from apes_eval.stitching import EquirectMosaic
+
+    info, got = _read(Path(path), [FIXATIONS, OBJECTS, STATE, JOINTS])
+    if not got[FIXATIONS]:
+        raise BagError(path, f"no {FIXATIONS} recorded")
+    params = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
+    pan_lim = [math.radians(a) for a in params.get("pan_limits_deg", [-90.0, 90.0])]
+    tilt_lim = [math.radians(a) for a in params.get("tilt_limits_deg", [-90.0, 90.0])]
+    eps = float(params.get("inhibition_radius_deg", 25.0))
+    starts, joints = {}, got[JOINTS]
+    for t, msg in got[STATE]:
+        if msg.data.startswith("exploring"):
+            b = int(dict(w.split("=") for w in msg.data.split()[1:] if "=" in w).get("base_point", -1))
+            before = [m for tj, m in joints if tj <= t]
+            if b >= 0 and b not in starts and before:
+                names = list(before[-1].name)
+                pos = dict(zip(names, before[-1].position, strict=False))
+                starts[b] = (float(pos.get("head_pan_joint", 0.0)), float(pos.get("head_tilt_joint", 0.0)))
+    objects_at = {}
+    for _, msg in got[OBJECTS]:
+        objects_at[int(msg.base_point)] = [
+            (int(o.id), str(o.label), (float(o.pan), float(o.tilt)))
+            for o in msg.objects
+            if pan_lim[0] <= o.pan <= pan_lim[1] and tilt_lim[0] <= o.tilt <= tilt_lim[1]
+        ]
+    records: dict[int, BasePointRecord] = {}
+    for _, msg in got[FIXATIONS]:
+        b = int(msg.base_point)
+        rec = records.get(b)
+        if rec is None:
+            rec = records[b] = BasePointRecord(
+                b, EquirectMosaic((-1.0, 1.0), (-1.0, 1.0), 1.0), start=starts.get(b, (0.0, 0.0))
+            )
+            rec.objects = objects_at.get(b, [])
+        rec.fixations.append((float(msg.pan), float(msg.tilt)))
+        rec.sources.append(str(getattr(msg, "source", "")))
+    runs = [base_point_figures(r, eps) for r in records.values()]
+    return {"bag": str(path), "scene": info.get("scene", ""), "base_points": runs}
