@@ -45,6 +45,7 @@ from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
 from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, true_object
+from apes_eval.recognition import figures as recognition_figures
 from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
 from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
@@ -129,6 +130,9 @@ def place_figures(model: PlaceModel, ledger: TruthLedger, objects: dict[int, str
         "match_precision": ledger.match_right / ledger.matches if ledger.matches else 1.0,
         "coverage": len(covered) / len(countable) if countable else 0.0,
         "nodes": len(spm),
+        "correct_nodes": len(correct),
+        "wrong_nodes": len(labelled) - len(correct),
+        "unknown_nodes": len(spm) - len(labelled),
         "true_objects": len(countable),
         "matches": ledger.matches,
     }
@@ -151,6 +155,7 @@ class MissionScorer:
         self.in_view: set[int] = set()
         self.rows: list[dict[str, Any]] = []
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
+        self.labelled: list[tuple[str, str]] = []  # (true class, label) of every labelled candidate
 
     def view(self, instance: np.ndarray) -> None:
         """An instance image of a fixation (id per pixel, -1 none): the objects covering >= 0.5 % are in view."""
@@ -166,6 +171,9 @@ class MissionScorer:
         count = self._fixations.setdefault(base_point, [0, 0])
         count[0] += 1
         count[1] += bool(second_look)
+        for oid, label in zip(truth, labels, strict=True):
+            true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
+            self.labelled.append((true_class, str(label)))
         for v, model in self.models.items():
             tracks = model.add_fixation(base_point, directions, labels, probabilities, features)
             self.ledgers[v].observe(base_point, tracks, truth)
@@ -190,7 +198,17 @@ class MissionScorer:
             fig = place_figures(model, self.ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
             out.update({v + k: x for k, x in fig.items()})
         out["base_points"] = list(self.rows)
+        out["recognition"] = self.recognition()
         return out
+
+    def recognition(self) -> dict[str, Any]:
+        """The recognition figures of the labelled candidates (apes_eval.recognition.figures: thesis Table 3.2)."""
+        if not self.labelled:
+            return {}
+        labels = sorted(set(self.classes) | {t for t, _ in self.labelled} | {p for _, p in self.labelled})
+        fig = recognition_figures([t for t, _ in self.labelled], [p for _, p in self.labelled], labels, self.unknown)
+        keep = ("mean_precision", "mean_recall", "unknown_precision", "per_class", "objects", "non_objects")
+        return {k: fig[k] for k in keep}
 
 
 def mask_of(candidate, shape) -> np.ndarray:

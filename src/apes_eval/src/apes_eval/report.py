@@ -22,6 +22,9 @@ THESIS = {
     "spm_nodes": 81,
     "spm_correct": 61,
     "recognition_mean_precision": 0.56,
+    # the laboratory SPMs of ch. 3.4 (Tables 3.3/3.4 and the text): nodes, correct, wrong, unknown
+    "spm_untracked": (100, 62, 16, 22),
+    "spm_tracked": (81, 61, 7, 19),
 }
 
 STYLE = """
@@ -130,6 +133,54 @@ def html_report(folder: str | Path, summary: dict) -> str:
         parts.append(_table(sorted(spm["labels"].items()), ("label", "nodes")))
     else:
         parts.append('<p class="note">No place model was merged in this mission.</p>')
+    fig = summary.get("spm_figures")
+    if fig:
+        parts.append("<h3>Against ground truth (Tables 3.3 and 3.4)</h3>")
+        rows = []
+        for name, prefix, thesis in (
+            ("with label tracking", "", THESIS["spm_tracked"]),
+            ("without label tracking", "untracked_", THESIS["spm_untracked"]),
+        ):
+            rows.append(
+                (
+                    name,
+                    fig.get(prefix + "nodes", ""),
+                    fig.get(prefix + "correct_nodes", ""),
+                    fig.get(prefix + "wrong_nodes", ""),
+                    fig.get(prefix + "unknown_nodes", ""),
+                    fig.get(prefix + "label_accuracy", ""),
+                    fig.get(prefix + "duplicate_rate", ""),
+                    fig.get(prefix + "match_precision", ""),
+                    fig.get(prefix + "coverage", ""),
+                    " / ".join(str(x) for x in thesis),
+                )
+            )
+        header = (
+            "SPM",
+            "nodes",
+            "correct",
+            "wrong",
+            "unknown",
+            "label accuracy",
+            "duplicates",
+            "match precision",
+            "coverage",
+            "thesis: nodes / correct / wrong / unknown",
+        )
+        parts.append(_table(rows, header))
+        rec = fig.get("recognition") or {}
+        if rec:
+            parts.append("<h3>Recognition of the candidates at the fixations (Table 3.2)</h3>")
+            rows = [
+                (k, v["precision"] if v["precision"] is not None else "-", v["recall"], v["support"])
+                for k, v in sorted(rec["per_class"].items())
+            ]
+            rows.append(("mean", rec["mean_precision"], rec["mean_recall"], rec["objects"]))
+            parts.append(_table(rows, ("class", "precision", "recall", "candidates")))
+            parts.append(
+                f'<p class="note">Thesis: mean precision {THESIS["recognition_mean_precision"]} over 957 candidates '
+                f"of 8 classes. Candidates on no object labelled unknown: {_fmt(rec['unknown_precision'])}.</p>"
+            )
     outputs = summary.get("outputs", [])
     if outputs:
         links = " ".join(f'<a href="{html.escape(o)}">{html.escape(o)}</a>' for o in outputs)
