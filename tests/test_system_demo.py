@@ -121,6 +121,26 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
             assert got["candidates"] == labelled and 0.0 <= got["mean_precision"] <= 1.0
     page = (out / "report.html").read_text()
     assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page
+    # The report again, from the bag alone: the same figures, and the panoramas stitched from the recorded frames.
+    again = out.parent / "from_bag"
+    proc = subprocess.run(
+        [str(ROOT / "apes"), "report", "--bag", str(out / "mission.bag"), "--out", str(again)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    rebuilt = json.loads((again / "summary.json").read_text())
+    keys = ("base_point", "movements", "path_ratio", "objects_found", "labelled_fixations")
+    assert [{k: b[k] for k in keys} for b in rebuilt["base_points"]] == [
+        {k: b[k] for k in keys} for b in summary["base_points"]
+    ]
+    assert rebuilt["spm"]["nodes"] == summary["spm"]["nodes"]
+    assert rebuilt["spm_figures"]["label_accuracy"] == live["label_accuracy"]
+    for name in ("report.html", "spm_panorama.png", "panorama_scanpath_b0.png", "panorama_scanpath_b1.png"):
+        assert (again / name).is_file(), name
+    stitched = cv2.imread(str(again / "panorama_b0.png"))
+    assert stitched is not None and (stitched.sum(axis=2) > 0).mean() > 0.1
 
 
 def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):

@@ -224,8 +224,17 @@ def cmd_report(args: argparse.Namespace) -> int:
     """./apes report: the HTML page of a mission's output folder, or of a stored place."""
     from apes_eval.report import write_html_report
 
-    if bool(args.mission) == bool(args.place):
-        raise CliError("report needs --mission DIR or --place NAME")
+    if sum(bool(x) for x in (args.mission, args.place, args.bag)) != 1:
+        raise CliError("report needs one of --mission DIR, --place NAME, --bag FILE")
+    if args.bag:
+        from apes_eval.bag_report import report_from_bag
+
+        if not args.out:
+            raise CliError("report --bag needs --out DIR")
+        summary = report_from_bag(args.bag, args.out)
+        page = Path(args.out) / "report.html"
+        log(f"apes report: wrote {page}")
+        return emit({"report": str(page.resolve()), "base_points": [b["base_point"] for b in summary["base_points"]]})
     if args.mission:
         folder = Path(args.mission)
         if not folder.is_dir():
@@ -398,11 +407,14 @@ def parser() -> argparse.ArgumentParser:
     )
     pl.set_defaults(func=cmd_place)
 
-    rp = sub.add_parser("report", help="the HTML report: report --mission DIR | --place NAME --out DIR")
+    rp = sub.add_parser(
+        "report", help="the HTML report: report --mission DIR | --bag FILE --out DIR | --place NAME --out DIR"
+    )
     rp.add_argument("--mission", help="a mission's output folder (./apes demo --out): writes its report.html")
     rp.add_argument("--place", help="a stored place: its model drawn and tabled")
+    rp.add_argument("--bag", help="a recorded mission (./apes demo's mission.bag): its report rebuilt offline")
     rp.add_argument("--database", help="place database file (default: SpmParams' ~/.ros/apes/places.db)")
-    rp.add_argument("--out", help="--place: the folder to write report.html and spm.png to")
+    rp.add_argument("--out", help="--place, --bag: the folder to write the report to")
     rp.set_defaults(func=cmd_report)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")

@@ -1,0 +1,161 @@
+"""The mission report from a recorded mission (`./apes report --bag FILE --out DIR`), offline with rosbags: the same
+outputs and page as the live mission (apes_eval.mission_report.write_report), rebuilt from the bag.
+
+The camera frames are stitched at the head angles of their stamps (joint states interpolated, every stitch_every-th
+frame, as the demo mission does) into one panorama per base point (a base point begins at the exploration's first
+"exploring base_point=b" state); the fixations (with their sources), the labelled candidates, the ground-truth
+objects in the field and the last place model (/spm/graph) come from their topics; the place model's figures from
+apes_eval.bag_eval (the live mission's MissionScorer).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from pathlib import Path
+
+from apes_common.geometry import HeadAngleHistory, PinholeCamera
+from apes_common.image_conversion import ImageEncodingError, to_rgb8
+from apes_eval.bag_eval import FIXATIONS, INFO, LABELLED, OBJECTS, STATE, BagError, _reader, eval_place_model_bag
+from apes_eval.mission_report import BasePointRecord, write_report
+from apes_eval.stitching import EquirectMosaic
+from spm.graph import SceneGraph
+
+IMAGE = "/camera/rgb/image_raw"
+CAMERA_INFO = "/camera/rgb/camera_info"
+JOINTS = "/joint_states"
+SPM_GRAPH = "/spm/graph"
+
+
+def _graph(msg) -> SceneGraph:
+    n = len(msg.nodes)
+    return SceneGraph(
+        [(float(x.pan), float(x.tilt)) for x in msg.nodes] or [],
+        [str(x.label) for x in msg.nodes],
+        [int(x.observations) for x in msg.nodes],
+        [Counter({str(x.label): int(x.observations)}) for x in msg.nodes],
+        [float(x.label_probability) for x in msg.nodes],
+        None,
+        {(int(e.source), int(e.target)) for e in msg.edges} if n else set(),
+    )
+
+
+def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2, deg_per_px: float = 0.25) -> dict:
+    """Write the mission's outputs and report.html for a bag into out_dir; returns the summary."""
+    import json
+
+    path, out_dir = Path(path), Path(out_dir)
+    if not path.is_file():
+        raise BagError(path, "no such bag")
+    topics = (IMAGE, CAMERA_INFO, JOINTS, FIXATIONS, STATE, OBJECTS, SPM_GRAPH, LABELLED, INFO)
+    info: dict = {}
+    records: dict[int, BasePointRecord] = {}
+    current: BasePointRecord | None = None
+    history = HeadAngleHistory(max_samples=2000)
+    camera = None
+    frames = 0
+    objects_at: dict[int, list] = {}
+    spm = None
+    try:
+        reader = _reader(path)
+        reader.open()
+    except Exception as err:
+        why = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise BagError(path, f"not a readable bag ({why})") from None
+    try:
+        conns = [c for c in reader.connections if c.topic in topics]
+        if not any(c.topic == IMAGE for c in conns) or not any(c.topic == FIXATIONS for c in conns):
+            raise BagError(path, f"no {IMAGE} or {FIXATIONS} recorded")
+        ranges = None
+        for conn, bag_ns, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, conn.msgtype)
+            topic = conn.topic
+            if topic == INFO:
+                info = json.loads(msg.data)
+                ex = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
+                pan, tilt = ex.get("pan_limits_deg", [-90.0, 90.0]), ex.get("tilt_limits_deg", [-60.0, 60.0])
+                hfov, vfov = float(ex.get("hfov_deg", 58.0)), float(ex.get("vfov_deg", 45.0))
+                ranges = (
+                    (max(-180.0, pan[0] - hfov / 2), min(180.0, pan[1] + hfov / 2)),
+                    (max(-90.0, tilt[0] - vfov / 2), min(90.0, tilt[1] + vfov / 2)),
+                    [math.radians(a) for a in pan],
+                    [math.radians(a) for a in tilt],
+                )
+            elif topic == JOINTS:
+                pos = dict(zip(msg.name, msg.position, strict=False))
+                if "head_pan_joint" in pos and "head_tilt_joint" in pos:
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    history.add(t, float(pos["head_pan_joint"]), float(pos["head_tilt_joint"]))
+            elif topic == CAMERA_INFO:
+                try:
+                    camera = PinholeCamera.from_camera_info(int(msg.width), int(msg.height), list(msg.K))
+                except ValueError:
+                    pass
+            elif topic == OBJECTS:
+                objects_at[int(msg.base_point)] = [
+                    (int(o.id), str(o.label), (float(o.pan), float(o.tilt))) for o in msg.objects
+                ]
+            elif topic == STATE and msg.data.startswith("exploring"):
+                words = dict(w.split("=", 1) for w in msg.data.split()[1:] if "=" in w)
+                b = int(words.get("base_point", -1))
+                if b >= 0 and b not in records:
+                    rng = ranges or ((-119.0, 119.0), (-82.5, 82.5), [-math.pi / 2, math.pi / 2], [-1.05, 1.05])
+                    start = history.at(bag_ns * 1e-9, max_extrapolation=1.0) or (0.0, 0.0)
+                    current = records[b] = BasePointRecord(b, EquirectMosaic(rng[0], rng[1], deg_per_px), start=start)
+                    current.objects = [
+                        o
+                        for o in objects_at.get(b, [])
+                        if rng[2][0] <= o[2][0] <= rng[2][1] and rng[3][0] <= o[2][1] <= rng[3][1]
+                    ]
+            elif topic == IMAGE:
+                frames += 1
+                if current is None or camera is None or frames % stitch_every:
+                    continue
+                t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                head = history.at(t, max_extrapolation=0.05)
+                if head is not None:
+                    try:
+                        current.mosaic.add(to_rgb8(msg), camera, head[0], head[1])
+                    except ImageEncodingError:
+                        pass
+            elif topic == FIXATIONS:
+                rec = records.get(int(msg.base_point))
+                if rec is not None:
+                    rec.fixations.append((float(msg.pan), float(msg.tilt)))
+                    rec.sources.append(str(msg.source))
+                    rec.candidates.append(len(msg.candidates))
+            elif topic == LABELLED:
+                rec = records.get(int(msg.base_point))
+                if rec is not None:
+                    cands = [
+                        (
+                            int(c.candidate.id),
+                            str(c.label),
+                            float(c.probability),
+                            float(c.candidate.pan),
+                            float(c.candidate.tilt),
+                        )
+                        for c in msg.candidates
+                    ]
+                    rec.labels.append((int(msg.fixation_index), cands))
+            elif topic == SPM_GRAPH:
+                spm = _graph(msg)
+    finally:
+        reader.close()
+    params = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
+    extra = {"frames": frames, "bag": str(path), "revision": info.get("revision")}
+    try:
+        fig = eval_place_model_bag(path)
+        extra["spm_figures"] = {k: v for k, v in fig.items() if k not in ("bag", "scene", "revision")}
+    except BagError:
+        pass  # a bag without ground truth (the robot's): the report has no place-model figures
+    if spm is not None:
+        extra["place"] = info.get("scene", "")
+    return write_report(
+        out_dir,
+        info.get("scene", "") or path.stem,
+        [records[b] for b in sorted(records, key=list(records).index)],
+        float(params.get("inhibition_radius_deg", 25.0)),
+        extra=extra,
+        spm=spm if spm is not None and len(spm) else None,
+    )
