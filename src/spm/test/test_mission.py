@@ -69,3 +69,24 @@ def test_a_base_point_not_done_is_stopped_and_the_operator_can_end_the_mission()
     assert result.done == [] and result.errors == ["base point 0: not done within 2 s"]
     assert robot.commands == ["start 0", "stop"]
     assert robot.logs[-1] == "mission ended before base point 1"
+
+
+def test_an_exploration_that_respawns_mid_base_point_is_started_again():
+    robot = FakeRobot()
+    io = robot.io()
+    state = io.state
+    crashed = []
+
+    def state_after_crash():
+        # 0.1 s into base point 1 the exploration node dies and comes back idle
+        started = robot.started
+        if started and started[0] == 1 and robot.t - started[1] >= 0.1 and not crashed:
+            crashed.append(robot.t)
+            robot.text, robot.started = "idle base_point=0 fixations=0", None
+        return state()
+
+    io.state = state_after_crash
+    result = run_mission(io, [0, 1])
+    assert result.done == [0, 1] and result.errors == []
+    assert robot.commands == ["start 0", "start 1", "start 1"]
+    assert any("starting the base point again" in line for line in robot.logs)

@@ -5,7 +5,8 @@ Per base point b: wait until the robot stands there (`arrived(b, first)`: on the
 at launch and the operator moves the base to the later ones; in simulation the simulator moves it), command the
 exploration ("start b"), wait until the exploration reports the base point done (`explored(b)`), then until the
 place model has merged it (its count of merged base points grew; `merged_into(b)`), then the next. The robot's
-place_mission node and the simulated demo mission both run it. A base point that does not finish or is not merged in
+place_mission node and the simulated demo mission both run it. An exploration that reports idle while a base point is
+under way (its node respawned) is commanded to start it again. A base point that does not finish or is not merged in
 time is reported and the mission goes on with the next: what was stored stays stored (the spm node saves each merge
 in one transaction).
 """
@@ -70,7 +71,8 @@ def run_mission(io: MissionIO, base_points: Sequence[int], timeout_s: float = 90
             result.errors.append(f"base point {b}: the exploration did not start")
             io.log(result.errors[-1])
             continue
-        if not _wait(io, lambda b=b: _done(io.state(), b), timeout_s):
+        restarts: list[float] = []
+        if not _wait(io, lambda b=b, r=restarts: _done(io.state(), b) or _restart_if_idle(io, b, r), timeout_s):
             io.command("stop")
             result.errors.append(f"base point {b}: not done within {timeout_s:.0f} s")
             io.log(result.errors[-1])
@@ -85,6 +87,20 @@ def run_mission(io: MissionIO, base_points: Sequence[int], timeout_s: float = 90
         io.merged_into(b)
         io.log(f"base point {b}: merged ({io.merged()} base points in the place)")
     return result
+
+
+RESTART_AFTER_S = 5.0  # an idle exploration is commanded again at most this often (it takes a moment to start)
+
+
+def _restart_if_idle(io: MissionIO, b: int, restarts: list[float]) -> bool:
+    """An exploration node that respawned mid-base-point reports idle: command the base point again (what the
+    place model got from its earlier fixations stays in the base point's SSM), at most every RESTART_AFTER_S.
+    Never ends the wait itself."""
+    if io.state().startswith("idle") and (not restarts or io.clock() - restarts[-1] >= RESTART_AFTER_S):
+        restarts.append(io.clock())
+        io.log(f"base point {b}: the exploration restarted; starting the base point again")
+        io.command(f"start {b}")
+    return False
 
 
 def _done(state: str, b: int) -> bool:
