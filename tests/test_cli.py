@@ -142,3 +142,16 @@ def test_place_recognize_bad_inputs_are_one_line_errors(tmp_path):
     assert proc.returncode == 1 and proc.stdout == ""
     assert "ssm.json: not a scene graph file" in proc.stderr.strip().splitlines()[-1]
     assert bad.read_text() == '{"nodes": 3}'
+
+
+def test_eval_discovery_runs_on_a_scene_and_on_a_video(tmp_path):
+    """The command itself (the evaluation's figures are tested in apes_eval's tests): a few frames of lab, and a
+    short real video."""
+    import json
+
+    proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["frames"] == 3 and {"recall", "precision", "candidates_per_frame"} <= set(out)
+    proc = apes("eval", "discovery", "--video", "/nonexistent.avi")
+    assert proc.returncode == 1 and "no such video file" in proc.stderr.strip().splitlines()[-1]

@@ -64,7 +64,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.bag and args.what == "discovery":
         raise CliError("eval discovery --bag: not built yet (use --scene or --video)")
     if args.what == "discovery":
-        from attentive_robot.discovery import evaluation
+        from apes_eval import discovery as evaluation
         from attentive_robot.discovery.pipeline import DiscoveryParams
 
         params = DiscoveryParams.thesis() if args.thesis else None
