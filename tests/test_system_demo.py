@@ -121,6 +121,10 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
             assert got["candidates"] == labelled and 0.0 <= got["mean_precision"] <= 1.0
     page = (out / "report.html").read_text()
     assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page
+    for b in summary["base_points"]:  # the time of each stage, in the summary and on the page
+        assert set(b["times_s"]) == {"move", "explore", "label", "merge"} and all(t >= 0 for t in b["times_s"].values())
+        assert b["times_s"]["explore"] > 0
+    assert "explore, s" in page
     # The report again, from the bag alone: the same figures, and the panoramas stitched from the recorded frames.
     again = out.parent / "from_bag"
     proc = subprocess.run(

@@ -37,6 +37,9 @@ class BasePointRecord:
     objects: list[tuple[int, str, tuple[float, float]]] = field(default_factory=list)  # ground truth in the field
     # per labelled fixation: (fixation index, [(candidate id, label, probability, pan, tilt), ...])
     labels: list[tuple[int, list[tuple[int, str, float, float, float]]]] = field(default_factory=list)
+    # wall-clock seconds each stage took: move (the base to the base point), explore (start to done, second looks
+    # included), label (the last labels after done), merge (into the place model)
+    times_s: dict[str, float] = field(default_factory=dict)
 
     @property
     def explored(self) -> list[tuple[float, float]]:
@@ -72,6 +75,7 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
         "candidates_per_fixation": float(np.mean(rec.candidates)) if rec.candidates else 0.0,
         "labelled_fixations": len(rec.labels),
         "labels": dict(sorted(Counter(label for _, cands in rec.labels for _, label, *_ in cands).items())),
+        "times_s": {k: round(v, 2) for k, v in rec.times_s.items()},
     }
 
 

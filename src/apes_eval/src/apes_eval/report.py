@@ -101,6 +101,16 @@ def html_report(folder: str | Path, summary: dict) -> str:
     )
     parts.append(_table(rows, header))
     parts.append(f'<p class="note">Thesis: {html.escape(THESIS["objects_found"])}.</p>')
+    stages = ("move", "explore", "label", "merge")
+    timed = [b for b in bps if b.get("times_s")]
+    if timed:
+        rows = [(b["base_point"], *(b["times_s"].get(k, "") for k in stages)) for b in timed]
+        parts.append(_table(rows, ("base point", *(f"{k}, s" for k in stages))))
+        parts.append(
+            '<p class="note">Wall-clock time of each stage: moving the base, the exploration (second looks '
+            "included), the last labels after it, the merge into the place model. Thesis: about 3 s per "
+            "recognition query, 0.037 s per object for an SSM, 0.189 s to match two 40-node graphs.</p>"
+        )
     for b in bps:
         k = b["base_point"]
         parts.append(f"<h3>Base point {k}</h3>")
