@@ -79,3 +79,14 @@ def test_bad_images_raise_one_clear_error(fields, match):
 def test_array_shape_must_fit_the_encoding():
     with pytest.raises(ImageEncodingError):
         numpy_to_image(np.zeros((4, 4)), "rgb8")
+
+
+def test_paste_mask_places_a_bbox_crop_and_drops_what_lies_beyond():
+    from apes_common.image_conversion import paste_mask
+
+    crop = np.array([[1, 0, 1], [1, 1, 0]], dtype=bool)
+    full = paste_mask(crop, 2, 1, (4, 6))
+    want = np.zeros((4, 6), dtype=bool)
+    want[1:3, 2:5] = crop
+    np.testing.assert_array_equal(full, want)
+    np.testing.assert_array_equal(paste_mask(crop, 4, 3, (4, 6))[3, 4:], crop[0, :2])  # clipped at the edges

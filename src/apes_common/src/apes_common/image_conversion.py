@@ -91,3 +91,15 @@ def to_rgb8(msg) -> np.ndarray:
 
 
 NATIVE_BIGENDIAN = sys.byteorder == "big"
+
+
+def paste_mask(crop, x_offset: int, y_offset: int, shape) -> np.ndarray:
+    """A full (h, w) bool mask from a mask cropped to a bounding box at (x_offset, y_offset) (an ObjectCandidate's
+    bbox-cropped mask); what lies beyond the image is dropped."""
+    full = np.zeros(shape[:2], dtype=bool)
+    crop = np.asarray(crop, dtype=bool)
+    x, y = int(x_offset), int(y_offset)
+    h, w = min(crop.shape[0], full.shape[0] - y), min(crop.shape[1], full.shape[1] - x)
+    if h > 0 and w > 0:
+        full[y : y + h, x : x + w] = crop[:h, :w]
+    return full

@@ -50,22 +50,8 @@ def _stamp(header) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
-def mission_info(path: str | Path) -> dict:
-    """The /apes/mission_info of a bag (scene, parameters, revision), {} when it has none."""
-    import json
-
-    path = Path(path)
-    with _reader(path) as reader:
-        conns = [c for c in reader.connections if c.topic == INFO]
-        for conn, _, raw in reader.messages(connections=conns):
-            return json.loads(reader.deserialize(raw, conn.msgtype).data)
-    return {}
-
-
-def eval_place_model_bag(
-    path: str | Path, bundle: str | Path | None = None, params: SpmParams | None = None
-) -> dict[str, Any]:
-    """The place-model figures of apes_eval.place_model for the mission recorded in a bag (module docstring)."""
+def open_bag(path: str | Path):
+    """An opened rosbags reader of a bag (close it); BagError (one line) when it is missing or not a bag."""
     path = Path(path)
     if not path.is_file():
         raise BagError(path, "no such bag")
@@ -75,6 +61,15 @@ def eval_place_model_bag(
     except Exception as err:  # rosbags raises its own errors for a file that is not a bag
         why = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise BagError(path, f"not a readable bag ({why})") from None
+    return reader
+
+
+def eval_place_model_bag(
+    path: str | Path, bundle: str | Path | None = None, params: SpmParams | None = None
+) -> dict[str, Any]:
+    """The place-model figures of apes_eval.place_model for the mission recorded in a bag (module docstring)."""
+    path = Path(path)
+    reader = open_bag(path)
     try:
         topics = {c.topic: c for c in reader.connections}
         for need in (LABELLED, INSTANCES, OBJECTS):
@@ -146,15 +141,7 @@ def _read(path: Path, topics: Sequence[str]) -> tuple[dict, dict[str, list]]:
     """(mission_info, topic -> [(bag time ns, message)]) of the given topics, in bag order."""
     import json
 
-    path = Path(path)
-    if not path.is_file():
-        raise BagError(path, "no such bag")
-    try:
-        reader = _reader(path)
-        reader.open()
-    except Exception as err:
-        why = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise BagError(path, f"not a readable bag ({why})") from None
+    reader = open_bag(path)
     out: dict[str, list] = {t: [] for t in topics}
     info = {}
     try:

@@ -11,15 +11,13 @@ apes_eval.bag_eval (the live mission's MissionScorer).
 from __future__ import annotations
 
 import math
-from collections import Counter
 from pathlib import Path
 
 from apes_common.geometry import HeadAngleHistory, PinholeCamera
 from apes_common.image_conversion import ImageEncodingError, to_rgb8
-from apes_eval.bag_eval import FIXATIONS, INFO, LABELLED, OBJECTS, STATE, BagError, _reader, eval_place_model_bag
+from apes_eval.bag_eval import FIXATIONS, INFO, LABELLED, OBJECTS, STATE, BagError, eval_place_model_bag, open_bag
 from apes_eval.mission_report import BasePointRecord, write_report
 from apes_eval.stitching import EquirectMosaic
-from spm.graph import SceneGraph
 
 IMAGE = "/camera/rgb/image_raw"
 CAMERA_INFO = "/camera/rgb/camera_info"
@@ -27,26 +25,13 @@ JOINTS = "/joint_states"
 SPM_GRAPH = "/spm/graph"
 
 
-def _graph(msg) -> SceneGraph:
-    n = len(msg.nodes)
-    return SceneGraph(
-        [(float(x.pan), float(x.tilt)) for x in msg.nodes] or [],
-        [str(x.label) for x in msg.nodes],
-        [int(x.observations) for x in msg.nodes],
-        [Counter({str(x.label): int(x.observations)}) for x in msg.nodes],
-        [float(x.label_probability) for x in msg.nodes],
-        None,
-        {(int(e.source), int(e.target)) for e in msg.edges} if n else set(),
-    )
-
-
 def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2, deg_per_px: float = 0.25) -> dict:
     """Write the mission's outputs and report.html for a bag into out_dir; returns the summary."""
     import json
 
+    from spm.ros_msgs import graph_from_msg  # message classes on import: here, not for the module's importers
+
     path, out_dir = Path(path), Path(out_dir)
-    if not path.is_file():
-        raise BagError(path, "no such bag")
     topics = (IMAGE, CAMERA_INFO, JOINTS, FIXATIONS, STATE, OBJECTS, SPM_GRAPH, LABELLED, INFO)
     info: dict = {}
     records: dict[int, BasePointRecord] = {}
@@ -56,12 +41,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
     frames = 0
     objects_at: dict[int, list] = {}
     spm = None
-    try:
-        reader = _reader(path)
-        reader.open()
-    except Exception as err:
-        why = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise BagError(path, f"not a readable bag ({why})") from None
+    reader = open_bag(path)
     try:
         conns = [c for c in reader.connections if c.topic in topics]
         if not any(c.topic == IMAGE for c in conns) or not any(c.topic == FIXATIONS for c in conns):
@@ -139,7 +119,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
                     ]
                     rec.labels.append((int(msg.fixation_index), cands))
             elif topic == SPM_GRAPH:
-                spm = _graph(msg)
+                spm = graph_from_msg(msg)  # reads the fields only: a rosbags message will do
     finally:
         reader.close()
     params = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
@@ -154,7 +134,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
     return write_report(
         out_dir,
         info.get("scene", "") or path.stem,
-        [records[b] for b in sorted(records, key=list(records).index)],
+        list(records.values()),  # in the order the base points began
         float(params.get("inhibition_radius_deg", 25.0)),
         extra=extra,
         spm=spm if spm is not None and len(spm) else None,

@@ -214,18 +214,14 @@ class MissionScorer:
 def mask_of(candidate, shape) -> np.ndarray:
     """The full-image mask of an ObjectCandidate message (its bbox-cropped mono8 mask; the whole bbox when the
     message carries no mask)."""
-    from apes_common.image_conversion import image_to_numpy
+    from apes_common.image_conversion import image_to_numpy, paste_mask
 
-    full = np.zeros(shape, dtype=bool)
-    x, y = int(candidate.bbox.x_offset), int(candidate.bbox.y_offset)
-    w, h = int(candidate.bbox.width), int(candidate.bbox.height)
+    b = candidate.bbox
     if candidate.mask.width == 0 or candidate.mask.height == 0:
-        full[y : y + h, x : x + w] = True
-        return full
-    crop = image_to_numpy(candidate.mask) > 0
-    h, w = min(crop.shape[0], shape[0] - y), min(crop.shape[1], shape[1] - x)
-    full[y : y + h, x : x + w] = crop[:h, :w]
-    return full
+        crop = np.ones((int(b.height), int(b.width)), dtype=bool)
+    else:
+        crop = image_to_numpy(candidate.mask) > 0
+    return paste_mask(crop, b.x_offset, b.y_offset, shape)
 
 
 def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, second_look: bool = False) -> None:

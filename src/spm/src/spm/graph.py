@@ -185,3 +185,19 @@ def relimit_edges(graph: SceneGraph, params: SpmParams) -> SceneGraph:
     out = graph.copy()
     out.edges = limit_edges(out.directions, graph.edge_array(), params, within_radius=False)
     return out
+
+
+def closest_same_label_pair(directions, labels, radius: float) -> tuple[int, int] | None:
+    """The closest pair (i < j) of nodes with the same label strictly closer than radius (rad) on the sphere, ties
+    by the lower indices; None when there is none. The same-label rule of an SSM (spm.scene_model, rule 4) and of a
+    merged SPM (spm.merge.join_same_label) joins such pairs one at a time."""
+    dirs = np.asarray(directions, dtype=float).reshape(-1, 2)
+    labels = np.asarray(labels)
+    d = angular_distance(dirs[:, None, 0], dirs[:, None, 1], dirs[None, :, 0], dirs[None, :, 1])
+    ok = (labels[:, None] == labels[None, :]) & (d < radius)
+    ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
+    if not ok.any():
+        return None
+    ii, jj = np.nonzero(ok)
+    best = np.lexsort((jj, ii, d[ii, jj]))[0]
+    return int(ii[best]), int(jj[best])

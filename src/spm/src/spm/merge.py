@@ -17,8 +17,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from apes_common.geometry import angular_distance, direction_to_vector, vector_to_direction
-from spm.graph import SceneGraph, relimit_edges
+from apes_common.geometry import direction_to_vector, vector_to_direction
+from spm.graph import SceneGraph, closest_same_label_pair, relimit_edges
 from spm.params import SpmParams
 
 
@@ -126,14 +126,10 @@ def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None =
     g = graph.copy()
     index = np.arange(len(g), dtype=np.int64)  # old node -> current node
     while len(g) > 1:
-        d = angular_distance(g.pan[:, None], g.tilt[:, None], g.pan[None, :], g.tilt[None, :])
-        ok = (g.labels[:, None] == g.labels[None, :]) & (d < radius)
-        ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
-        if not ok.any():
+        pair = closest_same_label_pair(g.directions, g.labels, radius)
+        if pair is None:
             break
-        ii, jj = np.nonzero(ok)
-        best = np.lexsort((jj, ii, d[ii, jj]))[0]
-        i, j = int(ii[best]), int(jj[best])
+        i, j = pair
         wi, wj = float(g.counts[i]), float(g.counts[j])
         vec = wi * direction_to_vector(g.pan[i], g.tilt[i]) + wj * direction_to_vector(g.pan[j], g.tilt[j])
         pan, tilt = vector_to_direction(vec)

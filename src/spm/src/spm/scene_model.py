@@ -71,7 +71,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from apes_common.geometry import angular_distance, direction_to_vector, vector_to_direction
-from spm.graph import SceneGraph, temporary_ssm
+from spm.graph import SceneGraph, closest_same_label_pair, temporary_ssm
 from spm.merge import majority_label
 from spm.params import SpmParams
 
@@ -249,16 +249,10 @@ class BasePointModel:
     def _merge_same_label(self, nodes: list[_Node]) -> list[_Node]:
         nodes = sorted(nodes, key=lambda x: x.order)
         while len(nodes) > 1:
-            dirs = np.array([x.direction for x in nodes])
-            labels = np.array([x.label for x in nodes])
-            d = angular_distance(dirs[:, None, 0], dirs[:, None, 1], dirs[None, :, 0], dirs[None, :, 1])
-            ok = (labels[:, None] == labels[None, :]) & (d < self.merge_radius)
-            ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
-            if not ok.any():
+            pair = closest_same_label_pair([x.direction for x in nodes], [x.label for x in nodes], self.merge_radius)
+            if pair is None:
                 break
-            i_idx, j_idx = np.nonzero(ok)
-            best = np.lexsort((j_idx, i_idx, d[i_idx, j_idx]))[0]
-            i, j = int(i_idx[best]), int(j_idx[best])
+            i, j = pair
             joined = self._join(nodes[i], nodes[j])
             nodes = [x for k, x in enumerate(nodes) if k not in (i, j)] + [joined]
             nodes.sort(key=lambda x: x.order)
