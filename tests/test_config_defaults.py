@@ -81,7 +81,8 @@ def test_thesis_values_of_the_design_table():
         (GazeLoopParams, {"dwell_s": -1.0}),
         (ExplorationNodeParams, {"image_buffer": 0}),
         (BridgeParams, {"retry_s": 0.0}),
-        (MissionParams, {"base_points": ()}),
+        (MissionParams, {"base_points": (0, -1)}),
+        (MissionParams, {"base_points": (0.5,)}),
         (SimCameraParams, {"width": -1}),
     ],
 )

@@ -9,6 +9,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from browser import broken_images
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -120,7 +121,12 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
             labelled = sum(sum(b["labels"].values()) for b in summary["base_points"])
             assert got["candidates"] == labelled and 0.0 <= got["mean_precision"] <= 1.0
     page = (out / "report.html").read_text()
-    assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page
+    assert "spm_panorama.png" in page and "panorama_scanpath_b1.png" in page and "apf_b1.png" in page
+    images, broken = broken_images(out / "report.html")  # opened in headless Chromium: every figure loads
+    assert images >= 5 and broken == []
+    disc = summary["spm_figures"]["discovery"]  # Table 2.1 at the explored fixations
+    assert 0 < disc["frames"] <= sum(b["movements"] for b in summary["base_points"]) and disc["recall"] > 0.5
+    assert "Table 2.1" in page
     for b in summary["base_points"]:  # the time of each stage, in the summary and on the page
         assert set(b["times_s"]) == {"move", "explore", "label", "merge"} and all(t >= 0 for t in b["times_s"].values())
         assert b["times_s"]["explore"] > 0
@@ -143,6 +149,8 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
     assert rebuilt["spm_figures"]["label_accuracy"] == live["label_accuracy"]
     for name in ("report.html", "spm_panorama.png", "panorama_scanpath_b0.png", "panorama_scanpath_b1.png"):
         assert (again / name).is_file(), name
+    assert rebuilt["spm_figures"]["discovery"] == disc
+    assert broken_images(again / "report.html")[1] == []
     stitched = cv2.imread(str(again / "panorama_b0.png"))
     assert stitched is not None and (stitched.sum(axis=2) > 0).mean() > 0.1
 
@@ -209,11 +217,21 @@ def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])
 
 
-def test_a_place_model_node_killed_between_base_points_respawns_and_the_mission_goes_on(tmp_path):
-    """The spm node dies (SIGKILL) once base point 0 is merged: roslaunch respawns it, it goes on with the mission's
-    place, base point 1 is merged into it, and base point 0's merge is still there."""
+def _kill(node: str) -> bool:
+    """SIGKILL the node's process (its roslaunch name); whether one was found."""
     import os
     import signal
+
+    pids = subprocess.run(["pgrep", "-f", f"__name:={node}( |$)"], capture_output=True, text=True).stdout.split()
+    for pid in pids:
+        os.kill(int(pid), signal.SIGKILL)
+    return bool(pids)
+
+
+def test_nodes_killed_in_the_middle_of_a_mission_respawn_and_the_mission_goes_on(tmp_path):
+    """The spm node dies (SIGKILL) once base point 0 is merged, and the exploration node in the middle of base point
+    1's exploration: roslaunch respawns both, the mission restarts the exploration, base point 1 is merged into the
+    mission's place, and base point 0's merge is still there."""
     import time
 
     from spm.database import DatabaseError, PlaceDatabase
@@ -221,30 +239,32 @@ def test_a_place_model_node_killed_between_base_points_respawns_and_the_mission_
     out = tmp_path / "demo"
     cmd = [str(ROOT / "apes"), "demo", "--head", "ideal", "--max-movements", "3", "--base-points", "[0, 1]"]
     cmd += ["--camera-width", "320", "--no-record", "--out", str(out), "--timeout", "240"]
-    demo = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    killed = False
+    log = (tmp_path / "demo.log").open("w")
+    demo = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=log, text=True)
+    killed: set[str] = set()
     deadline = time.time() + 200
-    while demo.poll() is None and time.time() < deadline and not killed:
-        time.sleep(0.5)
-        if not (out / "places.db").is_file():
-            continue
-        try:
-            with PlaceDatabase(out / "places.db") as db:
-                merged = {p["name"]: p["scene_models"] for p in db.places()}
-        except DatabaseError:
-            continue
-        if merged.get("lab") == 1:
-            pids = subprocess.run(
-                ["pgrep", "-f", "spm_node .*__name:=spm"], capture_output=True, text=True
-            ).stdout.split()
-            for pid in pids:
-                os.kill(int(pid), signal.SIGKILL)
-            killed = bool(pids)
+    while demo.poll() is None and time.time() < deadline and len(killed) < 2:
+        time.sleep(0.2)
+        progress = (tmp_path / "demo.log").read_text()
+        if "spm" not in killed:
+            try:
+                with PlaceDatabase(out / "places.db") as db:
+                    merged = {p["name"]: p["scene_models"] for p in db.places()}
+            except (DatabaseError, FileNotFoundError):
+                continue
+            if merged.get("lab") == 1 and _kill("spm"):
+                killed.add("spm")
+        elif "base point 1: movement 1 " in progress and _kill("exploration"):  # base point 1 half explored
+            killed.add("exploration")
     stdout, _ = demo.communicate(timeout=240)
-    assert killed, "the spm node was not found to kill"
+    log.close()
+    assert killed == {"spm", "exploration"}, f"killed only {sorted(killed)}"
     assert demo.returncode == 0
+    # the respawned exploration node started base point 1 again (the latched start command, or the mission's restart)
+    assert (tmp_path / "demo.log").read_text().count("exploration: start at base point 1") == 2
     summary = json.loads(stdout.strip().splitlines()[-1])
     with PlaceDatabase(out / "places.db") as db:
         (lab,) = [p for p in db.places() if p["name"] == "lab"]
-    assert lab["scene_models"] == 2  # base point 0's merge kept, base point 1 merged after the respawn
+    assert lab["scene_models"] == 2  # base point 0's merge kept, base point 1 merged after the respawns
     assert summary["spm"]["nodes"] == lab["nodes"]
+    assert [b["base_point"] for b in summary["base_points"]] == [0, 1] and summary["base_points"][1]["movements"] > 0

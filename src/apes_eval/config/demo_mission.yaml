@@ -2,7 +2,7 @@
 # base_points from its arguments.
 out_dir: out/demo     # outputs: panorama, scanpath figure, fixations, summary
 scene: lab            # the simulated scene, for the report
-base_points: [0]      # base points to explore, in order
+base_points: []       # base points to explore, in order; [] = every base point of the scene
 timeout_s: 900.0      # a base point not done by then is an error
 stitch_every: 2       # every n-th camera frame goes into the panorama
 deg_per_px: 0.25      # panorama resolution

@@ -5,7 +5,7 @@
   <arg name="scene" default="lab"/>
   <arg name="head" default="simavr" doc="simavr | ideal"/>
   <arg name="out_dir" default="$(env PWD)/out/demo"/>
-  <arg name="base_points" default="[0]" doc="base points to explore, in order"/>
+  <arg name="base_points" default="[]" doc="base points to explore, in order; [] = every base point of the scene"/>
   <arg name="camera_width" default="0" doc="image width; 0 = the scene's (640)"/>
   <arg name="tilt_limits_deg" default="[-60.0, 60.0]" doc="exploration field: the bundled scenes' head limits"/>
   <arg name="max_movements" default="0" doc="movements per base point; 0 = the exploration's configured value"/>

@@ -129,3 +129,21 @@ def test_tiny_mission_outputs(mission):
     for lab, p in zip(ssm.labels, ssm.pan, strict=True):
         if str(lab) in first:  # the SSM is in its own frame: about the base's 20 deg turn apart
             assert abs(math.degrees(first[str(lab)] - p) - 20.0) < 15.0
+
+
+def test_the_scorer_scores_the_explored_fixations_candidates_as_discovery_does():
+    from apes_eval.place_model import MissionScorer
+
+    instance = np.full((40, 60), -1)
+    instance[0:10, 0:10] = 3  # an object: 100 px
+    instance[20:40, 30:60] = 4  # another: 600 px
+    hit = np.zeros(instance.shape, bool)
+    hit[0:10, 0:9] = True  # IoU 0.9 with object 3
+    miss = np.zeros(instance.shape, bool)
+    miss[20:30, 30:40] = True  # IoU 1/6 with object 4
+    scorer = MissionScorer({3: "chair", 4: "table"}, ["chair", "table", "unknown"])
+    scorer.candidates_at_fixation([hit, miss], instance)
+    scorer.candidates_at_fixation([hit], instance, second_look=True)  # not the exploration's: left out
+    disc = scorer.figures()["discovery"]
+    assert disc["frames"] == 1 and disc["candidates_per_frame"] == 2
+    assert disc["recall"] == 0.5 and disc["precision"] == 0.5

@@ -104,3 +104,40 @@ def test_a_bag_that_cannot_be_evaluated_is_a_one_line_error(tmp_path):
     with pytest.raises(BagError, match="not a readable bag") as err:
         eval_place_model_bag(bad)
     assert "\n" not in str(err.value) and bad.read_bytes() == b"not a bag at all" * 10
+
+
+def test_table_2_1_sets_the_missions_discovery_beside_the_theses(tmp_path):
+    disc = {"candidates_per_frame": 14.25, "recall": 0.8125, "precision": 0.4375, "precision_pooled": 0.375}
+    page = html_report(tmp_path, SUMMARY | {"spm_figures": {"discovery": disc | {"frames": 9}}})
+    parser = Images()
+    parser.feed(page)
+    cells = parser.cells
+    row = cells.index("recall")
+    assert cells[row + 1 : row + 5] == ["0.200", "0.550", "0.530", "0.812"]  # [15] x2, the thesis, this mission
+    row = cells.index("object candidates / frame")
+    assert cells[row + 1 : row + 5] == ["50", "200", "21", "14.2"]
+    assert "explored fixations" in page and "0.375" in page and "Table 4.1" in page
+
+
+def test_the_apf_figure_peaks_at_the_lone_candidate_and_draws_the_scanpath():
+    from apes_eval.mission_report import BasePointRecord, apf_figure
+    from apes_eval.stitching import EquirectMosaic
+
+    mosaic = EquirectMosaic((-60.0, 60.0), (-30.0, 30.0), 0.5)
+    rec = BasePointRecord(0, mosaic, start=(0.0, 0.0))
+    rec.seen[7] = (np.radians(30.0), np.radians(10.0), np.radians(5.0), 0.01)
+    img = apf_figure(mosaic, rec)
+    assert img.shape == (mosaic.height, mosaic.width, 3)
+    # jet: red where phi peaks, blue far away (blended half over the black panorama)
+    x, y = (int(round(c)) for c in mosaic.direction_to_mosaic_px(np.radians(30.0), np.radians(10.0)))
+    r, g, b = (int(c) for c in img[y, x])
+    assert r > 50 and g < 20 and b < 20  # jet's top: dark red
+    fx, fy = (int(round(c)) for c in mosaic.direction_to_mosaic_px(np.radians(-40.0), np.radians(-20.0)))
+    r, g, b = (int(c) for c in img[fy, fx])
+    assert b > 50 and r < 20 and g < 20  # jet's bottom: dark blue
+    rec.fixations.append((np.radians(30.0), np.radians(10.0)))
+    rec.sources.append("apf")
+    with_path = apf_figure(mosaic, rec)
+    cx, cy = (int(round(c)) for c in mosaic.direction_to_mosaic_px(np.radians(15.0), np.radians(5.0)))
+    column = with_path[cy - 4 : cy + 5, cx].min(axis=1)  # the arc passes within 2 deg of (15, 5) deg
+    assert column.max() > 200 and img[cy - 4 : cy + 5, cx].min(axis=1).max() < 200  # white: the scanpath

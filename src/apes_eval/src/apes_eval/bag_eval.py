@@ -241,7 +241,6 @@ def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
                 b, EquirectMosaic((-1.0, 1.0), (-1.0, 1.0), 1.0), start=starts.get(b, (0.0, 0.0))
             )
             rec.objects = objects_at.get(b, [])
-        rec.fixations.append((float(msg.pan), float(msg.tilt)))
-        rec.sources.append(str(getattr(msg, "source", "")))
+        rec.add_fixation(msg)
     runs = [base_point_figures(r, eps) for r in records.values()]
     return {"bag": str(path), "scene": info.get("scene", ""), "base_points": runs}

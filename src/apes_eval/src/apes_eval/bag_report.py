@@ -101,9 +101,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
             elif topic == FIXATIONS:
                 rec = records.get(int(msg.base_point))
                 if rec is not None:
-                    rec.fixations.append((float(msg.pan), float(msg.tilt)))
-                    rec.sources.append(str(msg.source))
-                    rec.candidates.append(len(msg.candidates))
+                    rec.add_fixation(msg)
             elif topic == LABELLED:
                 rec = records.get(int(msg.base_point))
                 if rec is not None:

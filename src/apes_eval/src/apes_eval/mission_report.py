@@ -34,12 +34,23 @@ class BasePointRecord:
     fixations: list[tuple[float, float]] = field(default_factory=list)  # rad, in order
     sources: list[str] = field(default_factory=list)  # what chose each fixation (Fixation.source)
     candidates: list[int] = field(default_factory=list)  # candidates in view at each fixation
+    # every candidate track seen at the fixations, at its latest view: id -> (pan, tilt, angular_radius, solid_angle)
+    seen: dict[int, tuple[float, float, float, float]] = field(default_factory=dict)
     objects: list[tuple[int, str, tuple[float, float]]] = field(default_factory=list)  # ground truth in the field
     # per labelled fixation: (fixation index, [(candidate id, label, probability, pan, tilt), ...])
     labels: list[tuple[int, list[tuple[int, str, float, float, float]]]] = field(default_factory=list)
     # wall-clock seconds each stage took: move (the base to the base point), explore (start to done, second looks
     # included), label (the last labels after done), merge (into the place model)
     times_s: dict[str, float] = field(default_factory=dict)
+
+    def add_fixation(self, msg) -> None:
+        """Record an attentive_robot/Fixation (a rospy or a rosbags message: the fields are the same)."""
+        self.fixations.append((float(msg.pan), float(msg.tilt)))
+        self.sources.append(str(getattr(msg, "source", "")))
+        self.candidates.append(len(msg.candidates))
+        for c in msg.candidates:
+            if c.angular_radius > 0 and c.solid_angle > 0:
+                self.seen[int(c.id)] = (float(c.pan), float(c.tilt), float(c.angular_radius), float(c.solid_angle))
 
     @property
     def explored(self) -> list[tuple[float, float]]:
@@ -79,6 +90,29 @@ def base_point_figures(rec: BasePointRecord, inhibition_radius_deg: float) -> di
     }
 
 
+def apf_figure(mosaic: EquirectMosaic, rec: BasePointRecord, deg_per_sample: float = 1.0) -> np.ndarray:
+    """The APF (eq. 2.2) of every candidate the base point's fixations saw, before any inhibition, over the mosaic's
+    field (thesis Fig. 2.3a): jet colours scaled by the surface's own maximum, blended half over the panorama, with
+    the scanpath in white. phi is sampled every deg_per_sample degrees and resized to the mosaic."""
+    from attentive_robot.exploration.apf import Candidates, PotentialField
+
+    step = max(1, round(deg_per_sample / mosaic.deg_per_px))
+    xs, ys = np.arange(0, mosaic.width, step) + (step - 1) / 2, np.arange(0, mosaic.height, step) + (step - 1) / 2
+    pan, tilt = mosaic.mosaic_px_to_direction(*np.meshgrid(xs, ys))
+    seen = np.array(list(rec.seen.values()), dtype=float).reshape(-1, 4)
+    phi = PotentialField(Candidates(seen[:, :2], seen[:, 2], seen[:, 3])).value(pan, tilt)
+    peak = float(phi.max()) if phi.size else 0.0
+    grey = np.zeros(phi.shape, np.uint8) if peak <= 0 else np.clip(phi / peak * 255.0, 0, 255).astype(np.uint8)
+    grey = cv2.resize(grey, (mosaic.width, mosaic.height), interpolation=cv2.INTER_LINEAR)
+    colours = cv2.cvtColor(cv2.applyColorMap(grey, cv2.COLORMAP_JET), cv2.COLOR_BGR2RGB)
+    figure = mosaic.copy()
+    figure._image[:] = cv2.addWeighted(np.asarray(mosaic.image), 0.5, colours, 0.5, 0.0)
+    if len(rec.scanpath) > 1:
+        thick = max(1, figure.width // 500)
+        figure.draw_path(rec.scanpath, (255, 255, 255), thick, mark_radius=thick + 1)
+    return figure._image
+
+
 def spm_figure(mosaic: EquirectMosaic, graph, unknown: str = "unknown") -> np.ndarray:
     """An RGB copy of the mosaic with a place model drawn over it (thesis Figs. 3.7-3.9): edges as great-circle arcs
     (white), each node a disc in its label's colour (spm.display.label_rgba, as in rviz) with "label xN" beside it.
@@ -109,10 +143,10 @@ def write_report(
     spm=None,
 ) -> dict:
     """Write, per base point b: panorama_b<b>.png, panorama_scanpath_b<b>.png (scanpath blue, shortest red),
-    fixations_b<b>.json; the first base point also as panorama.png / panorama_scanpath.png / fixations.json; with
-    spm (the place model, an spm.graph.SceneGraph in the first base point's frame) spm_panorama.png (spm_figure) and
-    its figures in the summary; summary.json; and report.html (apes_eval.report). Every file is written whole or not
-    at all. Returns the summary."""
+    apf_b<b>.png (apf_figure, when candidates were seen), fixations_b<b>.json; the first base point also as
+    panorama.png / panorama_scanpath.png / fixations.json; with spm (the place model, an spm.graph.SceneGraph in the
+    first base point's frame) spm_panorama.png (spm_figure) and its figures in the summary; summary.json; and
+    report.html (apes_eval.report). Every file is written whole or not at all. Returns the summary."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict = {"scene": scene, "base_points": [], **(extra or {})}
@@ -149,6 +183,8 @@ def write_report(
             ],
         }
         figure = scanpath_figure(rec.mosaic, scan, order)
+        if rec.seen:
+            save_rgb(out_dir / f"apf_b{rec.base_point}.png", apf_figure(rec.mosaic, rec))
         for suffix in names:
             rec.mosaic.save(out_dir / f"panorama{suffix}.png")
             save_rgb(out_dir / f"panorama_scanpath{suffix}.png", figure)

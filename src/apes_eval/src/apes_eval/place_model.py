@@ -43,6 +43,7 @@ import numpy as np
 
 from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS
+from apes_eval.discovery import score_frame, summarise
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
 from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, true_object
 from apes_eval.recognition import figures as recognition_figures
@@ -156,6 +157,7 @@ class MissionScorer:
         self.rows: list[dict[str, Any]] = []
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
         self.labelled: list[tuple[str, str]] = []  # (true class, label) of every labelled candidate
+        self.discovery_frames = []  # apes_eval.discovery.FrameScore of each explored fixation's candidates
 
     def view(self, instance: np.ndarray) -> None:
         """An instance image of a fixation (id per pixel, -1 none): the objects covering >= 0.5 % are in view."""
@@ -163,6 +165,13 @@ class MissionScorer:
         self.in_view.update(
             int(i) for i, n in zip(ids, counts, strict=True) if i >= 0 and n >= MIN_VISIBLE_FRAC * instance.size
         )
+
+    def candidates_at_fixation(self, masks, instance: np.ndarray, second_look: bool = False) -> None:
+        """The candidates of a fixation (full-image bool masks) against its instance image, scored as object
+        discovery is (apes_eval.discovery.score_frame: thesis Table 2.1 at the fixations). Second looks are not the
+        exploration's: they are left out."""
+        if not second_look:
+            self.discovery_frames.append(score_frame(masks, instance))
 
     def fixation(self, base_point: int, directions, labels, probabilities, features, truth, second_look=False):
         """One fixation's labelled candidates and their true objects (NONE where none)."""
@@ -199,6 +208,8 @@ class MissionScorer:
             out.update({v + k: x for k, x in fig.items()})
         out["base_points"] = list(self.rows)
         out["recognition"] = self.recognition()
+        if self.discovery_frames:
+            out["discovery"] = summarise(self.discovery_frames)
         return out
 
     def recognition(self) -> dict[str, Any]:
@@ -228,9 +239,11 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
     """One recognition/labelled_candidates message and the instance image of its fixation's frame (ids, -1 none)."""
     scorer.view(instance)
     cands = msg.candidates
+    masks = [mask_of(c.candidate, instance.shape) for c in cands]
+    scorer.candidates_at_fixation(masks, instance, second_look)
     if not cands:
         return
-    truth = [true_object(mask_of(c.candidate, instance.shape), instance, IOU) for c in cands]
+    truth = [true_object(m, instance, IOU) for m in masks]
     feats = [list(c.feature) for c in cands]
     features = np.array(feats, dtype=float) if all(len(f) == len(feats[0]) > 0 for f in feats) else None
     scorer.fixation(
@@ -292,9 +305,11 @@ def eval_place_model(
                 frame, result = m.candidates.origin
                 scorer.view(frame.instance)
                 cands = [c for c in result.candidates if math.isfinite(c.pan) and math.isfinite(c.tilt)]
+                masks = [c.mask() for c in cands]
+                scorer.candidates_at_fixation(masks, frame.instance, m.target.source == "second_look")
                 if not cands:
                     return
-                truth = [true_object(c.mask(), frame.instance, IOU) for c in cands]
+                truth = [true_object(mk, frame.instance, IOU) for mk in masks]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
                 scorer.fixation(
                     b,

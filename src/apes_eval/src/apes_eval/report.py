@@ -2,10 +2,11 @@
 the form of the thesis's beside its numbers. Pure Python: the page links the PNGs of its own folder, so the folder
 can be copied or served as it is.
 
-Sections: the mission (scene, base points, time, outputs); per base point the panorama with the scanpath against the
-shortest path through the same fixations (thesis Figs. 2.6-2.7) and its exploration figures (the thesis's Table 2.1
-measures where the mission has them); the place model drawn over the first base point's panorama (Figs. 3.7-3.9) with
-its labels, beside the thesis's laboratory SPM (81 nodes, 61 correct).
+Sections: the mission (scene, base points, time, outputs); the exploration figures per base point and the time of
+each stage; object discovery at the fixations against Table 2.1; per base point the panorama with the scanpath
+against the shortest path through the same fixations (Figs. 2.6-2.7) and the APF surface (Fig. 2.3); the place model
+drawn over the first base point's panorama (Figs. 3.7-3.9) with its labels, against ground truth beside the thesis's
+Tables 3.3/3.4, and recognition beside Table 3.2; Table 4.1 (the thesis's figures only).
 """
 
 from __future__ import annotations
@@ -25,6 +26,10 @@ THESIS = {
     # the laboratory SPMs of ch. 3.4 (Tables 3.3/3.4 and the text): nodes, correct, wrong, unknown
     "spm_untracked": (100, 62, 16, 22),
     "spm_tracked": (81, 61, 7, 19),
+    # Table 2.1: [15] at 50 and 200 candidates per frame (an external video), the thesis (self-generated)
+    "discovery": {"[15], 50": (50, 0.2, 0.1), "[15], 200": (200, 0.55, 0.1), "thesis": (21, 0.53, 0.36)},
+    # Table 4.1: recognition precision of two classes learned with and without supervision
+    "learning": {"supervised": (0.76, 0.89), "unsupervised": (0.76, 0.85)},
 }
 
 STYLE = """
@@ -111,6 +116,27 @@ def html_report(folder: str | Path, summary: dict) -> str:
             "included), the last labels after it, the merge into the place model. Thesis: about 3 s per "
             "recognition query, 0.037 s per object for an SSM, 0.189 s to match two 40-node graphs.</p>"
         )
+    fig = summary.get("spm_figures") or {}
+    disc = fig.get("discovery")
+    if disc:
+        parts.append("<h3>Object discovery at the fixations (Table 2.1)</h3>")
+        ours = (f"{disc['candidates_per_frame']:.1f}", disc["recall"], disc["precision"])
+        columns = [*THESIS["discovery"].items(), ("this mission", ours)]
+        rows = [
+            ("video", "external", "external", "self-generated", "self-generated"),
+            ("visual exploration", "no", "no", "yes", "yes"),
+            *(
+                (name, *(c[1][i] for c in columns))
+                for i, name in enumerate(("object candidates / frame", "recall", "precision"))
+            ),
+        ]
+        parts.append(_table(rows, ("", *(c[0] for c in columns))))
+        parts.append(
+            f'<p class="note">This mission: the candidates at its {disc["frames"]} explored fixations (second looks '
+            "left out), each scored as ./apes eval discovery scores a frame: an object is in view when it covers "
+            "0.5 % of the image, a candidate hits it with IoU >= 0.5 (walls, floor and ceiling count), per-frame "
+            f"means; pooled over all candidates the precision is {_fmt(disc.get('precision_pooled', ''))}.</p>"
+        )
     for b in bps:
         k = b["base_point"]
         parts.append(f"<h3>Base point {k}</h3>")
@@ -119,6 +145,12 @@ def html_report(folder: str | Path, summary: dict) -> str:
             "fixations (red)"
         )
         parts.append(_image(folder, f"panorama_scanpath_b{k}.png", caption))
+        if (folder / f"apf_b{k}.png").is_file():
+            caption = (
+                f"Base point {k}: the APF of every candidate its fixations saw, before inhibition (Fig. 2.3a), "
+                "over the panorama, and the scanpath (white)"
+            )
+            parts.append(_image(folder, f"apf_b{k}.png", caption))
         if b.get("labels"):
             parts.append(_table(sorted(b["labels"].items()), ("label at the fixations", "candidates")))
         if b.get("missed"):
@@ -143,7 +175,6 @@ def html_report(folder: str | Path, summary: dict) -> str:
         parts.append(_table(sorted(spm["labels"].items()), ("label", "nodes")))
     else:
         parts.append('<p class="note">No place model was merged in this mission.</p>')
-    fig = summary.get("spm_figures")
     if fig:
         parts.append("<h3>Against ground truth (Tables 3.3 and 3.4)</h3>")
         rows = []
@@ -191,6 +222,13 @@ def html_report(folder: str | Path, summary: dict) -> str:
                 f'<p class="note">Thesis: mean precision {THESIS["recognition_mean_precision"]} over 957 candidates '
                 f"of 8 classes. Candidates on no object labelled unknown: {_fmt(rec['unknown_precision'])}.</p>"
             )
+    parts.append("<h2>Learning new classes (Table 4.1)</h2>")
+    rows = [(k, *v) for k, v in THESIS["learning"].items()]
+    parts.append(_table(rows, ("thesis: learning", "window", "robot")))
+    parts.append(
+        '<p class="note">Unsupervised learning of new classes is not part of this software yet: the table holds '
+        "the thesis's figures only.</p>"
+    )
     outputs = summary.get("outputs", [])
     if outputs:
         links = " ".join(f'<a href="{html.escape(o)}">{html.escape(o)}</a>' for o in outputs)

@@ -41,14 +41,17 @@ class TrainParams:
     the candidates at the fixations of an exploration, with the shipped training set: the smallest weight that
     labels 80 % of the candidates that are no object `unknown` (4: 0.72, 6: 0.77, 8: 0.82); checked on the lounge's
     held-out base point (4: 0.71, 8: 0.76). weight_decay 1e-2 instead of 1e-3: on the same crops +0.04 of unknown
-    precision at the same mean precision."""
+    precision at the same mean precision. unknown_threshold 0.6 (it changes no weight, only the decision): on the
+    same base points 0.5 gave unknown precision 0.82 / 0.76 (lab / lounge) at mean precision 0.94, 0.6 gives 0.87 /
+    0.85 at 0.957, for a mean recall of 0.54 instead of 0.59; checked on tests/scenes/office.yaml, never trained on
+    (0.93 unknown, 0.959 mean precision)."""
 
     epochs: int = 200
     seed: int = 0
     weight_decay: float = 1e-2
     unknown_weight: float = 8.0
     val_fraction: float = 0.2
-    unknown_threshold: float = 0.5
+    unknown_threshold: float = 0.6
     batch: int = 32
     unknown_class: int | None = None  # index of the unknown class (train() sets it from the class list)
     flip: bool = True

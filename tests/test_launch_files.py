@@ -1,0 +1,29 @@
+"""roslaunch resolves the simulation's mission launch file (`roslaunch apes_sim demo.launch scene:=S`) to the
+evaluation harness's mission, with its arguments passed on."""
+
+import subprocess
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def roslaunch(*args: str) -> str:
+    cmd = f"source {ROOT}/devel/setup.bash && roslaunch {' '.join(args)}"
+    proc = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return proc.stdout
+
+
+def test_the_simulation_demo_launch_runs_the_whole_mission():
+    alias = roslaunch("--nodes", "apes_sim", "demo.launch", "scene:=lounge").split()
+    mission = roslaunch("--nodes", "apes_eval", "demo.launch", "record:=true").split()
+    assert sorted(alias) == sorted(mission)
+    for node in ("/sim_camera", "/discovery", "/exploration", "/recognizer", "/spm", "/demo_mission", "/record"):
+        assert node in alias
+    params = yaml.safe_load(roslaunch("--dump-params", "apes_sim", "demo.launch", "scene:=lounge"))
+    assert params["/demo_mission/scene"] == "lounge" and params["/sim_camera/scene"] == "lounge"
+    assert params["/demo_mission/base_points"] == []  # every base point of the scene
+    params = yaml.safe_load(roslaunch("--dump-params", "apes_sim", "demo.launch", "base_points:=[1,0]"))
+    assert params["/demo_mission/base_points"] == [1, 0]
