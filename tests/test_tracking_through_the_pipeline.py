@@ -41,14 +41,17 @@ def _shape_candidates(result, world, ids=(6, 7, 8)):
 
 def test_shapes_keep_their_ids_under_a_known_camera_pan():
     world, camera = _world()
-    pipe = DiscoveryPipeline(_params(), camera)
+    params = _params()
+    pipe = DiscoveryPipeline(params, camera)
+    # A steady track is a candidate at steady_lifespan frames (the steadiness rule stands in for the lifespan count).
+    first = params.steady_lifespan if params.steady_max_area_change > 0 else params.coherence_lifespan
     seen = []
     for k in range(16):
         fr = world.render((-6.0 + 0.8 * k) * DEG, 0.0)  # 0.8 deg per frame, 12 deg in all
         res = pipe.process(fr.rgb, fr.pan, fr.tilt)
         ids = _shape_candidates(res, world)
-        if k < 4:
-            assert all(v is None for v in ids.values())  # no candidate before coherence_lifespan frames
+        if k < first - 1:
+            assert all(v is None for v in ids.values())  # no candidate before that lifespan
         else:
             assert all(v is not None for v in ids.values()), (k, ids)
             seen.append(ids)

@@ -168,9 +168,13 @@ def _square_video(tmp_path, name, sizes):
 
 def test_eval_video_counts_an_id_switch(tmp_path):
     # The square shrinks to a quarter of its area: too different to match, so a new track starts in its place and
-    # becomes a candidate 5 frames later, within the window: one switch.
+    # becomes a candidate 5 frames later, within the window: one switch. (The re-identification of a lost track,
+    # which would keep the id here, and the steadiness rule are off: this is about the counter.)
     path = _square_video(tmp_path, "switch.avi", [30] * 8 + [15] * 12)
-    out = eval_video(str(path), params=DiscoveryParams(working_width=160, working_height=120, extra_levels=()))
+    params = DiscoveryParams(
+        working_width=160, working_height=120, extra_levels=(), reid_distance=0.0, steady_max_area_change=0.0
+    )
+    out = eval_video(str(path), params=params)
     assert out["frames"] == 20
     assert out["id_switches"] == 1
     assert out["id_switches_per_minute"] == pytest.approx(1 / (20 / 10.0 / 60.0))

@@ -16,7 +16,15 @@ dedup_iou: 0.7              # a later level's candidate overlapping an earlier o
 merge_sliver_ratio: 1.6     # merge one-pixel rims into their neighbour (0 = off)
 merge_delta_e: 0.0          # merge adjacent segments closer than this in CIELAB (0 = off, as measured best)
 merge_max_edge: 12.0        # ... unless their shared boundary is stronger than this
-min_candidate_frac: 0.005   # smallest candidate as a fraction of the image (DESIGN's visibility threshold)
+min_candidate_frac: 0.0075  # smallest candidate as a fraction of the image (0.005 is DESIGN's visibility threshold)
+reid_distance: 1.0          # an unmatched segment takes over a lost track within this many disk radii (0 = off)
+reid_colour: 0.05           # ... when its mean colour is this close (mean normalised CIELAB difference)
+steady_max_area_change: 0.05      # steadiness rule: running mean of the relative size change (0 = rule off)
+steady_max_position_change: 0.1   # ... and of the centroid jump in angular radii, between observations
+steady_alpha: 0.15          # weight of the newest observation in those running means
+steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
+agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
+agreement_iou: 0.5          # ... by more than this IoU
 # node
 publish_debug_image: true   # discovery/debug_image: candidates green, other segments red (Fig. 2.4)
 send_masks: true            # candidate masks (bbox crops) in the ObjectCandidate messages

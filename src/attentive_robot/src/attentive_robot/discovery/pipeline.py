@@ -33,7 +33,7 @@ from attentive_robot.discovery.rag import (
     region_stats,
 )
 from attentive_robot.discovery.segmentation import GraphSegmenter
-from attentive_robot.discovery.tracking import SegmentTracker
+from attentive_robot.discovery.tracking import SegmentTracker, TrackSteadiness
 
 
 @dataclass
@@ -93,7 +93,15 @@ class DiscoveryParams:
     merge_sliver_ratio: float = 1.6
     merge_delta_e: float = 0.0
     merge_max_edge: float = 12.0
-    min_candidate_frac: float = 0.005
+    min_candidate_frac: float = 0.0075
+    reid_distance: float = 1.0
+    reid_colour: float = 0.05
+    steady_max_area_change: float = 0.05
+    steady_max_position_change: float = 0.1
+    steady_alpha: float = 0.15
+    steady_lifespan: int = 2
+    agreement_levels: tuple[int, ...] = (2,)
+    agreement_iou: float = 0.5
 
     def __post_init__(self):
         self.sig_weights = tuple(float(w) for w in self.sig_weights)
@@ -108,6 +116,11 @@ class DiscoveryParams:
                 raise ValueError(f"invalid extra level {lv}")
             levels.append((w, h, k, m))
         self.extra_levels = tuple(levels)
+        self.agreement_levels = tuple(int(i) for i in self.agreement_levels)
+        if any(i < 0 for i in self.agreement_levels):
+            raise ValueError(f"agreement_levels must be level indices >= 0, got {self.agreement_levels}")
+        if self.steady_max_area_change < 0 or self.steady_lifespan < 1:
+            raise ValueError("steady_max_area_change must be >= 0 (0: off) and steady_lifespan >= 1")
 
     @classmethod
     def thesis(cls, width: int = 640, height: int = 480) -> DiscoveryParams:
@@ -120,6 +133,9 @@ class DiscoveryParams:
             merge_sliver_ratio=0.0,
             merge_delta_e=0.0,
             min_candidate_frac=0.0,
+            reid_distance=0.0,
+            steady_max_area_change=0.0,
+            agreement_levels=(),
         )
 
     @classmethod
@@ -207,10 +223,17 @@ class FrameResult:
 
 
 class _Level:
-    def __init__(self, index: int, segmenter: GraphSegmenter, tracker: SegmentTracker):
+    def __init__(
+        self,
+        index: int,
+        segmenter: GraphSegmenter,
+        tracker: SegmentTracker,
+        steadiness: TrackSteadiness | None = None,
+    ):
         self.index = index
         self.segmenter = segmenter
         self.tracker = tracker
+        self.steadiness = steadiness
         self.grid: PixelGrid | None = None
 
     def grid_for(self, camera: PinholeCamera) -> PixelGrid:
@@ -218,6 +241,13 @@ class _Level:
         if self.grid is None or not self.grid.matches(camera, w, h):
             self.grid = PixelGrid(camera, w, h)
         return self.grid
+
+
+def touches_border(labels: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool: which labels 0..n-1 of a label image have a pixel on the image border."""
+    out = np.zeros(n, bool)
+    out[labels[0]] = out[labels[-1]] = out[labels[:, 0]] = out[labels[:, -1]] = True
+    return out
 
 
 def level_overlap(a: RegionGraph, b: RegionGraph) -> np.ndarray:
@@ -247,8 +277,20 @@ class DiscoveryPipeline:
 
         def tracker() -> SegmentTracker:
             return SegmentTracker(
-                p.sig_weights, p.seg_match_threshold, p.track_window, p.coherence_lifespan, scale, ids
+                p.sig_weights,
+                p.seg_match_threshold,
+                p.track_window,
+                p.coherence_lifespan,
+                scale,
+                ids,
+                p.reid_distance,
+                p.reid_colour,
             )
+
+        def steadiness() -> TrackSteadiness | None:
+            if p.steady_max_area_change <= 0:
+                return None
+            return TrackSteadiness(p.steady_max_area_change, p.steady_max_position_change, p.steady_alpha)
 
         self.levels = [
             _Level(
@@ -257,10 +299,13 @@ class DiscoveryPipeline:
                     p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width, p.working_height, p.seg_k_working
                 ),
                 tracker(),
+                steadiness(),
             )
         ]
         for i, (w, h, k, min_size) in enumerate(p.extra_levels, start=1):
-            self.levels.append(_Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker()))
+            self.levels.append(
+                _Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker(), steadiness())
+            )
 
     @property
     def segmenter(self) -> GraphSegmenter:
@@ -274,6 +319,8 @@ class DiscoveryPipeline:
         """Forget all tracks (e.g. after the base moved)."""
         for lv in self.levels:
             lv.tracker.reset()
+            if lv.steadiness is not None:
+                lv.steadiness.reset()
 
     def segment(self, rgb: np.ndarray) -> list[np.ndarray]:
         """The label images of every level (the segmentation step alone, for benchmarks)."""
@@ -295,6 +342,7 @@ class DiscoveryPipeline:
         t_start = time.perf_counter()
         base = None
         results: list[LevelResult] = []
+        coherent_levels: list[np.ndarray] = []  # before the size rule and the dedup, for the debug segments
         for lv in self.levels:
             t0 = time.perf_counter()
             # Extra levels from the working image: cheap (mostly integer) factors.
@@ -308,7 +356,15 @@ class DiscoveryPipeline:
             graph = assemble(self._merge(stats, work), head_pan, head_tilt)
             t4 = time.perf_counter()
             ids, lifespans = lv.tracker.update(graph)
-            reported = lv.tracker.coherent(lifespans)
+            if lv.steadiness is None:
+                reported = lv.tracker.coherent(lifespans)
+                coherent_levels.append(reported.copy())
+            else:
+                steady = lv.steadiness.update(
+                    ids, graph, touches_border(graph.labels, graph.n), (head_pan, head_tilt), lv.tracker.alive()
+                )
+                reported = steady & (lifespans >= p.steady_lifespan)
+                coherent_levels.append(reported.copy())
             if p.min_candidate_frac > 0:
                 reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
             t5 = time.perf_counter()
@@ -317,16 +373,32 @@ class DiscoveryPipeline:
                 timings[key] += dt * 1e3
             results.append(LevelResult(graph, ids, lifespans, reported))
         t6 = time.perf_counter()
+        overlaps: dict[tuple[int, int], np.ndarray] = {}
+
+        def overlap(a: int, b: int) -> np.ndarray:
+            if (a, b) not in overlaps:
+                overlaps[(a, b)] = level_overlap(results[a].graph, results[b].graph)
+            return overlaps[(a, b)]
+
+        for b in p.agreement_levels:
+            if b < len(results) and len(results) > 1 and results[b].reported.any():  # a missing level: no rule
+                agree = np.zeros(results[b].graph.n, bool)
+                for a in range(len(results)):
+                    if a != b:
+                        agree |= ((overlap(a, b) if a < b else overlap(b, a).T) > p.agreement_iou).any(axis=0)
+                results[b].reported &= agree
         for b in range(1, len(results)):
             for a in range(b):
                 if results[a].reported.any() and results[b].reported.any():
-                    iou = level_overlap(results[a].graph, results[b].graph)[results[a].reported]
+                    iou = overlap(a, b)[results[a].reported]
                     results[b].reported &= ~(iou > p.dedup_iou).any(axis=0)
+        for lv, res in zip(self.levels, results, strict=True):
+            if lv.steadiness is not None:
+                lv.steadiness.confirm(res.track_ids[res.reported])
         candidates: list[Candidate] = []
         segments: list[Segment] = []
-        for lv, res in zip(self.levels, results, strict=True):
+        for lv, res, coherent in zip(self.levels, results, coherent_levels, strict=True):
             g = res.graph
-            coherent = lv.tracker.coherent(res.lifespans)
             for j in range(g.n):
                 cu, cv = float(g.centroid[j, 0]), float(g.centroid[j, 1])
                 if res.reported[j]:

@@ -136,6 +136,8 @@ class SegmentTracker:
         coherence_lifespan: int = 5,
         position_scale: float = math.radians(58.0),
         id_source: Iterator[int] | None = None,
+        reid_distance: float = 0.0,
+        reid_colour: float = 0.05,
     ):
         if window < 1 or coherence_lifespan < 1:
             raise ValueError(f"window ({window}) and coherence_lifespan ({coherence_lifespan}) must be >= 1")
@@ -148,6 +150,10 @@ class SegmentTracker:
         self.window = int(window)
         self.coherence_lifespan = int(coherence_lifespan)
         self.position_scale = float(position_scale)
+        if reid_distance < 0 or reid_colour < 0:
+            raise ValueError("reid_distance and reid_colour must be non-negative")
+        self.reid_distance = float(reid_distance)
+        self.reid_colour = float(reid_colour)
         self.frame = -1
         self._history: deque[_Row] = deque(maxlen=self.window)
         self._tracks: dict[int, Track] = {}
@@ -161,6 +167,10 @@ class SegmentTracker:
     @property
     def track_count(self) -> int:
         return len(self._tracks)
+
+    def alive(self) -> set[int]:
+        """The ids of the tracks still kept (seen within the window)."""
+        return set(self._tracks)
 
     def track(self, track_id: int) -> Track | None:
         return self._tracks.get(track_id)
@@ -200,6 +210,9 @@ class SegmentTracker:
                 cost = signature_distance(sig.subset(free), pool, self.weights, self.position_scale)
                 r, c = gated_assignment(cost, self.match_threshold)
                 ids[free[r]] = tids[latest[c]]
+        free = np.flatnonzero(ids < 0)
+        if free.size and rows and self.reid_distance > 0:
+            self._reidentify(sig, ids, free, rows)
         for j in np.flatnonzero(ids < 0):
             t = next(self._ids)
             ids[j] = t
@@ -217,6 +230,34 @@ class SegmentTracker:
             del self._tracks[t]
         return ids, lifespans
 
+    def _reidentify(self, sig: Signatures, ids: np.ndarray, free: np.ndarray, rows: list[_Row]) -> None:
+        """Nodes still unmatched take over a track lost within the window when they lie where it was and look like
+        it, whatever their size: a segment that split or merged with a neighbour (real footage: ~3 in 4 new tracks
+        at a lost track's place differ from it mostly in area) keeps its id instead of starting a new track.
+
+        Where: the angular distance of the centroids is at most reid_distance times the equivalent-disk radius of
+        the larger of the two; looks: mean normalised CIELAB difference at most reid_colour.
+        """
+        older = rows[::-1]  # newest first
+        tids = np.concatenate([row.track_ids for row in older])
+        _, latest = np.unique(tids, return_index=True)
+        latest = latest[~np.isin(tids[latest], ids)]
+        if not latest.size:
+            return
+        pool = Signatures.concat([row.signatures for row in older]).subset(latest)
+        new = sig.subset(free)
+        dpan = np.abs((new.pan[:, None] - pool.pan[None, :] + math.pi) % (2.0 * math.pi) - math.pi)
+        mean_tilt = 0.5 * (new.tilt[:, None] + pool.tilt[None, :])
+        dist = np.hypot(dpan * np.cos(mean_tilt), new.tilt[:, None] - pool.tilt[None, :])
+        radius = np.sqrt(np.maximum(new.area[:, None], pool.area[None, :]) / math.pi)
+        reach = dist / np.maximum(radius, 1e-9) / self.reid_distance
+        colour = (np.abs(new.lab[:, None, :] - pool.lab[None, :, :]) / _LAB_RANGE).mean(axis=2) / max(
+            self.reid_colour, 1e-9
+        )
+        cost = np.where(colour <= 1.0, reach + colour, np.inf)
+        r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0)
+        ids[free[r]] = tids[latest[c]]
+
     def coherent(self, lifespans: np.ndarray) -> np.ndarray:
         """Which nodes are object candidates (lifespan reached coherence_lifespan)."""
         return np.asarray(lifespans) >= self.coherence_lifespan
@@ -233,3 +274,92 @@ class SegmentTracker:
         for r, row in enumerate(self._history):
             m[r, np.searchsorted(tracks, row.track_ids)] = np.arange(row.track_ids.size)
         return frames, tracks, m
+
+
+@dataclass
+class _Steadiness:
+    omega: float  # solid angle at the last observation
+    pan: float
+    tilt: float
+    radius: float  # angular radius at the last observation
+    at_border: bool
+    head: tuple[float, float]
+    area_change: float | None = None  # running mean of the relative solid-angle change between observations
+    position_change: float | None = None  # running mean of the centroid jump in angular radii
+    confirmed: bool = False  # reported once: stays a candidate while tracked
+
+
+class TrackSteadiness:
+    """A coherence rule that asks more of a track than its lifespan: a steady size and place on the sphere.
+
+    Between consecutive observations of a track it measures the relative change of the solid angle and the jump of
+    the centroid direction in units of the angular radius, and keeps exponential running means of both (weight
+    `alpha` for the newest). A track is steady while both means are within their limits; one never measured yet
+    counts as steady. Real footage motivates it: on vtest.avi three in four new tracks at a lost track's place come
+    from a segment that split or merged (its area changed by more than half), and such tracks keep flickering.
+
+    A segment that touches the image border while the head turns grows or shrinks as it enters or leaves the view
+    without being unsteady, so such observations are not measured. With a still head they are: a border segment
+    has no excuse then.
+
+    Once a track has been reported (`confirm`) it stays steady while tracked (hysteresis), so a candidate does not
+    blink in and out as its running means hover about the limits.
+    """
+
+    def __init__(self, max_area_change: float, max_position_change: float, alpha: float = 0.15):
+        if max_area_change <= 0 or max_position_change <= 0 or not 0 < alpha <= 1:
+            raise ValueError("steadiness limits must be positive and alpha in (0, 1]")
+        self.max_area_change = float(max_area_change)
+        self.max_position_change = float(max_position_change)
+        self.alpha = float(alpha)
+        self._state: dict[int, _Steadiness] = {}
+
+    def reset(self) -> None:
+        self._state.clear()
+
+    def update(
+        self,
+        track_ids: np.ndarray,
+        graph: RegionGraph,
+        at_border: np.ndarray,
+        head: tuple[float, float],
+        alive: Iterator[int] | set[int] | None = None,
+    ) -> np.ndarray:
+        """Measure this frame's nodes (track_ids[j] is node j's track); returns which nodes are steady (bool (n,)).
+
+        alive: the tracks the tracker still keeps; the state of the others is dropped.
+        """
+        steady = np.ones(track_ids.size, bool)
+        a = self.alpha
+        for j, t in enumerate(track_ids.tolist()):
+            omega, pan, tilt = float(graph.solid_angle[j]), float(graph.pan[j]), float(graph.tilt[j])
+            radius, border = float(graph.angular_radius[j]), bool(at_border[j])
+            s = self._state.get(t)
+            if s is None:
+                self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head)
+                continue
+            head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
+            if not ((border or s.at_border) and head_moved):
+                da = abs(omega - s.omega) / max(omega, s.omega, 1e-12)
+                dpan = abs((pan - s.pan + math.pi) % (2.0 * math.pi) - math.pi)
+                dp = math.hypot(dpan * math.cos(0.5 * (tilt + s.tilt)), tilt - s.tilt) / max(radius, s.radius, 1e-9)
+                if s.area_change is None:
+                    s.area_change, s.position_change = da, dp
+                else:
+                    s.area_change += a * (da - s.area_change)
+                    s.position_change += a * (dp - s.position_change)
+            s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
+            steady[j] = s.confirmed or s.area_change is None or (
+                s.area_change <= self.max_area_change and s.position_change <= self.max_position_change
+            )
+        if alive is not None:
+            keep = set(alive)
+            self._state = {t: s for t, s in self._state.items() if t in keep}
+        return steady
+
+    def confirm(self, track_ids: np.ndarray) -> None:
+        """These tracks were reported: they stay steady from now on."""
+        for t in track_ids.tolist():
+            s = self._state.get(t)
+            if s is not None:
+                s.confirmed = True
