@@ -61,19 +61,25 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from apes_eval.bag_eval import eval_exploration_bag
 
         return emit(eval_exploration_bag(args.bag))
-    if args.bag and args.what == "discovery":
-        raise CliError("eval discovery --bag: not built yet (use --scene or --video)")
     if args.what == "discovery":
         from apes_eval import discovery as evaluation
         from attentive_robot.discovery.pipeline import DiscoveryParams
 
         params = DiscoveryParams.thesis() if args.thesis else None
+        if args.bag:  # a BagError is a ValueError: one line, exit 1 (main)
+            return emit(evaluation.eval_bag(args.bag, params=params, max_frames=args.frames, progress=True))
         if args.video:
             if not Path(args.video).is_file():
                 raise CliError(f"no such video file: {args.video}")
             return emit(
                 evaluation.eval_video(
-                    args.video, pan_deg=args.pan_deg, tilt_deg=args.tilt_deg, params=params, progress=True
+                    args.video,
+                    pan_deg=args.pan_deg,
+                    tilt_deg=args.tilt_deg,
+                    params=params,
+                    progress=True,
+                    pan_speed_deg=args.pan_speed_deg,
+                    max_frames=args.frames,
                 )
             )
         return emit(
@@ -365,11 +371,18 @@ def parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
     ev.add_argument(
-        "--bag", help="spm, recognition, exploration: evaluate a recorded mission (./apes demo's mission.bag) offline"
+        "--bag",
+        help="spm, recognition, exploration, discovery: evaluate a recorded mission (./apes demo's mission.bag)",
     )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")
     ev.add_argument("--tilt-deg", type=float, default=0.0, help="fixed head tilt for --video")
+    ev.add_argument(
+        "--pan-speed-deg",
+        type=float,
+        default=0.0,
+        help="discovery --video: read the video as if the head panned at this speed (deg/s, between -90 and 90 deg)",
+    )
     ev.set_defaults(func=cmd_eval)
 
     tr = sub.add_parser("train", help="train a recognition model bundle on an ImageFolder tree (with unknown/)")

@@ -15,9 +15,11 @@ from hypothesis.extra.numpy import arrays
 from apes_common.geometry import PinholeCamera, angular_distance
 from apes_eval.discovery import (
     SyntheticWorld,
+    eval_bag,
     eval_scene,
     eval_video,
     main,
+    panning_head,
     score_frame,
     score_labels,
     serpentine_path,
@@ -211,3 +213,135 @@ def test_cli_prints_json_last_and_fails_cleanly(capsys):
     assert main(["--video", os.devnull + "/missing.avi"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "missing.avi" in err[0]
+
+
+def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
+    # The head sweeps back and forth between -90 and +90 deg at the given speed.
+    assert panning_head(0.0, 20.0, 0.0) == pytest.approx(0.0)
+    assert math.degrees(panning_head(0.0, 20.0, 2.0)) == pytest.approx(40.0)
+    assert math.degrees(panning_head(80.0, 20.0, 1.0)) == pytest.approx(80.0)  # 100 deg, back from the limit
+    assert math.degrees(panning_head(0.0, 20.0, 18.0)) == pytest.approx(0.0)  # 360 deg of travel: back
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
+    frames = [world.render(0.1, 0.0).rgb for _ in range(20)]
+    path = tmp_path / "static.avi"
+    _write_video(path, frames)
+    params = DiscoveryParams(working_width=160, working_height=120)
+    still = eval_video(str(path), params=params)
+    panned = eval_video(str(path), params=params, pan_speed_deg=20.0)
+    assert panned["pan_speed_deg"] == 20.0 and panned["frames"] == 20
+    # 2 deg a frame is well within what the tracker follows: about the same candidates, and ids mostly kept
+    # (measured: 4.55 against 4.25 candidates per frame, 1 switch against 0, lifespan 16.5 against 19.8; border
+    # segments are not held to the steadiness rule while the head turns).
+    assert still["id_switches"] == 0 and still["mean_lifespan"] > 15
+    assert panned["candidates_per_frame"] == pytest.approx(still["candidates_per_frame"], rel=0.3)
+    assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
+
+
+def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None):
+    """A bag as ./apes demo records one, with the topics eval_bag reads: the camera's images and CameraInfo, the
+    joint states at twice the image rate, and the exploration's state when the base point starts."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    Image, Info = ts.types["sensor_msgs/msg/Image"], ts.types["sensor_msgs/msg/CameraInfo"]
+    Joints, String = ts.types["sensor_msgs/msg/JointState"], ts.types["std_msgs/msg/String"]
+    Roi = ts.types["sensor_msgs/msg/RegionOfInterest"]
+
+    def header(t):
+        sec = int(t)
+        return Header(seq=0, stamp=Time(sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id="camera")
+
+    with Writer(path) as w:
+        c_img = w.add_connection("/camera/rgb/image_raw", Image.__msgtype__, typestore=ts)
+        c_info = w.add_connection("/camera/rgb/camera_info", Info.__msgtype__, typestore=ts)
+        c_js = w.add_connection("/joint_states", Joints.__msgtype__, typestore=ts)
+        c_state = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
+        w.write(
+            c_state, int(stamp0 * 1e9), ts.serialize_ros1(String(data="exploring base_point=0"), String.__msgtype__)
+        )
+        for i, (rgb, (pan, tilt)) in enumerate(zip(frames, angles, strict=True)):
+            t = stamp0 + i / rate
+            for dt in (0.0, 0.5 / rate):  # joint states at twice the image rate; the head moves linearly
+                nxt = angles[min(i + 1, len(angles) - 1)]
+                p = pan + (nxt[0] - pan) * dt * rate
+                js = Joints(
+                    header=header(t + dt),
+                    name=["head_pan_joint", "head_tilt_joint"],
+                    position=np.array([p, tilt]),
+                    velocity=np.zeros(0),
+                    effort=np.zeros(0),
+                )
+                w.write(c_js, int((t + dt) * 1e9), ts.serialize_ros1(js, Joints.__msgtype__))
+            if camera is not None:
+                k = np.array([camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0])
+                info = Info(
+                    header=header(t),
+                    height=camera.height,
+                    width=camera.width,
+                    distortion_model="plumb_bob",
+                    D=np.zeros(5),
+                    K=k,
+                    R=np.eye(3).ravel(),
+                    P=np.concatenate([k.reshape(3, 3), np.zeros((3, 1))], axis=1).ravel(),
+                    binning_x=0,
+                    binning_y=0,
+                    roi=Roi(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False),
+                )
+                w.write(c_info, int(t * 1e9), ts.serialize_ros1(info, Info.__msgtype__))
+            h, wd = rgb.shape[:2]
+            img = Image(
+                header=header(t),
+                height=h,
+                width=wd,
+                encoding="rgb8",
+                is_bigendian=0,
+                step=wd * 3,
+                data=np.ascontiguousarray(rgb).ravel(),
+            )
+            w.write(c_img, int(t * 1e9) + 1, ts.serialize_ros1(img, Image.__msgtype__))
+
+
+def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
+    angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(24)]  # the head panning at 10 deg/s
+    frames = [world.render(p, t).rgb for p, t in angles]
+    bag = tmp_path / "mission.bag"
+    _write_mission_bag(bag, frames, angles, camera=cam)
+    params = DiscoveryParams(working_width=160, working_height=120)
+    out = eval_bag(str(bag), params=params)
+    assert out["frames"] == 24 and out["frames_skipped"] == 0
+    assert out["fps_video"] == pytest.approx(10.0)
+    # The same figures as discovery run directly on those frames at those head angles.
+    from apes_eval.discovery import VideoFigures
+    from attentive_robot.discovery.pipeline import DiscoveryPipeline
+
+    pipe = DiscoveryPipeline(params, cam)
+    direct = VideoFigures(params.track_window)
+    for i, (rgb, (p, t)) in enumerate(zip(frames, angles, strict=True)):
+        direct.update(pipe.process(rgb, p, t, stamp=100.0 + i / 10.0))
+    want = direct.figures(10.0)
+    for key in ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids"):
+        assert out[key] == pytest.approx(want[key]), key
+    assert out["candidates_per_frame"] > 1
+
+
+def test_eval_bag_without_images_is_a_one_line_error(tmp_path):
+    from apes_eval.bag_eval import BagError
+
+    bag = tmp_path / "empty.bag"
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    String = ts.types["std_msgs/msg/String"]
+    with Writer(bag) as w:
+        c = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
+        w.write(c, 1, ts.serialize_ros1(String(data="idle"), String.__msgtype__))
+    with pytest.raises(BagError, match="no /camera/rgb/image_raw recorded"):
+        eval_bag(str(bag))
+    with pytest.raises(BagError, match="no such bag"):
+        eval_bag(str(tmp_path / "missing.bag"))

@@ -8,7 +8,8 @@ Definitions (DESIGN.md, "Discovery", as in thesis Table 2.1):
 - a run reports the mean over frames of the per-frame recall (frames with a visible object) and precision (frames
   with a candidate), the pooled ratios over all frames, and candidates per frame.
 
-Video stability (`eval_video`, a fixed head on a real video, no ground truth):
+Video stability (`eval_video`: a real video, the head fixed or read as panning; `eval_bag`: a recorded mission's
+camera images at their head angles; both without ground truth; `eval_scene` reports them too, for its sweep):
 - mean_lifespan: mean over candidate ids of the largest lifespan (frames observed) each reached;
 - id_switches_per_minute: an id switch is a candidate id reported for the first time at the place of a candidate
   that stopped being reported within the last track_window frames and has not come back (their masks overlap by
@@ -19,9 +20,10 @@ Video stability (`eval_video`, a fixed head on a real video, no ground truth):
 The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at tilt +30, 0 and -30 deg sweeping pan
 between +90 and -90 deg, joined by vertical moves, at 2 deg per frame (20 deg/s at 10 Hz); 300 frames cover it once.
 
-Run: `python -m apes_eval.discovery --scene lab [--frames N] [--thesis]` or
-`--video FILE [--pan-deg P --tilt-deg T]`: progress on stderr, the JSON figures as the last stdout line. `--thesis`
-runs the literal thesis method (one 640x480 segmentation, no additions) for comparison.
+Run: `python -m apes_eval.discovery --scene lab [--frames N] [--thesis]`,
+`--video FILE [--pan-deg P --tilt-deg T] [--pan-speed-deg S]` or `--bag FILE`: progress on stderr, the JSON figures
+as the last stdout line. `--thesis` runs the literal thesis method (one 640x480 segmentation, no additions) for
+comparison.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from apes_common.geometry import PinholeCamera
 from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
 from apes_sim.world import SimWorld
-from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult
+from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult, touches_border
 
 # ---------------------------------------------------------------------------------------------------------- scoring
 
@@ -269,14 +271,17 @@ def eval_scene(
         pipeline = None
         scores: list[FrameScore] = []
         ms: list[float] = []
+        stability: VideoFigures | None = None
         t_start = time.perf_counter()
         for i, (pan, tilt) in enumerate(path):
             fr = world.render(float(pan), float(tilt))
             if pipeline is None:
                 pipeline = DiscoveryPipeline(params, fr.camera)
+                stability = VideoFigures(pipeline.params.track_window)
             res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1)
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
+            stability.update(res)
             if progress and (i + 1) % 25 == 0:
                 s = summarise(scores)
                 _log(
@@ -288,12 +293,83 @@ def eval_scene(
             world.close()
     out = summarise(scores)
     out.update({"scene": name, "step_deg": step_deg, "pipeline_ms": float(np.mean(ms)) if ms else 0.0})
+    if stability is not None:  # the video figures of the sweep, at the sim camera's 10 Hz
+        fig = stability.figures(10.0)
+        out.update({k: fig[k] for k in ("id_switches_per_minute", "mean_lifespan", "candidate_ids")})
     return out
 
 
 def _overlap(a: np.ndarray, b: np.ndarray) -> float:
     inter = np.count_nonzero(a & b)
     return inter / max(1, min(np.count_nonzero(a), np.count_nonzero(b)))
+
+
+class VideoFigures:
+    """The stability figures of a frame sequence without ground truth (module docstring), accumulated per frame, with
+    a breakdown of where the candidates come from: per segmentation level, per size (fraction of the image), touching
+    the image border or not, and the quantiles of the ids' largest lifespans."""
+
+    SIZE_BINS = (0.01, 0.02, 0.05, 0.2)  # upper edges of the size classes; the last class is open
+
+    def __init__(self, track_window: int):
+        self.counter = SwitchCounter(track_window)
+        self.frames = 0
+        self.candidates = 0
+        self.best_life: dict[int, int] = {}
+        self.ms: list[float] = []
+        self.per_level: dict[int, int] = {}
+        self.per_size = [0] * (len(self.SIZE_BINS) + 1)
+        self.at_border = 0
+
+    def update(self, res: FrameResult) -> None:
+        self.ms.append(res.timings["total"])
+        self.frames += 1
+        self.candidates += len(res.candidates)
+        borders = [touches_border(lv.graph.labels, lv.graph.n) for lv in res.levels]
+        for c in res.candidates:
+            self.best_life[c.id] = max(self.best_life.get(c.id, 0), c.lifespan)
+            self.per_level[c.level] = self.per_level.get(c.level, 0) + 1
+            frac = c.area_px / float(c.graph.input_shape[0] * c.graph.input_shape[1])
+            self.per_size[int(np.searchsorted(self.SIZE_BINS, frac, side="right"))] += 1
+            self.at_border += int(borders[c.level][c.label])
+        self.counter.update(res)
+
+    def figures(self, fps: float) -> dict:
+        if self.frames == 0:
+            raise ValueError("no frames")
+        minutes = self.frames / fps / 60.0
+        n = float(self.frames)
+        edges = (0.0, *self.SIZE_BINS)
+        lives = np.array(list(self.best_life.values()), float)
+        return {
+            "frames": self.frames,
+            "mean_lifespan": float(lives.mean()) if lives.size else 0.0,
+            "id_switches": self.counter.switches,
+            "id_switches_per_minute": self.counter.switches / minutes,
+            "candidates_per_frame": self.candidates / n,
+            "candidate_ids": len(self.best_life),
+            "pipeline_ms": float(np.mean(self.ms)),
+            "breakdown": {
+                "per_level": {str(k): v / n for k, v in sorted(self.per_level.items())},
+                "per_size": {
+                    (f">={lo:g}" if i == len(edges) - 1 else f"{lo:g}-{edges[i + 1]:g}"): v / n
+                    for i, (lo, v) in enumerate(zip(edges, self.per_size, strict=True))
+                },
+                "at_border": self.at_border / n,
+                "lifespan_quantiles": {
+                    q: float(np.percentile(lives, int(q[1:]))) if lives.size else 0.0 for q in ("p10", "p50", "p90")
+                },
+            },
+        }
+
+
+def panning_head(start_deg: float, speed_deg_s: float, t: float, limits_deg=(-90.0, 90.0)) -> float:
+    """Head pan (rad) at time t of a head sweeping from start_deg at speed_deg_s, back and forth between the
+    limits (a triangle wave)."""
+    lo, hi = limits_deg
+    span = hi - lo
+    s = (min(max(start_deg, lo), hi) - lo + speed_deg_s * t) % (2.0 * span)
+    return math.radians(lo + (s if s <= span else 2.0 * span - s))
 
 
 def eval_video(
@@ -304,22 +380,21 @@ def eval_video(
     max_frames: int | None = None,
     hfov_deg: float = 58.0,
     progress: bool = False,
+    pan_speed_deg: float = 0.0,
 ) -> dict:
-    """Candidate stability on a real video with a fixed head (camera: hfov_deg, square pixels)."""
+    """Candidate stability on a real video (camera: hfov_deg, square pixels), the head fixed at (pan_deg, tilt_deg)
+    or, with pan_speed_deg, read as if it panned at that speed (deg/s, between -90 and +90 deg): the image stays
+    what it is while the directions of its segments move, as a panning head's would if the world moved with it."""
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise ValueError(f"cannot open video '{path}'")
     fps = cap.get(cv2.CAP_PROP_FPS)
     fps = fps if fps and math.isfinite(fps) and fps > 0 else 30.0
-    pan, tilt = math.radians(pan_deg), math.radians(tilt_deg)
+    tilt = math.radians(tilt_deg)
     pipeline = None
-    frames = 0
-    cands_total = 0
-    best_life: dict[int, int] = {}
-    counter: SwitchCounter | None = None
-    ms: list[float] = []
+    figures: VideoFigures | None = None
     try:
-        while max_frames is None or frames < max_frames:
+        while max_frames is None or (figures.frames if figures else 0) < max_frames:
             ok, bgr = cap.read()
             if not ok:
                 break
@@ -328,34 +403,97 @@ def eval_video(
                 h, w = rgb.shape[:2]
                 vfov = 2.0 * math.degrees(math.atan(math.tan(math.radians(hfov_deg) / 2.0) * h / w))
                 pipeline = DiscoveryPipeline(params, PinholeCamera.from_fov(w, h, hfov_deg, vfov))
-                counter = SwitchCounter(pipeline.params.track_window)
-            res = pipeline.process(rgb, pan, tilt, stamp=frames / fps)
-            ms.append(res.timings["total"])
-            frames += 1
-            cands_total += len(res.candidates)
-            for c in res.candidates:
-                best_life[c.id] = max(best_life.get(c.id, 0), c.lifespan)
-            counter.update(res)
-            if progress and frames % 50 == 0:
+                figures = VideoFigures(pipeline.params.track_window)
+            t = figures.frames / fps
+            pan = panning_head(pan_deg, pan_speed_deg, t) if pan_speed_deg else math.radians(pan_deg)
+            figures.update(pipeline.process(rgb, pan, tilt, stamp=t))
+            if progress and figures.frames % 50 == 0:
                 _log(
-                    f"[video] frame {frames}: candidates/frame {cands_total / frames:.1f}, switches {counter.switches}"
+                    f"[video] frame {figures.frames}: candidates/frame {figures.candidates / figures.frames:.1f}, "
+                    f"switches {figures.counter.switches}"
                 )
     finally:
         cap.release()
-    if frames == 0:
+    if figures is None or figures.frames == 0:
         raise ValueError(f"no frames could be read from '{path}'")
-    minutes = frames / fps / 60.0
-    return {
-        "video": str(path),
-        "frames": frames,
-        "fps_video": fps,
-        "mean_lifespan": float(np.mean(list(best_life.values()))) if best_life else 0.0,
-        "id_switches": counter.switches,
-        "id_switches_per_minute": counter.switches / minutes,
-        "candidates_per_frame": cands_total / frames,
-        "candidate_ids": len(best_life),
-        "pipeline_ms": float(np.mean(ms)),
-    }
+    out = {"video": str(path), "fps_video": fps, "pan_speed_deg": pan_speed_deg}
+    out.update(figures.figures(fps))
+    return out
+
+
+def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int | None = None, progress=False) -> dict:
+    """The video figures of discovery rerun on a recorded mission's camera images (/camera/rgb/image_raw), each at
+    the head angles of its stamp (/joint_states, interpolated) through the recorded camera (/camera/rgb/camera_info).
+    Tracks are reset when a base point's exploration starts (/exploration/state), as the exploration node resets the
+    discovery node's. Frames whose head angles are not known within 0.1 s are skipped (counted in frames_skipped)."""
+    from apes_common.geometry import HeadAngleHistory
+    from apes_common.image_conversion import ImageEncodingError, to_rgb8
+    from apes_eval.bag_eval import JOINTS, STATE, BagError, open_bag
+
+    image, camera_info = "/camera/rgb/image_raw", "/camera/rgb/camera_info"
+    reader = open_bag(path)
+    history = HeadAngleHistory(max_samples=10**7)
+    camera = None
+    resets: list[float] = []
+    pipeline = None
+    figures: VideoFigures | None = None
+    skipped = 0
+    stamps: list[float] = []
+    try:
+        conns = {c.topic: c for c in reader.connections}
+        for need in (image, JOINTS):
+            if need not in conns:
+                raise BagError(path, f"no {need} recorded")
+        # First the head angles, the camera and the base points' starts; then the images at their stamps.
+        first = [conns[t] for t in (JOINTS, camera_info, STATE) if t in conns]
+        for conn, bag_ns, raw in reader.messages(connections=first):
+            msg = reader.deserialize(raw, conn.msgtype)
+            if conn.topic == JOINTS:
+                pos = dict(zip(msg.name, msg.position, strict=False))
+                if "head_pan_joint" in pos and "head_tilt_joint" in pos:
+                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+                    history.add(t, float(pos["head_pan_joint"]), float(pos["head_tilt_joint"]))
+            elif conn.topic == camera_info and camera is None:
+                try:
+                    camera = PinholeCamera.from_camera_info(int(msg.width), int(msg.height), list(msg.K))
+                except ValueError:
+                    pass
+            elif conn.topic == STATE and msg.data.startswith("exploring"):
+                resets.append(bag_ns * 1e-9)
+        for conn, bag_ns, raw in reader.messages(connections=[conns[image]]):
+            if max_frames is not None and figures is not None and figures.frames >= max_frames:
+                break
+            msg = reader.deserialize(raw, conn.msgtype)
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            head = history.at(t, max_extrapolation=0.1)
+            try:
+                rgb = to_rgb8(msg)
+            except ImageEncodingError:
+                head = None
+            if head is None:
+                skipped += 1
+                continue
+            if pipeline is None:
+                h, w = rgb.shape[:2]
+                cam = camera or PinholeCamera.from_fov(w, h, 58.0, 45.0)
+                pipeline = DiscoveryPipeline(params, cam)
+                figures = VideoFigures(pipeline.params.track_window)
+            while resets and resets[0] <= bag_ns * 1e-9:
+                resets.pop(0)
+                pipeline.reset()
+            figures.update(pipeline.process(rgb, head[0], head[1], stamp=t))
+            stamps.append(t)
+            if progress and figures.frames % 50 == 0:
+                _log(f"[bag] frame {figures.frames}: candidates/frame {figures.candidates / figures.frames:.1f}")
+    finally:
+        reader.close()
+    if figures is None or figures.frames == 0:
+        raise BagError(path, f"no {image} frame with head angles at its stamp")
+    span = stamps[-1] - stamps[0]
+    fps = (len(stamps) - 1) / span if span > 0 else 10.0
+    out = {"bag": str(path), "fps_video": fps, "frames_skipped": skipped}
+    out.update(figures.figures(fps))
+    return out
 
 
 class SwitchCounter:
@@ -405,6 +543,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     src = ap.add_mutually_exclusive_group(required=True)
     src.add_argument("--scene", help="apes_sim scene name or path, or 'synthetic'")
     src.add_argument("--video", help="a video file for the stability evaluation")
+    src.add_argument("--bag", help="a recorded mission: discovery rerun on its camera images")
     ap.add_argument(
         "--frames",
         type=int,
@@ -414,6 +553,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--step-deg", type=float, default=2.0, help="head motion per frame along the sweep")
     ap.add_argument("--pan-deg", type=float, default=0.0)
     ap.add_argument("--tilt-deg", type=float, default=0.0)
+    ap.add_argument("--pan-speed-deg", type=float, default=0.0, help="video: read as if the head panned (deg/s)")
     ap.add_argument("--thesis", action="store_true", help="the literal thesis parameters (640x480, no merging)")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
@@ -425,9 +565,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             out = eval_scene(
                 args.scene, frames=args.frames or 300, params=params, step_deg=args.step_deg, progress=True
             )
+        elif args.bag is not None:
+            out = eval_bag(args.bag, params=params, max_frames=args.frames, progress=True)
         else:
             out = eval_video(
-                args.video, args.pan_deg, args.tilt_deg, params=params, max_frames=args.frames, progress=True
+                args.video,
+                args.pan_deg,
+                args.tilt_deg,
+                params=params,
+                max_frames=args.frames,
+                progress=True,
+                pan_speed_deg=args.pan_speed_deg,
             )
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)

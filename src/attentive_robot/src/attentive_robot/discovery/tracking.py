@@ -349,8 +349,10 @@ class TrackSteadiness:
                     s.area_change += a * (da - s.area_change)
                     s.position_change += a * (dp - s.position_change)
             s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
-            steady[j] = s.confirmed or s.area_change is None or (
-                s.area_change <= self.max_area_change and s.position_change <= self.max_position_change
+            steady[j] = (
+                s.confirmed
+                or s.area_change is None
+                or (s.area_change <= self.max_area_change and s.position_change <= self.max_position_change)
             )
         if alive is not None:
             keep = set(alive)
