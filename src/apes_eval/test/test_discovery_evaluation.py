@@ -190,19 +190,20 @@ def test_a_candidate_gone_longer_than_the_window_is_not_a_switch(tmp_path):
     assert out["candidate_ids"] >= 3  # background, the square, the square again
 
 
-def _opencv_doc_video():
-    for name in ("vtest.avi", "Megamind.avi", "tree.avi"):
-        p = Path("/usr/share/doc/opencv-doc/examples/data") / name
-        if p.is_file():
-            return p
-    return None
+VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")  # Debian opencv-doc (tools/apt-packages.txt)
 
 
-@pytest.mark.skipif(_opencv_doc_video() is None, reason="Debian opencv-doc videos not installed")
-def test_eval_video_on_a_real_video():
-    out = eval_video(str(_opencv_doc_video()), max_frames=25)
-    assert out["frames"] == 25 and out["candidates_per_frame"] > 0
-    assert math.isfinite(out["id_switches_per_minute"])
+def test_real_footage_regression_on_a_clip_of_vtest():
+    # The first 10 s (100 frames, 768x576) of a real indoor video: sensor noise, compression, people walking.
+    # Measured with the shipped parameters: 10.5 candidates per frame, 0 id switches, mean lifespan 58.9 frames;
+    # before the steadiness rule, re-identification and level agreement (issue 14): 39.9, 294 per minute, 38.5.
+    # The ceilings sit well above the measured figures and well below the old ones.
+    assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
+    out = eval_video(str(VTEST), max_frames=100)
+    assert out["frames"] == 100 and out["fps_video"] == pytest.approx(10.0)
+    assert 3 <= out["candidates_per_frame"] <= 20
+    assert out["id_switches_per_minute"] <= 60
+    assert out["mean_lifespan"] >= 45
 
 
 def test_cli_prints_json_last_and_fails_cleanly(capsys):

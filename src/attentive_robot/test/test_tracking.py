@@ -5,7 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from attentive_robot.discovery.tracking import SegmentTracker, Signatures, gated_assignment, signature_distance
+from attentive_robot.discovery.tracking import (
+    SegmentTracker,
+    Signatures,
+    TrackSteadiness,
+    gated_assignment,
+    signature_distance,
+)
 
 DEG = math.pi / 180.0
 
@@ -120,3 +126,58 @@ def test_existence_matrix_records_which_node_each_track_was():
     assert frames.tolist() == [0, 1]
     assert m[0].tolist() == [0, 1, 2]
     assert m[1].tolist() == [1, -1, 0]
+
+
+def test_a_lost_track_is_reidentified_by_place_and_colour_whatever_its_size():
+    # A segment that merged with a neighbour: 4x the solid angle, too different for the signature match (0.5).
+    before, merged, other = (0, 0, 0.01, 50, 40, 20), (1, 0, 0.04, 52, 40, 20), (1, 0, 0.04, 80, -40, 60)
+    for reid, row, same in [(1.0, merged, True), (0.0, merged, False), (1.0, other, False)]:
+        tracker = SegmentTracker(match_threshold=0.5, reid_distance=reid, reid_colour=0.05)
+        first = [tracker.update_signatures(_sig([before]))[0][0] for _ in range(3)][0]
+        ids, lifespans = tracker.update_signatures(_sig([row]))
+        assert (ids[0] == first) == same, (reid, row)
+        assert lifespans[0] == (4 if same else 1)  # a re-identified track keeps its lifespan
+    # Far from where it was (3 equivalent radii): a new track.
+    tracker = SegmentTracker(match_threshold=0.5, reid_distance=1.0)
+    first = [tracker.update_signatures(_sig([before]))[0][0] for _ in range(3)][0]
+    r = math.degrees(math.sqrt(0.04 / math.pi))
+    assert tracker.update_signatures(_sig([(3 * r, 0, 0.04, 50, 40, 20)]))[0][0] != first
+
+
+class _Nodes:
+    """The node attributes TrackSteadiness reads, for one node."""
+
+    def __init__(self, omega, pan_deg=0.0, radius_deg=5.0):
+        self.solid_angle = np.array([omega])
+        self.pan = np.array([pan_deg * DEG])
+        self.tilt = np.zeros(1)
+        self.angular_radius = np.array([radius_deg * DEG])
+
+
+def test_steadiness_rejects_a_flickering_segment_and_keeps_a_steady_one():
+    steady = TrackSteadiness(0.05, 0.1, alpha=0.15)
+    ids, no_border = np.array([1]), np.zeros(1, bool)
+    flicker = [steady.update(ids, _Nodes(0.01 * (1 + k % 2)), no_border, (0.0, 0.0))[0] for k in range(8)]
+    assert flicker[0] and not any(flicker[1:])  # unmeasured at first, then a size change of 0.5 a frame
+    still = TrackSteadiness(0.05, 0.1)
+    assert all(still.update(ids, _Nodes(0.01 * (1 + 0.01 * k)), no_border, (0.0, 0.0))[0] for k in range(8))
+    jumping = TrackSteadiness(0.05, 0.1)  # the centroid jumps by a fifth of its radius a frame
+    assert jumping.update(ids, _Nodes(0.01), no_border, (0.0, 0.0))[0]  # not measured yet
+    assert not any(jumping.update(ids, _Nodes(0.01, pan_deg=k % 2), no_border, (0.0, 0.0))[0] for k in range(1, 6))
+
+
+def test_steadiness_excuses_border_segments_only_while_the_head_turns_and_holds_a_confirmed_track():
+    ids, border = np.array([7]), np.ones(1, bool)
+    turning = TrackSteadiness(0.05, 0.1)
+    # Entering the view at the border while the head pans: it grows, and that is no flicker.
+    assert all(turning.update(ids, _Nodes(0.01 * (1 + k)), border, (k * DEG, 0.0))[0] for k in range(6))
+    still = TrackSteadiness(0.05, 0.1)
+    got = [still.update(ids, _Nodes(0.01 * (1 + k)), border, (0.0, 0.0))[0] for k in range(6)]
+    assert got[0] and not any(got[1:])
+    held = TrackSteadiness(0.05, 0.1)
+    assert held.update(ids, _Nodes(0.01), border, (0.0, 0.0))[0]
+    held.confirm(ids)  # reported once: it stays a candidate while tracked
+    assert all(held.update(ids, _Nodes(0.01 * (1 + k % 2)), border, (0.0, 0.0))[0] for k in range(1, 6))
+    # A track the tracker has forgotten loses its state.
+    held.update(np.array([8]), _Nodes(0.01), border, (0.0, 0.0), alive={8})
+    assert 7 not in held._state
