@@ -78,6 +78,7 @@ class DiscoveryNode(unittest.TestCase):
         deadline = time.time() + 10
         while time.time() < deadline and not any(m.candidates for m in self.received):
             time.sleep(0.1)
+        time.sleep(1.0)  # candidates come from the second frame on (steadiness rule): let the other frames in
         good = [m for m in self.received if m.candidates]
         self.assertTrue(good, "no candidates after good frames")
         last = good[-1]
