@@ -3,8 +3,10 @@
 Steps (thesis App. B, Fig. B.1, with the additions listed in `DiscoveryParams`), for each segmentation level:
 resize to the level's resolution -> Felzenszwalb segmentation -> per-segment sums and adjacency -> merging of
 slivers (and optionally of similar neighbours) -> region adjacency graph with attributes as viewing directions ->
-graph matching against the level's window -> temporal coherence. Coherent segments of every level are the
-candidates, less those that duplicate a candidate of an earlier level.
+graph matching against the level's window (and re-identification of lost tracks) -> temporal coherence (the
+steadiness rule, or the thesis's lifespan count). Coherent segments of every level are the candidates, less the
+small ones, those of a level that must agree with another and does not, and those that duplicate a candidate of an
+earlier level.
 
 FrameResult.timings (ms): resize, segment (Felzenszwalb), rag (sums and adjacency), merge (merging and the graph's
 attributes), track (matching and coherence), dedup (across levels and building the outputs), total.
@@ -73,8 +75,40 @@ class DiscoveryParams:
         merged. Off by default: on the lab every threshold tried (4 to 12) merged more distinct objects than it
         reunited, lowering recall.
     min_candidate_frac: segments covering less than this fraction of the image are not reported as candidates (they
-        are still tracked). 0.005, DESIGN's visibility threshold: on the lab only 16% of smaller candidates hit an
-        object; it raises precision by 0.02-0.03 at a recall cost below 0.005. 0 disables.
+        are still tracked). 0.005 is DESIGN's visibility threshold (on the lab only 16% of smaller candidates hit an
+        object). 0.0075 since issue 14: with the rules below, 0.005 gives vtest.avi 17.7 candidates per frame
+        instead of 12.8 and lowers pooled precision on the lab from 0.572 to 0.539 (recall 0.828 against 0.815).
+        0 disables.
+
+    For real footage (issue 14; the README's "Object discovery on real footage" has the diagnosis). Figures below are
+    vtest.avi candidates per frame / id switches per minute / mean lifespan, and lab recall / pooled precision, with
+    everything else as shipped (`./apes eval discovery`):
+    reid_distance, reid_colour: a node left unmatched by both assignments takes over a track lost within the window
+        (one-to-one, cheapest first) when the centroids are at most reid_distance equivalent-disk radii of the larger
+        of the two apart and the mean colours differ by at most reid_colour (mean normalised CIELAB), whatever the
+        sizes: on vtest.avi three in four new tracks at a lost track's place are the same surface split or merged
+        with a neighbour (area changed by more than half). 0 disables. Off: 12.8 / 23 / 110 (on: 12.8 / 14 / 126);
+        lab 0.814 / 0.570 (on: 0.815 / 0.572).
+    steady_max_area_change, steady_max_position_change, steady_alpha: the steadiness rule (TrackSteadiness): running
+        means (weight steady_alpha for the newest) of a track's relative size change and of its centroid jump on the
+        sphere in angular radii must stay within these limits for it to become a candidate; border segments are not
+        measured while the head turns; once reported it stays a candidate while tracked. steady_max_area_change 0
+        disables the rule (candidates by coherence_lifespan alone, as in the thesis): 26.0 / 193 / 81 and lab
+        0.802 / 0.555. Without the hysteresis 4.4 / 14 / 84 and lab recall 0.657: candidates blink.
+    steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
+        coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
+        is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
+        the rule: 11.2 / 4 / 147 but lab recall 0.752.
+    agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
+        level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
+        the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
+        precision 0.465 (on: 0.518). Indices of missing levels are ignored.
+    Tried and not shipped (same figures): dropping every candidate that touches the image border (more than half of
+    vtest.avi's candidates): 0.9 / 4 / 98 but lab recall 0.181, walls and floor always touch it; dedup_iou 0.5:
+    10.3 / 14 / 123 but lab recall 0.792 (lounge 0.749); merge_delta_e 4 (merging similar neighbours): 13.0 / 11 /
+    131 but lab recall 0.775; seg_sigma 1.0 (more smoothing against sensor noise): 12.2 / 12 / 127 but lab recall
+    0.758; limits on texture (mean gradient): vtest.avi is textured almost everywhere (37.8 of its 43.6 candidates
+    per frame have a mean gradient above 8 grey levels per pixel).
     """
 
     seg_sigma: float = 0.7

@@ -14,10 +14,13 @@ Signature distance between nodes i and j (each term is dimensionless and about 1
 - colour: mean over L, a, b of |difference| / channel range (100, 255, 255);
 - edges: |deg_i - deg_j| / max(deg_i, deg_j) (RAG degree; weight 0 by default, as in the thesis).
 
+Nodes still unmatched may then take over a track lost within the window that was where they are and looked like
+them, whatever their size (`reid_distance`; 0, the default here, disables it): a segment that split or merged.
+
 Lifespan (exact definition): the number of frames, counting the current one, in which the track's segment was
 observed. Hidden frames do not count and do not reset it; a track whose segment stays unmatched for `window` frames
 is forgotten. A track becomes an object candidate in the first frame its lifespan reaches `coherence_lifespan`, and
-stays one in every later frame it is observed.
+stays one in every later frame it is observed (the pipeline's steadiness rule, `TrackSteadiness`, asks more).
 
 Memory is flat: the history (the node existence matrix M of the thesis, one row per frame mapping tracks to nodes,
 with the node signatures) is a ring buffer of `window` rows, and only tracks seen within the window are kept.
