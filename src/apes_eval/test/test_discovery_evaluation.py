@@ -346,3 +346,23 @@ def test_eval_bag_without_images_is_a_one_line_error(tmp_path):
         eval_bag(str(bag))
     with pytest.raises(BagError, match="no such bag"):
         eval_bag(str(tmp_path / "missing.bag"))
+
+
+def test_a_lost_mask_is_compared_where_its_directions_lie_after_a_head_turn():
+    from apes_eval.discovery import _Seen, warp_mask
+    from attentive_robot.discovery.rag import PixelGrid
+
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    grid = PixelGrid(cam, 80, 60)  # a working resolution of half the input
+    mask = np.zeros((60, 80), bool)
+    mask[25:35, 30:40] = True
+    seen = _Seen(0, mask, (0.0, 0.0), grid)
+    assert warp_mask(seen, (0.0, 0.0), grid) is mask  # a still head: the image overlap
+    # The head turns 5 deg to the left (pan +): what was seen moves right in the image by about fx tan(5 deg).
+    moved = warp_mask(seen, (math.radians(5.0), 0.0), grid)
+    shift = cam.fx * math.tan(math.radians(5.0)) * 80 / 160  # in working pixels
+    ys, xs = np.nonzero(moved)
+    assert xs.mean() - 34.5 == pytest.approx(shift, abs=0.6) and ys.mean() == pytest.approx(29.5, abs=0.6)
+    assert moved.sum() == pytest.approx(mask.sum(), rel=0.15)
+    # Turned away by more than the field of view: nothing of it is left in the image.
+    assert not warp_mask(seen, (math.radians(70.0), 0.0), grid).any()

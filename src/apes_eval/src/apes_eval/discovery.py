@@ -13,8 +13,8 @@ camera images at their head angles; both without ground truth; `eval_scene` repo
 - mean_lifespan: mean over candidate ids of the largest lifespan (frames observed) each reached;
 - id_switches_per_minute: an id switch is a candidate id reported for the first time at the place of a candidate
   that stopped being reported within the last track_window frames and has not come back (their masks overlap by
-  at least half of the smaller; same segmentation level; each lost id replaced once), per minute of video
-  (frames / fps);
+  at least half of the smaller, the lost one's moved to where its directions lie in the new image when the head
+  turned in between; same segmentation level; each lost id replaced once), per minute of video (frames / fps);
 - candidates_per_frame: mean number of candidates per frame.
 
 The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at tilt +30, 0 and -30 deg sweeping pan
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from apes_common.geometry import PinholeCamera
+from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
 from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
 from apes_sim.world import SimWorld
@@ -424,8 +424,9 @@ def eval_video(
 def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int | None = None, progress=False) -> dict:
     """The video figures of discovery rerun on a recorded mission's camera images (/camera/rgb/image_raw), each at
     the head angles of its stamp (/joint_states, interpolated) through the recorded camera (/camera/rgb/camera_info).
-    Tracks are reset when a base point's exploration starts (/exploration/state), as the exploration node resets the
-    discovery node's. Frames whose head angles are not known within 0.1 s are skipped (counted in frames_skipped)."""
+    Tracks are reset when a base point's exploration starts (its first "exploring" on /exploration/state), as the
+    exploration node resets the discovery node's. Frames whose head angles are not known within 0.1 s are skipped
+    (counted in frames_skipped)."""
     from apes_common.geometry import HeadAngleHistory
     from apes_common.image_conversion import ImageEncodingError, to_rgb8
     from apes_eval.bag_eval import JOINTS, STATE, BagError, open_bag
@@ -435,6 +436,7 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     history = HeadAngleHistory(max_samples=10**7)
     camera = None
     resets: list[float] = []
+    started: set[str | None] = set()
     pipeline = None
     figures: VideoFigures | None = None
     skipped = 0
@@ -459,7 +461,11 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
                 except ValueError:
                     pass
             elif conn.topic == STATE and msg.data.startswith("exploring"):
-                resets.append(bag_ns * 1e-9)
+                words = dict(w.split("=", 1) for w in msg.data.split()[1:] if "=" in w)
+                base_point = words.get("base_point")
+                if base_point not in started:  # a base point's first "exploring": its exploration starts
+                    started.add(base_point)
+                    resets.append(bag_ns * 1e-9)
         for conn, bag_ns, raw in reader.messages(connections=[conns[image]]):
             if max_frames is not None and figures is not None and figures.frames >= max_frames:
                 break
@@ -496,11 +502,46 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     return out
 
 
+@dataclass
+class _Seen:
+    """A reported candidate's last mask (working resolution) and where the head looked then."""
+
+    level: int
+    mask: np.ndarray
+    head: tuple[float, float]
+    grid: object  # attentive_robot.discovery.rag.PixelGrid of its level
+    frame: int = -1  # the frame it was lost in (lost candidates)
+
+
+def warp_mask(seen: _Seen, head: tuple[float, float], grid) -> np.ndarray:
+    """A mask seen at another head direction, moved to where its pixels' directions lie in an image taken at `head`
+    through `grid` (same working resolution): pixels out of that view drop out. Unchanged when the head did not move.
+    """
+    if seen.head == head and seen.grid is grid:
+        return seen.mask
+    ys, xs = np.nonzero(seen.mask)
+    cam_old, cam_new = seen.grid.camera, grid.camera
+    pan, tilt = pixels_to_directions(cam_old, seen.grid.centre_x[xs], seen.grid.centre_y[ys], *seen.head)
+    u, v, in_front = directions_to_pixels(cam_new, pan, tilt, *head)
+    ok = in_front & (u > -0.5) & (u < cam_new.width - 0.5) & (v > -0.5) & (v < cam_new.height - 0.5)
+    # Input pixel X belongs to working pixel floor(X * w / W) (the masks' convention, rag.py).
+    cols = (np.round(u[ok]).astype(np.int64) * grid.width) // cam_new.width
+    rows = (np.round(v[ok]).astype(np.int64) * grid.height) // cam_new.height
+    out = np.zeros((grid.height, grid.width), bool)
+    out[np.clip(rows, 0, grid.height - 1), np.clip(cols, 0, grid.width - 1)] = True
+    return out
+
+
 class SwitchCounter:
     """Counts candidate id switches: a candidate id reported for the first time whose mask overlaps, by at least half
     of the smaller mask, the last mask of a candidate of the same level that stopped being reported within the last
     `window` frames and has not come back. Each lost id is replaced at most once. Memory: the lost candidates of the
     last `window` frames only.
+
+    Masks are compared in the world: when the head turned between the two frames, the lost candidate's mask is moved
+    to where its directions lie in the new image (`warp_mask`), so a new candidate where the image shows something
+    else after a head movement is no switch, and one where the lost candidate's surface now lies is one. With a
+    still head this is the plain image overlap.
     """
 
     def __init__(self, window: int):
@@ -508,15 +549,17 @@ class SwitchCounter:
         self.frame = -1
         self.switches = 0
         self._reported: set[int] = set()  # ever reported (candidate ids never repeat once dropped from here)
-        self._last: dict[int, tuple[int, np.ndarray]] = {}  # id -> (level, working-res mask) of the last frame
-        self._lost: dict[int, tuple[int, np.ndarray, int]] = {}  # id -> (level, mask, frame it was lost)
+        self._last: dict[int, _Seen] = {}  # id -> its mask of the last frame
+        self._lost: dict[int, _Seen] = {}  # id -> its last mask, with the frame it was lost in
 
     def update(self, result: FrameResult) -> int:
         self.frame += 1
+        head = (result.head_pan, result.head_tilt)
         now = {c.id: c for c in result.candidates}
-        for cid, (level, mask) in self._last.items():
+        for cid, seen in self._last.items():
             if cid not in now:
-                self._lost[cid] = (level, mask, self.frame)
+                seen.frame = self.frame
+                self._lost[cid] = seen
         new = 0
         for cid, c in now.items():
             self._lost.pop(cid, None)  # back within the window: no switch
@@ -524,13 +567,13 @@ class SwitchCounter:
                 continue
             self._reported.add(cid)
             mask = c.graph.labels == c.label
-            for lid, (level, old, _) in list(self._lost.items()):
-                if level == c.level and _overlap(old, mask) >= 0.5:
+            for lid, old in list(self._lost.items()):
+                if old.level == c.level and _overlap(warp_mask(old, head, c.graph.grid), mask) >= 0.5:
                     del self._lost[lid]
                     new += 1
                     break
-        self._last = {cid: (c.level, c.graph.labels == c.label) for cid, c in now.items()}
-        self._lost = {k: v for k, v in self._lost.items() if self.frame - v[2] < self.window}
+        self._last = {cid: _Seen(c.level, c.graph.labels == c.label, head, c.graph.grid) for cid, c in now.items()}
+        self._lost = {k: v for k, v in self._lost.items() if self.frame - v.frame < self.window}
         self.switches += new
         return new
 
