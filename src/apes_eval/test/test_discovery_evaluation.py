@@ -265,6 +265,12 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
         )
         for i, (rgb, (pan, tilt)) in enumerate(zip(frames, angles, strict=True)):
             t = stamp0 + i / rate
+            if i == len(frames) // 2:  # a fixation of the same base point: tracks go on
+                w.write(
+                    c_state,
+                    int(t * 1e9),
+                    ts.serialize_ros1(String(data="exploring base_point=0 fixations=1"), String.__msgtype__),
+                )
             for dt in (0.0, 0.5 / rate):  # joint states at twice the image rate; the head moves linearly
                 nxt = angles[min(i + 1, len(angles) - 1)]
                 p = pan + (nxt[0] - pan) * dt * rate
