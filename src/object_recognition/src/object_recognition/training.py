@@ -38,13 +38,14 @@ class TrainParams:
     crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
     unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
     weighted by inverse frequency). Tuned on the lab's held-out base point (the evaluation harness's HELD_OUT), on
-    the candidates at the fixations of an exploration, with the shipped training set: the smallest weight that
-    labels 80 % of the candidates that are no object `unknown` (4: 0.72, 6: 0.77, 8: 0.82); checked on the lounge's
-    held-out base point (4: 0.71, 8: 0.76). weight_decay 1e-2 instead of 1e-3: on the same crops +0.04 of unknown
-    precision at the same mean precision. unknown_threshold 0.6 (it changes no weight, only the decision): on the
-    same base points 0.5 gave unknown precision 0.82 / 0.76 (lab / lounge) at mean precision 0.94, 0.6 gives 0.87 /
-    0.85 at 0.957, for a mean recall of 0.54 instead of 0.59; checked on tests/scenes/office.yaml, never trained on
-    (0.93 unknown, 0.959 mean precision)."""
+    the candidates at the fixations of an exploration, with the shipped training set, checked on the lounge's:
+    unknown_weight 8 and unknown_threshold 0.6 are the pair that labels 80 % of the candidates that are no object
+    `unknown` on both (lab / lounge unknown precision at threshold 0.6: weight 4: 0.75 / 0.73, 6: 0.79 / 0.78, 8:
+    0.81 / 0.80; at threshold 0.5 the same weights give 0.69-0.76). The threshold changes no weight, only the
+    decision; over both base points at weight 8: 0.5 gives unknown precision 0.76 at mean recall 0.69, 0.6 gives
+    0.80 at 0.63, 0.7 gives 0.86 at 0.51 (mean precision 0.94, 0.94, 0.93); checked on tests/scenes/office.yaml,
+    never trained on (0.6: unknown 0.96, mean precision 0.97). weight_decay 1e-2 instead of 1e-3: on the same
+    crops +0.04 of unknown precision at the same mean precision."""
 
     epochs: int = 200
     seed: int = 0

@@ -23,7 +23,7 @@ class SpmParams:
       after registration a pair farther apart on the sphere is not one object. The base moves between base
       points and the registration turns the SSM by one offset only, so near objects keep a parallax of 10-25 deg:
       15 deg left them unmatched, as duplicates (lab 0.115 against 0.077, lounge 0.17 against 0.09), and no
-      wrong match came with 25 (match precision 1.0 on both).
+      wrong match came with 25 then (the wrong matches since are same-label neighbours within a few degrees).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
