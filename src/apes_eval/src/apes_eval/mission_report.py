@@ -201,7 +201,9 @@ def write_report(
         }
         if records:
             save_rgb(out_dir / "spm_panorama.png", spm_figure(records[0].mosaic, spm))
-    names = {p.name for p in out_dir.iterdir() if not p.name.startswith(".")} | {"summary.json", "report.html"}
+    # a bag still being closed by rosbag record is listed under the name it will have
+    names = {p.name.removesuffix(".active") for p in out_dir.iterdir() if not p.name.startswith(".")}
+    names |= {"summary.json", "report.html"}
     summary["outputs"] = sorted(names)
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1).encode())
     write_html_report(out_dir, summary)
