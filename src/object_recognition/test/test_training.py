@@ -104,8 +104,9 @@ def test_the_bundle_round_trips_and_classifies_as_trained(dataset, tmp_path):
     assert (tmp_path / "m" / "confusion.png").is_file() and (tmp_path / "m" / "report.json").is_file()
     green = np.clip(np.array(COLOURS["green"]) + np.random.default_rng(9).normal(0, 12, (40, 40, 3)), 0, 255)
     feats = ColourBackbone().features([green.astype(np.uint8)])
-    idx, p, dist = predict(bundle, feats)
+    idx, p, dist = predict(bundle, feats, threshold=0.0)  # the most probable class, whatever its probability
     assert bundle.labels[idx[0]] == "green" and p[0] > 0.5 and dist.shape == (1, 4)
+    assert meta["unknown_threshold"] == TrainParams().unknown_threshold  # the decision the bundle stores
     assert dist.sum() == pytest.approx(1.0)
     # Nothing is certain enough above a threshold of 1 - 1e-9: unknown.
     assert bundle.labels[predict(bundle, feats, threshold=1.0 - 1e-12)[0][0]] == "unknown"
