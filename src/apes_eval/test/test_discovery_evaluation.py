@@ -141,13 +141,18 @@ def _write_video(path, frames, size=(160, 120), fps=10.0):
     vw.release()
 
 
-def test_eval_video_on_a_static_scene_is_stable(tmp_path):
-    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
-    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
-    frames = [world.render(0.1, 0.0).rgb for _ in range(20)]
+def _static_video(tmp_path):
+    """A 20-frame 160x120 video of a still synthetic scene, and discovery parameters at its size."""
+    world = SyntheticWorld(
+        PinholeCamera.from_fov(160, 120, 58.0, 45.0), n_objects=6, seed=4, resolution_deg=0.4, noise=1.0
+    )
     path = tmp_path / "static.avi"
-    _write_video(path, frames)
-    params = DiscoveryParams(working_width=160, working_height=120)
+    _write_video(path, [world.render(0.1, 0.0).rgb for _ in range(20)])
+    return path, DiscoveryParams(working_width=160, working_height=120)
+
+
+def test_eval_video_on_a_static_scene_is_stable(tmp_path):
+    path, params = _static_video(tmp_path)
     out = eval_video(str(path), params=params)
     assert out["frames"] == 20 and out["fps_video"] == pytest.approx(10.0)
     assert out["candidates_per_frame"] > 1
@@ -222,12 +227,7 @@ def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
     assert math.degrees(panning_head(0.0, 20.0, 2.0)) == pytest.approx(40.0)
     assert math.degrees(panning_head(80.0, 20.0, 1.0)) == pytest.approx(80.0)  # 100 deg, back from the limit
     assert math.degrees(panning_head(0.0, 20.0, 18.0)) == pytest.approx(0.0)  # 360 deg of travel: back
-    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
-    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
-    frames = [world.render(0.1, 0.0).rgb for _ in range(20)]
-    path = tmp_path / "static.avi"
-    _write_video(path, frames)
-    params = DiscoveryParams(working_width=160, working_height=120)
+    path, params = _static_video(tmp_path)
     still = eval_video(str(path), params=params)
     panned = eval_video(str(path), params=params, pan_speed_deg=20.0)
     assert panned["pan_speed_deg"] == 20.0 and panned["frames"] == 20

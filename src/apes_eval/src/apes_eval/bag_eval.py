@@ -30,6 +30,8 @@ FIXATIONS = "/exploration/fixation"
 INFO = "/apes/mission_info"
 STATE = "/exploration/state"
 JOINTS = "/joint_states"
+IMAGE = "/camera/rgb/image_raw"
+CAMERA_INFO = "/camera/rgb/camera_info"
 
 
 class BagError(ValueError):
@@ -48,6 +50,40 @@ def _reader(path: Path):
 
 def _stamp(header) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def stamp_s(msg) -> float:
+    """A stamped message's header stamp in seconds."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def head_angles(msg) -> tuple[float, float] | None:
+    """(pan, tilt) of a sensor_msgs/JointState, None when it lacks a head joint."""
+    pos = dict(zip(msg.name, msg.position, strict=False))
+    if "head_pan_joint" not in pos or "head_tilt_joint" not in pos:
+        return None
+    return float(pos["head_pan_joint"]), float(pos["head_tilt_joint"])
+
+
+def camera_from_info(msg):
+    """The apes_common PinholeCamera of a sensor_msgs/CameraInfo, None when its intrinsics are unusable."""
+    from apes_common.geometry import PinholeCamera
+
+    try:
+        return PinholeCamera.from_camera_info(int(msg.width), int(msg.height), list(msg.K))
+    except ValueError:
+        return None
+
+
+def exploring_base_point(text: str) -> int | None:
+    """The base point of an /exploration/state "exploring base_point=b ..." line, None for any other state."""
+    if not text.startswith("exploring"):
+        return None
+    words = dict(w.split("=", 1) for w in text.split()[1:] if "=" in w)
+    try:
+        return int(words["base_point"])
+    except (KeyError, ValueError):
+        return None
 
 
 def open_bag(path: str | Path):
@@ -218,13 +254,10 @@ def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
     eps = float(params.get("inhibition_radius_deg", 25.0))
     starts, joints = {}, got[JOINTS]
     for t, msg in got[STATE]:
-        if msg.data.startswith("exploring"):
-            b = int(dict(w.split("=") for w in msg.data.split()[1:] if "=" in w).get("base_point", -1))
-            before = [m for tj, m in joints if tj <= t]
-            if b >= 0 and b not in starts and before:
-                names = list(before[-1].name)
-                pos = dict(zip(names, before[-1].position, strict=False))
-                starts[b] = (float(pos.get("head_pan_joint", 0.0)), float(pos.get("head_tilt_joint", 0.0)))
+        b = exploring_base_point(msg.data)
+        before = [m for tj, m in joints if tj <= t]
+        if b is not None and b >= 0 and b not in starts and before:
+            starts[b] = head_angles(before[-1]) or (0.0, 0.0)
     objects_at = {}
     for _, msg in got[OBJECTS]:
         objects_at[int(msg.base_point)] = [

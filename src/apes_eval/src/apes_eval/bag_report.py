@@ -13,15 +13,28 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from apes_common.geometry import HeadAngleHistory, PinholeCamera
+from apes_common.geometry import HeadAngleHistory
 from apes_common.image_conversion import ImageEncodingError, to_rgb8
-from apes_eval.bag_eval import FIXATIONS, INFO, LABELLED, OBJECTS, STATE, BagError, eval_place_model_bag, open_bag
+from apes_eval.bag_eval import (
+    CAMERA_INFO,
+    FIXATIONS,
+    IMAGE,
+    INFO,
+    JOINTS,
+    LABELLED,
+    OBJECTS,
+    STATE,
+    BagError,
+    camera_from_info,
+    eval_place_model_bag,
+    exploring_base_point,
+    head_angles,
+    open_bag,
+    stamp_s,
+)
 from apes_eval.mission_report import BasePointRecord, write_report
 from apes_eval.stitching import EquirectMosaic
 
-IMAGE = "/camera/rgb/image_raw"
-CAMERA_INFO = "/camera/rgb/camera_info"
-JOINTS = "/joint_states"
 SPM_GRAPH = "/spm/graph"
 
 
@@ -62,22 +75,17 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
                     [math.radians(a) for a in tilt],
                 )
             elif topic == JOINTS:
-                pos = dict(zip(msg.name, msg.position, strict=False))
-                if "head_pan_joint" in pos and "head_tilt_joint" in pos:
-                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                    history.add(t, float(pos["head_pan_joint"]), float(pos["head_tilt_joint"]))
+                head = head_angles(msg)
+                if head is not None:
+                    history.add(stamp_s(msg), *head)
             elif topic == CAMERA_INFO:
-                try:
-                    camera = PinholeCamera.from_camera_info(int(msg.width), int(msg.height), list(msg.K))
-                except ValueError:
-                    pass
+                camera = camera_from_info(msg) or camera
             elif topic == OBJECTS:
                 objects_at[int(msg.base_point)] = [
                     (int(o.id), str(o.label), (float(o.pan), float(o.tilt))) for o in msg.objects
                 ]
-            elif topic == STATE and msg.data.startswith("exploring"):
-                words = dict(w.split("=", 1) for w in msg.data.split()[1:] if "=" in w)
-                b = int(words.get("base_point", -1))
+            elif topic == STATE and exploring_base_point(msg.data) is not None:
+                b = exploring_base_point(msg.data)
                 if b >= 0 and b not in records:
                     rng = ranges or ((-119.0, 119.0), (-82.5, 82.5), [-math.pi / 2, math.pi / 2], [-1.05, 1.05])
                     start = history.at(bag_ns * 1e-9, max_extrapolation=1.0) or (0.0, 0.0)
@@ -91,8 +99,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
                 frames += 1
                 if current is None or camera is None or frames % stitch_every:
                     continue
-                t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                head = history.at(t, max_extrapolation=0.05)
+                head = history.at(stamp_s(msg), max_extrapolation=0.05)
                 if head is not None:
                     try:
                         current.mosaic.add(to_rgb8(msg), camera, head[0], head[1])

@@ -429,48 +429,53 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     (counted in frames_skipped)."""
     from apes_common.geometry import HeadAngleHistory
     from apes_common.image_conversion import ImageEncodingError, to_rgb8
-    from apes_eval.bag_eval import JOINTS, STATE, BagError, open_bag
+    from apes_eval.bag_eval import (
+        CAMERA_INFO,
+        IMAGE,
+        JOINTS,
+        STATE,
+        BagError,
+        camera_from_info,
+        exploring_base_point,
+        head_angles,
+        open_bag,
+        stamp_s,
+    )
 
-    image, camera_info = "/camera/rgb/image_raw", "/camera/rgb/camera_info"
     reader = open_bag(path)
     history = HeadAngleHistory(max_samples=10**7)
     camera = None
     resets: list[float] = []
-    started: set[str | None] = set()
+    started: set[int | None] = set()
     pipeline = None
     figures: VideoFigures | None = None
     skipped = 0
     stamps: list[float] = []
     try:
         conns = {c.topic: c for c in reader.connections}
-        for need in (image, JOINTS):
+        for need in (IMAGE, JOINTS):
             if need not in conns:
                 raise BagError(path, f"no {need} recorded")
         # First the head angles, the camera and the base points' starts; then the images at their stamps.
-        first = [conns[t] for t in (JOINTS, camera_info, STATE) if t in conns]
+        first = [conns[t] for t in (JOINTS, CAMERA_INFO, STATE) if t in conns]
         for conn, bag_ns, raw in reader.messages(connections=first):
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == JOINTS:
-                pos = dict(zip(msg.name, msg.position, strict=False))
-                if "head_pan_joint" in pos and "head_tilt_joint" in pos:
-                    t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-                    history.add(t, float(pos["head_pan_joint"]), float(pos["head_tilt_joint"]))
-            elif conn.topic == camera_info and camera is None:
-                try:
-                    camera = PinholeCamera.from_camera_info(int(msg.width), int(msg.height), list(msg.K))
-                except ValueError:
-                    pass
+                head = head_angles(msg)
+                if head is not None:
+                    history.add(stamp_s(msg), *head)
+            elif conn.topic == CAMERA_INFO and camera is None:
+                camera = camera_from_info(msg)
             elif conn.topic == STATE and msg.data.startswith("exploring"):
-                words = dict(w.split("=", 1) for w in msg.data.split()[1:] if "=" in w)
-                base_point = words.get("base_point")
+                base_point = exploring_base_point(msg.data)
                 if base_point not in started:  # a base point's first "exploring": its exploration starts
                     started.add(base_point)
                     resets.append(bag_ns * 1e-9)
-        for conn, bag_ns, raw in reader.messages(connections=[conns[image]]):
+        for conn, bag_ns, raw in reader.messages(connections=[conns[IMAGE]]):
             if max_frames is not None and figures is not None and figures.frames >= max_frames:
                 break
             msg = reader.deserialize(raw, conn.msgtype)
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            t = stamp_s(msg)
             head = history.at(t, max_extrapolation=0.1)
             try:
                 rgb = to_rgb8(msg)
@@ -494,7 +499,7 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     finally:
         reader.close()
     if figures is None or figures.frames == 0:
-        raise BagError(path, f"no {image} frame with head angles at its stamp")
+        raise BagError(path, f"no {IMAGE} frame with head angles at its stamp")
     span = stamps[-1] - stamps[0]
     fps = (len(stamps) - 1) / span if span > 0 else 10.0
     out = {"bag": str(path), "fps_video": fps, "frames_skipped": skipped}

@@ -19,6 +19,7 @@ from apes_common.files import write_atomic
 from apes_common.geometry import angular_distance
 from apes_eval.report import write_html_report
 from apes_eval.stitching import EquirectMosaic, save_rgb, scanpath_figure
+from attentive_robot.exploration.apf import Candidates, PotentialField
 from attentive_robot.exploration.baselines import objects_found
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
 from spm.display import label_rgba
@@ -94,8 +95,6 @@ def apf_figure(mosaic: EquirectMosaic, rec: BasePointRecord, deg_per_sample: flo
     """The APF (eq. 2.2) of every candidate the base point's fixations saw, before any inhibition, over the mosaic's
     field (thesis Fig. 2.3a): jet colours scaled by the surface's own maximum, blended half over the panorama, with
     the scanpath in white. phi is sampled every deg_per_sample degrees and resized to the mosaic."""
-    from attentive_robot.exploration.apf import Candidates, PotentialField
-
     step = max(1, round(deg_per_sample / mosaic.deg_per_px))
     xs, ys = np.arange(0, mosaic.width, step) + (step - 1) / 2, np.arange(0, mosaic.height, step) + (step - 1) / 2
     pan, tilt = mosaic.mosaic_px_to_direction(*np.meshgrid(xs, ys))
