@@ -8,5 +8,7 @@ float64 solid_angle                 # solid angle covered by the segment, sr (th
 uint32 area_px                      # pixel area in the source image, px
 float32[3] mean_rgb                 # mean colour, RGB, each in [0, 1]
 uint32 lifespan                     # frames since the track was first seen, frames
+float64 range                       # distance from the head along (pan, tilt), m: median of the registered depth
+                                    # image over the segment (apes_common.depth); NaN without a depth image
 sensor_msgs/RegionOfInterest bbox   # bounding box in the source image, px
 sensor_msgs/Image mask              # mono8 mask of the bbox region (255 = segment); empty (0x0) when not sent

@@ -5,3 +5,4 @@ float32 label_probability           # share of the label votes (or mean probabil
 float64 pan                         # viewing direction in the graph's frame, rad, positive left
 float64 tilt                        # viewing direction, rad, positive up
 uint32 observations                 # how many times the object was observed, count
+float64 range                       # distance from the head along the direction, m (depth camera); NaN unknown

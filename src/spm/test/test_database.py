@@ -70,7 +70,7 @@ def test_file_is_wal_with_schema_version(db_path):
     PlaceDatabase(db_path).close()
     conn = sqlite3.connect(db_path)
     assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 1
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 2
     conn.close()
 
 
@@ -236,18 +236,18 @@ def test_migrations_are_applied_in_order_and_keep_data(db_path):
         db.save("lab", make_graph())
     applied = []
 
-    def to_2(conn):
-        applied.append(2)
+    def to_3(conn):
+        applied.append(3)
         conn.execute("ALTER TABLE places ADD COLUMN note TEXT")
 
     from spm.database import MIGRATIONS
 
-    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_2]) as db:
-        assert applied == [2]
-        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 2
+    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_3]) as db:
+        assert applied == [3]
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 3
         assert_same(make_graph(), db.load("lab"))
-    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_2]):
-        assert applied == [2]  # not applied twice
+    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_3]):
+        assert applied == [3]  # not applied twice
     with pytest.raises(DatabaseError, match="newer"):  # the old code now refuses it
         PlaceDatabase(db_path)
 
@@ -265,7 +265,7 @@ def test_failing_migration_rolls_back(db_path):
     with pytest.raises(RuntimeError):
         PlaceDatabase(db_path, migrations=[*MIGRATIONS, broken])
     with PlaceDatabase(db_path) as db:
-        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 1
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 2
         cols = [r[1] for r in db._conn.execute("PRAGMA table_info(places)")]
         assert "note" not in cols
         assert_same(make_graph(), db.load("lab"))
@@ -344,3 +344,33 @@ def test_sigkill_in_the_middle_of_a_save_leaves_previous_spm_intact(tmp_path):
         g = make_graph(30, feature_dim=8, seed=9)
         reopened.save("lab", g)
         assert_same(g, reopened.load("lab"))
+
+
+def test_schema_1_file_gains_ranges_and_keeps_its_places(db_path):
+    from spm.database import MIGRATIONS
+
+    PlaceDatabase(db_path, migrations=MIGRATIONS[:1]).close()  # a file of the schema before ranges, as it wrote it
+    conn = sqlite3.connect(db_path)
+    conn.execute(
+        "INSERT INTO places (id, name, feature_dim, scene_models, created, updated) VALUES (1, 'lab', NULL, 1, 0, 0)"
+    )
+    conn.executemany(
+        "INSERT INTO nodes (place_id, idx, pan, tilt, label, count, probability, feature)"
+        " VALUES (1, ?, ?, ?, ?, ?, ?, NULL)",
+        [(0, 0.5, 0.1, "chair", 3, 0.8), (1, -0.25, 0.0, "mug", 2, 0.9)],
+    )
+    conn.execute("INSERT INTO edges (place_id, i, j) VALUES (1, 0, 1)")
+    conn.execute("INSERT INTO observations (place_id, idx, label, n) VALUES (1, 0, 'chair', 3), (1, 1, 'mug', 2)")
+    conn.commit()
+    conn.close()
+    with PlaceDatabase(db_path) as db:
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 2
+        old = db.load("lab")
+        assert list(old.labels) == ["chair", "mug"] and old.edges == {(0, 1)} and old.votes[0] == Counter(chair=3)
+        np.testing.assert_array_equal(old.directions, [[0.5, 0.1], [-0.25, 0.0]])
+        assert np.isnan(old.ranges).all()
+        ranged = old.copy()
+        ranged.ranges[0] = 2.25
+        db.save("lab", ranged)
+        back = db.load("lab")
+    assert back.ranges[0] == 2.25 and np.isnan(back.ranges[1])

@@ -41,6 +41,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from apes_common.depth import region_range
 from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.discovery import score_frame, summarise
@@ -173,8 +174,11 @@ class MissionScorer:
         if not second_look:
             self.discovery_frames.append(score_frame(masks, instance))
 
-    def fixation(self, base_point: int, directions, labels, probabilities, features, truth, second_look=False):
-        """One fixation's labelled candidates and their true objects (NONE where none)."""
+    def fixation(
+        self, base_point: int, directions, labels, probabilities, features, truth, second_look=False, ranges=None
+    ):
+        """One fixation's labelled candidates and their true objects (NONE where none); ranges: metres (the depth
+        image's, NaN or None where unknown)."""
         if not len(labels):
             return
         count = self._fixations.setdefault(base_point, [0, 0])
@@ -184,7 +188,7 @@ class MissionScorer:
             true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
             self.labelled.append((true_class, str(label)))
         for v, model in self.models.items():
-            tracks = model.add_fixation(base_point, directions, labels, probabilities, features)
+            tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges)
             self.ledgers[v].observe(base_point, tracks, truth)
 
     def end_base_point(self, base_point: int) -> dict[str, BasePointMerge | None]:
@@ -254,6 +258,7 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
         features,
         truth,
         second_look,
+        [getattr(c.candidate, "range", math.nan) for c in cands],  # bags recorded before ranges have none
     )
 
 
@@ -269,6 +274,7 @@ def eval_place_model(
     second_looks: bool = True,
     explorer_overrides: dict | None = None,
     discovery_params=None,
+    use_depth: bool = True,
 ) -> dict[str, Any]:
     """The figures of the module docstring for a mission over base_points (default all) of a scene (an apes_sim
     name or a YAML path). out_dir: write there places.db (the place as `<scene>` and `<scene>-untracked`) and each
@@ -276,7 +282,9 @@ def eval_place_model(
     bundle.unknown_label, recognize) instead of Recognizer(bundle). second_looks: the mission's second looks at the
     tracks whose label is not coherent yet (the gaze loop's, fed by the tracked place model as the spm node feeds
     the exploration node); False: the explorer's fixations only. explorer_overrides, discovery_params: as
-    apes_eval.exploration's (None: the shipped configuration)."""
+    apes_eval.exploration's (None: the shipped configuration). use_depth: give the place model each candidate's
+    range from the sim camera's depth image (apes_common.depth.region_range), as the spm node does from the depth
+    camera; False: directions only."""
     params = params or SpmParams()
     bundle_name = "" if recognizer is not None else str(bundle)
     recognizer = recognizer or Recognizer(bundle)
@@ -310,6 +318,7 @@ def eval_place_model(
                 if not cands:
                     return
                 truth = [true_object(mk, frame.instance, IOU) for mk in masks]
+                ranges = [region_range(frame.depth, mk, frame.camera) if use_depth else math.nan for mk in masks]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
                 scorer.fixation(
                     b,
@@ -319,6 +328,7 @@ def eval_place_model(
                     np.array([r.feature for r in recs]),
                     truth,
                     m.target.source == "second_look",
+                    ranges,
                 )
 
             explore_world(

@@ -14,14 +14,16 @@ from apes_common.params import require_at_least
 class DiscoveryNodeParams:
     """publish_debug_image: discovery/debug_image (candidates green, other segments red, Fig. 2.4). send_masks: the
     candidate masks (bbox crops) in the ObjectCandidate messages. max_extrapolation_s: joint states may be this far
-    from an image stamp."""
+    from an image stamp. depth_match_s: the registered depth image (camera/depth_registered/image_raw) whose stamp is
+    nearest an image's, within this, gives the image's candidates their ranges (none within it: NaN ranges)."""
 
     publish_debug_image: bool = True
     send_masks: bool = True
     max_extrapolation_s: float = 0.1
+    depth_match_s: float = 0.05
 
     def __post_init__(self):
-        require_at_least(self, ("max_extrapolation_s",))
+        require_at_least(self, ("max_extrapolation_s", "depth_match_s"))
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ The nodes' edge: discovery publishes candidates through here, exploration reads 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from sensor_msgs.msg import RegionOfInterest
@@ -14,8 +15,9 @@ from apes_common.ros_msgs import image_msg
 from attentive_robot.msg import ObjectCandidate
 
 
-def candidate_msg(c, with_mask: bool = True) -> ObjectCandidate:
-    """An ObjectCandidate message of a discovery.pipeline.Candidate; the mask is cropped to the bbox."""
+def candidate_msg(c, with_mask: bool = True, range_m: float = math.nan) -> ObjectCandidate:
+    """An ObjectCandidate message of a discovery.pipeline.Candidate; the mask is cropped to the bbox; range_m: its
+    range from the depth image (NaN without one)."""
     x, y, w, h = (int(v) for v in c.bbox)
     msg = ObjectCandidate(
         id=int(c.id),
@@ -26,6 +28,7 @@ def candidate_msg(c, with_mask: bool = True) -> ObjectCandidate:
         area_px=int(c.area_px),
         mean_rgb=[float(v) / 255.0 for v in c.mean_rgb],
         lifespan=int(c.lifespan),
+        range=float(range_m),
         bbox=RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h),
     )
     if with_mask and w > 0 and h > 0:

@@ -19,6 +19,7 @@ directions and probabilities are stored as float64 and come back exactly.
 from __future__ import annotations
 
 import json
+import math
 import os
 import sqlite3
 import time
@@ -117,8 +118,13 @@ def _migrate_to_1(conn: sqlite3.Connection) -> None:
     )
 
 
+def _migrate_to_2(conn: sqlite3.Connection) -> None:
+    """Schema 2: each node's range from the depth camera (metres, NULL unknown; nodes of schema 1 have none)."""
+    conn.execute("ALTER TABLE nodes ADD COLUMN range REAL")
+
+
 Migration = Callable[[sqlite3.Connection], None]
-MIGRATIONS: list[Migration] = [_migrate_to_1]
+MIGRATIONS: list[Migration] = [_migrate_to_1, _migrate_to_2]
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -249,7 +255,8 @@ class PlaceDatabase:
         try:
             place_id, feature_dim, _, _ = self._place_row(place)
             nodes = conn.execute(
-                "SELECT idx, pan, tilt, label, count, probability, feature FROM nodes WHERE place_id = ? ORDER BY idx",
+                "SELECT idx, pan, tilt, label, count, probability, feature, range FROM nodes WHERE place_id = ?"
+                " ORDER BY idx",
                 (place_id,),
             ).fetchall()
             edges = conn.execute("SELECT i, j FROM edges WHERE place_id = ?", (place_id,)).fetchall()
@@ -276,6 +283,7 @@ class PlaceDatabase:
             np.array([r[5] for r in nodes], dtype=float),
             features,
             {(int(i), int(j)) for i, j in edges},
+            np.array([math.nan if r[7] is None else r[7] for r in nodes], dtype=float),
         )
 
     # ------------------------------------------------------------------- writes
@@ -296,6 +304,7 @@ class PlaceDatabase:
                 int(graph.counts[k]),
                 float(graph.probabilities[k]),
                 None if feats is None else feats[k].tobytes(),
+                float(graph.ranges[k]) if math.isfinite(graph.ranges[k]) else None,
                 k,
             )
             for k in range(n)
@@ -317,8 +326,8 @@ class PlaceDatabase:
                 for table in ("observations", "edges", "nodes"):
                     conn.execute(f"DELETE FROM {table} WHERE place_id = ?", (place_id,))
             conn.executemany(
-                "INSERT INTO nodes (place_id, pan, tilt, label, count, probability, feature, idx)"
-                " VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT INTO nodes (place_id, pan, tilt, label, count, probability, feature, range, idx)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 [(place_id, *r) for r in node_rows],
             )
             conn.executemany(

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apes_common.geometry import angular_distance
+from apes_common.geometry import angular_distance, direction_to_vector
 from spm.params import SpmParams
 
 Edge = tuple[int, int]
@@ -31,7 +31,9 @@ class SceneGraph:
 
     directions: (n, 2) float, (pan, tilt) radians; labels: (n,) str; counts: (n,) int observation counts;
     votes: one Counter label -> observations per node; probabilities: (n,) float mean recognition probability;
-    features: (n, F) float mean feature, or None; edges: set of (i, j) with i < j.
+    features: (n, F) float mean feature, or None; edges: set of (i, j) with i < j; ranges: (n,) float metres from
+    the head to the object along its direction (the depth camera's, NaN where unknown; None: all unknown). With a
+    range a node is a point in the head frame (:attr:`points`), which registration across base points uses.
     """
 
     directions: np.ndarray
@@ -41,10 +43,15 @@ class SceneGraph:
     probabilities: np.ndarray
     features: np.ndarray | None = None
     edges: set[Edge] = field(default_factory=set)
+    ranges: np.ndarray | None = None
 
     def __post_init__(self):
         self.directions = np.asarray(self.directions, dtype=float).reshape(-1, 2)
         n = len(self.directions)
+        ranges = np.full(n, np.nan) if self.ranges is None else np.asarray(self.ranges, dtype=float).reshape(-1)
+        if len(ranges) != n:
+            raise ValueError(f"ranges must have one value per node ({n}), got {len(ranges)}")
+        self.ranges = np.where(np.isfinite(ranges) & (ranges > 0), ranges, np.nan)
         self.labels = np.asarray(self.labels, dtype=str).reshape(n)
         self.counts = np.asarray(self.counts, dtype=np.int64).reshape(n)
         self.probabilities = np.asarray(self.probabilities, dtype=float).reshape(n)
@@ -80,6 +87,11 @@ class SceneGraph:
     def tilt(self) -> np.ndarray:
         return self.directions[:, 1]
 
+    @property
+    def points(self) -> np.ndarray:
+        """(n, 3) positions in the head frame, metres (x forward, y left, z up); NaN rows where the range is unknown."""
+        return direction_to_vector(self.pan, self.tilt) * self.ranges[:, None]
+
     def copy(self) -> SceneGraph:
         return SceneGraph(
             self.directions.copy(),
@@ -89,6 +101,7 @@ class SceneGraph:
             self.probabilities.copy(),
             None if self.features is None else self.features.copy(),
             set(self.edges),
+            self.ranges.copy(),
         )
 
     def edge_array(self) -> np.ndarray:
@@ -117,6 +130,18 @@ class SceneGraph:
             a[e[:, 0], e[:, 1]] = 1
             a[e[:, 1], e[:, 0]] = 1
         return a
+
+
+def combine_ranges(range_a, weight_a, range_b, weight_b) -> np.ndarray:
+    """Weighted mean of two nodes' ranges (arrays or scalars), element-wise: where one range is unknown (NaN) the
+    other is the result; where both are, NaN."""
+    ra, rb = np.asarray(range_a, dtype=float), np.asarray(range_b, dtype=float)
+    wa = np.where(np.isfinite(ra), np.asarray(weight_a, dtype=float), 0.0)
+    wb = np.where(np.isfinite(rb), np.asarray(weight_b, dtype=float), 0.0)
+    total = wa + wb
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = (wa * np.nan_to_num(ra) + wb * np.nan_to_num(rb)) / total
+    return np.where(total > 0, out, np.nan)
 
 
 def limit_edges(
@@ -152,10 +177,11 @@ def limit_edges(
     return kept
 
 
-def temporary_ssm(directions, labels, probabilities, features, params: SpmParams) -> SceneGraph:
+def temporary_ssm(directions, labels, probabilities, features, params: SpmParams, ranges=None) -> SceneGraph:
     """Temporary SSM of one fixation (thesis 3.2.1): the labelled candidates as nodes, edges by the module's rule.
 
-    directions: (n, 2) (pan, tilt) radians; labels: n str; probabilities: n floats; features: (n, F) or None.
+    directions: (n, 2) (pan, tilt) radians; labels: n str; probabilities: n floats; features: (n, F) or None;
+    ranges: n metres (NaN unknown) or None.
     Each node starts with one observation and one vote for its label.
     """
     directions = np.asarray(directions, dtype=float).reshape(-1, 2)
@@ -170,6 +196,7 @@ def temporary_ssm(directions, labels, probabilities, features, params: SpmParams
         probabilities,
         features,
         set(),
+        ranges,
     )
     graph.edges = limit_edges(directions, np.stack([iu, ju], axis=1), params)
     return graph

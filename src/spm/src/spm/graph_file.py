@@ -1,8 +1,9 @@
 """Scene graphs as JSON files: the format of ``./apes place export --format json``, of the SSMs the place-model
 evaluation writes, and what ``./apes place recognize --ssm FILE`` reads.
 
-{"nodes": [{"id": k, "label", "pan_deg", "tilt_deg", "count", "probability", "votes": {label: n}, "feature":
-[...] (optional, on every node or none)}, ...], "edges": [[i, j], ...], ...} with any further top-level keys
+{"nodes": [{"id": k, "label", "pan_deg", "tilt_deg", "count", "probability", "votes": {label: n}, "range_m"
+(optional: metres from the depth camera, absent or null when unknown), "feature": [...] (optional, on every node
+or none)}, ...], "edges": [[i, j], ...], ...} with any further top-level keys
 (place, scene_models, base_point, ...) kept as metadata. Node ids are 0..n-1 in order.
 """
 
@@ -25,14 +26,17 @@ class GraphFileError(ValueError):
 
 
 def node_attrs(graph: SceneGraph, k: int) -> dict:
-    """The scalar attributes of node k, in degrees (exports and networkx)."""
-    return dict(
+    """The scalar attributes of node k, in degrees and metres (exports and networkx); range_m only when known."""
+    attrs = dict(
         label=str(graph.labels[k]),
         pan_deg=math.degrees(float(graph.directions[k, 0])),
         tilt_deg=math.degrees(float(graph.directions[k, 1])),
         count=int(graph.counts[k]),
         probability=float(graph.probabilities[k]),
     )
+    if math.isfinite(graph.ranges[k]):
+        attrs["range_m"] = float(graph.ranges[k])
+    return attrs
 
 
 def graph_to_dict(graph: SceneGraph, **meta) -> dict:
@@ -75,6 +79,7 @@ def graph_from_dict(doc: dict) -> SceneGraph:
         [float(n["probability"]) for n in nodes],
         features,
         edges,
+        [math.nan if n.get("range_m") is None else float(n["range_m"]) for n in nodes],
     )
 
 

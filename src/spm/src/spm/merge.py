@@ -5,7 +5,7 @@ A matched pair (i in SSM, j in SPM) becomes node j with
 - counts: c_j + c_i; votes: votes_j + votes_i; label: the majority vote, a tie keeps the SPM's label when it is
   among the tied labels (otherwise the lexicographically first of the tied labels);
 - direction: the count-weighted mean of the two unit vectors on the sphere, converted back to (pan, tilt);
-- probability and feature: count-weighted means.
+- probability and feature: count-weighted means; range: the count-weighted mean of the known ranges.
 Edges: the SPM's edges and the SSM's edges mapped to the new indices, unioned, then re-limited to max_edges per node
 by :func:`spm.graph.relimit_edges` (nearest first, both ends with room).
 """
@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from apes_common.geometry import direction_to_vector, vector_to_direction
-from spm.graph import SceneGraph, closest_same_label_pair, relimit_edges
+from spm.graph import SceneGraph, closest_same_label_pair, combine_ranges, relimit_edges
 from spm.params import SpmParams
 
 
@@ -79,6 +79,7 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
     counts = np.concatenate([spm.counts, ssm.counts[unmatched]])
     probabilities = np.concatenate([spm.probabilities, ssm.probabilities[unmatched]])
     directions = np.concatenate([spm.directions, ssm.directions[unmatched]]).reshape(-1, 2).copy()
+    ranges = np.concatenate([spm.ranges, ssm.ranges[unmatched]])
     features = None
     if spm_feat is not None:
         features = spm_feat if ssm_feat is None else np.concatenate([spm_feat, ssm_feat[unmatched]])
@@ -92,6 +93,7 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
         tot = wp + ws
         counts[pj] = spm.counts[pj] + ssm.counts[si]
         probabilities[pj] = (wp * spm.probabilities[pj] + ws * ssm.probabilities[si]) / tot
+        ranges[pj] = combine_ranges(spm.ranges[pj], wp, ssm.ranges[si], ws)
         vec = wp[:, None] * direction_to_vector(spm.pan[pj], spm.tilt[pj])
         vec += ws[:, None] * direction_to_vector(ssm.pan[si], ssm.tilt[si])
         pan, tilt = vector_to_direction(vec)  # atan2 needs no normalisation
@@ -109,7 +111,7 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
         x, y = int(new_index[a]), int(new_index[b])
         if x != y:
             edges.add((min(x, y), max(x, y)))
-    merged = SceneGraph(directions, labels, counts, votes, probabilities, features, edges)
+    merged = SceneGraph(directions, labels, counts, votes, probabilities, features, edges, ranges)
     return relimit_edges(merged, params)
 
 
@@ -141,6 +143,8 @@ def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None =
         counts[i] += counts[j]
         probabilities = g.probabilities.copy()
         probabilities[i] = (wi * g.probabilities[i] + wj * g.probabilities[j]) / (wi + wj)
+        ranges = g.ranges.copy()
+        ranges[i] = combine_ranges(g.ranges[i], wi, g.ranges[j], wj)
         features = None if g.features is None else g.features.copy()
         if features is not None:
             features[i] = (wi * g.features[i] + wj * g.features[j]) / (wi + wj)
@@ -160,6 +164,7 @@ def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None =
             probabilities[keep],
             None if features is None else features[keep],
             edges,
+            ranges[keep],
         )
         index = renumber[index]
     return relimit_edges(g, params), index

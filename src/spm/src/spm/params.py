@@ -32,6 +32,8 @@ class SpmParams:
     match_weights: tuple[float, float, float] = (1.0, 0.2, 0.2)  # alpha_1..3 of eq. 3.1
     match_threshold: float = 1.0  # tau_m (ch. 3): max SSM-SPM matching cost (thesis 2)
     match_radius_deg: float = 25.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
+    use_ranges: bool = True  # nodes' ranges: planar registration, distance gates (spm.registration, rule 4)
+    match_distance_m: float = 0.5  # with ranges: nodes whose points are farther apart are not one object
     literal_label_term: bool = False  # eq. 3.1's third term as printed (DESIGN.md item 4) instead of the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 
@@ -42,6 +44,7 @@ class SpmParams:
             or self.label_coherence < 1
             or self.match_threshold <= 0
             or self.match_radius_deg <= 0
+            or self.match_distance_m <= 0
         ):
             raise ValueError(f"invalid SPM parameters: {self}")
         if len(self.match_weights) != 3 or any(w < 0 for w in self.match_weights):
@@ -51,4 +54,4 @@ class SpmParams:
     def thesis(cls) -> SpmParams:
         """The thesis's values (Table A.2 and ch. 3), eq. 3.1's label term as printed; the registration gate
         match_radius_deg has no thesis value and keeps the shipped one."""
-        return replace(cls(), label_coherence=4, match_threshold=2.0, literal_label_term=True)
+        return replace(cls(), label_coherence=4, match_threshold=2.0, literal_label_term=True, use_ranges=False)

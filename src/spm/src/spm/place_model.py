@@ -78,11 +78,13 @@ class PlaceModel:
         labels: Sequence[str],
         probabilities,
         features=None,
+        ranges=None,
     ) -> list[int]:
         """Add the labelled candidates of one fixation of base_point, in fixation order; returns the track index of
-        each candidate in that base point's model. A fixation whose features differ in kind from the earlier ones
+        each candidate in that base point's model. ranges: metres from the head to each candidate (the depth image's
+        median over its mask; NaN or None where unknown). A fixation whose features differ in kind from the earlier ones
         of its base point (some with, some without) is a ValueError and changes nothing."""
-        temp = temporary_ssm(directions, labels, probabilities, features, self.params)
+        temp = temporary_ssm(directions, labels, probabilities, features, self.params, ranges)
         model = self.open.get(base_point)
         if model is None:
             model = BasePointModel(self.params, label_coherence_disabled=self.label_coherence_disabled)

@@ -9,6 +9,18 @@ The pan median is taken on the circle: the wrapped differences are re-wrapped ar
 with the least summed circular deviation to the others), their plain median taken and the reference added back. For
 offsets away from +-pi this equals the median of the wrapped differences; near +-pi it stays correct where a plain
 median of values split between -pi and +pi would not.
+
+Planar registration (beyond the thesis; used when the depth camera gave the nodes ranges): between base points the
+robot turns AND moves, so one offset of viewing directions leaves near objects with a parallax of 10-25 deg, and
+two same-label neighbours (two monitors, two chairs) are then told apart by nothing. With ranges, the nodes are
+points in their head frames and the base's move between base points is a rigid motion of the floor plane: a yaw
+and a translation (tx, ty), the head's height staying the same. :func:`register_planar` estimates it from the
+initial matches by RANSAC over pairs of matches (two correspondences fix a planar motion; the hypothesis with the
+most matches within ``match_distance_m`` wins, ties by the smaller summed residual) and refits it on the inliers
+(weighted 2-D Kabsch); at least 3 inliers are required, else the offset of viewing directions is used. The SSM's
+nodes with a range are then moved by the motion (direction and range recomputed from the moved point), those
+without only turned by the yaw; and a pair whose two nodes have ranges is gated out when their points are farther
+apart than ``match_distance_m``.
 """
 
 from __future__ import annotations
@@ -19,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from apes_common.geometry import angular_distance, wrap_angle
+from apes_common.geometry import angular_distance, vector_to_direction, wrap_angle
 from spm.graph import SceneGraph
 from spm.matching import Pair, assign, cost_matrix, cost_matrix_loops
 from spm.params import SpmParams
@@ -58,6 +70,83 @@ def register(ssm_dirs, spm_dirs, pairs) -> tuple[float, float]:
     return dpan, dtilt
 
 
+def _planar_fit(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
+    """Weighted least-squares planar motion (yaw, t) with q ~ R(yaw) p + t for (k, 2) points (2-D Kabsch)."""
+    w = w / w.sum()
+    cp, cq = w @ p, w @ q
+    a, b = p - cp, q - cq
+    dot = float(np.sum(w * (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
+    cross = float(np.sum(w * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])))
+    yaw = math.atan2(cross, dot)
+    return yaw, cq - _rotation(yaw) @ cp
+
+
+def _rotation(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers: int = 3):
+    """The planar motion (yaw rad, (tx, ty) m) taking SSM head-frame points onto the SPM's (module docstring), or
+    None when fewer than min_inliers matched pairs with both points known agree within inlier_m.
+
+    ssm_points (n, 3), spm_points (m, 3): metres, NaN rows unknown; pairs: (i in SSM, j in SPM[, cost]) tuples."""
+    i, j = _pair_indices(pairs)
+    if len(i) == 0:
+        return None
+    p = np.asarray(ssm_points, dtype=float).reshape(-1, 3)[i, :2]
+    q = np.asarray(spm_points, dtype=float).reshape(-1, 3)[j, :2]
+    known = np.isfinite(p).all(axis=1) & np.isfinite(q).all(axis=1)
+    p, q = p[known], q[known]
+    k = len(p)
+    if k < max(2, min_inliers):
+        return None
+    # every pair of correspondences (a, b) fixes a hypothesis: the yaw turning p_b - p_a onto q_b - q_a
+    a, b = np.triu_indices(k, 1)
+    dp, dq = p[b] - p[a], q[b] - q[a]
+    yaw = np.arctan2(dp[:, 0] * dq[:, 1] - dp[:, 1] * dq[:, 0], dp[:, 0] * dq[:, 0] + dp[:, 1] * dq[:, 1])
+    c, s = np.cos(yaw), np.sin(yaw)
+    mid_p, mid_q = 0.5 * (p[a] + p[b]), 0.5 * (q[a] + q[b])
+    t = mid_q - np.stack([c * mid_p[:, 0] - s * mid_p[:, 1], s * mid_p[:, 0] + c * mid_p[:, 1]], axis=1)
+    moved_x = c[:, None] * p[None, :, 0] - s[:, None] * p[None, :, 1] + t[:, 0:1]  # (hypotheses, k)
+    moved_y = s[:, None] * p[None, :, 0] + c[:, None] * p[None, :, 1] + t[:, 1:2]
+    residual = np.hypot(moved_x - q[None, :, 0], moved_y - q[None, :, 1])
+    inliers = residual <= inlier_m
+    support = inliers.sum(axis=1)
+    spread = np.where(inliers, residual, 0.0).sum(axis=1)
+    best = int(np.lexsort((spread, -support))[0])
+    if support[best] < min_inliers:
+        return None
+    keep = inliers[best]
+    for _ in range(3):  # refit on the inliers, re-select them against the refit
+        fit_yaw, fit_t = _planar_fit(p[keep], q[keep], np.ones(int(keep.sum())))
+        res = np.linalg.norm(p @ _rotation(fit_yaw).T + fit_t - q, axis=1)
+        new = res <= inlier_m
+        if new.sum() < min_inliers or np.array_equal(new, keep):
+            break
+        keep = new
+    return float(wrap_angle(fit_yaw)), fit_t
+
+
+def move_planar(graph: SceneGraph, yaw: float, translation) -> SceneGraph:
+    """A copy of graph moved by a planar motion: nodes with a range as points (direction and range recomputed), the
+    others turned by yaw (tilt kept)."""
+    out = graph.copy()
+    if not len(out):
+        return out
+    known = np.isfinite(out.ranges)
+    out.directions[:, 0] = wrap_angle(out.directions[:, 0] + yaw)
+    if known.any():
+        pts = graph.points[known]
+        xy = pts[:, :2] @ _rotation(yaw).T + np.asarray(translation, dtype=float)
+        moved = np.column_stack([xy, pts[:, 2]])
+        pan, tilt = vector_to_direction(moved)
+        out.directions[known, 0] = pan
+        out.directions[known, 1] = tilt
+        out.ranges[known] = np.linalg.norm(moved, axis=1)
+    return out
+
+
 def shift(graph: SceneGraph, dpan: float, dtilt: float) -> SceneGraph:
     """A copy of graph with every direction shifted by (dpan, dtilt): pan wrapped, tilt clipped to [-pi/2, pi/2]."""
     out = graph.copy()
@@ -77,6 +166,7 @@ class Registration:
     dtilt: float
     ssm: SceneGraph
     initial_pairs: list[Pair]
+    translation: tuple[float, float] | None = None  # (tx, ty) m of a planar registration; None: directions only
 
 
 def consensus_pan(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, params: SpmParams) -> float | None:
@@ -120,11 +210,19 @@ def registered_cost(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, dpan: fl
     return out
 
 
+def gate_distance(cost: np.ndarray, ssm: SceneGraph, spm: SceneGraph, limit_m: float) -> np.ndarray:
+    """cost with the pairs whose two nodes both have a point and lie farther apart than limit_m made inf."""
+    d = np.linalg.norm(ssm.points[:, None, :] - spm.points[None, :, :], axis=2)  # NaN where a range is unknown
+    return np.where(d > limit_m, np.inf, cost)
+
+
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
     """Register the SSM on the SPM and match them (DESIGN.md item 5):
     1. eq. 3.1 costs (no pan term) and the consensus pan offset of the same-label pairs (consensus_pan);
     2. the gated assignment on the costs with that pan (registered_cost): the initial matches;
     3. the signed robust offset (register: medians in pan and tilt) over the initial matches, the SSM shifted by it;
+       or, when the nodes have ranges and params.use_ranges, the planar motion (register_planar), the SSM
+       moved by it (move_planar) and the pairs farther apart than match_distance_m gated out;
     4. the final gated assignment on the shifted SSM's costs with its pan (offset 0): the final pairs.
     Without any same-label admissible pair there is no registration (offset 0) and no pair."""
     cost_fn = cost_matrix_loops if loops else cost_matrix
@@ -133,8 +231,15 @@ def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops:
     if pan0 is None:
         return Registration([], 0.0, 0.0, ssm.copy(), [])
     first = assign(registered_cost(ssm, spm, cost, pan0, params), params.match_threshold)
-    dpan, dtilt = register(ssm.directions, spm.directions, first)
-    shifted = shift(ssm, dpan, dtilt)
+    planar = None
+    if params.use_ranges:
+        planar = register_planar(ssm.points, spm.points, first, params.match_distance_m)
+    if planar is not None:
+        dpan, dtilt, translation = planar[0], 0.0, (float(planar[1][0]), float(planar[1][1]))
+        shifted = move_planar(ssm, dpan, planar[1])
+    else:
+        dpan, dtilt = register(ssm.directions, spm.directions, first)
+        translation, shifted = None, shift(ssm, dpan, dtilt)
     if loops:
         shifted_cost = cost_fn(shifted, spm, params)
     else:  # only eq. 3.1's tilt term moves with the shift: update it instead of recomputing the whole matrix
@@ -142,5 +247,7 @@ def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops:
         moved = np.abs(shifted.tilt[:, None] - spm.tilt[None, :]) - np.abs(ssm.tilt[:, None] - spm.tilt[None, :])
         shifted_cost = cost + tilt_weight * moved
     final_cost = registered_cost(shifted, spm, shifted_cost, 0.0, params)
+    if planar is not None:
+        final_cost = gate_distance(final_cost, shifted, spm, params.match_distance_m)
     final = assign(final_cost, params.match_threshold)
-    return Registration(final, dpan, dtilt, shifted, first)
+    return Registration(final, dpan, dtilt, shifted, first, translation)

@@ -41,6 +41,7 @@ def graph_to_msg(graph: SceneGraph, place: str, kind: int, base_point: int, fram
                 pan=float(graph.directions[k, 0]),
                 tilt=float(graph.directions[k, 1]),
                 observations=int(graph.counts[k]),
+                range=float(graph.ranges[k]),
             )
         )
     d = graph.directions
@@ -62,6 +63,7 @@ def graph_from_msg(msg: SceneGraphMsg) -> SceneGraph:
         [x.label_probability for x in msg.nodes],
         None,
         {(int(e.source), int(e.target)) for e in msg.edges},
+        [x.range for x in msg.nodes],
     )
 
 

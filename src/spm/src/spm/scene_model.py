@@ -50,6 +50,9 @@ Rules
    table) are often closer than 25 deg and must stay apart. Half the radius merges the first and keeps the second: a
    chair about 0.5 m wide seen from 2 m subtends about 14 deg, so two touching chairs have centres at least ~14 deg
    apart, more than 12.5 deg.
+Ranges (metres, from the depth camera; NaN where a candidate has none): a track's range is the count-weighted mean
+   of its observations' ranges that are known, a merged node's the count-weighted mean of its parts' (NaN when
+   none is known).
 5. Edges. The SSM's edges follow the module's edge rule of :mod:`spm.graph` on the final node directions (within
    ``params.edge_radius_deg``, at most ``params.max_edges`` per node, nearest first): the graph is built by
    :func:`spm.graph.temporary_ssm`, then given the accumulated counts and votes.
@@ -71,7 +74,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from apes_common.geometry import angular_distance, direction_to_vector, vector_to_direction
-from spm.graph import SceneGraph, closest_same_label_pair, temporary_ssm
+from spm.graph import SceneGraph, closest_same_label_pair, combine_ranges, temporary_ssm
 from spm.merge import majority_label
 from spm.params import SpmParams
 
@@ -93,9 +96,20 @@ class Track:
     run_length: int = 0
     coherent: list[str] = field(default_factory=list)  # labels that became coherent, in the order they did
     first_known: str | None = None  # first non-unknown label observed
+    range_sum: float = 0.0  # count-weighted ranges of the observations that have one
+    range_weight: float = 0.0
 
-    def observe(self, direction, label: str, count: int, votes: Counter, probability: float, feature, tau: int):
+    @property
+    def range(self) -> float:
+        return self.range_sum / self.range_weight if self.range_weight > 0 else math.nan
+
+    def observe(
+        self, direction, label: str, count: int, votes: Counter, probability: float, feature, tau: int, range_m=math.nan
+    ):
         self.latest = np.asarray(direction, dtype=float).copy()
+        if math.isfinite(range_m):
+            self.range_sum += count * float(range_m)
+            self.range_weight += count
         self.count += count
         self.votes.update(votes)
         self.vector_sum = self.vector_sum + count * direction_to_vector(direction[0], direction[1])
@@ -134,6 +148,7 @@ class _Node:
     candidates: list[str]  # labels that may win the majority, in tie-break order
     label: str = ""
     tracks: list[int] = field(default_factory=list)  # the tracks it is made of, ascending
+    range: float = math.nan  # metres, NaN unknown
 
     def relabel(self):
         restricted = Counter({lab: self.votes[lab] for lab in self.candidates})
@@ -199,6 +214,7 @@ class BasePointModel:
                 float(temporary.probabilities[i]),
                 None if temporary.features is None else temporary.features[i],
                 self.params.label_coherence,
+                float(temporary.ranges[i]),
             )
         return assigned.tolist()
 
@@ -223,6 +239,7 @@ class BasePointModel:
                 feature=None if t.feature_sum is None else t.feature_sum / t.count,
                 candidates=candidates,
                 tracks=[k],
+                range=t.range,
             )
             node.relabel()
             nodes.append(node)
@@ -242,6 +259,7 @@ class BasePointModel:
             feature=feature,
             candidates=a.candidates + [lab for lab in b.candidates if lab not in a.candidates],
             tracks=sorted(a.tracks + b.tracks),
+            range=float(combine_ranges(a.range, wa, b.range, wb)),
         )
         node.relabel()
         return node
@@ -293,5 +311,6 @@ class BasePointModel:
             g.probabilities,
             g.features,
             g.edges,
+            [x.range for x in nodes],
         )
         return graph, [list(x.tracks) for x in nodes]

@@ -1,0 +1,67 @@
+"""Ranges of image regions from a registered depth image, against hand-computed pinhole geometry."""
+
+import math
+
+import numpy as np
+import pytest
+
+from apes_common.depth import MIN_VALID_FRAC, depth_metres, region_range
+from apes_common.geometry import PinholeCamera
+
+CAMERA = PinholeCamera(width=80, height=60, fx=50.0, fy=50.0, cx=40.0, cy=30.0)
+
+
+def box(v0, v1, u0, u1, shape=(60, 80)):
+    m = np.zeros(shape, dtype=bool)
+    m[v0:v1, u0:u1] = True
+    return m
+
+
+def test_region_on_the_axis_of_a_wall_is_its_depth():
+    depth = np.full((60, 80), 2.0, dtype=np.float32)
+    # pixels 39 and 40 have centres 0.5 px either side of the axis: ray length sqrt(1 + (0.5/50)^2)
+    assert region_range(depth, box(29, 31, 39, 41), CAMERA) == pytest.approx(2.0 * math.sqrt(1 + 2 * 0.01**2))
+
+
+def test_off_axis_region_is_the_distance_along_its_ray():
+    depth = np.full((60, 80), 3.0, dtype=np.float32)
+    # one pixel whose centre is (u, v) = (70.5, 30.5): x = 30.5/50 = 0.61, y = 0.01
+    r = region_range(depth, box(30, 31, 70, 71), CAMERA)
+    assert r == pytest.approx(3.0 * math.sqrt(1 + 0.61**2 + 0.01**2))
+
+
+def test_median_ignores_a_minority_of_far_pixels_and_invalid_ones():
+    depth = np.full((60, 80), 2.0, dtype=np.float32)
+    depth[29:31, 39:40] = 9.0  # 2 of 8 pixels behind the object
+    depth[31, 39:41] = np.nan  # 2 of 8 without depth
+    mask = box(29, 33, 39, 41)
+    assert region_range(depth, mask, CAMERA) == pytest.approx(2.0, rel=0.01)  # rays within 3 deg of the axis
+
+
+def test_too_few_valid_pixels_give_no_range():
+    depth = np.full((60, 80), np.inf, dtype=np.float32)
+    mask = box(25, 35, 35, 45)  # 100 pixels about the axis
+    need = int(MIN_VALID_FRAC * 100)
+    depth[25:35, 35:45].flat[: need - 1] = 1.5
+    assert math.isnan(region_range(depth, mask, CAMERA))
+    depth[25:35, 35:45].flat[:need] = 1.5
+    assert region_range(depth, mask, CAMERA) == pytest.approx(1.5, rel=0.01)
+    assert math.isnan(region_range(depth, np.zeros((60, 80), bool), CAMERA))
+
+
+def test_uint16_millimetres_and_a_depth_image_of_another_resolution():
+    depth_mm = np.full((30, 40), 2500, dtype=np.uint16)  # half the colour resolution
+    depth_mm[:, :20] = 0  # left half: no depth
+    r = region_range(depth_mm, box(28, 32, 60, 64), CAMERA)
+    x = (31.0 - 20.0) / 25.0  # the mask at half resolution covers pixels u 30, 31, v 14, 15 (centres 30.5, 31.5)
+    assert r == pytest.approx(2.5 * math.sqrt(1 + x * x), rel=0.01)
+    assert math.isnan(region_range(depth_mm, box(28, 32, 0, 30), CAMERA))
+
+
+def test_bad_depth_images_are_refused():
+    with pytest.raises(ValueError, match="2-D"):
+        depth_metres(np.zeros((4, 4, 3), dtype=np.float32))
+    with pytest.raises(ValueError, match="uint16 millimetres"):
+        depth_metres(np.zeros((4, 4), dtype=np.int32))
+    d = depth_metres(np.array([[0.0, -1.0], [np.inf, 1.25]], dtype=np.float32))
+    assert np.isnan(d[0, 0]) and np.isnan(d[0, 1]) and np.isnan(d[1, 0]) and d[1, 1] == 1.25

@@ -1,0 +1,139 @@
+"""Nodes with ranges (the depth camera): planar registration across base points, the distance gate, and ranges
+carried through tracking, merging and the graph file. Expectations come from the geometry of scripted scenes."""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from apes_common.geometry import vector_to_direction
+from spm.graph import SceneGraph, combine_ranges, temporary_ssm
+from spm.graph_file import read_graph, write_graph
+from spm.merge import merge
+from spm.params import SpmParams
+from spm.registration import match_registered, move_planar, register_planar
+from spm.scene_model import BasePointModel
+
+HEAD_Z = 0.6
+
+
+def seen_from(points_world, base):
+    """Head-frame (direction, range) of world points from a base pose (x, y, yaw rad)."""
+    x, y, yaw = base
+    d = np.asarray(points_world, dtype=float) - [x, y, HEAD_Z]
+    c, s = math.cos(-yaw), math.sin(-yaw)
+    local = np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]])
+    pan, tilt = vector_to_direction(local)
+    return np.column_stack([pan, tilt]), np.linalg.norm(local, axis=1)
+
+
+def graph_of(points_world, labels, base, with_ranges=True):
+    dirs, ranges = seen_from(points_world, base)
+    g = temporary_ssm(dirs, labels, np.full(len(labels), 0.9), None, SpmParams(), ranges if with_ranges else None)
+    return g
+
+
+def test_planar_motion_is_recovered_under_noise_and_outliers():
+    rng = np.random.default_rng(3)
+    world = np.column_stack([rng.uniform(1, 5, 20), rng.uniform(-3, 3, 20), rng.uniform(0, 1.5, 20)])
+    spm_dirs, spm_r = seen_from(world, (0.0, 0.0, 0.0))
+    ssm_dirs, ssm_r = seen_from(world, (0.4, -0.9, math.radians(35)))
+    spm_pts = SceneGraph(spm_dirs, ["x"] * 20, [1] * 20, [Counter(x=1)] * 20, [1] * 20, ranges=spm_r).points
+    ssm_pts = SceneGraph(ssm_dirs, ["x"] * 20, [1] * 20, [Counter(x=1)] * 20, [1] * 20, ranges=ssm_r).points
+    ssm_pts[:, :2] += rng.normal(0, 0.05, (20, 2))  # 5 cm of depth noise
+    pairs = [(k, k) for k in range(16)] + [(16, 2), (17, 9), (18, 0), (19, 5)]  # 20 % wrong matches
+    yaw, t = register_planar(ssm_pts, spm_pts, pairs, inlier_m=0.5)
+    # the SSM frame is the SPM frame turned by 35 deg and moved to (0.4, -0.9): p_spm = R(35) p_ssm + (0.4, -0.9)
+    assert math.degrees(yaw) == pytest.approx(35.0, abs=2.0)
+    np.testing.assert_allclose(t, [0.4, -0.9], atol=0.1)
+
+
+def test_too_few_agreeing_pairs_give_no_planar_motion():
+    pts = np.array([[1.0, 0.0, 0.0], [2.0, 1.0, 0.0], [np.nan, np.nan, np.nan]])
+    assert register_planar(pts, pts, [(0, 0), (1, 1), (2, 2)], inlier_m=0.5) is None  # 2 known pairs < 3
+    assert register_planar(pts, pts, [], inlier_m=0.5) is None
+
+
+def test_move_planar_moves_points_and_turns_directions_without_range():
+    g = SceneGraph(
+        [[0.0, 0.0], [0.5, 0.1]], ["a", "b"], [1, 1], [Counter(a=1), Counter(b=1)], [1, 1], ranges=[2.0, np.nan]
+    )
+    moved = move_planar(g, math.pi / 2, (1.0, 0.0))
+    # (2, 0, 0) turned by 90 deg is (0, 2, 0); moved by (1, 0): (1, 2, 0)
+    assert moved.ranges[0] == pytest.approx(math.sqrt(5))
+    assert moved.pan[0] == pytest.approx(math.atan2(2, 1)) and moved.tilt[0] == pytest.approx(0.0)
+    assert moved.pan[1] == pytest.approx(0.5 + math.pi / 2) and moved.tilt[1] == 0.1 and np.isnan(moved.ranges[1])
+
+
+def two_monitors_scene():
+    """From base point A the SPM knows monitor M1 and five anchors; from B (moved 1 m, turned 40 deg) the SSM sees
+    the anchors and monitor M2, 0.7 m beside M1: after one offset of directions M2 lands near M1."""
+    anchors = [[4.0, -2.0, 0.5], [3.5, 2.5, 1.0], [5.0, 0.5, 1.6], [2.0, -3.0, 0.2], [1.0, 3.0, 0.8]]
+    labels = ["chair", "picture", "window", "bin", "door"]
+    m1, m2 = [3.1, 1.35, 0.9], [3.1, 0.65, 0.9]
+    spm = graph_of(anchors + [m1], labels + ["monitor"], (0.0, 0.0, 0.0))
+    ssm_base = (0.5, -0.9, math.radians(40))
+    return spm, anchors, labels, m2, ssm_base
+
+
+def test_identical_neighbour_is_not_matched_with_ranges_but_is_with_directions_only():
+    spm, anchors, labels, m2, base = two_monitors_scene()
+    params = SpmParams()
+    ssm = graph_of(anchors + [m2], labels + ["monitor"], base)
+    reg = match_registered(ssm, spm, params)
+    assert reg.translation is not None
+    assert math.degrees(reg.dpan) == pytest.approx(40.0, abs=0.5)
+    assert sorted((i, j) for i, j, _ in reg.pairs) == [(k, k) for k in range(5)]  # M2 (5) stays unmatched
+    # the moved SSM puts M2 where it is in the SPM frame: 0.7 m from M1
+    assert np.linalg.norm(reg.ssm.points[5] - spm.points[5]) == pytest.approx(0.7, abs=0.01)
+
+    flat = graph_of(anchors + [m2], labels + ["monitor"], base, with_ranges=False)
+    spm_flat = graph_of(anchors + [[3.1, 1.35, 0.9]], labels + ["monitor"], (0.0, 0.0, 0.0), with_ranges=False)
+    reg_flat = match_registered(flat, spm_flat, params)
+    assert reg_flat.translation is None and (5, 5) in {(i, j) for i, j, _ in reg_flat.pairs}  # the wrong match
+    off = match_registered(ssm, spm, SpmParams(use_ranges=False))
+    assert off.translation is None and (5, 5) in {(i, j) for i, j, _ in off.pairs}
+
+
+def test_the_same_monitor_is_matched_and_its_range_merged():
+    spm, anchors, labels, _, base = two_monitors_scene()
+    m1 = [3.1, 1.35, 0.9]
+    ssm = graph_of(anchors + [m1], labels + ["monitor"], base)
+    reg = match_registered(ssm, spm, SpmParams())
+    assert sorted((i, j) for i, j, _ in reg.pairs) == [(k, k) for k in range(6)]
+    merged = merge(spm, reg.ssm, reg.pairs)
+    np.testing.assert_allclose(merged.ranges, spm.ranges, atol=1e-6)  # the moved SSM's ranges are the SPM's
+
+
+def test_track_range_is_the_count_weighted_mean_of_known_ranges():
+    model = BasePointModel(SpmParams())
+    for r in (2.0, math.nan, 3.0, 3.0):
+        model.add(temporary_ssm([[0.1, 0.0]], ["mug"], [0.9], None, SpmParams(), [r]))
+    ssm = model.ssm()
+    assert len(ssm) == 1 and ssm.counts[0] == 4
+    assert ssm.ranges[0] == pytest.approx(8.0 / 3.0)
+    model = BasePointModel(SpmParams())
+    for _ in range(2):
+        model.add(temporary_ssm([[0.1, 0.0]], ["mug"], [0.9], None, SpmParams()))
+    assert np.isnan(model.ssm().ranges[0])
+
+
+def test_combine_ranges_and_the_graph_file_round_trip(tmp_path):
+    out = combine_ranges([2.0, np.nan, 1.0, np.nan], [1, 1, 3, 1], [4.0, 5.0, np.nan, np.nan], [3, 1, 1, 1])
+    np.testing.assert_allclose(out[:3], [3.5, 5.0, 1.0])
+    assert np.isnan(out[3])
+    g = SceneGraph(
+        [[0.0, 0.0], [0.5, 0.1]], ["a", "b"], [1, 2], [Counter(a=1), Counter(b=2)], [1, 1], ranges=[2.5, np.nan]
+    )
+    path = write_graph(tmp_path / "g.json", g)
+    back, _ = read_graph(path)
+    assert back.ranges[0] == 2.5 and np.isnan(back.ranges[1])
+    assert "range_m" not in path.read_text().split('"id": 1')[1]  # an unknown range is left out
+
+
+def test_ranges_must_match_the_nodes():
+    with pytest.raises(ValueError, match="ranges"):
+        SceneGraph([[0.0, 0.0]], ["a"], [1], [Counter(a=1)], [1.0], ranges=[1.0, 2.0])
+    g = SceneGraph([[0.0, 0.0]] * 3, ["a"] * 3, [1] * 3, [Counter(a=1)] * 3, [1.0] * 3, ranges=[-1.0, np.inf, 0.0])
+    assert np.isnan(g.ranges).all()  # not a distance: unknown
