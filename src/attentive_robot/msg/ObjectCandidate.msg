@@ -9,6 +9,6 @@ uint32 area_px                      # pixel area in the source image, px
 float32[3] mean_rgb                 # mean colour, RGB, each in [0, 1]
 uint32 lifespan                     # frames since the track was first seen, frames
 float64 range                       # distance from the head along (pan, tilt), m: median of the registered depth
-                                    # image over the segment (apes_common.depth); NaN without a depth image
+                                    # image over the segment (apes_common.depth); NaN (or 0) without depth
 sensor_msgs/RegionOfInterest bbox   # bounding box in the source image, px
 sensor_msgs/Image mask              # mono8 mask of the bbox region (255 = segment); empty (0x0) when not sent

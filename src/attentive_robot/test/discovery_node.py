@@ -89,6 +89,34 @@ class DiscoveryNode(unittest.TestCase):
         self.assertGreaterEqual(centre.lifespan, 5)
         self.assertEqual(centre.mask.encoding, "mono8")
         self.assertEqual((centre.mask.width, centre.mask.height), (centre.bbox.width, centre.bbox.height))
+        self.assertTrue(math.isnan(centre.range))  # no depth camera yet: no range
+
+    def test_depth_image_of_the_stamp_gives_ranges(self):
+        depth_pub = rospy.Publisher("camera/depth_registered/image_raw", Image, queue_size=5)
+        deadline = time.time() + 20
+        while depth_pub.get_num_connections() == 0 and time.time() < deadline:
+            time.sleep(0.1)
+        img = scene_image()
+        depth = np.full((H // 2, W // 2), 3000, np.uint16)  # the Xtion's 16UC1 millimetres, at half resolution
+        depth[45:75, 65:95] = 1500  # the red square is 1.5 m away, the rest 3 m
+        self.received.clear()
+        for _ in range(12):
+            stamp = rospy.Time.now() - rospy.Duration(0.03)
+            d = Image(**dataclasses.asdict(numpy_to_image(depth, "16UC1")))
+            d.header.stamp = stamp
+            depth_pub.publish(d)
+            msg = Image(**dataclasses.asdict(numpy_to_image(img, "rgb8")))
+            msg.header.stamp = stamp
+            time.sleep(0.02)  # the depth image arrives first, as the camera driver's usually does
+            self.img_pub.publish(msg)
+            time.sleep(0.15)
+        deadline = time.time() + 10
+        while time.time() < deadline and not any(m.candidates for m in self.received):
+            time.sleep(0.1)
+        good = [m for m in self.received if m.candidates]
+        self.assertTrue(good, "no candidates with depth")
+        centre = min(good[-1].candidates, key=lambda c: math.hypot(c.pan, c.tilt))
+        self.assertAlmostEqual(centre.range, 1.5, delta=0.05)  # within 6 deg of the axis: rays under 0.6 % longer
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@
   <arg name="head" default="serial" doc="serial | simavr | ideal"/>
   <arg name="image" default="camera/rgb/image_raw" doc="the camera driver's colour image"/>
   <arg name="camera_info" default="camera/rgb/camera_info" doc="its camera_info"/>
+  <arg name="depth" default="camera/depth_registered/image_raw" doc="the depth image registered to it (ranges)"/>
   <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
   <arg name="recognition_machine" default="" doc="a declared machine to run the recogniser on; empty = here"/>
   <arg name="prompt" default="console" doc="console | topic (mission/next only)"/>
@@ -27,6 +28,7 @@
   <include file="$(find attentive_robot)/launch/discovery.launch">
     <arg name="image" value="$(arg image)"/>
     <arg name="camera_info" value="$(arg camera_info)"/>
+    <arg name="depth" value="$(arg depth)"/>
   </include>
   <include file="$(find attentive_robot)/launch/exploration.launch">
     <arg name="image" value="$(arg image)"/>

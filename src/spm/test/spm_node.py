@@ -28,6 +28,7 @@ PLACE = "rostest_lab"
 FIXATIONS = 5
 # label -> (pan, tilt) in degrees, and a feature direction per label
 OBJECTS = {"cup": (0.0, -5.0), "book": (10.0, 0.0), "chair": (-10.0, 3.0)}
+RANGES = {"cup": 2.0}  # metres; the others have no depth (NaN), as where the depth camera sees nothing
 FEATURES = {"cup": [1.0, 0.0, 0.0, 0.0], "book": [0.0, 1.0, 0.0, 0.0], "chair": [0.0, 0.0, 1.0, 0.0]}
 
 
@@ -40,6 +41,7 @@ def fixation(base_point, index, pan_shift_deg, rng):
             id=100 * base_point + k,
             pan=math.radians(pan + pan_shift_deg + noise[0]),
             tilt=math.radians(tilt + noise[1]),
+            range=RANGES.get(label, math.nan),
         )
         feature = (np.array(FEATURES[label]) + rng.normal(0.0, 0.01, 4)).tolist()
         msg.candidates.append(LabelledCandidate(candidate=cand, label=label, probability=0.9, feature=feature))
@@ -112,6 +114,9 @@ class SpmNodeTest(unittest.TestCase):
         ssm = self.wait_for(self.ssms, lambda m: m.base_point == 0, "the SSM of base point 0")
         self.assertEqual(ssm.kind, SceneGraph.SSM)
         self.assertEqual(sorted(n.label for n in ssm.nodes), sorted(OBJECTS))
+        ranges = {n.label: n.range for n in ssm.nodes}
+        self.assertAlmostEqual(ranges.pop("cup"), 2.0)
+        self.assertTrue(all(math.isnan(r) for r in ranges.values()))
         spm = self.wait_for(self.graphs, lambda m: len(m.nodes) == 3, "an SPM of 3 nodes")
         self.assertEqual(spm.kind, SceneGraph.SPM)
         self.assertEqual(spm.place, PLACE)

@@ -141,6 +141,36 @@ def test_merge_radius_is_strict_and_needs_the_same_label():
     assert g.edges == {(0, 1)}  # edges by graph.py's rule: 5 deg <= 15
 
 
+def test_with_radii_tracks_merge_when_one_centre_lies_in_the_other_disk():
+    # two monitors 11.7 deg apart, each segment's disk 5.8 deg: two objects (without radii, 12.5 deg merges them)
+    for radii, n in [((5.8, 5.8), 2), (None, 1)]:
+        model = BasePointModel()
+        for _ in range(3):
+            model.add(fixation([(0, "monitor"), (11.7, "monitor")]), None if radii is None else [D(r) for r in radii])
+        assert len(model.ssm()) == n
+    # a strip of a whiteboard 20 deg from its centre: inside the whole's 22 deg disk, so one node
+    model = BasePointModel()
+    for _ in range(3):
+        model.add(fixation([(0, "whiteboard"), (20, "whiteboard")]), [D(22), D(6)])
+    g = model.ssm()
+    assert list(g.counts) == [6]
+    np.testing.assert_allclose(g.directions, [[D(10), 0.0]], atol=1e-12)  # equal counts: the mean direction
+    # the strict limit: 19.9 deg apart merge under a 20 deg disk, 20.1 deg do not
+    for sep, n in [(19.9, 1), (20.1, 2)]:
+        model = BasePointModel()
+        for _ in range(3):
+            model.add(fixation([(0, "sofa"), (sep, "sofa")]), [D(20), D(3)])
+        assert len(model.ssm()) == n
+    # a track's radius is the count-weighted mean of its known radii: 10, unknown, 16 -> 13 deg, so 12.9 deg merges
+    model = BasePointModel()
+    for r in (10, math.nan, 16):
+        model.add(fixation([(0, "chair"), (12.9, "chair")]), [D(r), D(2)])
+    assert model.tracks[0].radius == pytest.approx(D(13))
+    assert len(model.ssm()) == 1
+    with pytest.raises(ValueError, match="radii"):
+        model.add(fixation([(0, "chair")]), [D(1), D(2)])
+
+
 def test_merge_is_closest_pair_first_and_recomputed():
     # chairs at 0, 9, 20 deg: (0,9) at 9 deg is the closest pair and merges first, at 4.5 deg; the merged node is
     # then 15.5 deg from the third, beyond 12.5: two nodes remain (single linkage on the original directions would

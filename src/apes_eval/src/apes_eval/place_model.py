@@ -175,10 +175,19 @@ class MissionScorer:
             self.discovery_frames.append(score_frame(masks, instance))
 
     def fixation(
-        self, base_point: int, directions, labels, probabilities, features, truth, second_look=False, ranges=None
+        self,
+        base_point: int,
+        directions,
+        labels,
+        probabilities,
+        features,
+        truth,
+        second_look=False,
+        ranges=None,
+        radii=None,
     ):
         """One fixation's labelled candidates and their true objects (NONE where none); ranges: metres (the depth
-        image's, NaN or None where unknown)."""
+        image's, NaN or None where unknown); radii: the candidates' angular radii, rad (PlaceModel.add_fixation)."""
         if not len(labels):
             return
         count = self._fixations.setdefault(base_point, [0, 0])
@@ -188,7 +197,7 @@ class MissionScorer:
             true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
             self.labelled.append((true_class, str(label)))
         for v, model in self.models.items():
-            tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges)
+            tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, radii)
             self.ledgers[v].observe(base_point, tracks, truth)
 
     def end_base_point(self, base_point: int) -> dict[str, BasePointMerge | None]:
@@ -259,6 +268,7 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
         truth,
         second_look,
         [getattr(c.candidate, "range", math.nan) for c in cands],  # bags recorded before ranges have none
+        [c.candidate.angular_radius for c in cands],
     )
 
 
@@ -329,6 +339,7 @@ def eval_place_model(
                     truth,
                     m.target.source == "second_look",
                     ranges,
+                    [c.angular_radius for c in cands],
                 )
 
             explore_world(

@@ -214,14 +214,21 @@ def relimit_edges(graph: SceneGraph, params: SpmParams) -> SceneGraph:
     return out
 
 
-def closest_same_label_pair(directions, labels, radius: float) -> tuple[int, int] | None:
+def closest_same_label_pair(directions, labels, radius: float, node_radii=None) -> tuple[int, int] | None:
     """The closest pair (i < j) of nodes with the same label strictly closer than radius (rad) on the sphere, ties
     by the lower indices; None when there is none. The same-label rule of an SSM (spm.scene_model, rule 4) and of a
-    merged SPM (spm.merge.join_same_label) joins such pairs one at a time."""
+    merged SPM (spm.merge.join_same_label) joins such pairs one at a time. node_radii (rad, NaN unknown): where both
+    nodes of a pair have one, the pair's radius is the larger of the two instead (the centre of one node lies in
+    the other's enclosing disk)."""
     dirs = np.asarray(directions, dtype=float).reshape(-1, 2)
     labels = np.asarray(labels)
     d = angular_distance(dirs[:, None, 0], dirs[:, None, 1], dirs[None, :, 0], dirs[None, :, 1])
-    ok = (labels[:, None] == labels[None, :]) & (d < radius)
+    limit = np.full(d.shape, float(radius))
+    if node_radii is not None:
+        r = np.asarray(node_radii, dtype=float).reshape(-1)
+        both = np.isfinite(r[:, None]) & np.isfinite(r[None, :])
+        limit = np.where(both, np.maximum(r[:, None], r[None, :]), limit)
+    ok = (labels[:, None] == labels[None, :]) & (d < limit)
     ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
     if not ok.any():
         return None

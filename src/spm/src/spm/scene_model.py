@@ -35,24 +35,29 @@ Rules
    another label), the label is the majority of the votes among the coherent labels only (``unknown`` and labels
    that never became coherent cannot win); a tie goes to the label that became coherent first when it is among the
    tied, else to the alphabetically first tied label (:func:`spm.merge.majority_label`).
-4. Same-label merge. Two entering tracks with the same label whose directions are closer than ``merge_radius_deg``
-   (strictly; default 12.5 deg = half the inhibition radius) are one object and become one node: repeatedly the
-   closest such pair (ties by the lower indices) is merged, and distances are recomputed from the merged direction,
-   until no same-label pair is closer than the radius. A merged node's counts and votes add, its direction is the
-   count-weighted mean of the two unit vectors (as :mod:`spm.merge` does), its probability and feature are
-   count-weighted means; its label is recomputed with rule 3 over the union of the coherent labels (first coherent
-   of the lower-indexed part wins ties). The merged node takes the position of its lowest-indexed member; nodes are
-   ordered by track creation.
-   Why half the inhibition radius (the tracking radius): the inhibition radius is the distance within which the
-   exploration treats a direction as already looked at, so one object split into two tracks (two segments of one
-   large object that both got recognised, or two candidates of one object in one fixation, which one-to-one tracking
-   must separate) has its parts well within it; but two real objects of the same class side by side (two chairs at a
-   table) are often closer than 25 deg and must stay apart. Half the radius merges the first and keeps the second: a
-   chair about 0.5 m wide seen from 2 m subtends about 14 deg, so two touching chairs have centres at least ~14 deg
-   apart, more than 12.5 deg.
-Ranges (metres, from the depth camera; NaN where a candidate has none): a track's range is the count-weighted mean
-   of its observations' ranges that are known, a merged node's the count-weighted mean of its parts' (NaN when
-   none is known).
+4. Same-label merge. Two entering tracks with the same label are one object and become one node when the centre of
+   one lies in the other's enclosing disk: their directions are closer (strictly) than the larger of their angular
+   radii (a track's radius is the count-weighted mean of its observations' ObjectCandidate.angular_radius; a merged
+   node's is the larger of its parts'). Where a track has no radius (candidates given without one) the pair's limit
+   is ``merge_radius_deg`` (default 12.5 deg = half the inhibition radius). Repeatedly the closest such pair (ties by
+   the lower indices) is merged, and distances are recomputed from the merged direction, until no pair qualifies.
+   A merged node's counts and votes add, its direction is the count-weighted mean of the two unit vectors (as
+   :mod:`spm.merge` does), its probability and feature are count-weighted means; its label is recomputed with rule
+   3 over the union of the coherent labels (first coherent of the lower-indexed part wins ties). The merged node
+   takes the position of its lowest-indexed member; nodes are ordered by track creation.
+   Why the enclosing disks: a part of an object (a strip of a whiteboard, a second candidate of one object in one
+   fixation, which one-to-one tracking must separate) lies within the object's extent, and its centre within the
+   disk of the larger segment, however large the object; two objects of one class side by side (two monitors, two
+   chairs) each have their centre outside the other's disk. A fixed radius cannot do both: 12.5 deg (half the
+   inhibition radius) merged the lab's two monitors 11.7 deg apart at 3 m into one node (a mixture that then matched
+   either), and kept a whiteboard seen from 2 m as two nodes 20 deg apart, one of them made of strips of it only.
+   Measured with ranges (./apes eval spm): lab match precision 0.80 -> 0.93, lounge 0.95 both ways, duplicates 0 on
+   both, lounge coverage 0.77 -> 0.73 (README "Semantic place models").
+   Without radii, 12.5 deg: the tracking radius; a chair about 0.5 m wide seen from 2 m subtends about 14 deg, so
+   two touching chairs have centres at least ~14 deg apart.
+   Ranges (metres, from the depth camera; NaN where a candidate has none): a track's range is the count-weighted
+   mean of its observations' ranges that are known, a merged node's the count-weighted mean of its parts' (NaN
+   when none is known).
 5. Edges. The SSM's edges follow the module's edge rule of :mod:`spm.graph` on the final node directions (within
    ``params.edge_radius_deg``, at most ``params.max_edges`` per node, nearest first): the graph is built by
    :func:`spm.graph.temporary_ssm`, then given the accumulated counts and votes.
@@ -96,17 +101,35 @@ class Track:
     run_length: int = 0
     coherent: list[str] = field(default_factory=list)  # labels that became coherent, in the order they did
     first_known: str | None = None  # first non-unknown label observed
+    radius_sum: float = 0.0  # count-weighted angular radii (rad) of the observations that have one
+    radius_weight: float = 0.0
     range_sum: float = 0.0  # count-weighted ranges of the observations that have one
     range_weight: float = 0.0
+
+    @property
+    def radius(self) -> float:
+        return self.radius_sum / self.radius_weight if self.radius_weight > 0 else math.nan
 
     @property
     def range(self) -> float:
         return self.range_sum / self.range_weight if self.range_weight > 0 else math.nan
 
     def observe(
-        self, direction, label: str, count: int, votes: Counter, probability: float, feature, tau: int, range_m=math.nan
+        self,
+        direction,
+        label: str,
+        count: int,
+        votes: Counter,
+        probability: float,
+        feature,
+        tau: int,
+        range_m: float = math.nan,
+        radius: float = math.nan,
     ):
         self.latest = np.asarray(direction, dtype=float).copy()
+        if math.isfinite(radius) and radius > 0:
+            self.radius_sum += count * float(radius)
+            self.radius_weight += count
         if math.isfinite(range_m):
             self.range_sum += count * float(range_m)
             self.range_weight += count
@@ -149,6 +172,7 @@ class _Node:
     label: str = ""
     tracks: list[int] = field(default_factory=list)  # the tracks it is made of, ascending
     range: float = math.nan  # metres, NaN unknown
+    radius: float = math.nan  # rad, the angular radius of its segments (NaN unknown)
 
     def relabel(self):
         restricted = Counter({lab: self.votes[lab] for lab in self.candidates})
@@ -159,8 +183,8 @@ class BasePointModel:
     """The SSM of one base point from the temporary SSMs of its fixations (rules in the module docstring).
 
     params: SpmParams (label_coherence, edge_radius_deg, max_edges); track_radius_deg: tracking radius in degrees
-    (default 12.5, half the inhibition radius); merge_radius_deg: same-label merge radius in degrees (default 12.5, half
-    the inhibition radius); label_coherence_disabled: every temporary label taken as it comes (rule 6).
+    (default 12.5, half the inhibition radius); merge_radius_deg: same-label merge radius in degrees for tracks
+    without angular radii (default 12.5, half the inhibition radius; rule 4); label_coherence_disabled: every temporary label taken as it comes (rule 6).
     """
 
     def __init__(
@@ -179,11 +203,16 @@ class BasePointModel:
         self.tracks: list[Track] = []
         self._has_features: bool | None = None
 
-    def add(self, temporary: SceneGraph) -> list[int]:
-        """Add the temporary SSM of the next fixation; returns the track index of each of its nodes."""
+    def add(self, temporary: SceneGraph, radii=None) -> list[int]:
+        """Add the temporary SSM of the next fixation; returns the track index of each of its nodes. radii: the
+        angular radius (rad) of each node's segment, the enclosing disk discovery gives (NaN or None: unknown)."""
         n = len(temporary)
         if n == 0:
             return []
+        if radii is not None:
+            radii = np.asarray(radii, dtype=float).reshape(-1)
+            if len(radii) != n:
+                raise ValueError(f"radii must have one value per node ({n}), got {len(radii)}")
         has = temporary.features is not None
         if self._has_features is None:
             self._has_features = has
@@ -215,6 +244,7 @@ class BasePointModel:
                 None if temporary.features is None else temporary.features[i],
                 self.params.label_coherence,
                 float(temporary.ranges[i]),
+                math.nan if radii is None else float(radii[i]),
             )
         return assigned.tolist()
 
@@ -240,6 +270,7 @@ class BasePointModel:
                 candidates=candidates,
                 tracks=[k],
                 range=t.range,
+                radius=t.radius,
             )
             node.relabel()
             nodes.append(node)
@@ -260,6 +291,7 @@ class BasePointModel:
             candidates=a.candidates + [lab for lab in b.candidates if lab not in a.candidates],
             tracks=sorted(a.tracks + b.tracks),
             range=float(combine_ranges(a.range, wa, b.range, wb)),
+            radius=float(np.fmax(a.radius, b.radius)),
         )
         node.relabel()
         return node
@@ -267,7 +299,9 @@ class BasePointModel:
     def _merge_same_label(self, nodes: list[_Node]) -> list[_Node]:
         nodes = sorted(nodes, key=lambda x: x.order)
         while len(nodes) > 1:
-            pair = closest_same_label_pair([x.direction for x in nodes], [x.label for x in nodes], self.merge_radius)
+            pair = closest_same_label_pair(
+                [x.direction for x in nodes], [x.label for x in nodes], self.merge_radius, [x.radius for x in nodes]
+            )
             if pair is None:
                 break
             i, j = pair
