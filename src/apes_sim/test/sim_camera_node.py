@@ -24,8 +24,9 @@ from apes_sim.world import SimWorld
 class SimCamera(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.images, cls.infos = [], []
+        cls.images, cls.infos, cls.depths = [], [], []
         rospy.Subscriber("camera/rgb/image_raw", Image, lambda m: cls.images.append((time.time(), m)), queue_size=50)
+        rospy.Subscriber("camera/depth_registered/image_raw", Image, cls.depths.append, queue_size=50)
         rospy.Subscriber("camera/rgb/camera_info", CameraInfo, cls.infos.append, queue_size=50)
         cls.client = actionlib.SimpleActionClient("look_at", LookAtAction)
         assert cls.client.wait_for_server(rospy.Duration(60.0))
@@ -64,6 +65,16 @@ class SimCamera(unittest.TestCase):
         world.close()
         diff = np.abs(after.astype(int) - expected.astype(int))
         self.assertLess(np.mean(diff > 40), 0.02)
+        # the registered depth image of that frame: same stamp and size, metres along the optical axis, NaN = nothing
+        depth_msg = next(d for d in reversed(self.depths) if d.header.stamp == msg.header.stamp)
+        self.assertEqual((depth_msg.encoding, depth_msg.width, depth_msg.height), ("32FC1", 320, 240))
+        depth = image_to_numpy(depth_msg)
+        world = SimWorld(rospy.get_param("/sim_camera/scene"))
+        truth = world.render(math.radians(30.0), math.radians(-10.0), camera=cam).depth
+        world.close()
+        seen = np.isfinite(truth)
+        self.assertTrue(np.array_equal(np.isfinite(depth), seen))
+        np.testing.assert_allclose(depth[seen], truth[seen], rtol=1e-5)
 
     def test_3_move_to_base_point(self):
         poses = []
