@@ -7,7 +7,9 @@ the same run (spm.matching.cost_matrix_loops). Random graphs of 20 labels; media
 - match_40x40_ms: match_registered of two 40-node graphs (match, robust offset, shift, match again);
 - merge_2000x200_ms: match_registered + merge of a 200-node SSM into a 2000-node SPM + saving the SPM to a place
   database (one transaction);
-and match_40x40_loops_ms, merge_2000x200_loops_ms with the loop cost. The thesis: 37 ms per object for an SSM and
+and match_40x40_loops_ms, merge_2000x200_loops_ms with the loop cost; match_40x40_ranges_ms and
+merge_2000x200_ranges_ms the same with nodes that have ranges (planar registration by RANSAC and the distance gate;
+the SSM is the SPM's nodes seen after a planar move, with 5 cm of noise). The thesis: 37 ms per object for an SSM and
 189 ms to match two 40-node graphs.
 """
 
@@ -24,7 +26,7 @@ from spm.graph import temporary_ssm
 from spm.matching import random_graph
 from spm.merge import merge
 from spm.params import SpmParams
-from spm.registration import match_registered
+from spm.registration import match_registered, move_planar
 
 
 def _median_ms(fn, repeats: int) -> float:
@@ -65,6 +67,24 @@ def run_spm_bench(repeats: int = 20, seed: int = 0) -> dict:
             out[f"merge_2000x200{tag}_ms"] = _median_ms(
                 lambda loops=loops: merge_and_store(loops), max(3, repeats // 5)
             )
+
+        def ranged(graph, seen_from):
+            g = graph.copy()
+            g.ranges = rng.uniform(1.0, 5.0, len(g)) if seen_from is None else seen_from.ranges.copy()
+            return g
+
+        a_r = ranged(a, None)
+        b_r = move_planar(a_r, 0.4, (0.6, -0.3))
+        b_r.ranges = b_r.ranges + rng.normal(0.0, 0.05, len(b_r))
+        spm_r = ranged(big_spm, None)
+        small_r = move_planar(ranged(small, None), 0.4, (0.6, -0.3))
+
+        def merge_and_store_ranges():
+            reg = match_registered(small_r, spm_r, params)
+            db.save("bench", merge(spm_r, reg.ssm, reg.pairs, params))
+
+        out["match_40x40_ranges_ms"] = _median_ms(lambda: match_registered(b_r, a_r, params), repeats)
+        out["merge_2000x200_ranges_ms"] = _median_ms(merge_and_store_ranges, max(3, repeats // 5))
     out.update(
         match_speedup=out["match_40x40_loops_ms"] / out["match_40x40_ms"],
         merge_speedup=out["merge_2000x200_loops_ms"] / out["merge_2000x200_ms"],

@@ -70,6 +70,9 @@ def register(ssm_dirs, spm_dirs, pairs) -> tuple[float, float]:
     return dpan, dtilt
 
 
+MAX_HYPOTHESES = 2000  # RANSAC hypotheses of register_planar (all pairs of matches up to 63 matches)
+
+
 def _planar_fit(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
     """Weighted least-squares planar motion (yaw, t) with q ~ R(yaw) p + t for (k, 2) points (2-D Kabsch)."""
     w = w / w.sum()
@@ -101,16 +104,19 @@ def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers:
     k = len(p)
     if k < max(2, min_inliers):
         return None
-    # every pair of correspondences (a, b) fixes a hypothesis: the yaw turning p_b - p_a onto q_b - q_a
+    # every pair of correspondences (a, b) fixes a hypothesis: the yaw turning p_b - p_a onto q_b - q_a; beyond
+    # MAX_HYPOTHESES pairs a fixed-seed sample of them (a 200-node SSM has 19900), so the result stays reproducible
     a, b = np.triu_indices(k, 1)
-    dp, dq = p[b] - p[a], q[b] - q[a]
-    yaw = np.arctan2(dp[:, 0] * dq[:, 1] - dp[:, 1] * dq[:, 0], dp[:, 0] * dq[:, 0] + dp[:, 1] * dq[:, 1])
-    c, s = np.cos(yaw), np.sin(yaw)
-    mid_p, mid_q = 0.5 * (p[a] + p[b]), 0.5 * (q[a] + q[b])
-    t = mid_q - np.stack([c * mid_p[:, 0] - s * mid_p[:, 1], s * mid_p[:, 0] + c * mid_p[:, 1]], axis=1)
-    moved_x = c[:, None] * p[None, :, 0] - s[:, None] * p[None, :, 1] + t[:, 0:1]  # (hypotheses, k)
-    moved_y = s[:, None] * p[None, :, 0] + c[:, None] * p[None, :, 1] + t[:, 1:2]
-    residual = np.hypot(moved_x - q[None, :, 0], moved_y - q[None, :, 1])
+    if len(a) > MAX_HYPOTHESES:
+        pick = np.random.default_rng(0).choice(len(a), MAX_HYPOTHESES, replace=False)
+        a, b = a[pick], b[pick]
+    # planar points as complex numbers: the motion is z -> e^(i yaw) z + t
+    zp, zq = p[:, 0] + 1j * p[:, 1], q[:, 0] + 1j * q[:, 1]
+    turn = (zq[b] - zq[a]) * np.conj(zp[b] - zp[a])
+    size = np.abs(turn)
+    turn = np.where(size > 0, turn / np.maximum(size, 1e-300), 1.0)  # e^(i yaw); coincident points: no turn
+    t = 0.5 * (zq[a] + zq[b]) - turn * 0.5 * (zp[a] + zp[b])
+    residual = np.abs(turn[:, None] * zp[None, :] + t[:, None] - zq[None, :])  # (hypotheses, k)
     inliers = residual <= inlier_m
     support = inliers.sum(axis=1)
     spread = np.where(inliers, residual, 0.0).sum(axis=1)
@@ -211,9 +217,14 @@ def registered_cost(ssm: SceneGraph, spm: SceneGraph, cost: np.ndarray, dpan: fl
 
 
 def gate_distance(cost: np.ndarray, ssm: SceneGraph, spm: SceneGraph, limit_m: float) -> np.ndarray:
-    """cost with the pairs whose two nodes both have a point and lie farther apart than limit_m made inf."""
-    d = np.linalg.norm(ssm.points[:, None, :] - spm.points[None, :, :], axis=2)  # NaN where a range is unknown
-    return np.where(d > limit_m, np.inf, cost)
+    """cost with the pairs whose two nodes both have a point and lie farther apart than limit_m made inf (only the
+    admissible, finite entries are measured)."""
+    i, j = np.nonzero(np.isfinite(cost))
+    d = np.linalg.norm(ssm.points[i] - spm.points[j], axis=1)  # NaN where a range is unknown: kept
+    far = d > limit_m
+    out = cost.copy()
+    out[i[far], j[far]] = np.inf
+    return out
 
 
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
