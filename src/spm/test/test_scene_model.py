@@ -9,7 +9,7 @@ import pytest
 
 from spm.graph import temporary_ssm
 from spm.params import SpmParams
-from spm.scene_model import BasePointModel
+from spm.scene_model import BasePointModel, candidate_extents
 
 D = math.radians
 
@@ -141,34 +141,59 @@ def test_merge_radius_is_strict_and_needs_the_same_label():
     assert g.edges == {(0, 1)}  # edges by graph.py's rule: 5 deg <= 15
 
 
-def test_with_radii_tracks_merge_when_one_centre_lies_in_the_other_disk():
-    # two monitors 11.7 deg apart, each segment's disk 5.8 deg: two objects (without radii, 12.5 deg merges them)
-    for radii, n in [((5.8, 5.8), 2), (None, 1)]:
+def box(*half_extents_deg):
+    return [[D(w), D(h)] for w, h in half_extents_deg]
+
+
+def test_with_boxes_tracks_merge_when_one_centre_lies_in_the_other_box():
+    # two monitors 11.7 deg apart, each 4 x 3 deg half-extents: two objects (without boxes, 12.5 deg merges them)
+    for extents, n in [(box((4, 3), (4, 3)), 2), (None, 1)]:
         model = BasePointModel()
         for _ in range(3):
-            model.add(fixation([(0, "monitor"), (11.7, "monitor")]), None if radii is None else [D(r) for r in radii])
+            model.add(fixation([(0, "monitor"), (11.7, "monitor")]), extents)
         assert len(model.ssm()) == n
-    # a strip of a whiteboard 20 deg from its centre: inside the whole's 22 deg disk, so one node
+    # two tall bookshelves side by side, 16.5 deg apart, 8 x 16 deg: apart (a disk of radius 18 deg would hold both)
     model = BasePointModel()
     for _ in range(3):
-        model.add(fixation([(0, "whiteboard"), (20, "whiteboard")]), [D(22), D(6)])
+        model.add(fixation([(0, "bookshelf"), (16.5, "bookshelf")]), box((8, 16), (8, 16)))
+    assert len(model.ssm()) == 2
+    # a strip of a whiteboard 20 deg from the centre of the whole (25 x 10 deg): one node at the mean direction
+    model = BasePointModel()
+    for _ in range(3):
+        model.add(fixation([(0, "whiteboard"), (20, "whiteboard")]), box((25, 10), (3, 8)))
     g = model.ssm()
     assert list(g.counts) == [6]
-    np.testing.assert_allclose(g.directions, [[D(10), 0.0]], atol=1e-12)  # equal counts: the mean direction
-    # the strict limit: 19.9 deg apart merge under a 20 deg disk, 20.1 deg do not
+    np.testing.assert_allclose(g.directions, [[D(10), 0.0]], atol=1e-12)
+    # the limit is strict: 19.9 deg apart merge under a 20 deg half-width, 20.1 deg do not
     for sep, n in [(19.9, 1), (20.1, 2)]:
         model = BasePointModel()
         for _ in range(3):
-            model.add(fixation([(0, "sofa"), (sep, "sofa")]), [D(20), D(3)])
+            model.add(fixation([(0, "sofa"), (sep, "sofa")]), box((20, 5), (3, 3)))
         assert len(model.ssm()) == n
-    # a track's radius is the count-weighted mean of its known radii: 10, unknown, 16 -> 13 deg, so 12.9 deg merges
+    # a track's box is the count-weighted mean of its known boxes: 10, unknown, 16 -> 13 deg, so 12.9 deg merges
     model = BasePointModel()
-    for r in (10, math.nan, 16):
-        model.add(fixation([(0, "chair"), (12.9, "chair")]), [D(r), D(2)])
-    assert model.tracks[0].radius == pytest.approx(D(13))
+    for w in (10, math.nan, 16):
+        model.add(fixation([(0, "chair"), (12.9, "chair")]), box((w, 5), (2, 2)))
+    np.testing.assert_allclose(model.tracks[0].extent, [D(13), D(5)])
     assert len(model.ssm()) == 1
-    with pytest.raises(ValueError, match="radii"):
-        model.add(fixation([(0, "chair")]), [D(1), D(2)])
+    with pytest.raises(ValueError, match="extents"):
+        model.add(fixation([(0, "chair")]), box((1, 1), (2, 2)))
+
+
+def test_box_test_uses_the_arc_of_pan_at_the_tilt():
+    # at tilt 60 deg a pan difference of 10 deg is an arc of 5 deg: inside a 6 deg half-width, outside a 4 deg one
+    for half_width, n in [(6, 1), (4, 2)]:
+        model = BasePointModel()
+        dirs = np.array([[0.0, D(60)], [D(10), D(60)]])
+        for _ in range(3):
+            model.add(temporary_ssm(dirs, ["lamp", "lamp"], [1, 1], None, SpmParams()), box((half_width, 3), (1, 1)))
+        assert len(model.ssm()) == n
+
+
+def test_candidate_extents_from_bbox_area_and_solid_angle():
+    # 100 x 50 px with 4000 px covering 0.004 sr: 1e-3 rad per pixel, half-extents 0.05 and 0.025 rad
+    np.testing.assert_allclose(candidate_extents([100], [50], [4000], [0.004]), [[0.05, 0.025]])
+    assert np.isnan(candidate_extents([100], [50], [0], [0.0])).all()  # a message without area: unknown
 
 
 def test_merge_is_closest_pair_first_and_recomputed():

@@ -55,6 +55,7 @@ from spm.database import PlaceDatabase
 from spm.graph_file import write_graph
 from spm.params import SpmParams
 from spm.place_model import BasePointMerge, PlaceModel
+from spm.scene_model import candidate_extents
 
 NONE = -1  # the true object of a candidate that overlaps no object with IoU >= IOU
 VARIANTS = {"": False, "untracked_": True}  # figure prefix -> label_coherence_disabled
@@ -184,10 +185,10 @@ class MissionScorer:
         truth,
         second_look=False,
         ranges=None,
-        radii=None,
+        extents=None,
     ):
         """One fixation's labelled candidates and their true objects (NONE where none); ranges: metres (the depth
-        image's, NaN or None where unknown); radii: the candidates' angular radii, rad (PlaceModel.add_fixation)."""
+        image's, NaN or None where unknown); extents: their angular half-extents (PlaceModel.add_fixation)."""
         if not len(labels):
             return
         count = self._fixations.setdefault(base_point, [0, 0])
@@ -197,7 +198,7 @@ class MissionScorer:
             true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
             self.labelled.append((true_class, str(label)))
         for v, model in self.models.items():
-            tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, radii)
+            tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, extents)
             self.ledgers[v].observe(base_point, tracks, truth)
 
     def end_base_point(self, base_point: int) -> dict[str, BasePointMerge | None]:
@@ -268,7 +269,12 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
         truth,
         second_look,
         [getattr(c.candidate, "range", math.nan) for c in cands],  # bags recorded before ranges have none
-        [c.candidate.angular_radius for c in cands],
+        candidate_extents(
+            [c.candidate.bbox.width for c in cands],
+            [c.candidate.bbox.height for c in cands],
+            [c.candidate.area_px for c in cands],
+            [c.candidate.solid_angle for c in cands],
+        ),
     )
 
 
@@ -339,7 +345,12 @@ def eval_place_model(
                     truth,
                     m.target.source == "second_look",
                     ranges,
-                    [c.angular_radius for c in cands],
+                    candidate_extents(
+                        [c.bbox[2] for c in cands],
+                        [c.bbox[3] for c in cands],
+                        [c.area_px for c in cands],
+                        [c.solid_angle for c in cands],
+                    ),
                 )
 
             explore_world(

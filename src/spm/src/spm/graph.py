@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from apes_common.geometry import angular_distance, direction_to_vector
+from apes_common.geometry import angular_distance, direction_to_vector, wrap_angle
 from spm.params import SpmParams
 
 Edge = tuple[int, int]
@@ -214,21 +214,29 @@ def relimit_edges(graph: SceneGraph, params: SpmParams) -> SceneGraph:
     return out
 
 
-def closest_same_label_pair(directions, labels, radius: float, node_radii=None) -> tuple[int, int] | None:
-    """The closest pair (i < j) of nodes with the same label strictly closer than radius (rad) on the sphere, ties
-    by the lower indices; None when there is none. The same-label rule of an SSM (spm.scene_model, rule 4) and of a
-    merged SPM (spm.merge.join_same_label) joins such pairs one at a time. node_radii (rad, NaN unknown): where both
-    nodes of a pair have one, the pair's radius is the larger of the two instead (the centre of one node lies in
-    the other's enclosing disk)."""
+def closest_same_label_pair(directions, labels, radius: float, extents=None) -> tuple[int, int] | None:
+    """The closest pair (i < j) of nodes with the same label that qualify, ties by the lower indices; None when
+    there is none. A pair qualifies when it is strictly closer than radius (rad) on the sphere; with extents ((n, 2)
+    angular half-width and half-height per node, rad, NaN unknown), a pair whose two nodes both have one qualifies
+    instead when the centre of one lies strictly inside the other's box (|pan difference| cos(mean tilt) and |tilt
+    difference| below its half-extents). The same-label rule of an SSM (spm.scene_model, rule 4) and of a merged
+    SPM (spm.merge.join_same_label) joins such pairs one at a time."""
     dirs = np.asarray(directions, dtype=float).reshape(-1, 2)
     labels = np.asarray(labels)
     d = angular_distance(dirs[:, None, 0], dirs[:, None, 1], dirs[None, :, 0], dirs[None, :, 1])
-    limit = np.full(d.shape, float(radius))
-    if node_radii is not None:
-        r = np.asarray(node_radii, dtype=float).reshape(-1)
-        both = np.isfinite(r[:, None]) & np.isfinite(r[None, :])
-        limit = np.where(both, np.maximum(r[:, None], r[None, :]), limit)
-    ok = (labels[:, None] == labels[None, :]) & (d < limit)
+    close = d < radius
+    if extents is not None:
+        e = np.asarray(extents, dtype=float).reshape(-1, 2)
+        known = np.isfinite(e).all(axis=1)
+        both = known[:, None] & known[None, :]
+        dx = np.abs(wrap_angle(dirs[:, None, 0] - dirs[None, :, 0])) * np.cos(
+            0.5 * (dirs[:, None, 1] + dirs[None, :, 1])
+        )
+        dy = np.abs(dirs[:, None, 1] - dirs[None, :, 1])
+        inside_i = (dx < e[:, None, 0]) & (dy < e[:, None, 1])  # the centre of j in i's box
+        inside = inside_i | inside_i.T
+        close = np.where(both, inside, close)
+    ok = (labels[:, None] == labels[None, :]) & close
     ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
     if not ok.any():
         return None

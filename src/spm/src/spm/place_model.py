@@ -79,19 +79,19 @@ class PlaceModel:
         probabilities,
         features=None,
         ranges=None,
-        radii=None,
+        extents=None,
     ) -> list[int]:
         """Add the labelled candidates of one fixation of base_point, in fixation order; returns the track index of
         each candidate in that base point's model. ranges: metres from the head to each candidate (the depth image's
-        median over its mask; NaN or None where unknown); radii: each candidate's angular radius (rad, its segment's
-        enclosing disk: ObjectCandidate.angular_radius; None where unknown), for the same-label rule of
+        median over its mask; NaN or None where unknown); extents: (n, 2) each candidate's angular half-width and
+        half-height, rad (spm.scene_model.candidate_extents; None where unknown), for the same-label rule of
         BasePointModel (rule 4). A fixation whose features differ in kind from the earlier ones
         of its base point (some with, some without) is a ValueError and changes nothing."""
         temp = temporary_ssm(directions, labels, probabilities, features, self.params, ranges)
         model = self.open.get(base_point)
         if model is None:
             model = BasePointModel(self.params, label_coherence_disabled=self.label_coherence_disabled)
-        tracks = model.add(temp, radii)
+        tracks = model.add(temp, extents)
         self.open[base_point] = model
         return tracks
 

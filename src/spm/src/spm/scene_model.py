@@ -36,24 +36,26 @@ Rules
    that never became coherent cannot win); a tie goes to the label that became coherent first when it is among the
    tied, else to the alphabetically first tied label (:func:`spm.merge.majority_label`).
 4. Same-label merge. Two entering tracks with the same label are one object and become one node when the centre of
-   one lies in the other's enclosing disk: their directions are closer (strictly) than the larger of their angular
-   radii (a track's radius is the count-weighted mean of its observations' ObjectCandidate.angular_radius; a merged
-   node's is the larger of its parts'). Where a track has no radius (candidates given without one) the pair's limit
-   is ``merge_radius_deg`` (default 12.5 deg = half the inhibition radius). Repeatedly the closest such pair (ties by
-   the lower indices) is merged, and distances are recomputed from the merged direction, until no pair qualifies.
+   one lies in the other's angular box: |pan difference| cos(mean tilt) < half-width and |tilt difference| <
+   half-height of either (strictly). A track's box is the count-weighted mean of its observations' half-extents
+   (:func:`candidate_extents`: the candidate's bbox in radians); a merged node's is the larger of its parts' in each
+   dimension. Where a track has no box (candidates given without one) the pair's limit is ``merge_radius_deg``
+   on the sphere (default 12.5 deg = half the inhibition radius). Repeatedly the closest such pair (ties by the
+   lower indices) is merged, and distances are recomputed from the merged direction, until no pair qualifies.
    A merged node's counts and votes add, its direction is the count-weighted mean of the two unit vectors (as
    :mod:`spm.merge` does), its probability and feature are count-weighted means; its label is recomputed with rule
    3 over the union of the coherent labels (first coherent of the lower-indexed part wins ties). The merged node
    takes the position of its lowest-indexed member; nodes are ordered by track creation.
-   Why the enclosing disks: a part of an object (a strip of a whiteboard, a second candidate of one object in one
-   fixation, which one-to-one tracking must separate) lies within the object's extent, and its centre within the
-   disk of the larger segment, however large the object; two objects of one class side by side (two monitors, two
-   chairs) each have their centre outside the other's disk. A fixed radius cannot do both: 12.5 deg (half the
+   Why boxes: a part of an object (a strip of a whiteboard, a second candidate of one object in one fixation, which
+   one-to-one tracking must separate) lies within the object's extent, so its centre lies in the box of the larger
+   segment however large the object; two objects of one class side by side (two monitors, two chairs, two
+   bookshelves) each have their centre outside the other's box. A fixed radius cannot do both: 12.5 deg (half the
    inhibition radius) merged the lab's two monitors 11.7 deg apart at 3 m into one node (a mixture that then matched
    either), and kept a whiteboard seen from 2 m as two nodes 20 deg apart, one of them made of strips of it only.
-   Measured with ranges (./apes eval spm): lab match precision 0.80 -> 0.93, lounge 0.95 both ways, duplicates 0 on
-   both, lounge coverage 0.77 -> 0.73 (README "Semantic place models").
-   Without radii, 12.5 deg: the tracking radius; a chair about 0.5 m wide seen from 2 m subtends about 14 deg, so
+   The enclosing disks (angular_radius) were tried first: a tall object's disk holds its neighbour's centre (two
+   bookshelves side by side in the lounge became one node). Measured with ranges (./apes eval spm; README
+   "Semantic place models").
+   Without boxes, 12.5 deg: the tracking radius; a chair about 0.5 m wide seen from 2 m subtends about 14 deg, so
    two touching chairs have centres at least ~14 deg apart.
    Ranges (metres, from the depth camera; NaN where a candidate has none): a track's range is the count-weighted
    mean of its observations' ranges that are known, a merged node's the count-weighted mean of its parts' (NaN
@@ -101,14 +103,15 @@ class Track:
     run_length: int = 0
     coherent: list[str] = field(default_factory=list)  # labels that became coherent, in the order they did
     first_known: str | None = None  # first non-unknown label observed
-    radius_sum: float = 0.0  # count-weighted angular radii (rad) of the observations that have one
-    radius_weight: float = 0.0
+    extent_sum: np.ndarray = field(default_factory=lambda: np.zeros(2))  # count-weighted half-extents (rad)
+    extent_weight: float = 0.0
     range_sum: float = 0.0  # count-weighted ranges of the observations that have one
     range_weight: float = 0.0
 
     @property
-    def radius(self) -> float:
-        return self.radius_sum / self.radius_weight if self.radius_weight > 0 else math.nan
+    def extent(self) -> np.ndarray:
+        """(half-width, half-height) rad of its observations' boxes, count-weighted; NaN when none had one."""
+        return self.extent_sum / self.extent_weight if self.extent_weight > 0 else np.full(2, np.nan)
 
     @property
     def range(self) -> float:
@@ -124,12 +127,12 @@ class Track:
         feature,
         tau: int,
         range_m: float = math.nan,
-        radius: float = math.nan,
+        extent=None,
     ):
         self.latest = np.asarray(direction, dtype=float).copy()
-        if math.isfinite(radius) and radius > 0:
-            self.radius_sum += count * float(radius)
-            self.radius_weight += count
+        if extent is not None and np.all(np.isfinite(extent)) and np.all(np.asarray(extent) > 0):
+            self.extent_sum = self.extent_sum + count * np.asarray(extent, dtype=float)
+            self.extent_weight += count
         if math.isfinite(range_m):
             self.range_sum += count * float(range_m)
             self.range_weight += count
@@ -153,6 +156,19 @@ class Track:
             self.coherent.append(label)
 
 
+def candidate_extents(widths_px, heights_px, areas_px, solid_angles) -> np.ndarray:
+    """(n, 2) angular (half-width, half-height) rad of candidates from their bbox (px), pixel area and solid angle
+    (sr), as ObjectCandidate gives them: the image scale at the candidate is sqrt(solid_angle / area_px) rad per
+    pixel, so no camera model is needed. NaN rows where the area or solid angle is not positive."""
+    w = np.asarray(widths_px, dtype=float).reshape(-1)
+    h = np.asarray(heights_px, dtype=float).reshape(-1)
+    area = np.asarray(areas_px, dtype=float).reshape(-1)
+    sa = np.asarray(solid_angles, dtype=float).reshape(-1)
+    ok = (area > 0) & (sa > 0) & np.isfinite(sa)
+    scale = np.where(ok, np.sqrt(np.where(ok, sa, 0.0) / np.where(ok, area, 1.0)), np.nan)
+    return np.column_stack([0.5 * w * scale, 0.5 * h * scale])
+
+
 def _direction(vector_sum: np.ndarray) -> np.ndarray:
     pan, tilt = vector_to_direction(vector_sum)
     return np.array([float(pan), float(tilt)])
@@ -172,7 +188,7 @@ class _Node:
     label: str = ""
     tracks: list[int] = field(default_factory=list)  # the tracks it is made of, ascending
     range: float = math.nan  # metres, NaN unknown
-    radius: float = math.nan  # rad, the angular radius of its segments (NaN unknown)
+    extent: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  # (half-width, half-height) rad
 
     def relabel(self):
         restricted = Counter({lab: self.votes[lab] for lab in self.candidates})
@@ -204,16 +220,17 @@ class BasePointModel:
         self.tracks: list[Track] = []
         self._has_features: bool | None = None
 
-    def add(self, temporary: SceneGraph, radii=None) -> list[int]:
-        """Add the temporary SSM of the next fixation; returns the track index of each of its nodes. radii: the
-        angular radius (rad) of each node's segment, the enclosing disk discovery gives (NaN or None: unknown)."""
+    def add(self, temporary: SceneGraph, extents=None) -> list[int]:
+        """Add the temporary SSM of the next fixation; returns the track index of each of its nodes. extents: (n, 2)
+        angular (half-width, half-height) rad of each node's segment (:func:`candidate_extents`; NaN rows or None:
+        unknown)."""
         n = len(temporary)
         if n == 0:
             return []
-        if radii is not None:
-            radii = np.asarray(radii, dtype=float).reshape(-1)
-            if len(radii) != n:
-                raise ValueError(f"radii must have one value per node ({n}), got {len(radii)}")
+        if extents is not None:
+            extents = np.asarray(extents, dtype=float)
+            if extents.shape != (n, 2):
+                raise ValueError(f"extents must be ({n}, 2), got {extents.shape}")
         has = temporary.features is not None
         if self._has_features is None:
             self._has_features = has
@@ -245,7 +262,7 @@ class BasePointModel:
                 None if temporary.features is None else temporary.features[i],
                 self.params.label_coherence,
                 float(temporary.ranges[i]),
-                math.nan if radii is None else float(radii[i]),
+                None if extents is None else extents[i],
             )
         return assigned.tolist()
 
@@ -271,7 +288,7 @@ class BasePointModel:
                 candidates=candidates,
                 tracks=[k],
                 range=t.range,
-                radius=t.radius,
+                extent=t.extent,
             )
             node.relabel()
             nodes.append(node)
@@ -292,7 +309,7 @@ class BasePointModel:
             candidates=a.candidates + [lab for lab in b.candidates if lab not in a.candidates],
             tracks=sorted(a.tracks + b.tracks),
             range=float(combine_ranges(a.range, wa, b.range, wb)),
-            radius=float(np.fmax(a.radius, b.radius)),
+            extent=np.fmax(a.extent, b.extent),
         )
         node.relabel()
         return node
@@ -301,7 +318,7 @@ class BasePointModel:
         nodes = sorted(nodes, key=lambda x: x.order)
         while len(nodes) > 1:
             pair = closest_same_label_pair(
-                [x.direction for x in nodes], [x.label for x in nodes], self.merge_radius, [x.radius for x in nodes]
+                [x.direction for x in nodes], [x.label for x in nodes], self.merge_radius, [x.extent for x in nodes]
             )
             if pair is None:
                 break
