@@ -24,6 +24,12 @@ class SpmParams:
       points and the registration turns the SSM by one offset only, so near objects keep a parallax of 10-25 deg:
       15 deg left them unmatched, as duplicates (lab 0.115 against 0.077, lounge 0.17 against 0.09), and no
       wrong match came with 25 then (the wrong matches since are same-label neighbours within a few degrees).
+    - use_ranges, match_distance_m 0.5 (beyond the thesis, which had no depth): with the depth camera's ranges the
+      base points are registered by a planar motion and registered nodes farther apart than match_distance_m are
+      not one object (spm.registration). Directions only: lab / lounge match precision 0.765 / 0.913. With ranges
+      (same-label rule by a fixed radius then): 0.35 m gave 0.82 (11 matches, lab duplicates 0.04) / 1.0 (16
+      matches: correct pairs of large objects refused), 0.5 m 0.80 (15) / 0.952 (21), 0.75 m 0.80 (15) / 0.955
+      (22): the median depth of a large object's visible part moves by up to ~0.45 m between base points.
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
