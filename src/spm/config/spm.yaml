@@ -5,6 +5,8 @@ label_coherence: 2             # tau_j: consecutive observations a label must pe
 match_weights: [1.0, 0.2, 0.2] # alpha_1..3: SSM-SPM matching cost weights (eq. 3.1)
 match_threshold: 1.0           # tau_m (ch. 3): max matching cost (thesis 2)
 match_radius_deg: 25.0         # registered SSM-SPM pairs farther apart are not one object (epsilon)
+use_ranges: true               # nodes' ranges (depth camera): planar registration of base points, distance gate
+match_distance_m: 0.5          # with ranges: registered nodes farther apart are not one object, m
 literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (DESIGN.md item 4)
 database: ~/.ros/apes/places.db
 place: default                 # the place merged into at start-up (loaded when stored)
