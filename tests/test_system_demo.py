@@ -260,8 +260,9 @@ def test_nodes_killed_in_the_middle_of_a_mission_respawn_and_the_mission_goes_on
     log.close()
     assert killed == {"spm", "exploration"}, f"killed only {sorted(killed)}"
     assert demo.returncode == 0
-    # the respawned exploration node started base point 1 again (the latched start command, or the mission's restart)
-    assert (tmp_path / "demo.log").read_text().count("exploration: start at base point 1") == 2
+    # the respawned exploration node started base point 1 again: on the latched start command, the mission's restart
+    # or both (when both reach it, the second start begins the same base point afresh a moment later)
+    assert (tmp_path / "demo.log").read_text().count("exploration: start at base point 1") >= 2
     summary = json.loads(stdout.strip().splitlines()[-1])
     with PlaceDatabase(out / "places.db") as db:
         (lab,) = [p for p in db.places() if p["name"] == "lab"]
