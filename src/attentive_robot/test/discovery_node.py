@@ -100,9 +100,10 @@ class DiscoveryNode(unittest.TestCase):
         depth = np.full((H // 2, W // 2), 3000, np.uint16)  # the Xtion's 16UC1 millimetres, at half resolution
         depth[45:75, 65:95] = 1500  # the red square is 1.5 m away, the rest 3 m
         self.received.clear()
-        for _ in range(12):
+        for k in range(14):
             stamp = rospy.Time.now() - rospy.Duration(0.03)
-            d = Image(**dataclasses.asdict(numpy_to_image(depth, "16UC1")))
+            bad = k < 2  # a depth image that is no depth (colour): skipped, its frame's candidates without range
+            d = Image(**dataclasses.asdict(numpy_to_image(img if bad else depth, "rgb8" if bad else "16UC1")))
             d.header.stamp = stamp
             depth_pub.publish(d)
             msg = Image(**dataclasses.asdict(numpy_to_image(img, "rgb8")))
