@@ -125,6 +125,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 out_dir=args.out,
                 progress=True,
                 second_looks=not args.no_second_looks,
+                use_depth=not args.no_depth,
             )
         )
     raise CliError(f"unknown evaluation '{args.what}'")
@@ -370,6 +371,9 @@ def parser() -> argparse.ArgumentParser:
         "base points in order (default: all)",
     )
     ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
+    ev.add_argument(
+        "--no-depth", action="store_true", help="spm: no ranges from the depth image (directions only, as the thesis)"
+    )
     ev.add_argument(
         "--bag",
         help="spm, recognition, exploration, discovery: evaluate a recorded mission (./apes demo's mission.bag)",

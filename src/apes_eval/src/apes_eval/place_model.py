@@ -395,6 +395,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="render at 320 px width")
     ap.add_argument("--out", help="folder for places.db and each base point's ssm_<b>.json")
     ap.add_argument("--no-second-looks", action="store_true", help="the explorer's fixations only")
+    ap.add_argument(
+        "--no-depth", action="store_true", help="no ranges from the depth image: directions only, as in the thesis"
+    )
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
 
@@ -408,6 +411,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             out_dir=args.out,
             progress=True,
             second_looks=not args.no_second_looks,
+            use_depth=not args.no_depth,
         )
 
     return emit_figures(
