@@ -129,6 +129,14 @@ def test_tiny_mission_outputs(mission):
     for lab, p in zip(ssm.labels, ssm.pan, strict=True):
         if str(lab) in first:  # the SSM is in its own frame: about the base's 20 deg turn apart
             assert abs(math.degrees(first[str(lab)] - p) - 20.0) < 15.0
+    # the depth image gave every node a range: the main nodes are points in base point 0's head frame, on the boxes'
+    # visible faces (within 0.4 m of their centres in the floor plane: a box is 0.4 m deep, the sphere 0.6 m)
+    assert np.isfinite(spm.ranges).all() and np.isfinite(ssm.ranges).all()
+    centres = {"red": (2.5, 0.9), "blue": (2.5, -1.0), "green": (2.2, 0.0)}
+    for k in range(len(spm)):
+        lab = str(spm.labels[k])
+        if lab in most and spm.counts[k] == most[lab][0]:
+            assert np.hypot(*(spm.points[k, :2] - centres[lab])) < 0.4, (lab, spm.points[k])
 
 
 def test_the_scorer_scores_the_explored_fixations_candidates_as_discovery_does():
