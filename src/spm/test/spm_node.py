@@ -150,6 +150,8 @@ class SpmNodeTest(unittest.TestCase):
         self.assertAlmostEqual(math.degrees(answer.pan[0]), 10.0, delta=1.0)
         self.assertAlmostEqual(math.degrees(answer.tilt[0]), 0.0, delta=1.0)
         self.assertAlmostEqual(answer.confidence[0], 1.0, places=5)  # 5 of 5 votes, 5 >= label_coherence 2
+        self.assertTrue(math.isnan(answer.range[0]))  # the book had no depth
+        self.assertAlmostEqual(self.where_is("cup").range[0], 2.0)
 
         # after fixation 0 every object was seen once (label_coherence 2): all three pending; after the last none
         first = self.wait_for(self.pending, lambda m: m.base_point == 0 and m.fixations == 1, "pending after 1")

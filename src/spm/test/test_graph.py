@@ -91,10 +91,12 @@ def test_where_is_answers_with_directions_most_confident_first():
         counts=[2, 8, 4],
         votes=[Counter(cup=1, unknown=1), Counter(cup=8), Counter(book=4)],
         probabilities=[0.5, 0.9, 0.8],
+        ranges=[1.5, np.nan, 3.0],
     )
     assert vote_shares(g).tolist() == [0.5, 1.0, 1.0]
-    pan, tilt, conf = where_is(g, "cup", label_coherence=4)
+    pan, tilt, conf, ranges = where_is(g, "cup", label_coherence=4)
     # node 1: share 1 x min(1, 8/4) = 1; node 0: share 0.5 x min(1, 2/4) = 0.25.
     assert np.allclose(np.degrees(pan), [-20.0, 10.0]) and np.allclose(np.degrees(tilt), [5.0, 0.0])
     assert conf == [1.0, 0.25]
-    assert where_is(g, "sofa", 4) == ([], [], [])
+    assert np.isnan(ranges[0]) and ranges[1] == 1.5  # the ranges follow their nodes
+    assert where_is(g, "sofa", 4) == ([], [], [], [])

@@ -16,13 +16,14 @@ def vote_shares(graph: SceneGraph) -> np.ndarray:
     return out
 
 
-def where_is(graph: SceneGraph, label: str, label_coherence: int) -> tuple[list[float], list[float], list[float]]:
+def where_is(graph: SceneGraph, label: str, label_coherence: int) -> tuple[list[float], ...]:
     """Directions (pan, tilt, radians) of the graph's nodes labelled label, with a confidence each: the node's vote
-    share of its label times min(1, observations / label_coherence). Most confident first."""
+    share of its label times min(1, observations / label_coherence), and their ranges (m, NaN unknown). Most
+    confident first: (pan, tilt, confidence, range) lists."""
     idx = np.flatnonzero(graph.labels == label) if len(graph) else np.zeros(0, dtype=np.int64)
     if len(idx) == 0:
-        return [], [], []
+        return [], [], [], []
     conf = vote_shares(graph)[idx] * np.minimum(1.0, graph.counts[idx] / float(label_coherence))
     order = np.argsort(-conf, kind="stable")
     idx, conf = idx[order], conf[order]
-    return graph.pan[idx].tolist(), graph.tilt[idx].tolist(), conf.tolist()
+    return graph.pan[idx].tolist(), graph.tilt[idx].tolist(), conf.tolist(), graph.ranges[idx].tolist()
