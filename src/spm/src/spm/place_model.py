@@ -4,14 +4,15 @@ what the place-model evaluation runs, written once.
 Usage::
 
     place = PlaceModel(params, spm=stored_graph, merged=stored_count)
-    place.add_fixation(b, directions, labels, probabilities, features)   # per fixation of base point b
+    place.add_fixation(b, directions, labels, probabilities, features, ranges, extents)  # per fixation of b
     result = place.merge_base_point(b)     # the SSM of b merged into the SPM; nothing changes yet
     database.save(name, result.spm)        # persist first ...
     place.commit(result)                   # ... then make it current (a failed save keeps the old SPM)
 
 Each base point has its own :class:`spm.scene_model.BasePointModel` fed with the temporary SSM of every fixation
 (:func:`spm.graph.temporary_ssm`). At the end of the base point its SSM is merged: into an empty SPM it becomes the
-SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`), merged
+SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`: by a planar motion of
+the base when the nodes have ranges, else by an offset of viewing directions), merged
 (:func:`spm.merge.merge`), and nodes of one label closer than the same-label radius of the SSM (12.5 deg) are joined
 (:func:`spm.merge.join_same_label`: two base points' views of one large object).
 """
