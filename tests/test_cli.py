@@ -85,14 +85,15 @@ def test_place_commands_read_the_database_without_a_master(tmp_path):
         votes=[Counter(cup=3), Counter(book=5)],
         probabilities=[0.9, 0.8],
         edges={(0, 1)},
+        ranges=[2.25, np.nan],
     )
     PlaceDatabase(db).save("lab", g)
     listed = json.loads(apes("place", "list", "--database", str(db)).stdout.strip().splitlines()[-1])
     assert [p["name"] for p in listed["places"]] == ["lab"] and listed["places"][0]["nodes"] == 2
     shown = json.loads(apes("place", "show", "lab", "--database", str(db)).stdout.strip().splitlines()[-1])
-    assert [(n["label"], n["pan_deg"], n["observations"]) for n in shown["nodes"]] == [
-        ("cup", 10.0, 3),
-        ("book", -20.0, 5),
+    assert [(n["label"], n["pan_deg"], n["observations"], n["range_m"]) for n in shown["nodes"]] == [
+        ("cup", 10.0, 3, 2.25),
+        ("book", -20.0, 5, None),
     ]
     assert shown["edges"] == [[0, 1]]
     out = tmp_path / "lab.json"

@@ -215,6 +215,7 @@ def cmd_place(args: argparse.Namespace) -> int:
                     "tilt_deg": round(math.degrees(g.tilt[k]), 3),
                     "observations": int(g.counts[k]),
                     "probability": round(float(g.probabilities[k]), 4),
+                    "range_m": round(float(g.ranges[k]), 3) if math.isfinite(g.ranges[k]) else None,
                 }
                 for k in range(len(g))
             ]
