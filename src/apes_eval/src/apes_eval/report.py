@@ -268,14 +268,21 @@ def write_place_report(folder: str | Path, place: str, graph, deg_per_px: float 
     tilt_range = (max(-90.0, min(tilts) - margin), min(90.0, max(tilts) + margin))
     save_rgb(folder / "spm.png", spm_figure(EquirectMosaic(pan_range, tilt_range, deg_per_px), graph))
     rows = [
-        (k, str(graph.labels[k]), math.degrees(graph.pan[k]), math.degrees(graph.tilt[k]), int(graph.counts[k]))
+        (
+            k,
+            str(graph.labels[k]),
+            math.degrees(graph.pan[k]),
+            math.degrees(graph.tilt[k]),
+            float(graph.ranges[k]) if math.isfinite(graph.ranges[k]) else "-",
+            int(graph.counts[k]),
+        )
         for k in range(len(graph))
     ]
     page = [
         f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>APES place: {html.escape(place)}</title>",
         f"<style>{STYLE}</style></head><body><h1>APES place: {html.escape(place)}</h1>",
         _image(folder, "spm.png", f"The place model of {place} on the viewing sphere (pan left, tilt up)"),
-        _table(rows, ("node", "label", "pan, deg", "tilt, deg", "observations")),
+        _table(rows, ("node", "label", "pan, deg", "tilt, deg", "range, m", "observations")),
         f'<p class="note">{len(graph)} nodes, {len(graph.edges)} edges; thesis laboratory: '
         f"{THESIS['spm_nodes']} nodes, {THESIS['spm_correct']} correct.</p>",
         "</body></html>\n",
