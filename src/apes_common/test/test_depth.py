@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from apes_common.depth import MIN_VALID_FRAC, depth_metres, region_range
+from apes_common.depth import MIN_VALID_FRAC, DepthBuffer, depth_metres, region_range
 from apes_common.geometry import PinholeCamera
 
 CAMERA = PinholeCamera(width=80, height=60, fx=50.0, fy=50.0, cx=40.0, cy=30.0)
@@ -65,3 +65,33 @@ def test_bad_depth_images_are_refused():
         depth_metres(np.zeros((4, 4), dtype=np.int32))
     d = depth_metres(np.array([[0.0, -1.0], [np.inf, 1.25]], dtype=np.float32))
     assert np.isnan(d[0, 0]) and np.isnan(d[0, 1]) and np.isnan(d[1, 0]) and d[1, 1] == 1.25
+
+
+def test_depth_buffer_pairs_by_nearest_stamp_within_the_tolerance():
+    buf = DepthBuffer(match_s=0.04, max_len=3)
+    for t in (10.0, 10.1, 10.2):
+        buf.add(t, f"d{t}")
+    assert buf.nearest(10.11) == "d10.1" and buf.nearest(10.23) == "d10.2"
+    assert buf.nearest(10.15, wait=False) is None  # 0.05 s from either
+    buf.add(10.3, "d10.3")  # the oldest (10.0) leaves the buffer of 3
+    assert buf.nearest(10.0, wait=False) is None
+
+
+def test_depth_buffer_waits_for_a_live_stream_that_is_behind_but_not_for_a_dead_one():
+    import threading
+    import time
+
+    buf = DepthBuffer(match_s=0.5)
+    buf.add(100.0, "old")
+    threading.Timer(0.1, buf.add, args=(100.8, "late")).start()
+    t0 = time.monotonic()
+    assert buf.nearest(100.8) == "late"  # the stream (latest 100.0, within a second) was behind: waited for it
+    assert time.monotonic() - t0 > 0.05
+    t0 = time.monotonic()
+    assert buf.nearest(200.0) is None  # the stream stopped long before that stamp: no wait
+    assert time.monotonic() - t0 < 0.25
+    t0 = time.monotonic()
+    assert buf.nearest(101.5) is None  # live and behind, but nothing comes: gives up after match_s
+    assert time.monotonic() - t0 >= 0.45
+    with pytest.raises(ValueError):
+        DepthBuffer(match_s=-1.0)

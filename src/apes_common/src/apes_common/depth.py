@@ -8,7 +8,10 @@ so it is the distance along the region's viewing direction whatever the region's
 
 from __future__ import annotations
 
+import collections
 import math
+import threading
+import time
 
 import cv2
 import numpy as np
@@ -53,3 +56,39 @@ def region_range(depth: np.ndarray, mask: np.ndarray, camera: PinholeCamera) -> 
     x = (u[valid] + 0.5 - camera.cx) / camera.fx
     y = (v[valid] + 0.5 - camera.cy) / camera.fy
     return float(np.median(z[valid] * np.sqrt(1.0 + x * x + y * y)))
+
+
+class DepthBuffer:
+    """The latest depth images by stamp, for pairing each colour image with the depth image of its moment.
+
+    A camera driver publishes depth and colour on two topics, so the depth image of a colour image's stamp may
+    arrive just after it. :meth:`nearest` returns the buffered item whose stamp is nearest within match_s; while a
+    live stream (its latest item within live_s of the stamp asked for) has not reached that stamp yet, it waits for
+    it up to match_s of wall time. Thread-safe: add from a subscriber callback, nearest from a processing thread.
+    """
+
+    def __init__(self, match_s: float, max_len: int = 10, live_s: float = 1.0):
+        if match_s < 0 or max_len < 1:
+            raise ValueError(f"invalid depth buffer: match_s {match_s}, max_len {max_len}")
+        self.match_s, self.live_s = float(match_s), float(live_s)
+        self._items: collections.deque = collections.deque(maxlen=max_len)
+        self._cond = threading.Condition()
+
+    def add(self, stamp: float, item) -> None:
+        with self._cond:
+            self._items.append((float(stamp), item))
+            self._cond.notify_all()
+
+    def nearest(self, stamp: float, wait: bool = True):
+        """The item nearest stamp within match_s, or None (module docstring: it may wait up to match_s)."""
+        deadline = time.monotonic() + (self.match_s if wait else 0.0)
+        with self._cond:
+            while True:
+                near = min(self._items, key=lambda d: abs(d[0] - stamp), default=None)
+                if near is not None and abs(near[0] - stamp) <= self.match_s:
+                    return near[1]
+                latest = self._items[-1][0] if self._items else -math.inf
+                left = deadline - time.monotonic()
+                if not (stamp - self.live_s < latest < stamp) or left <= 0:
+                    return None
+                self._cond.wait(left)
