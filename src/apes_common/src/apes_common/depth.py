@@ -21,20 +21,29 @@ from apes_common.geometry import PinholeCamera
 MIN_VALID_FRAC = 0.25  # a region with depth on fewer of its pixels has no range (a reflection, a window, out of range)
 
 
-def depth_metres(depth: np.ndarray) -> np.ndarray:
-    """A depth image as float32 metres with NaN where invalid (uint16 is millimetres); ValueError otherwise."""
+def _checked(depth: np.ndarray) -> np.ndarray:
     d = np.asarray(depth)
     if d.ndim != 2:
         raise ValueError(f"a depth image must be 2-D, got shape {d.shape}")
-    if d.dtype == np.uint16:
-        out = d.astype(np.float32) / 1000.0
-        out[d == 0] = np.nan
-        return out
-    if d.dtype not in (np.float32, np.float64):
+    if d.dtype not in (np.uint16, np.float32, np.float64):
         raise ValueError(f"a depth image must be float metres or uint16 millimetres, got {d.dtype}")
-    out = d.astype(np.float32)
+    return d
+
+
+def _metres(values: np.ndarray) -> np.ndarray:
+    """Depth values of a checked image as float32 metres, NaN where invalid (uint16 is millimetres, 0 invalid)."""
+    if values.dtype == np.uint16:
+        out = values.astype(np.float32) / 1000.0
+        out[values == 0] = np.nan
+        return out
+    out = values.astype(np.float32)
     out[~np.isfinite(out) | (out <= 0)] = np.nan
     return out
+
+
+def depth_metres(depth: np.ndarray) -> np.ndarray:
+    """A depth image as float32 metres with NaN where invalid (uint16 is millimetres); ValueError otherwise."""
+    return _metres(_checked(depth))
 
 
 def region_range(depth: np.ndarray, mask: np.ndarray, camera: PinholeCamera) -> float:
@@ -42,14 +51,14 @@ def region_range(depth: np.ndarray, mask: np.ndarray, camera: PinholeCamera) -> 
     its pixels have a valid depth. camera: the colour camera at the mask's resolution; the depth image may have
     another resolution (the mask is resized to it, nearest neighbour)."""
     m = np.asarray(mask, dtype=bool)
-    d = depth_metres(depth)
+    d = _checked(depth)  # only the mask's pixels are converted: this runs per candidate, per frame
     if m.shape != d.shape:
         m = cv2.resize(m.astype(np.uint8), (d.shape[1], d.shape[0]), interpolation=cv2.INTER_NEAREST).astype(bool)
         camera = camera.scaled(d.shape[1], d.shape[0])
     v, u = np.nonzero(m)
     if len(v) == 0:
         return math.nan
-    z = d[v, u]
+    z = _metres(d[v, u])
     valid = np.isfinite(z)
     if valid.sum() < MIN_VALID_FRAC * len(z):
         return math.nan

@@ -54,7 +54,7 @@ from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
 from spm.database import PlaceDatabase
 from spm.graph_file import write_graph
 from spm.params import SpmParams
-from spm.place_model import BasePointMerge, PlaceModel
+from spm.place_model import BasePointMerge, PlaceModel, fixation_inputs
 from spm.scene_model import candidate_extents
 
 NONE = -1  # the true object of a candidate that overlaps no object with IoU >= IOU
@@ -258,24 +258,8 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
     if not cands:
         return
     truth = [true_object(m, instance, IOU) for m in masks]
-    feats = [list(c.feature) for c in cands]
-    features = np.array(feats, dtype=float) if all(len(f) == len(feats[0]) > 0 for f in feats) else None
-    scorer.fixation(
-        int(msg.base_point),
-        [(c.candidate.pan, c.candidate.tilt) for c in cands],
-        [c.label for c in cands],
-        [c.probability for c in cands],
-        features,
-        truth,
-        second_look,
-        [getattr(c.candidate, "range", math.nan) for c in cands],  # bags recorded before ranges have none
-        candidate_extents(
-            [c.candidate.bbox.width for c in cands],
-            [c.candidate.bbox.height for c in cands],
-            [c.candidate.area_px for c in cands],
-            [c.candidate.solid_angle for c in cands],
-        ),
-    )
+    f = fixation_inputs(msg)
+    scorer.fixation(int(msg.base_point), *f[:4], truth, second_look, f.ranges, f.extents)
 
 
 def eval_place_model(

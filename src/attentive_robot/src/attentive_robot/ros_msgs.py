@@ -15,9 +15,9 @@ from apes_common.ros_msgs import image_msg
 from attentive_robot.msg import ObjectCandidate
 
 
-def candidate_msg(c, with_mask: bool = True, range_m: float = math.nan) -> ObjectCandidate:
+def candidate_msg(c, with_mask: bool = True, range_m: float = math.nan, mask=None) -> ObjectCandidate:
     """An ObjectCandidate message of a discovery.pipeline.Candidate; the mask is cropped to the bbox; range_m: its
-    range from the depth image (NaN without one)."""
+    range from the depth image (NaN without one); mask: c.mask() when the caller has it already."""
     x, y, w, h = (int(v) for v in c.bbox)
     msg = ObjectCandidate(
         id=int(c.id),
@@ -32,7 +32,7 @@ def candidate_msg(c, with_mask: bool = True, range_m: float = math.nan) -> Objec
         bbox=RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h),
     )
     if with_mask and w > 0 and h > 0:
-        crop = c.mask()[y : y + h, x : x + w]
+        crop = (c.mask() if mask is None else mask)[y : y + h, x : x + w]
         msg.mask = image_msg(crop.astype(np.uint8) * 255, "mono8")
     return msg
 

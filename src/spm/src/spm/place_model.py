@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,9 +30,42 @@ from spm.graph import SceneGraph, temporary_ssm
 from spm.merge import join_same_label, merge, merged_indices
 from spm.params import SpmParams
 from spm.registration import Registration, match_registered
-from spm.scene_model import INHIBITION_RADIUS_DEG, BasePointModel
+from spm.scene_model import INHIBITION_RADIUS_DEG, BasePointModel, candidate_extents
 
 SAME_LABEL_RADIUS_DEG = INHIBITION_RADIUS_DEG / 2.0  # BasePointModel's merge radius (rule 4)
+
+
+class FixationInputs(NamedTuple):
+    """What PlaceModel.add_fixation takes after the base point, in its order."""
+
+    directions: list[tuple[float, float]]
+    labels: list[str]
+    probabilities: list[float]
+    features: np.ndarray | None
+    ranges: list[float]
+    extents: np.ndarray
+
+
+def fixation_inputs(msg) -> FixationInputs:
+    """add_fixation's inputs from an object_recognition/LabelledCandidateArray (read by field name, so this module
+    needs no message classes): features only when every candidate has one of one size; ranges NaN where a message
+    recorded before ranges existed has none; extents from each candidate's bbox, area and solid angle."""
+    cands = msg.candidates
+    feats = [list(c.feature) for c in cands]
+    features = np.array(feats, dtype=float) if cands and all(len(f) == len(feats[0]) > 0 for f in feats) else None
+    return FixationInputs(
+        [(c.candidate.pan, c.candidate.tilt) for c in cands],
+        [c.label for c in cands],
+        [c.probability for c in cands],
+        features,
+        [getattr(c.candidate, "range", math.nan) for c in cands],
+        candidate_extents(
+            [c.candidate.bbox.width for c in cands],
+            [c.candidate.bbox.height for c in cands],
+            [c.candidate.area_px for c in cands],
+            [c.candidate.solid_angle for c in cands],
+        ),
+    )
 
 
 @dataclass

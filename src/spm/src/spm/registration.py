@@ -73,20 +73,13 @@ def register(ssm_dirs, spm_dirs, pairs) -> tuple[float, float]:
 MAX_HYPOTHESES = 2000  # RANSAC hypotheses of register_planar (all pairs of matches up to 63 matches)
 
 
-def _planar_fit(p: np.ndarray, q: np.ndarray, w: np.ndarray) -> tuple[float, np.ndarray]:
-    """Weighted least-squares planar motion (yaw, t) with q ~ R(yaw) p + t for (k, 2) points (2-D Kabsch)."""
-    w = w / w.sum()
-    cp, cq = w @ p, w @ q
-    a, b = p - cp, q - cq
-    dot = float(np.sum(w * (a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1])))
-    cross = float(np.sum(w * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])))
-    yaw = math.atan2(cross, dot)
-    return yaw, cq - _rotation(yaw) @ cp
-
-
-def _rotation(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
+def _planar_fit(zp: np.ndarray, zq: np.ndarray) -> tuple[complex, complex]:
+    """Least-squares planar motion z -> turn z + t (|turn| = 1) taking points zp onto zq, as complex x + iy (2-D
+    Kabsch: turn is the phase of sum conj(zp - mean) (zq - mean))."""
+    cp, cq = zp.mean(), zq.mean()
+    s = complex(np.sum(np.conj(zp - cp) * (zq - cq)))
+    turn = s / abs(s) if abs(s) > 0 else 1.0 + 0j
+    return turn, cq - turn * cp
 
 
 def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers: int = 3):
@@ -125,13 +118,12 @@ def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers:
         return None
     keep = inliers[best]
     for _ in range(3):  # refit on the inliers, re-select them against the refit
-        fit_yaw, fit_t = _planar_fit(p[keep], q[keep], np.ones(int(keep.sum())))
-        res = np.linalg.norm(p @ _rotation(fit_yaw).T + fit_t - q, axis=1)
-        new = res <= inlier_m
+        fit_turn, fit_t = _planar_fit(zp[keep], zq[keep])
+        new = np.abs(fit_turn * zp + fit_t - zq) <= inlier_m
         if new.sum() < min_inliers or np.array_equal(new, keep):
             break
         keep = new
-    return float(wrap_angle(fit_yaw)), fit_t
+    return float(np.angle(fit_turn)), np.array([fit_t.real, fit_t.imag])
 
 
 def move_planar(graph: SceneGraph, yaw: float, translation) -> SceneGraph:
@@ -144,8 +136,9 @@ def move_planar(graph: SceneGraph, yaw: float, translation) -> SceneGraph:
     out.directions[:, 0] = wrap_angle(out.directions[:, 0] + yaw)
     if known.any():
         pts = graph.points[known]
-        xy = pts[:, :2] @ _rotation(yaw).T + np.asarray(translation, dtype=float)
-        moved = np.column_stack([xy, pts[:, 2]])
+        tx, ty = (float(x) for x in translation)
+        xy = np.exp(1j * yaw) * (pts[:, 0] + 1j * pts[:, 1]) + complex(tx, ty)
+        moved = np.column_stack([xy.real, xy.imag, pts[:, 2]])
         pan, tilt = vector_to_direction(moved)
         out.directions[known, 0] = pan
         out.directions[known, 1] = tilt
