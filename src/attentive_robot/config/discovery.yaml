@@ -22,6 +22,7 @@ reid_colour: 0.05           # ... when its mean colour is this close (mean norma
 steady_max_area_change: 0.05      # steadiness rule: running mean of the relative size change (0 = rule off)
 steady_max_position_change: 0.1   # ... and of the centroid jump in angular radii, between observations
 steady_alpha: 0.15          # weight of the newest observation in those running means
+steady_max_edge_change: 0.6 # ... while the head turns, border segments: jump of the edges away from the border (0 = not measured)
 steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
 agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
 agreement_iou: 0.5          # ... by more than this IoU

@@ -2,8 +2,12 @@
 
 import math
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
+
+from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
 
 from attentive_robot.discovery.tracking import (
     SegmentTracker,
@@ -181,3 +185,62 @@ def test_steadiness_excuses_border_segments_only_while_the_head_turns_and_holds_
     # A track the tracker has forgotten loses its state.
     held.update(np.array([8]), _Nodes(0.01), border, (0.0, 0.0), alive={8})
     assert 7 not in held._state
+
+
+def _entering(right_u: float, head_pan: float, camera: PinholeCamera):
+    """A node touching the left image border whose right box edge is at right_u px (rows 200-280)."""
+    w = max(1, int(round(right_u)))
+    pan, tilt = pixels_to_directions(camera, np.array([w / 2.0]), np.array([240.0]), head_pan, 0.0)
+    return SimpleNamespace(
+        solid_angle=np.array([1e-4 * w]),
+        pan=pan,
+        tilt=tilt,
+        angular_radius=np.array([0.5 * w / camera.fx]),
+        bbox=np.array([[0, 200, w, 80]]),
+        centroid=np.array([[w / 2.0, 240.0]]),
+        radius_px=np.array([0.5 * w]),
+        grid=SimpleNamespace(camera=camera),
+        labels=np.zeros((192, 256), np.int32),
+    )
+
+
+def test_steadiness_measures_the_far_edge_of_a_border_segment_while_the_head_turns():
+    camera = PinholeCamera.from_fov(640, 480, 58.0, 45.0)
+    ids, border = np.array([3]), np.ones(1, bool)
+    left = np.array([[True, False, False, False]])
+    # A surface enters from the left while the head pans: its right edge stays where it is on the sphere.
+    edge_pan, _ = pixels_to_directions(camera, np.array([120.0]), np.array([240.0]), 0.0, 0.0)
+    heads = [k * 2.0 * DEG for k in range(8)]  # positive pan: the view turns left, the scene moves right
+    fixed = [float(directions_to_pixels(camera, edge_pan, np.zeros(1), h, 0.0)[0][0]) for h in heads]
+    assert fixed[-1] > fixed[0] + 100  # it grows by 20 px a frame
+    entering = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
+    got = [entering.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0] for u, h in zip(fixed, heads)]
+    assert all(got)
+    assert entering._state[3].edge_change < 0.05 and entering._state[3].area_change is None
+    # A segment that splits and merges at the border: its right edge jumps by half its width every other frame.
+    flicker = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
+    jumpy = [u * (1.0 if k % 2 else 0.5) for k, u in enumerate(fixed)]
+    got = [flicker.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0] for u, h in zip(jumpy, heads)]
+    assert got[0] and not all(got[1:])
+    # Without the sides the same flicker is excused while the head turns, as before.
+    excused = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
+    assert all(excused.update(ids, _entering(u, h, camera), border, (h, 0.0))[0] for u, h in zip(jumpy, heads))
+    # An image that stays still while the head turns 2 deg a frame (22 px, the world turning with it): not steady.
+    static = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
+    got = [static.update(ids, _entering(60.0, h, camera), border, (h, 0.0), sides=left)[0] for h in heads]
+    assert got[0] and not any(got[2:])
+
+
+def test_border_sides():
+    from attentive_robot.discovery.pipeline import border_sides, touches_border
+
+    labels = np.array([[0, 0, 1], [2, 3, 1], [2, 2, 1]])
+    sides = border_sides(labels, 5)
+    assert sides.tolist() == [
+        [True, False, True, False],
+        [False, True, True, True],
+        [True, False, False, True],
+        [False, False, False, False],
+        [False, False, False, False],
+    ]
+    assert touches_border(labels, 5).tolist() == [True, True, True, False, False]

@@ -95,6 +95,16 @@ class DiscoveryParams:
         measured while the head turns; once reported it stays a candidate while tracked. steady_max_area_change 0
         disables the rule (candidates by coherence_lifespan alone, as in the thesis): 26.0 / 193 / 81 and lab
         0.802 / 0.555. Without the hysteresis 4.4 / 14 / 84 and lab recall 0.657: candidates blink.
+    steady_max_edge_change: while the head turns, a border segment is measured by the box edges opposite the
+        borders it touches (TrackSteadiness, `sides`): the running mean of their jump on the sphere, in radii less
+        one working pixel, must stay within this limit. 0: not measured (border segments excused while the head
+        turns). Measured on vtest.avi seen through a 640x480 window sliding 8 px a frame across it with the head
+        pan to match (the robot panning in front of a real room), candidates / switches per minute / lifespan,
+        and on the lab and lounge sweeps, recall / pooled precision: off 18.9 / 121 / 52, lab 0.815 / 0.572,
+        lounge 0.768 / 0.518; 0.15: 14.0 / 45 / 63, lab 0.755 / 0.598; 0.3: 15.9 / 58 / 59, lab 0.787 / 0.591;
+        0.45: 16.6 / 69 / 55, lab 0.795 / 0.583, lounge 0.751 / 0.550; 0.6: 17.2 / 93 / 53, lab 0.801 / 0.578,
+        lounge 0.759 / 0.536. 0.6 is the tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the
+        simulated surfaces' far edges move too as their hidden parts come into view.
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
@@ -134,6 +144,7 @@ class DiscoveryParams:
     steady_max_position_change: float = 0.1
     steady_alpha: float = 0.15
     steady_lifespan: int = 2
+    steady_max_edge_change: float = 0.6
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -279,8 +290,14 @@ class _Level:
 
 def touches_border(labels: np.ndarray, n: int) -> np.ndarray:
     """(n,) bool: which labels 0..n-1 of a label image have a pixel on the image border."""
-    out = np.zeros(n, bool)
-    out[labels[0]] = out[labels[-1]] = out[labels[:, 0]] = out[labels[:, -1]] = True
+    return border_sides(labels, n).any(axis=1)
+
+
+def border_sides(labels: np.ndarray, n: int) -> np.ndarray:
+    """(n, 4) bool: which labels 0..n-1 of a label image touch its left, right, top and bottom border."""
+    out = np.zeros((n, 4), bool)
+    for k, line in enumerate((labels[:, 0], labels[:, -1], labels[0], labels[-1])):
+        out[line, k] = True
     return out
 
 
@@ -324,7 +341,12 @@ class DiscoveryPipeline:
         def steadiness() -> TrackSteadiness | None:
             if p.steady_max_area_change <= 0:
                 return None
-            return TrackSteadiness(p.steady_max_area_change, p.steady_max_position_change, p.steady_alpha)
+            return TrackSteadiness(
+                p.steady_max_area_change,
+                p.steady_max_position_change,
+                p.steady_alpha,
+                p.steady_max_edge_change if p.steady_max_edge_change > 0 else 1.0,
+            )
 
         self.levels = [
             _Level(
@@ -394,8 +416,14 @@ class DiscoveryPipeline:
                 reported = lv.tracker.coherent(lifespans)
                 coherent_levels.append(reported.copy())
             else:
+                sides = border_sides(graph.labels, graph.n)
                 steady = lv.steadiness.update(
-                    ids, graph, touches_border(graph.labels, graph.n), (head_pan, head_tilt), lv.tracker.alive()
+                    ids,
+                    graph,
+                    sides.any(axis=1),
+                    (head_pan, head_tilt),
+                    lv.tracker.alive(),
+                    sides if p.steady_max_edge_change > 0 else None,
                 )
                 reported = steady & (lifespans >= p.steady_lifespan)
                 coherent_levels.append(reported.copy())

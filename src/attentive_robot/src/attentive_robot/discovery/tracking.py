@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from apes_common.geometry import directions_to_pixels, pixels_to_directions
 from attentive_robot.discovery.rag import RegionGraph
 
 _LAB_RANGE = np.array([100.0, 255.0, 255.0])
@@ -279,6 +280,18 @@ class SegmentTracker:
         return frames, tracks, m
 
 
+def box_edges(graph, head: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(pan, tilt) (n, 4) of the midpoints of each node's box edges (left, right, top, bottom; on the rows and
+    columns of its centroid) seen at the head angles, and their image coordinates (n, 4): u of the left and right
+    edges, v of the top and bottom ones (input pixels)."""
+    x, y, w, h = (graph.bbox[:, k].astype(float) for k in range(4))
+    cu, cv = graph.centroid[:, 0], graph.centroid[:, 1]
+    u = np.stack([x, x + w, cu, cu], axis=1)
+    v = np.stack([cv, cv, y, y + h], axis=1)
+    pan, tilt = pixels_to_directions(graph.grid.camera, u, v, head[0], head[1])
+    return pan, tilt, np.stack([x, x + w, y, y + h], axis=1)
+
+
 @dataclass
 class _Steadiness:
     omega: float  # solid angle at the last observation
@@ -288,8 +301,12 @@ class _Steadiness:
     at_border: bool
     head: tuple[float, float]
     area_change: float | None = None  # running mean of the relative solid-angle change between observations
-    position_change: float | None = None  # running mean of the centroid jump in angular radii
+    position_change: float | None = None  # running mean of the centroid jump in radii
+    edge_change: float | None = None  # running mean of the jump of the edges away from the border, in radii
     confirmed: bool = False  # reported once: stays a candidate while tracked
+    sides: np.ndarray | None = None  # (4,) bool: touches the left, right, top, bottom image border
+    edges: tuple[np.ndarray, np.ndarray] | None = None  # (pan, tilt) (4,) of its box's edge midpoints
+    radius_px: float = 0.0
 
 
 class TrackSteadiness:
@@ -302,18 +319,27 @@ class TrackSteadiness:
     from a segment that split or merged (its area changed by more than half), and such tracks keep flickering.
 
     A segment that touches the image border while the head turns grows or shrinks as it enters or leaves the view
-    without being unsteady, so such observations are not measured. With a still head they are: a border segment
-    has no excuse then.
+    without being unsteady, so its size and centroid are not measured then. Its edges away from the border are
+    (`sides` given): a surface entering the view keeps them where they are on the sphere, a segment that splits or
+    merges from frame to frame does not. Each such edge of the box (left, right, top, bottom) seen at the previous
+    frame is projected into this frame's image at this frame's head angles, and its jump (along u for the left and
+    right edges, v for the top and bottom ones) in radii is the position change. On vtest.avi seen through a window
+    that slides across it with the head angle to match (the robot panning in front of a real room) border segments
+    are most of the id switches. Without `sides`, or with no edge away from the border in both frames, such an
+    observation is not measured. With a still head a border segment has no excuse: it is measured as any other.
 
     Once a track has been reported (`confirm`) it stays steady while tracked (hysteresis), so a candidate does not
     blink in and out as its running means hover about the limits.
     """
 
-    def __init__(self, max_area_change: float, max_position_change: float, alpha: float = 0.15):
-        if max_area_change <= 0 or max_position_change <= 0 or not 0 < alpha <= 1:
+    def __init__(
+        self, max_area_change: float, max_position_change: float, alpha: float = 0.15, max_edge_change: float = 0.3
+    ):
+        if max_area_change <= 0 or max_position_change <= 0 or max_edge_change <= 0 or not 0 < alpha <= 1:
             raise ValueError("steadiness limits must be positive and alpha in (0, 1]")
         self.max_area_change = float(max_area_change)
         self.max_position_change = float(max_position_change)
+        self.max_edge_change = float(max_edge_change)
         self.alpha = float(alpha)
         self._state: dict[int, _Steadiness] = {}
 
@@ -327,40 +353,72 @@ class TrackSteadiness:
         at_border: np.ndarray,
         head: tuple[float, float],
         alive: Iterator[int] | set[int] | None = None,
+        sides: np.ndarray | None = None,
     ) -> np.ndarray:
         """Measure this frame's nodes (track_ids[j] is node j's track); returns which nodes are steady (bool (n,)).
 
-        alive: the tracks the tracker still keeps; the state of the others is dropped.
+        at_border (n,) bool: the node touches the image border. sides (n, 4) bool, optional: which borders (left,
+        right, top, bottom); with it a border node is measured by its other edges while the head turns (graph then
+        needs bbox, centroid, radius_px and its camera, see the class docstring). alive: the tracks the tracker
+        still keeps; the state of the others is dropped.
         """
         steady = np.ones(track_ids.size, bool)
         a = self.alpha
+        edge_pan = edge_tilt = None
+        if sides is not None and np.any(at_border):
+            edge_pan, edge_tilt, edge_px = box_edges(graph, head)
         for j, t in enumerate(track_ids.tolist()):
             omega, pan, tilt = float(graph.solid_angle[j]), float(graph.pan[j]), float(graph.tilt[j])
             radius, border = float(graph.angular_radius[j]), bool(at_border[j])
             s = self._state.get(t)
             if s is None:
-                self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head)
-                continue
-            head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
-            if not ((border or s.at_border) and head_moved):
-                da = abs(omega - s.omega) / max(omega, s.omega, 1e-12)
-                dpan = abs((pan - s.pan + math.pi) % (2.0 * math.pi) - math.pi)
-                dp = math.hypot(dpan * math.cos(0.5 * (tilt + s.tilt)), tilt - s.tilt) / max(radius, s.radius, 1e-9)
-                if s.area_change is None:
-                    s.area_change, s.position_change = da, dp
-                else:
-                    s.area_change += a * (da - s.area_change)
-                    s.position_change += a * (dp - s.position_change)
-            s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
-            steady[j] = (
-                s.confirmed
-                or s.area_change is None
-                or (s.area_change <= self.max_area_change and s.position_change <= self.max_position_change)
+                s = self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head)
+            else:
+                head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
+                da = dp = de = None
+                if not ((border or s.at_border) and head_moved):
+                    da = abs(omega - s.omega) / max(omega, s.omega, 1e-12)
+                    dpan = abs((pan - s.pan + math.pi) % (2.0 * math.pi) - math.pi)
+                    dp = math.hypot(dpan * math.cos(0.5 * (tilt + s.tilt)), tilt - s.tilt)
+                    dp /= max(radius, s.radius, 1e-9)
+                elif edge_pan is not None and s.edges is not None:
+                    de = self._edge_jump(graph, j, sides[j], edge_px[j], s, head)
+                if da is not None:
+                    s.area_change = da if s.area_change is None else s.area_change + a * (da - s.area_change)
+                if dp is not None:
+                    s.position_change = dp if s.position_change is None else s.position_change + a * (dp - s.position_change)
+                if de is not None:
+                    s.edge_change = de if s.edge_change is None else s.edge_change + a * (de - s.edge_change)
+                s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
+            if edge_pan is not None and border:
+                s.sides, s.edges, s.radius_px = sides[j].copy(), (edge_pan[j], edge_tilt[j]), float(graph.radius_px[j])
+            else:
+                s.sides = s.edges = None
+            steady[j] = s.confirmed or (
+                (s.area_change is None or s.area_change <= self.max_area_change)
+                and (s.position_change is None or s.position_change <= self.max_position_change)
+                and (s.edge_change is None or s.edge_change <= self.max_edge_change)
             )
         if alive is not None:
             keep = set(alive)
             self._state = {t: s for t, s in self._state.items() if t in keep}
         return steady
+
+    @staticmethod
+    def _edge_jump(graph, j: int, sides: np.ndarray, edges_now: np.ndarray, s: _Steadiness, head) -> float | None:
+        """The largest jump, in radii, of the box edges that are away from the border in both frames (None: none)."""
+        touched = sides | s.sides
+        interior = touched[[1, 0, 3, 2]] & ~touched  # the edge opposite a border, away from it in both frames
+        if not interior.any():
+            return None
+        u, v, _ = directions_to_pixels(graph.grid.camera, s.edges[0], s.edges[1], head[0], head[1])
+        predicted = np.array([u[0], u[1], v[2], v[3]])
+        # Less one working pixel: a box edge moves by whole pixels of the segmentation's image.
+        quantum = graph.grid.camera.width / graph.labels.shape[1]
+        jump = np.maximum(np.abs(edges_now - predicted)[interior] - quantum, 0.0)
+        if not np.all(np.isfinite(jump)):
+            return None  # an edge went behind the camera: a turn of 90 deg between two frames
+        return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
 
     def confirm(self, track_ids: np.ndarray) -> None:
         """These tracks were reported: they stay steady from now on."""
