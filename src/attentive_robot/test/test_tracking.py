@@ -1,14 +1,12 @@
 """Segment tracking: graph matching, the window, lifespans and coherence."""
 
 import math
-
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
-
 from attentive_robot.discovery.tracking import (
     SegmentTracker,
     Signatures,
@@ -214,17 +212,25 @@ def test_steadiness_measures_the_far_edge_of_a_border_segment_while_the_head_tur
     fixed = [float(directions_to_pixels(camera, edge_pan, np.zeros(1), h, 0.0)[0][0]) for h in heads]
     assert fixed[-1] > fixed[0] + 100  # it grows by 20 px a frame
     entering = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
-    got = [entering.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0] for u, h in zip(fixed, heads)]
+    got = [
+        entering.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0]
+        for u, h in zip(fixed, heads, strict=True)
+    ]
     assert all(got)
     assert entering._state[3].edge_change < 0.05 and entering._state[3].area_change is None
     # A segment that splits and merges at the border: its right edge jumps by half its width every other frame.
     flicker = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
     jumpy = [u * (1.0 if k % 2 else 0.5) for k, u in enumerate(fixed)]
-    got = [flicker.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0] for u, h in zip(jumpy, heads)]
+    got = [
+        flicker.update(ids, _entering(u, h, camera), border, (h, 0.0), sides=left)[0]
+        for u, h in zip(jumpy, heads, strict=True)
+    ]
     assert got[0] and not all(got[1:])
     # Without the sides the same flicker is excused while the head turns, as before.
     excused = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
-    assert all(excused.update(ids, _entering(u, h, camera), border, (h, 0.0))[0] for u, h in zip(jumpy, heads))
+    assert all(
+        excused.update(ids, _entering(u, h, camera), border, (h, 0.0))[0] for u, h in zip(jumpy, heads, strict=True)
+    )
     # An image that stays still while the head turns 2 deg a frame (22 px, the world turning with it): not steady.
     static = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
     got = [static.update(ids, _entering(60.0, h, camera), border, (h, 0.0), sides=left)[0] for h in heads]

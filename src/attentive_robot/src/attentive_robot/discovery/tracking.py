@@ -292,6 +292,13 @@ def box_edges(graph, head: tuple[float, float]) -> tuple[np.ndarray, np.ndarray,
     return pan, tilt, np.stack([x, x + w, y, y + h], axis=1)
 
 
+def _running_mean(mean: float | None, value: float | None, alpha: float) -> float | None:
+    """An exponential running mean; None for no value yet, and a value of None leaves it as it is."""
+    if value is None:
+        return mean
+    return value if mean is None else mean + alpha * (value - mean)
+
+
 @dataclass
 class _Steadiness:
     omega: float  # solid angle at the last observation
@@ -383,12 +390,9 @@ class TrackSteadiness:
                     dp /= max(radius, s.radius, 1e-9)
                 elif edge_pan is not None and s.edges is not None:
                     de = self._edge_jump(graph, j, sides[j], edge_px[j], s, head)
-                if da is not None:
-                    s.area_change = da if s.area_change is None else s.area_change + a * (da - s.area_change)
-                if dp is not None:
-                    s.position_change = dp if s.position_change is None else s.position_change + a * (dp - s.position_change)
-                if de is not None:
-                    s.edge_change = de if s.edge_change is None else s.edge_change + a * (de - s.edge_change)
+                s.area_change = _running_mean(s.area_change, da, a)
+                s.position_change = _running_mean(s.position_change, dp, a)
+                s.edge_change = _running_mean(s.edge_change, de, a)
                 s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
             if edge_pan is not None and border:
                 s.sides, s.edges, s.radius_px = sides[j].copy(), (edge_pan[j], edge_tilt[j]), float(graph.radius_px[j])
