@@ -79,6 +79,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                     params=params,
                     progress=True,
                     pan_speed_deg=args.pan_speed_deg,
+                    pan_window_speed_deg=args.pan_window_speed_deg,
                     max_frames=args.frames,
                 )
             )
@@ -387,6 +388,14 @@ def parser() -> argparse.ArgumentParser:
         type=float,
         default=0.0,
         help="discovery --video: read the video as if the head panned at this speed (deg/s, between -90 and 90 deg)",
+    )
+    ev.add_argument(
+        "--pan-window-speed-deg",
+        type=float,
+        default=None,
+        help="discovery --video: see the video through a window (5/6 of the frame) panning across it at this speed "
+        "(deg/s; 0: the window held still, the figures to compare with), the head angle to match: static things "
+        "keep their direction, as on the robot",
     )
     ev.set_defaults(func=cmd_eval)
 

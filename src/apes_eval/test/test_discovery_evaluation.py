@@ -12,8 +12,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from apes_common.geometry import PinholeCamera, angular_distance
+from apes_common.geometry import PinholeCamera, angular_distance, directions_to_pixels, pixels_to_directions
 from apes_eval.discovery import (
+    PanningWindow,
     SyntheticWorld,
     eval_bag,
     eval_scene,
@@ -372,3 +373,46 @@ def test_a_lost_mask_is_compared_where_its_directions_lie_after_a_head_turn():
     assert moved.sum() == pytest.approx(mask.sum(), rel=0.15)
     # Turned away by more than the field of view: nothing of it is left in the image.
     assert not warp_mask(seen, (math.radians(70.0), 0.0), grid).any()
+
+
+def test_a_panning_window_keeps_static_things_at_their_direction():
+    frame = PinholeCamera.from_fov(768, 576, 58.0, 45.0)
+    window = PanningWindow(frame, 20.0)
+    cam = window.camera
+    assert (cam.width, cam.height) == (640, 480) and cam.fx == frame.fx
+    # Half the frame's view less half the window's (29 - 24.8 deg), a little less for the corners.
+    assert 3.0 < window.amplitude_deg <= 4.2
+    # A frame whose every pixel holds its own coordinates: the window shows each direction's frame pixel.
+    vv, uu = np.mgrid[0:576, 0:768]
+    coded = np.stack([uu // 4, vv // 4, np.zeros_like(uu)], axis=-1).astype(np.uint8)
+    pans = []
+    for k in range(30):
+        view, pan, tilt = window.at(coded, k / 10.0)
+        pans.append(math.degrees(pan))
+        assert view.shape == (480, 640, 3)
+        for u, v in ((5, 5), (634, 474), (320, 240), (100, 400)):
+            p, t = pixels_to_directions(cam, u + 0.5, v + 0.5, pan, tilt)
+            fu, fv, _ = directions_to_pixels(frame, p, t, 0.0, 0.0)
+            assert abs(int(view[v, u, 0]) - float(fu) / 4) <= 1.0 and abs(int(view[v, u, 1]) - float(fv) / 4) <= 1.0
+    steps = np.diff(pans)
+    # 20 deg/s at 10 frames/s: 2 deg a frame, back and forth within the amplitude, from the frame's own view.
+    assert pans[0] == 0.0 and max(np.abs(pans)) <= window.amplitude_deg + 1e-9
+    assert np.median(np.abs(steps)) == pytest.approx(2.0, abs=1e-6) and (steps > 0).any() and (steps < 0).any()
+    still = PanningWindow(frame, 0.0)
+    assert still.at(coded, 3.0)[1] == 0.0
+    with pytest.raises(ValueError):
+        PanningWindow(frame, -1.0)
+
+
+def test_a_static_video_seen_through_a_panning_window_keeps_its_ids(tmp_path):
+    path, _ = _static_video(tmp_path)
+    params = DiscoveryParams(working_width=132, working_height=100)
+    still = eval_video(str(path), params=params, pan_window_speed_deg=0.0)
+    panned = eval_video(str(path), params=params, pan_window_speed_deg=20.0)
+    assert panned["window"] == [132, 100] and panned["pan_window_speed_deg"] == 20.0
+    # The window moves 5 px a frame across the still scene: its things keep their directions, so their ids.
+    assert still["id_switches"] == 0 and still["mean_lifespan"] > 15
+    assert panned["candidates_per_frame"] == pytest.approx(still["candidates_per_frame"], rel=0.35)
+    assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
+    with pytest.raises(ValueError, match="one panning reading"):
+        eval_video(str(path), params=params, pan_speed_deg=5.0, pan_window_speed_deg=5.0)
