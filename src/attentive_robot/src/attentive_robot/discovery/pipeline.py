@@ -98,13 +98,13 @@ class DiscoveryParams:
     steady_max_edge_change: while the head turns, a border segment is measured by the box edges opposite the
         borders it touches (TrackSteadiness, `sides`): the running mean of their jump on the sphere, in radii less
         one working pixel, must stay within this limit. 0: not measured (border segments excused while the head
-        turns). Measured on vtest.avi seen through a 640x480 window sliding 8 px a frame across it with the head
-        pan to match (the robot panning in front of a real room), candidates / switches per minute / lifespan,
-        and on the lab and lounge sweeps, recall / pooled precision: off 18.9 / 121 / 52, lab 0.815 / 0.572,
-        lounge 0.768 / 0.518; 0.15: 14.0 / 45 / 63, lab 0.755 / 0.598; 0.3: 15.9 / 58 / 59, lab 0.787 / 0.591;
-        0.45: 16.6 / 69 / 55, lab 0.795 / 0.583, lounge 0.751 / 0.550; 0.6: 17.2 / 93 / 53, lab 0.801 / 0.578,
-        lounge 0.759 / 0.536. 0.6 is the tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the
-        simulated surfaces' far edges move too as their hidden parts come into view.
+        turns). Measured on vtest.avi seen by a head panning at 5 deg/s (`--pan-window-speed-deg 5`), candidates
+        / switches per minute / lifespan, and on the lab and lounge sweeps, recall / pooled precision: off 18.2 /
+        103 / 55, lab 0.815 / 0.572, lounge 0.768 / 0.518; 0.15: 14.1 / 45 / 61, lab 0.755 / 0.598, lounge
+        0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3 / 79 / 56, 0.795 / 0.583,
+        0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the tightest limit that keeps
+        the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move too, as their hidden parts
+        come into view. The sweeps' id switches per minute fall from 44 to 38 (lab) and 80 to 66 (lounge).
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
