@@ -250,3 +250,29 @@ def test_border_sides():
         [False, False, False, False],
     ]
     assert touches_border(labels, 5).tolist() == [True, True, True, False, False]
+
+
+def test_a_segment_cut_by_the_border_while_the_head_turns_keeps_its_track_whatever_its_size():
+    whole = (20, 0, 0.02, 50, 40, 20)
+    cut = (21, 0, 0.002, 50, 40, 20)  # a tenth of it still in view: area term 0.7 * 0.9 = 0.63 > 0.5
+    a, b = _sig([whole]), _sig([cut])
+    scale = 58 * DEG
+    plain = signature_distance(a, b, (0.8, 0.7, 0.5, 0.0), scale)[0, 0]
+    a.partial, b.partial = np.zeros(1, bool), np.ones(1, bool)
+    excused = signature_distance(a, b, (0.8, 0.7, 0.5, 0.0), scale)[0, 0]
+    assert plain - excused == pytest.approx(0.7 * 0.9)
+    for flagged, same in ((False, False), (True, True)):
+        tracker = SegmentTracker(match_threshold=0.5)
+        first = tracker.update_signatures(_sig([whole]))[0][0]
+        s = _sig([cut])
+        s.partial = np.array([flagged])
+        assert bool(tracker.update_signatures(s)[0][0] == first) == same
+    # A partial node of an earlier frame is excused too, through the older frames' pool and subsets.
+    tracker = SegmentTracker(match_threshold=0.5)
+    s = _sig([cut, SHAPES[1]])
+    s.partial = np.array([True, False])
+    first = tracker.update_signatures(s)[0][0]
+    tracker.update_signatures(_sig([SHAPES[1]]))  # the cut segment is hidden for a frame
+    back = _sig([whole, SHAPES[1]])
+    back.partial = np.zeros(2, bool)
+    assert tracker.update_signatures(back)[0][0] == first

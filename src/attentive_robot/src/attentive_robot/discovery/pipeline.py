@@ -145,6 +145,7 @@ class DiscoveryParams:
     steady_alpha: float = 0.15
     steady_lifespan: int = 2
     steady_max_edge_change: float = 0.6
+    track_partial_area_free: bool = True
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -362,6 +363,7 @@ class DiscoveryPipeline:
             self.levels.append(
                 _Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker(), steadiness())
             )
+        self._last_head: tuple[float, float] | None = None  # head angles of the previous frame
 
     @property
     def segmenter(self) -> GraphSegmenter:
@@ -377,6 +379,7 @@ class DiscoveryPipeline:
             lv.tracker.reset()
             if lv.steadiness is not None:
                 lv.steadiness.reset()
+        self._last_head = None
 
     def segment(self, rgb: np.ndarray) -> list[np.ndarray]:
         """The label images of every level (the segmentation step alone, for benchmarks)."""
@@ -411,12 +414,16 @@ class DiscoveryPipeline:
             t3 = time.perf_counter()
             graph = assemble(self._merge(stats, work), head_pan, head_tilt)
             t4 = time.perf_counter()
-            ids, lifespans = lv.tracker.update(graph)
+            sides = border_sides(graph.labels, graph.n)
+            turned = self._last_head is not None and (
+                abs(head_pan - self._last_head[0]) + abs(head_tilt - self._last_head[1]) > 1e-6
+            )
+            partial = sides.any(axis=1) & turned if p.track_partial_area_free else None
+            ids, lifespans = lv.tracker.update(graph, partial)
             if lv.steadiness is None:
                 reported = lv.tracker.coherent(lifespans)
                 coherent_levels.append(reported.copy())
             else:
-                sides = border_sides(graph.labels, graph.n)
                 steady = lv.steadiness.update(
                     ids,
                     graph,
@@ -434,6 +441,7 @@ class DiscoveryPipeline:
             for key, dt in zip(("resize", "segment", "rag", "merge", "track"), steps, strict=True):
                 timings[key] += dt * 1e3
             results.append(LevelResult(graph, ids, lifespans, reported))
+        self._last_head = (head_pan, head_tilt)
         t6 = time.perf_counter()
         overlaps: dict[tuple[int, int], np.ndarray] = {}
 

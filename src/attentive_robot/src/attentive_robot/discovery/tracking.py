@@ -53,15 +53,17 @@ class Signatures:
     area: np.ndarray  # solid angle, sr
     lab: np.ndarray  # (n, 3)
     degree: np.ndarray
+    partial: np.ndarray | None = None  # (n,) bool: cut by the image border while the head turned (size unreliable)
 
     @classmethod
-    def of(cls, graph: RegionGraph) -> Signatures:
+    def of(cls, graph: RegionGraph, partial: np.ndarray | None = None) -> Signatures:
         return cls(
             graph.pan.copy(),
             graph.tilt.copy(),
             graph.solid_angle.copy(),
             graph.lab.copy(),
             graph.degree.astype(np.float64),
+            None if partial is None else np.asarray(partial, bool).copy(),
         )
 
     @property
@@ -69,11 +71,16 @@ class Signatures:
         return int(self.pan.shape[0])
 
     def subset(self, idx: np.ndarray) -> Signatures:
-        return Signatures(self.pan[idx], self.tilt[idx], self.area[idx], self.lab[idx], self.degree[idx])
+        partial = None if self.partial is None else self.partial[idx]
+        return Signatures(self.pan[idx], self.tilt[idx], self.area[idx], self.lab[idx], self.degree[idx], partial)
 
     @classmethod
     def concat(cls, parts: list[Signatures]) -> Signatures:
-        return cls(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("pan", "tilt", "area", "lab", "degree")))
+        fields = [np.concatenate([getattr(p, f) for p in parts]) for f in ("pan", "tilt", "area", "lab", "degree")]
+        partial = None
+        if any(p.partial is not None for p in parts):
+            partial = np.concatenate([p.partial if p.partial is not None else np.zeros(p.n, bool) for p in parts])
+        return cls(*fields, partial)
 
 
 def signature_distance(
@@ -87,7 +94,12 @@ def signature_distance(
     cost = wp * (dpan * np.cos(mean_tilt) + dtilt) / position_scale
     if wa:
         larger = np.maximum(np.maximum(a.area[:, None], b.area[None, :]), 1e-12)
-        cost += wa * np.abs(a.area[:, None] - b.area[None, :]) / larger
+        area = np.abs(a.area[:, None] - b.area[None, :]) / larger
+        if a.partial is not None or b.partial is not None:  # a size cut by the border is not compared
+            pa = a.partial if a.partial is not None else np.zeros(a.n, bool)
+            pb = b.partial if b.partial is not None else np.zeros(b.n, bool)
+            area = np.where(pa[:, None] | pb[None, :], 0.0, area)
+        cost += wa * area
     if wc:
         dcol = np.abs(a.lab[:, None, :] - b.lab[None, :, :]) / _LAB_RANGE
         cost += wc * dcol.mean(axis=2)
@@ -185,9 +197,11 @@ class SegmentTracker:
         self._tracks.clear()
         self.frame = -1
 
-    def update(self, graph: RegionGraph) -> tuple[np.ndarray, np.ndarray]:
-        """Match this frame's graph against the window; returns (track_ids, lifespans) per node, int64 (n,)."""
-        return self.update_signatures(Signatures.of(graph))
+    def update(self, graph: RegionGraph, partial: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Match this frame's graph against the window; returns (track_ids, lifespans) per node, int64 (n,).
+        partial (n,) bool, optional: nodes cut by the image border while the head turns; their size is not
+        compared (with a node of another frame that was partial too, or with one that is now)."""
+        return self.update_signatures(Signatures.of(graph, partial))
 
     def update_signatures(self, sig: Signatures) -> tuple[np.ndarray, np.ndarray]:
         self.frame += 1
