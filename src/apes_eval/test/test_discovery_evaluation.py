@@ -212,6 +212,19 @@ def test_real_footage_regression_on_a_clip_of_vtest():
     assert out["mean_lifespan"] >= 45
 
 
+def test_real_footage_regression_with_the_head_panning():
+    # The same 10 s seen by a head panning at 5 deg/s (a window warped across the frame, the robot's case on real
+    # pixels). Measured with the shipped parameters: 16.5 candidates per frame, 60 switches per minute, lifespan
+    # 58.5; with border segments excused from the steadiness rule and their size compared in tracking (before):
+    # 18.5, 138, 31.8. The ceilings sit between.
+    assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
+    out = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0)
+    assert out["frames"] == 100 and out["window"] == [640, 480]
+    assert 3 <= out["candidates_per_frame"] <= 20
+    assert out["id_switches_per_minute"] <= 100
+    assert out["mean_lifespan"] >= 45
+
+
 def test_cli_prints_json_last_and_fails_cleanly(capsys):
     assert main(["--scene", "synthetic", "--frames", "6"]) == 0
     out = capsys.readouterr()

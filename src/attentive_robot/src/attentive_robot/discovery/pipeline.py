@@ -98,13 +98,21 @@ class DiscoveryParams:
     steady_max_edge_change: while the head turns, a border segment is measured by the box edges opposite the
         borders it touches (TrackSteadiness, `sides`): the running mean of their jump on the sphere, in radii less
         one working pixel, must stay within this limit. 0: not measured (border segments excused while the head
-        turns). Measured on vtest.avi seen by a head panning at 5 deg/s (`--pan-window-speed-deg 5`), candidates
-        / switches per minute / lifespan, and on the lab and lounge sweeps, recall / pooled precision: off 18.2 /
-        103 / 55, lab 0.815 / 0.572, lounge 0.768 / 0.518; 0.15: 14.1 / 45 / 61, lab 0.755 / 0.598, lounge
-        0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3 / 79 / 56, 0.795 / 0.583,
-        0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the tightest limit that keeps
-        the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move too, as their hidden parts
-        come into view. The sweeps' id switches per minute fall from 44 to 38 (lab) and 80 to 66 (lounge).
+        turns). Measured (before track_partial_area_free) on vtest.avi seen by a head panning at 5 deg/s
+        (`--pan-window-speed-deg 5`), candidates / switches per minute / lifespan, and on the lab and lounge sweeps,
+        recall / pooled precision: off 18.2 / 103 / 55, lab 0.815 / 0.572, lounge 0.768 / 0.518; 0.15: 14.1 / 45 /
+        61, lab 0.755 / 0.598, lounge 0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3
+        / 79 / 56, 0.795 / 0.583, 0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the
+        tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move
+        too, as their hidden parts come into view. With track_partial_area_free as well, 0.3 and 0.45 still cost
+        the lab its recall (0.770, 0.783).
+    track_partial_area_free: the trackers do not compare the size of a segment cut by the image border while the
+        head turns (Signatures.partial): a surface that leaves the view and comes back, seen in part, keeps its
+        track instead of starting a new one (at 20 deg/s 47 in 51 of the switches were such border segments).
+        Shipped (with the edge limit 0.6): 5 deg/s 14.4 / 48 / 100, 20 deg/s 15.2 / 46 / 92, lab 0.820 / 0.571,
+        lounge 0.758 / 0.513. Off: 16.8 / 84 / 56, 15.1 / 69 / 61, lab 0.801 / 0.578, lounge 0.759 / 0.536. On
+        with the edge limit off: 16.6 / 56 / 101, 17.3 / 73 / 93, lab 0.827 / 0.562, lounge 0.767 / 0.505. A still
+        head changes nothing: vtest.avi 12.8 / 14 / 126 either way.
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
