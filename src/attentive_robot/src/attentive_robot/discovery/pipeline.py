@@ -98,17 +98,20 @@ class DiscoveryParams:
     steady_max_edge_change: while the head turns, a border segment is measured by the box edges opposite the
         borders it touches (TrackSteadiness, `sides`): the running mean of their jump on the sphere, in radii less
         one working pixel, must stay within this limit. 0: not measured (border segments excused while the head
-        turns). Measured (before track_partial_area_free) on vtest.avi seen by a head panning at 5 deg/s
+        turns). Measured (without track_partial_max_turn) on vtest.avi seen by a head panning at 5 deg/s
         (`--pan-window-speed-deg 5`), candidates / switches per minute / lifespan, and on the lab and lounge sweeps,
         recall / pooled precision: off 18.2 / 103 / 55, lab 0.815 / 0.572, lounge 0.768 / 0.518; 0.15: 14.1 / 45 /
         61, lab 0.755 / 0.598, lounge 0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3
         / 79 / 56, 0.795 / 0.583, 0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the
         tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move
-        too, as their hidden parts come into view. With track_partial_area_free as well, 0.3 and 0.45 still cost
+        too, as their hidden parts come into view. With the tracking rule (track_partial_max_turn) as well, 0.3 and 0.45 still cost
         the lab its recall (0.770, 0.783).
-    track_partial_area_free: the trackers do not compare the size of a segment cut by the image border while the
-        head turns (Signatures.partial): a surface that leaves the view and comes back, seen in part, keeps its
-        track instead of starting a new one (at 20 deg/s 47 in 51 of the switches were such border segments).
+    track_partial_max_turn: the trackers do not compare the size of a segment cut by the image border while the
+        head pans, i.e. turns between two frames by less than this share of the horizontal field of view (5.8 deg
+        for the Xtion; 0: sizes always compared) (Signatures.partial): a surface that leaves the view and comes
+        back, seen in part, keeps its track instead of starting a new one (at 20 deg/s 47 in 51 of the switches
+        were such border segments). Over a saccade the view changes too much for position and colour alone: with
+        no limit on the turn the lab exploration needed 9 movements to 80 % of the objects instead of 7.
         Shipped (with the edge limit 0.6): 5 deg/s 14.4 / 48 / 100, 20 deg/s 15.2 / 46 / 92, lab 0.820 / 0.571,
         lounge 0.758 / 0.513. Off: 16.8 / 84 / 56, 15.1 / 69 / 61, lab 0.801 / 0.578, lounge 0.759 / 0.536. On
         with the edge limit off: 16.6 / 56 / 101, 17.3 / 73 / 93, lab 0.827 / 0.562, lounge 0.767 / 0.505. A still
@@ -153,7 +156,7 @@ class DiscoveryParams:
     steady_alpha: float = 0.15
     steady_lifespan: int = 2
     steady_max_edge_change: float = 0.6
-    track_partial_area_free: bool = True
+    track_partial_max_turn: float = 0.1
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -175,6 +178,8 @@ class DiscoveryParams:
             raise ValueError(f"agreement_levels must be level indices >= 0, got {self.agreement_levels}")
         if self.steady_max_area_change < 0 or self.steady_lifespan < 1:
             raise ValueError("steady_max_area_change must be >= 0 (0: off) and steady_lifespan >= 1")
+        if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
+            raise ValueError("steady_max_edge_change and track_partial_max_turn must be >= 0 (0: off)")
 
     @classmethod
     def thesis(cls, width: int = 640, height: int = 480) -> DiscoveryParams:
@@ -410,6 +415,15 @@ class DiscoveryPipeline:
         base = None
         results: list[LevelResult] = []
         coherent_levels: list[np.ndarray] = []  # before the size rule and the dedup, for the debug segments
+        # A pan, not a saccade: the head turned since the last frame, by less than a share of the field of view.
+        panning = None
+        if p.track_partial_max_turn > 0:
+            turn = (
+                abs(head_pan - self._last_head[0]) + abs(head_tilt - self._last_head[1])
+                if self._last_head is not None
+                else 0.0
+            )
+            panning = 1e-6 < turn < p.track_partial_max_turn * camera.hfov
         for lv in self.levels:
             t0 = time.perf_counter()
             # Extra levels from the working image: cheap (mostly integer) factors.
@@ -423,10 +437,7 @@ class DiscoveryPipeline:
             graph = assemble(self._merge(stats, work), head_pan, head_tilt)
             t4 = time.perf_counter()
             sides = border_sides(graph.labels, graph.n)
-            turned = self._last_head is not None and (
-                abs(head_pan - self._last_head[0]) + abs(head_tilt - self._last_head[1]) > 1e-6
-            )
-            partial = sides.any(axis=1) & turned if p.track_partial_area_free else None
+            partial = sides.any(axis=1) & panning if panning is not None else None
             ids, lifespans = lv.tracker.update(graph, partial)
             if lv.steadiness is None:
                 reported = lv.tracker.coherent(lifespans)
