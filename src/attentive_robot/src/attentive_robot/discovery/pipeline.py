@@ -104,8 +104,8 @@ class DiscoveryParams:
         61, lab 0.755 / 0.598, lounge 0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3
         / 79 / 56, 0.795 / 0.583, 0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the
         tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move
-        too, as their hidden parts come into view. With the tracking rule (track_partial_max_turn) as well, 0.3 and 0.45 still cost
-        the lab its recall (0.770, 0.783).
+        too, as their hidden parts come into view. With the tracking rule (track_partial_max_turn) as well, 0.3 and
+        0.45 still cost the lab its recall (0.770, 0.783).
     track_partial_max_turn: the trackers do not compare the size of a segment cut by the image border while the
         head pans, i.e. turns between two frames by less than this share of the horizontal field of view (5.8 deg
         for the Xtion; 0: sizes always compared) (Signatures.partial): a surface that leaves the view and comes
