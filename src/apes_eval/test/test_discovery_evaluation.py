@@ -429,3 +429,32 @@ def test_a_static_video_seen_through_a_panning_window_keeps_its_ids(tmp_path):
     assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
     with pytest.raises(ValueError, match="one panning reading"):
         eval_video(str(path), params=params, pan_speed_deg=5.0, pan_window_speed_deg=5.0)
+
+
+def test_sizes_of_border_segments_are_left_out_only_while_the_head_pans():
+    from attentive_robot.discovery.pipeline import DiscoveryPipeline
+
+    camera = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    world = SyntheticWorld(camera, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
+    pipe = DiscoveryPipeline(DiscoveryParams(working_width=160, working_height=120), camera)
+    seen = []
+    tracker = pipe.levels[0].tracker
+    update = tracker.update
+    tracker.update = lambda graph, partial=None: (seen.append(partial), update(graph, partial))[1]
+    # Still, a pan of 2 deg a frame, a saccade of 20 deg (more than a tenth of the 58 deg view), a pan again.
+    for pan_deg in (0.0, 0.0, 2.0, 22.0, 24.0):
+        frame = world.render(math.radians(pan_deg), 0.0)
+        pipe.process(frame.rgb, math.radians(pan_deg), 0.0)
+    flagged = [int(np.count_nonzero(p)) for p in seen]
+    assert flagged[0] == 0 and flagged[1] == 0 and flagged[3] == 0
+    assert flagged[2] > 0 and flagged[4] > 0
+    # Off (0), nothing is flagged whatever the head does.
+    off = DiscoveryPipeline(DiscoveryParams(working_width=160, working_height=120, track_partial_max_turn=0.0), camera)
+    got = []
+    update_off = off.levels[0].tracker.update
+    off.levels[0].tracker.update = lambda graph, partial=None: (got.append(partial), update_off(graph, partial))[1]
+    for pan_deg in (0.0, 2.0):
+        off.process(world.render(math.radians(pan_deg), 0.0).rgb, math.radians(pan_deg), 0.0)
+    assert got == [None, None]
+    with pytest.raises(ValueError):
+        DiscoveryParams(track_partial_max_turn=-0.1)
