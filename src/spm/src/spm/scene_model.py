@@ -200,7 +200,7 @@ class BasePointModel:
 
     params: SpmParams (label_coherence, edge_radius_deg, max_edges); track_radius_deg: tracking radius in degrees
     (default 12.5, half the inhibition radius); merge_radius_deg: same-label merge radius in degrees for tracks
-    without angular radii (default 12.5, half the inhibition radius; rule 4); label_coherence_disabled: every
+    without boxes (default 12.5, half the inhibition radius; rule 4); label_coherence_disabled: every
     temporary label taken as it comes (rule 6).
     """
 

@@ -359,7 +359,7 @@ class DiscoveryPipeline:
                 p.steady_max_area_change,
                 p.steady_max_position_change,
                 p.steady_alpha,
-                p.steady_max_edge_change if p.steady_max_edge_change > 0 else 1.0,
+                p.steady_max_edge_change,
             )
 
         self.levels = [
@@ -437,7 +437,8 @@ class DiscoveryPipeline:
             graph = assemble(self._merge(stats, work), head_pan, head_tilt)
             t4 = time.perf_counter()
             sides = border_sides(graph.labels, graph.n)
-            partial = sides.any(axis=1) & panning if panning is not None else None
+            at_border = sides.any(axis=1)
+            partial = at_border & panning if panning is not None else None
             ids, lifespans = lv.tracker.update(graph, partial)
             if lv.steadiness is None:
                 reported = lv.tracker.coherent(lifespans)
@@ -446,10 +447,10 @@ class DiscoveryPipeline:
                 steady = lv.steadiness.update(
                     ids,
                     graph,
-                    sides.any(axis=1),
+                    at_border,
                     (head_pan, head_tilt),
                     lv.tracker.alive(),
-                    sides if p.steady_max_edge_change > 0 else None,
+                    sides,
                 )
                 reported = steady & (lifespans >= p.steady_lifespan)
                 coherent_levels.append(reported.copy())

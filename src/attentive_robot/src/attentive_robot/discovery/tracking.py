@@ -354,10 +354,11 @@ class TrackSteadiness:
     """
 
     def __init__(
-        self, max_area_change: float, max_position_change: float, alpha: float = 0.15, max_edge_change: float = 0.3
+        self, max_area_change: float, max_position_change: float, alpha: float = 0.15, max_edge_change: float = 0.0
     ):
-        if max_area_change <= 0 or max_position_change <= 0 or max_edge_change <= 0 or not 0 < alpha <= 1:
-            raise ValueError("steadiness limits must be positive and alpha in (0, 1]")
+        """max_edge_change: the limit on the edges of border segments while the head turns; 0: not measured."""
+        if max_area_change <= 0 or max_position_change <= 0 or max_edge_change < 0 or not 0 < alpha <= 1:
+            raise ValueError("steadiness limits must be positive (the edge limit >= 0) and alpha in (0, 1]")
         self.max_area_change = float(max_area_change)
         self.max_position_change = float(max_position_change)
         self.max_edge_change = float(max_edge_change)
@@ -379,14 +380,14 @@ class TrackSteadiness:
         """Measure this frame's nodes (track_ids[j] is node j's track); returns which nodes are steady (bool (n,)).
 
         at_border (n,) bool: the node touches the image border. sides (n, 4) bool, optional: which borders (left,
-        right, top, bottom); with it a border node is measured by its other edges while the head turns (graph then
-        needs bbox, centroid, radius_px and its camera, see the class docstring). alive: the tracks the tracker
-        still keeps; the state of the others is dropped.
+        right, top, bottom); with it, and max_edge_change > 0, a border node is measured by its other edges while
+        the head turns (graph then needs bbox, centroid, radius_px and its camera, see the class docstring). alive:
+        the tracks the tracker still keeps; the state of the others is dropped.
         """
         steady = np.ones(track_ids.size, bool)
         a = self.alpha
         edge_pan = edge_tilt = None
-        if sides is not None and np.any(at_border):
+        if sides is not None and self.max_edge_change > 0 and np.any(at_border):
             edge_pan, edge_tilt, edge_px = box_edges(graph, head)
         for j, t in enumerate(track_ids.tolist()):
             omega, pan, tilt = float(graph.solid_angle[j]), float(graph.pan[j]), float(graph.tilt[j])
