@@ -161,7 +161,8 @@ class PotentialField:
             np.exp(self.log_weights - angular_distance(p[:, None], t[:, None], mp, mt) ** 2 * self._inv_2rho2).sum(1)
             for p, t in chunks
         ]
-        return np.concatenate(out).reshape(shape) if out else np.zeros(shape)
+        # At most 1 by construction; the sum of exponentials can round to 1 + 2e-16 where candidates coincide.
+        return np.minimum(np.concatenate(out).reshape(shape), 1.0) if out else np.zeros(shape)
 
     def gradient(self, pan, tilt) -> np.ndarray:
         """(d phi / d pan, d phi / d tilt) at the directions, shape (..., 2): the exact derivative of value()."""
