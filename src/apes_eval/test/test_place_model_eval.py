@@ -101,8 +101,10 @@ def test_tiny_mission_figures(mission):
     assert fig["coverage"] == 1.0 and fig["duplicate_rate"] == 0.0
     # a segment of a box (less than half of it: no true object) may be named by its colour and count as wrong
     assert fig["label_accuracy"] >= 0.7 and 3 <= fig["nodes"] <= 4
-    # the second base point turned 20 deg and moved 0.3 m: its three boxes' nodes match the first's
-    assert fig["matches"] >= 3 and fig["match_precision"] == 1.0
+    # the second base point turned 20 deg and moved 0.3 m: its three boxes' nodes match the first's (counted in
+    # test_tiny_mission_outputs). One match may be judged wrong: a node made of parts of a box (segments of less
+    # than half of it, no true object) that holds one view of the wall behind takes the wall as its true object
+    assert fig["matches"] >= 3 and fig["match_precision"] >= 2 / 3
     assert [r["base_point"] for r in fig["base_points"]] == [0, 1]
     assert all(0 < r["fixations"] <= 8 for r in fig["base_points"])
     for k in ("label_accuracy", "duplicate_rate", "match_precision", "coverage", "nodes", "true_objects"):
@@ -119,6 +121,12 @@ def test_tiny_mission_outputs(mission):
         names = {p["name"]: p for p in db.places()}
         assert set(names) == {"tiny", "tiny-untracked"} and names["tiny"]["scene_models"] == 2
         assert len(db.load("tiny")) == fig["nodes"]
+    # each box is one SPM node holding the views of both base points (its SSM nodes matched or joined into it)
+    first, _ = read_graph(out / "ssm_0.json")
+    place = PlaceDatabase(out / "places.db").load("tiny")
+    for colour in ("blue", "green", "red"):
+        seen = [int(g.counts[k]) for g in (first, ssm) for k in range(len(g)) if g.labels[k] == colour]
+        assert [int(place.counts[k]) for k in range(len(place)) if place.labels[k] == colour] == [sum(seen)]
     # the second base point's directions, registered: each SPM node within the match radius of one SSM node
     spm = PlaceDatabase(out / "places.db").load("tiny")
     most = {}  # each box's main node: the most observed of its label

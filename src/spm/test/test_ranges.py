@@ -108,11 +108,11 @@ def test_the_same_monitor_is_matched_and_its_range_merged():
 
 def test_track_range_is_the_count_weighted_mean_of_known_ranges():
     model = BasePointModel(SpmParams())
-    for r in (2.0, math.nan, 3.0, 3.0):
+    for r in (2.0, math.nan, 2.4, 2.4):  # within the tracking range gate (ratio 1.2 < 1.25)
         model.add(temporary_ssm([[0.1, 0.0]], ["mug"], [0.9], None, SpmParams(), [r]))
     ssm = model.ssm()
     assert len(ssm) == 1 and ssm.counts[0] == 4
-    assert ssm.ranges[0] == pytest.approx(8.0 / 3.0)
+    assert ssm.ranges[0] == pytest.approx(6.8 / 3.0)
     model = BasePointModel(SpmParams())
     for _ in range(2):
         model.add(temporary_ssm([[0.1, 0.0]], ["mug"], [0.9], None, SpmParams()))
@@ -137,3 +137,49 @@ def test_ranges_must_match_the_nodes():
         SceneGraph([[0.0, 0.0]], ["a"], [1], [Counter(a=1)], [1.0], ranges=[1.0, 2.0])
     g = SceneGraph([[0.0, 0.0]] * 3, ["a"] * 3, [1] * 3, [Counter(a=1)] * 3, [1.0] * 3, ranges=[-1.0, np.inf, 0.0])
     assert np.isnan(g.ranges).all()  # not a distance: unknown
+
+
+def _one(pan_deg, label, range_m, params=None):
+    return temporary_ssm([[math.radians(pan_deg), 0.0]], [label], [0.9], None, params or SpmParams(), [range_m])
+
+
+SMALL_BOX = np.array([[math.radians(1.0), math.radians(1.0)]])  # no same-label merge between nodes 3 deg apart
+
+
+@pytest.mark.parametrize("ratio, tracks", [(1.25, [0, 1, 0, 1]), (0.0, [0, 0, 0, 0])])
+def test_one_object_behind_another_keeps_its_own_track_by_range(ratio, tracks):
+    # two robots nearly in one direction, 2.0 m and 2.75 m away (ratio 1.375), seen in turns
+    params = SpmParams(track_range_ratio=ratio)
+    model = BasePointModel(params)
+    seen = [model.add(_one(pan, "robot", r, params), SMALL_BOX)[0] for pan, r in [(0, 2.0), (3, 2.75)] * 2]
+    assert seen == tracks
+    ssm = model.ssm()
+    if ratio:
+        np.testing.assert_allclose(sorted(ssm.ranges), [2.0, 2.75])
+    else:  # the gate off: one track of both, at their mean range
+        assert len(ssm) == 1 and ssm.ranges[0] == pytest.approx(2.375)
+
+
+@pytest.mark.parametrize("range_m, continues", [(2.49, True), (2.5, False), (1.61, True), (1.59, False)])
+def test_the_range_gate_refuses_at_the_ratio_either_way(range_m, continues):
+    model = BasePointModel(SpmParams())  # track_range_ratio 1.25
+    model.add(_one(0, "mug", 2.0))
+    assert model.add(_one(1, "mug", range_m)) == [0 if continues else 1]
+
+
+def test_the_range_gate_needs_both_ranges_and_ranges_in_use():
+    model = BasePointModel(SpmParams())
+    model.add(_one(0, "mug", math.nan))
+    assert model.add(_one(1, "mug", 4.0)) == [0]  # the track has no range yet
+    assert model.add(_one(1, "mug", math.nan)) == [0]  # the candidate has none
+    assert model.add(_one(1, "mug", 8.0)) == [1]  # the track's range is 4.0 now
+    params = SpmParams(use_ranges=False)
+    model = BasePointModel(params)
+    model.add(_one(0, "mug", 2.0, params))
+    assert model.add(_one(1, "mug", 8.0, params)) == [0]  # directions only
+
+
+@pytest.mark.parametrize("ratio", [1.0, 0.5, -1.0])
+def test_a_range_ratio_of_one_or_less_is_refused(ratio):
+    with pytest.raises(ValueError):
+        SpmParams(track_range_ratio=ratio)

@@ -30,6 +30,9 @@ class SpmParams:
       (same-label rule by a fixed radius then): 0.35 m gave 0.82 (11 matches, lab duplicates 0.04) / 1.0 (16
       matches: correct pairs of large objects refused), 0.5 m 0.80 (15) / 0.952 (21), 0.75 m 0.80 (15) / 0.955
       (22): the median depth of a large object's visible part moves by up to ~0.45 m between base points.
+    - track_range_ratio 1.25 (beyond the thesis): with ranges, a view continues no track of its base point whose
+      range is 1.25 times its own or more, or 0.8 times or less: two objects in one direction at different depths
+      are two tracks (spm.scene_model rule 1, where it is measured).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
@@ -40,6 +43,8 @@ class SpmParams:
     match_radius_deg: float = 25.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
     use_ranges: bool = True  # nodes' ranges: planar registration, distance gates (spm.registration, rule 4)
     match_distance_m: float = 0.5  # with ranges: nodes whose points are farther apart are not one object
+    track_range_ratio: float = 1.25  # with ranges: a candidate continues no track whose range is this many times
+    # its own or more, or a fraction 1 / this or less (spm.scene_model rule 1); 0 switches the gate off
     literal_label_term: bool = False  # eq. 3.1's third term as printed (DESIGN.md item 4) instead of the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 
@@ -51,6 +56,7 @@ class SpmParams:
             or self.match_threshold <= 0
             or self.match_radius_deg <= 0
             or self.match_distance_m <= 0
+            or (self.track_range_ratio != 0 and self.track_range_ratio <= 1)
         ):
             raise ValueError(f"invalid SPM parameters: {self}")
         if len(self.match_weights) != 3 or any(w < 0 for w in self.match_weights):

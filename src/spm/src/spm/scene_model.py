@@ -20,6 +20,15 @@ Rules
    missions, a candidate lies within 10 deg of another view of the same object across fixations 87-93 % of the time
    (median 2-3.5 deg) and within 10 deg of another object's only 3 % (17 % within 25 deg); at the full 25 deg
    tracks of neighbouring objects (a mug beside a monitor) swap and mix their labels.
+   Range gate (with ranges, ``params.use_ranges``; ``params.track_range_ratio``, 0 off): where the node and the
+   track both have a range (the track's: rule 4's count-weighted mean), the node may not continue the track when
+   the larger range is ``track_range_ratio`` times the smaller or more. One direction can hold two objects, one
+   behind the other (a robot parked 0.75 m behind another, a box before a wall); their views then mixed in one
+   track, whose node took the label of both and was matched to either at the next base point. Why 1.25: measured
+   on the bundled scenes' missions without the gate, a view continuing a track of its own object differs from the
+   track's range by less than 19-22 % in 95 % of cases, a view of another object by more than 11-13 % in half of
+   them. ./apes eval spm match precision lab / lounge: 1.15 gave 1.0 / 0.926, 1.25 1.0 / 0.964, 1.4 0.923 / 0.893,
+   none 0.909 / 0.955 (README "Semantic place models").
 2. Label coherence (tau_j = ``params.label_coherence``). A track's observations are the temporary nodes assigned to
    it, in fixation order (a fixation that does not observe the track neither extends nor breaks its run). A label
    becomes coherent on a track when it is the label of ``label_coherence`` CONSECUTIVE observations of that track.
@@ -243,6 +252,13 @@ class BasePointModel:
             ref = np.array([_direction(t.vector_sum) for t in self.tracks])
             d = angular_distance(temporary.pan[:, None], temporary.tilt[:, None], ref[None, :, 0], ref[None, :, 1])
             outside = d > self.track_radius
+            ratio = self.params.track_range_ratio
+            if self.params.use_ranges and ratio > 0:
+                track_range = np.array([t.range for t in self.tracks])
+                r = temporary.ranges
+                both = np.isfinite(r)[:, None] & np.isfinite(track_range)[None, :]
+                far = np.abs(np.log(np.where(both, r[:, None] / np.where(both, track_range[None, :], 1.0), 1.0)))
+                outside |= both & (far >= math.log(ratio))
             # columns m.. are "start a new track", one per node, at the cost of the radius
             cost = np.hstack([np.where(outside, 4.0 * math.pi, d), np.full((n, n), self.track_radius)])
             rows, cols = linear_sum_assignment(cost)
