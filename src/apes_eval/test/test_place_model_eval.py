@@ -63,7 +63,7 @@ class ColourRecogniser:
     class bundle:
         unknown_label = "unknown"
 
-    def recognize(self, rgb, boxes, masks=None):
+    def recognize(self, rgb, boxes, masks=None, areas=None):  # areas: the fill rule is the real recogniser's
         out = []
         for x, y, w, h in boxes:
             c = rgb[y + h // 4 : y + max(h // 4 + 1, 3 * h // 4), x + w // 4 : x + max(w // 4 + 1, 3 * w // 4)]

@@ -9,3 +9,4 @@ bundle: ""                 # model bundle folder; "" = the shipped default (obje
 runtime: onnx              # onnx (fast) or torch (eager reference)
 threads: 2                 # CPU threads of the network
 use_masks: false           # grey out what lies outside each candidate's mask in its crop
+min_fill: 0.25             # a candidate whose segment fills less of its box is unknown (0: off)

@@ -216,6 +216,22 @@ def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_p
     assert [r.label for r in strict.recognize(img, [(10, 10, 40, 40)])] == ["unknown"]
     assert rec.recognize_crops([]) == []
 
+    # a segment filling less than min_fill (0.25) of its box: the crop shows mostly something else, so unknown;
+    # exactly a quarter is enough, and without areas (or with the rule off) the crop's own label stands
+    red, blue = (10, 10, 40, 40), (120, 60, 50, 50)
+    thin = rec.recognize(img, [red, blue], areas=[399, 625])
+    assert [r.label for r in thin] == ["unknown", "blue"]
+    k = rec.labels.index("unknown")
+    assert thin[0].probability == pytest.approx(float(out[0].distribution[k]))
+    np.testing.assert_allclose(thin[0].feature, out[0].feature)  # the feature is the crop's, for the place model
+    assert [r.label for r in rec.recognize(img, [red], areas=[400])] == ["red"]
+    off = Recognizer(tmp_path / "m", backbone=ColourBackbone(), min_fill=0.0)
+    assert [r.label for r in off.recognize(img, [red], areas=[1])] == ["red"]
+    with pytest.raises(ValueError, match="1 areas for 2 boxes"):
+        rec.recognize(img, [red, blue], areas=[400])
+    with pytest.raises(ValueError, match="min_fill"):
+        Recognizer(tmp_path / "m", backbone=ColourBackbone(), min_fill=1.0)
+
     class Other(ColourBackbone):
         feature_size = 8
 

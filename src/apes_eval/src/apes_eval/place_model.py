@@ -319,7 +319,7 @@ def eval_place_model(
                     return
                 truth = [true_object(mk, frame.instance, IOU) for mk in masks]
                 ranges = [region_range(frame.depth, mk, frame.camera) if use_depth else math.nan for mk in masks]
-                recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands])
+                recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands], areas=[c.area_px for c in cands])
                 scorer.fixation(
                     b,
                     [(c.pan, c.tilt) for c in cands],

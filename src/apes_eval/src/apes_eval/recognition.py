@@ -107,12 +107,13 @@ def class_of(label: str, classes: Sequence[str], unknown: str = "unknown") -> st
 def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int, str]) -> dict[str, list]:
     """Truth and prediction, as class names, for the candidates and the visible GT objects of one fixation's frame."""
     classes, unk = recognizer.labels, recognizer.bundle.unknown_label
-    boxes, truth = [], []
+    boxes, areas, truth = [], [], []
     for c in result.candidates:
         oid = true_object(c.mask(), frame.instance)
         boxes.append(c.bbox)
+        areas.append(c.area_px)
         truth.append(class_of(labels_by_id[oid], classes, unk) if oid >= 0 else unk)
-    got = [r.label for r in recognizer.recognize(frame.rgb, boxes)] if boxes else []
+    got = [r.label for r in recognizer.recognize(frame.rgb, boxes, areas=areas)] if boxes else []
     gt_boxes, gt_truth = [], []
     ids, counts = np.unique(frame.instance, return_counts=True)
     for oid, n in zip(ids, counts, strict=True):

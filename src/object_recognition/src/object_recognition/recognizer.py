@@ -14,7 +14,7 @@ import numpy as np
 
 from object_recognition.backbone import load_backbone
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle
-from object_recognition.crops import crop
+from object_recognition.crops import MIN_FILL, crop
 
 # The bundle that ships with the package: the bundled class set, trained on the bundled scenes' capture.
 DEFAULT_BUNDLE = Path(__file__).resolve().parents[2] / "models" / "default"
@@ -32,7 +32,8 @@ class Recognition:
 
 
 class Recognizer:
-    """A bundle with its backbone. threshold: the unknown threshold (None = the bundle's)."""
+    """A bundle with its backbone. threshold: the unknown threshold (None = the bundle's); min_fill: candidates whose
+    segment fills less of their box are unknown (MIN_FILL; 0 off; recognize's areas)."""
 
     def __init__(
         self,
@@ -41,7 +42,11 @@ class Recognizer:
         threshold: float | None = None,
         backbone=None,
         threads: int | None = None,
+        min_fill: float = MIN_FILL,
     ):
+        if not 0.0 <= min_fill < 1.0:
+            raise ValueError(f"min_fill must be in [0, 1), got {min_fill}")
+        self.min_fill = float(min_fill)
         self.bundle = bundle if isinstance(bundle, ModelBundle) else load_bundle(bundle)
         b = self.bundle
         if backbone is None:
@@ -75,8 +80,23 @@ class Recognizer:
             for f, p, k in zip(feats, probs, chosen, strict=True)
         ]
 
-    def recognize(self, rgb: np.ndarray, boxes, masks: Sequence[np.ndarray | None] | None = None) -> list[Recognition]:
+    def recognize(
+        self, rgb: np.ndarray, boxes, masks: Sequence[np.ndarray | None] | None = None, areas=None
+    ) -> list[Recognition]:
         """The candidates of one image: boxes (x, y, w, h) px, cropped with the bundle's context margin (masks,
-        optional, per box: pixels outside are greyed, see crops.crop)."""
+        optional, per box: pixels outside are greyed, see crops.crop). areas (optional, px per box): the pixel areas
+        of the candidates' segments; one that fills less than min_fill of its box is labelled unknown (its
+        probability the unknown class's), its distribution and feature kept."""
         masks = masks if masks is not None else [None] * len(boxes)
-        return self.recognize_crops([crop(rgb, b, self.margin, m) for b, m in zip(boxes, masks, strict=True)])
+        out = self.recognize_crops([crop(rgb, b, self.margin, m) for b, m in zip(boxes, masks, strict=True)])
+        if areas is None or self.min_fill <= 0:
+            return out
+        if len(areas) != len(boxes):
+            raise ValueError(f"{len(areas)} areas for {len(boxes)} boxes")
+        unknown = self.bundle.unknown_label
+        k = self.bundle.labels.index(unknown)
+        for i, ((_, _, w, h), area) in enumerate(zip(boxes, areas, strict=True)):
+            if float(area) < self.min_fill * max(1.0, float(w) * float(h)) and out[i].label != unknown:
+                r = out[i]
+                out[i] = Recognition(unknown, float(r.distribution[k]), r.distribution, r.feature)
+        return out
