@@ -225,6 +225,7 @@ def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_p
     assert thin[0].probability == pytest.approx(float(out[0].distribution[k]))
     np.testing.assert_allclose(thin[0].feature, out[0].feature)  # the feature is the crop's, for the place model
     assert [r.label for r in rec.recognize(img, [red], areas=[400])] == ["red"]
+    assert [r.label for r in rec.recognize(img, [red, blue], areas=[0, None])] == ["red", "blue"]  # not known
     off = Recognizer(tmp_path / "m", backbone=ColourBackbone(), min_fill=0.0)
     assert [r.label for r in off.recognize(img, [red], areas=[1])] == ["red"]
     with pytest.raises(ValueError, match="1 areas for 2 boxes"):

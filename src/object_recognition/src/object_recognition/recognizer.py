@@ -86,7 +86,8 @@ class Recognizer:
         """The candidates of one image: boxes (x, y, w, h) px, cropped with the bundle's context margin (masks,
         optional, per box: pixels outside are greyed, see crops.crop). areas (optional, px per box): the pixel areas
         of the candidates' segments; one that fills less than min_fill of its box is labelled unknown (its
-        probability the unknown class's), its distribution and feature kept."""
+        probability the unknown class's), its distribution and feature kept. An area of 0 or None is not known
+        (a message that leaves ObjectCandidate.area_px unset): the rule does not apply to it."""
         masks = masks if masks is not None else [None] * len(boxes)
         out = self.recognize_crops([crop(rgb, b, self.margin, m) for b, m in zip(boxes, masks, strict=True)])
         if areas is None or self.min_fill <= 0:
@@ -96,7 +97,9 @@ class Recognizer:
         unknown = self.bundle.unknown_label
         k = self.bundle.labels.index(unknown)
         for i, ((_, _, w, h), area) in enumerate(zip(boxes, areas, strict=True)):
-            if float(area) < self.min_fill * max(1.0, float(w) * float(h)) and out[i].label != unknown:
+            if not area or out[i].label == unknown:
+                continue
+            if float(area) < self.min_fill * max(1.0, float(w) * float(h)):
                 r = out[i]
                 out[i] = Recognition(unknown, float(r.distribution[k]), r.distribution, r.feature)
         return out
