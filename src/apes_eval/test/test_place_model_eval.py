@@ -120,15 +120,14 @@ def test_tiny_mission_outputs(mission):
     with PlaceDatabase(out / "places.db") as db:
         names = {p["name"]: p for p in db.places()}
         assert set(names) == {"tiny", "tiny-untracked"} and names["tiny"]["scene_models"] == 2
-        assert len(db.load("tiny")) == fig["nodes"]
+        spm = db.load("tiny")
+        assert len(spm) == fig["nodes"]
     # each box is one SPM node holding the views of both base points (its SSM nodes matched or joined into it)
-    first, _ = read_graph(out / "ssm_0.json")
-    place = PlaceDatabase(out / "places.db").load("tiny")
+    ssm0, _ = read_graph(out / "ssm_0.json")
     for colour in ("blue", "green", "red"):
-        seen = [int(g.counts[k]) for g in (first, ssm) for k in range(len(g)) if g.labels[k] == colour]
-        assert [int(place.counts[k]) for k in range(len(place)) if place.labels[k] == colour] == [sum(seen)]
+        seen = [int(g.counts[k]) for g in (ssm0, ssm) for k in range(len(g)) if g.labels[k] == colour]
+        assert [int(spm.counts[k]) for k in range(len(spm)) if spm.labels[k] == colour] == [sum(seen)]
     # the second base point's directions, registered: each SPM node within the match radius of one SSM node
-    spm = PlaceDatabase(out / "places.db").load("tiny")
     most = {}  # each box's main node: the most observed of its label
     for k in range(len(spm)):
         if spm.counts[k] > most.get(str(spm.labels[k]), (0, 0))[0]:

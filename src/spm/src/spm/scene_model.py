@@ -254,11 +254,9 @@ class BasePointModel:
             outside = d > self.track_radius
             ratio = self.params.track_range_ratio
             if self.params.use_ranges and ratio > 0:
+                # ranges are positive or NaN (unknown); a NaN ratio compares False: no gate without both ranges
                 track_range = np.array([t.range for t in self.tracks])
-                r = temporary.ranges
-                both = np.isfinite(r)[:, None] & np.isfinite(track_range)[None, :]
-                far = np.abs(np.log(np.where(both, r[:, None] / np.where(both, track_range[None, :], 1.0), 1.0)))
-                outside |= both & (far >= math.log(ratio))
+                outside |= np.abs(np.log(temporary.ranges[:, None] / track_range[None, :])) >= math.log(ratio)
             # columns m.. are "start a new track", one per node, at the cost of the radius
             cost = np.hstack([np.where(outside, 4.0 * math.pi, d), np.full((n, n), self.track_radius)])
             rows, cols = linear_sum_assignment(cost)
