@@ -16,6 +16,8 @@ from apes_common.geometry import PinholeCamera, angular_distance, directions_to_
 from apes_eval.discovery import (
     PanningWindow,
     SyntheticWorld,
+    TrackPurity,
+    dominant_objects,
     eval_bag,
     eval_scene,
     eval_video,
@@ -458,3 +460,24 @@ def test_sizes_of_border_segments_are_left_out_only_while_the_head_pans():
     assert got == [None, None]
     with pytest.raises(ValueError):
         DiscoveryParams(track_partial_max_turn=-0.1)
+
+
+def test_dominant_objects_and_track_purity_by_hand():
+    from types import SimpleNamespace
+
+    gt = np.full((4, 6), -1)
+    gt[:, :3] = 5  # object 5 on the left half, nothing on the right
+    labels = np.zeros((4, 6), int)
+    labels[:, 2:] = 1  # node 0: 2 columns of object 5; node 1: 1 column of 5 and 3 of nothing
+    graph = SimpleNamespace(n=2, label_image=lambda: labels)
+    cands = [SimpleNamespace(id=10, level=0, label=0), SimpleNamespace(id=11, level=0, label=1)]
+    result = SimpleNamespace(levels=[SimpleNamespace(graph=graph)], candidates=cands)
+    assert sorted(dominant_objects(result, gt)) == [(10, 5), (11, -1)]
+    purity = TrackPurity()
+    assert purity.purity == 0.0
+    # id 1: three frames on object 5, one on object 7; id 2: twice on no object.
+    purity.update([(1, 5), (2, -1)])
+    purity.update([(1, 5), (2, -1)])
+    purity.update([(1, 5)])
+    purity.update([(1, 7)])
+    assert purity.purity == pytest.approx((3 + 2) / 6)

@@ -50,6 +50,36 @@ def test_gated_assignment_is_optimal_and_gated():
     assert rows.size == 0
 
 
+def test_gated_assignment_can_lock_mutual_best_pairs_first():
+    # Rows: this frame's floor and a small piece; columns: the floor's track and a neighbour's. Most matches (2, at
+    # 0.3 + 0.2) gives the floor's track to the piece; the floor and its track are each other's best (0.01), so the
+    # lock keeps them together and the piece, valid for no other track, is left over.
+    cost = np.array([[0.01, 0.3], [0.2, 0.9]])
+    rows, cols = gated_assignment(cost, 0.5)
+    assert sorted(zip(rows.tolist(), cols.tolist(), strict=True)) == [(0, 1), (1, 0)]
+    rows, cols = gated_assignment(cost, 0.5, lock_mutual=True)
+    assert list(zip(rows.tolist(), cols.tolist(), strict=True)) == [(0, 0)]
+    # The rest is still assigned for the most matches, and a mutual best pair above the gate is no match.
+    cost = np.array([[0.01, 0.3, 0.9], [0.2, 0.9, 0.1], [0.9, 0.4, 0.3]])
+    rows, cols = gated_assignment(cost, 0.5, lock_mutual=True)
+    assert list(zip(rows.tolist(), cols.tolist(), strict=True)) == [(0, 0), (1, 2), (2, 1)]
+    rows, cols = gated_assignment(np.array([[0.6]]), 0.5, lock_mutual=True)
+    assert rows.size == 0 and cols.size == 0
+
+
+@pytest.mark.parametrize("lock", [True, False])
+def test_a_segment_keeps_its_track_when_each_is_the_others_best_match(lock):
+    # Position only, 0.5 of a 58 deg scale = 29 deg gate. Frame 1: the floor at 0 deg and a neighbour at 20 deg.
+    # Frame 2: the floor at 0.5 deg and a piece at -20 deg, within the gate of the floor's track only.
+    tracker = SegmentTracker((1.0, 0.0, 0.0, 0.0), 0.5, window=10, position_scale=58 * DEG, lock_mutual=lock)
+    first, _ = tracker.update_signatures(_sig([(0, 0, 0.3, 40, -19, 34), (20, 0, 0.05, 40, -19, 34)]))
+    second, _ = tracker.update_signatures(_sig([(0.5, 0, 0.3, 40, -19, 34), (-20, 0, 0.01, 40, -19, 34)]))
+    if lock:
+        assert second[0] == first[0] and second[1] not in first
+    else:  # the control: the most matches hands the floor's track to the piece
+        assert second[1] == first[0] and second[0] == first[1]
+
+
 def test_ids_survive_known_camera_pan_on_directions():
     tracker = SegmentTracker(window=10, coherence_lifespan=5)
     first, _ = tracker.update_signatures(_sig(SHAPES))

@@ -16,6 +16,8 @@ camera images at their head angles; both without ground truth; `eval_scene` repo
   at least half of the smaller, the lost one's moved to where its directions lie in the new image when the head
   turned in between; same segmentation level; each lost id replaced once), per minute of video (frames / fps);
 - candidates_per_frame: mean number of candidates per frame.
+On the scenes `track_purity` (TrackPurity) says whether the ids follow their objects: the share of candidate-frames
+spent on their id's main GT object.
 
 The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at tilt +30, 0 and -30 deg sweeping pan
 between +90 and -90 deg, joined by vertical moves, at 2 deg per frame (20 deg/s at 10 Hz); 300 frames cover it once.
@@ -185,6 +187,45 @@ def score_result(
     return score_regions(levels, gt_instance, min_visible_frac, iou)
 
 
+def dominant_objects(result: FrameResult, gt_instance: np.ndarray) -> list[tuple[int, int]]:
+    """(candidate id, GT id covering most of its pixels, -1 for none) for each candidate of a frame."""
+    gt = np.asarray(gt_instance)
+    gids, gi = np.unique(gt, return_inverse=True)
+    gi = gi.ravel()
+    out = []
+    for level in range(len(result.levels)):
+        cands = [c for c in result.candidates if c.level == level]
+        if not cands:
+            continue
+        labels = result.levels[level].graph.label_image()
+        if labels.shape != gt.shape:
+            raise ValueError(f"candidate label image {labels.shape} does not match GT {gt.shape}")
+        n = max(result.levels[level].graph.n, int(labels.max()) + 1)
+        table = np.bincount(labels.ravel().astype(np.int64) * gids.size + gi, minlength=n * gids.size)
+        table = table.reshape(n, gids.size)
+        out.extend((c.id, int(gids[np.argmax(table[c.label])])) for c in cands)
+    return out
+
+
+class TrackPurity:
+    """How faithfully candidate ids follow one object: the share of all candidate-frames whose dominant GT object is
+    the main object of their id (the one it covered most often). 1.0: every id stays on one object (or on no object);
+    an id handed from one surface to another lowers it, however long the id lives."""
+
+    def __init__(self):
+        self.per_id: dict[int, dict[int, int]] = {}
+
+    def update(self, pairs: Sequence[tuple[int, int]]) -> None:
+        for cid, obj in pairs:
+            counts = self.per_id.setdefault(cid, {})
+            counts[obj] = counts.get(obj, 0) + 1
+
+    @property
+    def purity(self) -> float:
+        total = sum(sum(c.values()) for c in self.per_id.values())
+        return sum(max(c.values()) for c in self.per_id.values()) / total if total else 0.0
+
+
 def summarise(scores: Sequence[FrameScore]) -> dict:
     recalls = [s.recall for s in scores if s.recall is not None]
     precisions = [s.precision for s in scores if s.precision is not None]
@@ -272,6 +313,7 @@ def eval_scene(
         scores: list[FrameScore] = []
         ms: list[float] = []
         stability: VideoFigures | None = None
+        purity = TrackPurity()
         t_start = time.perf_counter()
         for i, (pan, tilt) in enumerate(path):
             fr = world.render(float(pan), float(tilt))
@@ -281,6 +323,7 @@ def eval_scene(
             res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1)
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
+            purity.update(dominant_objects(res, fr.instance))
             stability.update(res)
             if progress and (i + 1) % 25 == 0:
                 s = summarise(scores)
@@ -293,6 +336,7 @@ def eval_scene(
             world.close()
     out = summarise(scores)
     out.update({"scene": name, "step_deg": step_deg, "pipeline_ms": float(np.mean(ms)) if ms else 0.0})
+    out["track_purity"] = purity.purity
     if stability is not None:  # the video figures of the sweep, at the sim camera's 10 Hz
         fig = stability.figures(10.0)
         out.update({k: fig[k] for k in ("id_switches_per_minute", "mean_lifespan", "candidate_ids")})

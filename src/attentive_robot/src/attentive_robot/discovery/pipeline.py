@@ -157,6 +157,7 @@ class DiscoveryParams:
     steady_lifespan: int = 2
     steady_max_edge_change: float = 0.6
     track_partial_max_turn: float = 0.1
+    track_lock_mutual: bool = True
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -193,6 +194,7 @@ class DiscoveryParams:
             merge_delta_e=0.0,
             min_candidate_frac=0.0,
             reid_distance=0.0,
+            track_lock_mutual=False,
             steady_max_area_change=0.0,
             agreement_levels=(),
         )
@@ -350,6 +352,7 @@ class DiscoveryPipeline:
                 ids,
                 p.reid_distance,
                 p.reid_colour,
+                p.track_lock_mutual,
             )
 
         def steadiness() -> TrackSteadiness | None:

@@ -17,6 +17,9 @@ Signature distance between nodes i and j (each term is dimensionless and about 1
 Nodes still unmatched may then take over a track lost within the window that was where they are and looked like
 them, whatever their size (`reid_distance`; 0, the default here, disables it): a segment that split or merged.
 
+With `lock_mutual`, each assignment first fixes the pairs of a node and a track that are each other's cheapest
+match (gated_assignment), so a track stays with its segment instead of being handed on to make up one more match.
+
 Lifespan (exact definition): the number of frames, counting the current one, in which the track's segment was
 observed. Hidden frames do not count and do not reset it; a track whose segment stays unmatched for `window` frames
 is forgotten. A track becomes an object candidate in the first frame its lifespan reaches `coherence_lifespan`, and
@@ -109,13 +112,36 @@ def signature_distance(
     return cost
 
 
-def gated_assignment(cost: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray]:
+def gated_assignment(cost: np.ndarray, threshold: float, lock_mutual: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Optimal one-to-one assignment keeping only pairs with cost <= threshold.
 
     Pairs above the threshold are made prohibitively expensive before solving, so the solver maximises the number of
     valid matches first and then minimises their total cost (plain solve-then-gate could trade a valid match for a
     cheaper invalid one).
+
+    lock_mutual: first fix every valid pair whose row and column are each other's cheapest, then assign the rest.
+    Maximising the number of matches alone lets a loose gate break such a pair to make up one more match: a large
+    surface hands its track to a small piece near its centroid and takes another track (on vtest.avi the floor
+    changed its id 13 times in 100 frames while the head panned).
     """
+    if cost.size == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if not lock_mutual:
+        return _max_valid_assignment(cost, threshold)
+    n, m = cost.shape
+    row_best = np.argmin(cost, axis=1)
+    col_best = np.argmin(cost, axis=0)
+    locked = np.flatnonzero((col_best[row_best] == np.arange(n)) & (cost[np.arange(n), row_best] <= threshold))
+    rest_rows = np.setdiff1d(np.arange(n), locked)
+    rest_cols = np.setdiff1d(np.arange(m), row_best[locked])
+    r, c = _max_valid_assignment(cost[np.ix_(rest_rows, rest_cols)], threshold)
+    rows = np.concatenate([locked, rest_rows[r]])
+    cols = np.concatenate([row_best[locked], rest_cols[c]])
+    order = np.argsort(rows, kind="stable")
+    return rows[order].astype(np.int64), cols[order].astype(np.int64)
+
+
+def _max_valid_assignment(cost: np.ndarray, threshold: float) -> tuple[np.ndarray, np.ndarray]:
     if cost.size == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     gated = np.where(cost <= threshold, cost, _FORBIDDEN)
@@ -154,6 +180,7 @@ class SegmentTracker:
         id_source: Iterator[int] | None = None,
         reid_distance: float = 0.0,
         reid_colour: float = 0.05,
+        lock_mutual: bool = False,
     ):
         if window < 1 or coherence_lifespan < 1:
             raise ValueError(f"window ({window}) and coherence_lifespan ({coherence_lifespan}) must be >= 1")
@@ -170,6 +197,7 @@ class SegmentTracker:
             raise ValueError("reid_distance and reid_colour must be non-negative")
         self.reid_distance = float(reid_distance)
         self.reid_colour = float(reid_colour)
+        self.lock_mutual = bool(lock_mutual)
         self.frame = -1
         self._history: deque[_Row] = deque(maxlen=self.window)
         self._tracks: dict[int, Track] = {}
@@ -212,7 +240,9 @@ class SegmentTracker:
             # The previous frame's graph first (eq. B.1 and the optimal one-to-one assignment).
             last = rows[-1]
             r, c = gated_assignment(
-                signature_distance(sig, last.signatures, self.weights, self.position_scale), self.match_threshold
+                signature_distance(sig, last.signatures, self.weights, self.position_scale),
+                self.match_threshold,
+                self.lock_mutual,
             )
             ids[r] = last.track_ids[c]
         free = np.flatnonzero(ids < 0)
@@ -226,7 +256,7 @@ class SegmentTracker:
             if latest.size:
                 pool = Signatures.concat([row.signatures for row in older]).subset(latest)
                 cost = signature_distance(sig.subset(free), pool, self.weights, self.position_scale)
-                r, c = gated_assignment(cost, self.match_threshold)
+                r, c = gated_assignment(cost, self.match_threshold, self.lock_mutual)
                 ids[free[r]] = tids[latest[c]]
         free = np.flatnonzero(ids < 0)
         if free.size and rows and self.reid_distance > 0:
@@ -273,7 +303,7 @@ class SegmentTracker:
             self.reid_colour, 1e-9
         )
         cost = np.where(colour <= 1.0, reach + colour, np.inf)
-        r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0)
+        r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0, self.lock_mutual)
         ids[free[r]] = tids[latest[c]]
 
     def coherent(self, lifespans: np.ndarray) -> np.ndarray:
