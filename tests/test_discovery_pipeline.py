@@ -33,6 +33,12 @@ def test_thesis_defaults():
     assert DiscoveryParams(extra_levels=[[64, 48, 100, 500]]).extra_levels == ((64, 48, 100.0, 500),)
     with pytest.raises(ValueError, match="extra level"):
         DiscoveryParams(extra_levels=[[64, 48, 100]])
+    assert (p.track_lock_mutual, t.track_lock_mutual) == ("off", "off")
+    # YAML 1.1 reads an unquoted off / on as a bool.
+    assert DiscoveryParams(track_lock_mutual=False).track_lock_mutual == "off"
+    assert DiscoveryParams(track_lock_mutual=True).track_lock_mutual == "all"
+    with pytest.raises(ValueError, match="track_lock_mutual"):
+        DiscoveryParams(track_lock_mutual="sometimes")
 
 
 def test_params_from_dict_rejects_unknown_keys():

@@ -67,17 +67,39 @@ def test_gated_assignment_can_lock_mutual_best_pairs_first():
     assert rows.size == 0 and cols.size == 0
 
 
-@pytest.mark.parametrize("lock", [True, False])
-def test_a_segment_keeps_its_track_when_each_is_the_others_best_match(lock):
+@pytest.mark.parametrize(
+    "lock, partial, kept",
+    [
+        ("all", None, True),
+        ("off", None, False),
+        ("partial", True, True),
+        ("partial", False, False),
+        ("partial", None, False),
+    ],
+)
+def test_a_segment_keeps_its_track_when_each_is_the_others_best_match(lock, partial, kept):
     # Position only, 0.5 of a 58 deg scale = 29 deg gate. Frame 1: the floor at 0 deg and a neighbour at 20 deg.
     # Frame 2: the floor at 0.5 deg and a piece at -20 deg, within the gate of the floor's track only.
+    # "partial" locks only pairs with a node cut by the border while the head turns (partial None: no turn).
     tracker = SegmentTracker((1.0, 0.0, 0.0, 0.0), 0.5, window=10, position_scale=58 * DEG, lock_mutual=lock)
-    first, _ = tracker.update_signatures(_sig([(0, 0, 0.3, 40, -19, 34), (20, 0, 0.05, 40, -19, 34)]))
-    second, _ = tracker.update_signatures(_sig([(0.5, 0, 0.3, 40, -19, 34), (-20, 0, 0.01, 40, -19, 34)]))
-    if lock:
+
+    def frame(rows):
+        sig = _sig(rows)
+        if partial is not None:
+            sig.partial = np.full(sig.n, partial)
+        return tracker.update_signatures(sig)[0]
+
+    first = frame([(0, 0, 0.3, 40, -19, 34), (20, 0, 0.05, 40, -19, 34)])
+    second = frame([(0.5, 0, 0.3, 40, -19, 34), (-20, 0, 0.01, 40, -19, 34)])
+    if kept:
         assert second[0] == first[0] and second[1] not in first
-    else:  # the control: the most matches hands the floor's track to the piece
+    else:  # the most matches hands the floor's track to the piece
         assert second[1] == first[0] and second[0] == first[1]
+
+
+def test_lock_mode_is_checked():
+    with pytest.raises(ValueError, match="lock_mutual"):
+        SegmentTracker(lock_mutual="sometimes")
 
 
 def test_ids_survive_known_camera_pan_on_directions():

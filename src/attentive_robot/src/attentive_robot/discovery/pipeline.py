@@ -35,7 +35,7 @@ from attentive_robot.discovery.rag import (
     region_stats,
 )
 from attentive_robot.discovery.segmentation import GraphSegmenter
-from attentive_robot.discovery.tracking import SegmentTracker, TrackSteadiness
+from attentive_robot.discovery.tracking import LOCK_MODES, SegmentTracker, TrackSteadiness
 
 
 @dataclass
@@ -116,6 +116,29 @@ class DiscoveryParams:
         lounge 0.758 / 0.513. Off: 16.8 / 84 / 56, 15.1 / 69 / 61, lab 0.801 / 0.578, lounge 0.759 / 0.536. On
         with the edge limit off: 16.6 / 56 / 101, 17.3 / 73 / 93, lab 0.827 / 0.562, lounge 0.767 / 0.505. A still
         head changes nothing: vtest.avi 12.8 / 14 / 126 either way.
+    track_lock_mutual: "all", "partial" or "off": each tracking assignment first fixes the pairs of a segment and a
+        track that are each other's cheapest match ("partial": only where one of the two is cut by the border while
+        the head pans, i.e. where sizes are not compared), then assigns the rest for the most matches
+        (tracking.gated_assignment). "off" (shipped, the thesis): the most matches first. With a gate as loose as
+        0.5, and no size term for border segments while the head pans, the most matches can take a large surface's
+        track away to make up one more match: through the window panning at 20 deg/s vtest.avi's floor changed its id
+        13 times in 100 frames, handing its track to a piece near its centroid. Measured with `track_purity`
+        (apes_eval.discovery.TrackPurity: the share of candidate-frames spent on their id's main object), off /
+        partial / all: lab 0.562 / 0.685 / 0.731, lounge 0.554 / 0.683 / 0.743, office (never tuned on)
+        0.596 / 0.729 / 0.746, studio (never tuned on) 0.568 / 0.713 / 0.759. Candidates per frame / switches per
+        minute / lifespan:
+        vtest.avi 12.8 / 14 / 126, 12.8 / 14 / 126 and 14.0 / 11 / 143; at 5 deg/s 14.4 / 48 / 100, 13.8 / 27 / 95
+        and 13.4 / 28 / 91; at 20 deg/s 15.2 / 46 / 92, 11.6 / 22 / 86 and 12.7 / 34 / 91. Recall / pooled
+        precision: lab 0.820 / 0.571, 0.818 / 0.581 and 0.812 / 0.584; lounge 0.758 / 0.513, 0.759 / 0.532 and
+        0.759 / 0.532; office 0.761 / 0.467, 0.771 / 0.477 and 0.771 / 0.477; studio 0.814 / 0.492, 0.817 / 0.500
+        and 0.813 / 0.493. A still camera changes nothing with "partial" (carphone, tree, Megamind: the same figures
+        as off). The ids follow their objects, there are fewer candidates and fewer switches; the lifespans
+        fall where the old assignment kept an id alive by handing it from one surface to the next. Not the default:
+        the place model's figures, tuned with "off", move by a node or a match of each mission and fall below their
+        targets (`./apes eval spm`, label accuracy / duplicates / match precision / coverage): "all" lab 0.870 /
+        0.0 / 1.0 / 0.71, lounge 0.909 / 0.0 / 0.926 / 0.77; "partial" lab 0.96 / 0.043 / 1.0 / 0.82, lounge 1.0 /
+        0.0 / 0.931 / 0.77 (off: 0.917 / 0.0 / 1.0 / 0.79 and 1.0 / 0.0 / 1.0 / 0.81); on the office and the studio
+        "partial" gives the figures of off, "all" 1.0 / 0.1 / 1.0 / 0.53 and 0.917 / 0.0 / 0.833 / 0.65.
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
@@ -157,7 +180,7 @@ class DiscoveryParams:
     steady_lifespan: int = 2
     steady_max_edge_change: float = 0.6
     track_partial_max_turn: float = 0.1
-    track_lock_mutual: bool = True
+    track_lock_mutual: str = "off"
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -179,6 +202,10 @@ class DiscoveryParams:
             raise ValueError(f"agreement_levels must be level indices >= 0, got {self.agreement_levels}")
         if self.steady_max_area_change < 0 or self.steady_lifespan < 1:
             raise ValueError("steady_max_area_change must be >= 0 (0: off) and steady_lifespan >= 1")
+        if isinstance(self.track_lock_mutual, bool):  # YAML 1.1 reads an unquoted off / on as a bool
+            self.track_lock_mutual = "all" if self.track_lock_mutual else "off"
+        if self.track_lock_mutual not in LOCK_MODES:
+            raise ValueError(f"track_lock_mutual must be one of {LOCK_MODES}, got {self.track_lock_mutual!r}")
         if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
             raise ValueError("steady_max_edge_change and track_partial_max_turn must be >= 0 (0: off)")
 
@@ -194,7 +221,7 @@ class DiscoveryParams:
             merge_delta_e=0.0,
             min_candidate_frac=0.0,
             reid_distance=0.0,
-            track_lock_mutual=False,
+            track_lock_mutual="off",
             steady_max_area_change=0.0,
             agreement_levels=(),
         )

@@ -45,6 +45,7 @@ from attentive_robot.discovery.rag import RegionGraph
 
 _LAB_RANGE = np.array([100.0, 255.0, 255.0])
 _FORBIDDEN = 1e6
+LOCK_MODES = ("off", "partial", "all")  # SegmentTracker.lock_mutual
 
 
 @dataclass
@@ -112,26 +113,32 @@ def signature_distance(
     return cost
 
 
-def gated_assignment(cost: np.ndarray, threshold: float, lock_mutual: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def gated_assignment(
+    cost: np.ndarray, threshold: float, lock_mutual: bool | np.ndarray = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Optimal one-to-one assignment keeping only pairs with cost <= threshold.
 
     Pairs above the threshold are made prohibitively expensive before solving, so the solver maximises the number of
     valid matches first and then minimises their total cost (plain solve-then-gate could trade a valid match for a
     cheaper invalid one).
 
-    lock_mutual: first fix every valid pair whose row and column are each other's cheapest, then assign the rest.
+    lock_mutual: first fix every valid pair whose row and column are each other's cheapest, then assign the rest;
+    an (n, m) bool array instead of True: only the pairs it marks may be fixed so.
     Maximising the number of matches alone lets a loose gate break such a pair to make up one more match: a large
     surface hands its track to a small piece near its centroid and takes another track (on vtest.avi the floor
     changed its id 13 times in 100 frames while the head panned).
     """
     if cost.size == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    if not lock_mutual:
+    lockable = np.broadcast_to(np.asarray(lock_mutual, bool), cost.shape)
+    if not lockable.any():
         return _max_valid_assignment(cost, threshold)
     n, m = cost.shape
     row_best = np.argmin(cost, axis=1)
     col_best = np.argmin(cost, axis=0)
-    locked = np.flatnonzero((col_best[row_best] == np.arange(n)) & (cost[np.arange(n), row_best] <= threshold))
+    rows = np.arange(n)
+    mutual = (col_best[row_best] == rows) & (cost[rows, row_best] <= threshold) & lockable[rows, row_best]
+    locked = np.flatnonzero(mutual)
     rest_rows = np.setdiff1d(np.arange(n), locked)
     rest_cols = np.setdiff1d(np.arange(m), row_best[locked])
     r, c = _max_valid_assignment(cost[np.ix_(rest_rows, rest_cols)], threshold)
@@ -180,7 +187,7 @@ class SegmentTracker:
         id_source: Iterator[int] | None = None,
         reid_distance: float = 0.0,
         reid_colour: float = 0.05,
-        lock_mutual: bool = False,
+        lock_mutual: str = "off",
     ):
         if window < 1 or coherence_lifespan < 1:
             raise ValueError(f"window ({window}) and coherence_lifespan ({coherence_lifespan}) must be >= 1")
@@ -197,7 +204,9 @@ class SegmentTracker:
             raise ValueError("reid_distance and reid_colour must be non-negative")
         self.reid_distance = float(reid_distance)
         self.reid_colour = float(reid_colour)
-        self.lock_mutual = bool(lock_mutual)
+        if lock_mutual not in LOCK_MODES:
+            raise ValueError(f"lock_mutual must be one of {LOCK_MODES}, got {lock_mutual!r}")
+        self.lock_mutual = lock_mutual
         self.frame = -1
         self._history: deque[_Row] = deque(maxlen=self.window)
         self._tracks: dict[int, Track] = {}
@@ -242,7 +251,7 @@ class SegmentTracker:
             r, c = gated_assignment(
                 signature_distance(sig, last.signatures, self.weights, self.position_scale),
                 self.match_threshold,
-                self.lock_mutual,
+                self._lockable(sig, last.signatures),
             )
             ids[r] = last.track_ids[c]
         free = np.flatnonzero(ids < 0)
@@ -256,7 +265,7 @@ class SegmentTracker:
             if latest.size:
                 pool = Signatures.concat([row.signatures for row in older]).subset(latest)
                 cost = signature_distance(sig.subset(free), pool, self.weights, self.position_scale)
-                r, c = gated_assignment(cost, self.match_threshold, self.lock_mutual)
+                r, c = gated_assignment(cost, self.match_threshold, self._lockable(sig.subset(free), pool))
                 ids[free[r]] = tids[latest[c]]
         free = np.flatnonzero(ids < 0)
         if free.size and rows and self.reid_distance > 0:
@@ -303,8 +312,18 @@ class SegmentTracker:
             self.reid_colour, 1e-9
         )
         cost = np.where(colour <= 1.0, reach + colour, np.inf)
-        r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0, self.lock_mutual)
+        r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0, self._lockable(new, pool))
         ids[free[r]] = tids[latest[c]]
+
+    def _lockable(self, a: Signatures, b: Signatures) -> bool | np.ndarray:
+        """Which (a, b) pairs the assignment may fix first when they are each other's best (gated_assignment)."""
+        if self.lock_mutual == "all":
+            return True
+        if self.lock_mutual == "partial" and (a.partial is not None or b.partial is not None):
+            pa = a.partial if a.partial is not None else np.zeros(a.n, bool)
+            pb = b.partial if b.partial is not None else np.zeros(b.n, bool)
+            return pa[:, None] | pb[None, :]
+        return False
 
     def coherent(self, lifespans: np.ndarray) -> np.ndarray:
         """Which nodes are object candidates (lifespan reached coherence_lifespan)."""
