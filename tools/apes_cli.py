@@ -80,6 +80,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                     progress=True,
                     pan_speed_deg=args.pan_speed_deg,
                     pan_window_speed_deg=args.pan_window_speed_deg,
+                    estimate_motion=args.estimate_motion,
                     max_frames=args.frames,
                 )
             )
@@ -396,6 +397,12 @@ def parser() -> argparse.ArgumentParser:
         help="discovery --video: see the video through a window (5/6 of the frame) panning across it at this speed "
         "(deg/s; 0: the window held still, the figures to compare with), the head angle to match: static things "
         "keep their direction, as on the robot",
+    )
+    ev.add_argument(
+        "--estimate-motion",
+        action="store_true",
+        help="discovery --video: give discovery the head angles estimated from the image motion (footage of a moving "
+        "camera that reports none); with --pan-window-speed-deg it also reports the estimate's error",
     )
     ev.set_defaults(func=cmd_eval)
 

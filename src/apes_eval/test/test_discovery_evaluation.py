@@ -227,6 +227,25 @@ def test_real_footage_regression_with_the_head_panning():
     assert out["mean_lifespan"] >= 45
 
 
+def test_head_motion_estimated_from_the_images_of_real_footage():
+    # A moving camera that reports nothing: through the window panning at 5 deg/s, discovery given the estimated
+    # angles must find about as many candidates as with the true ones (measured on these 100 frames: 15.7 against
+    # 16.5; the angles withheld, 3.6) and the estimate must follow the true pan (measured: mean error 0.45 deg,
+    # largest 1.1). On the still clip the estimate must see no motion: the same figures as without it.
+    assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
+    known = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0)
+    est = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0, estimate_motion=True)
+    assert est["estimate_motion"] and est["motion_error_deg"]["mean"] < 1.0 and est["motion_error_deg"]["max"] < 2.5
+    assert est["candidates_per_frame"] >= 0.8 * known["candidates_per_frame"]
+    assert est["id_switches_per_minute"] <= 100 and est["mean_lifespan"] >= 45
+    keys = ("candidates_per_frame", "id_switches_per_minute", "mean_lifespan")
+    still = eval_video(str(VTEST), max_frames=100, estimate_motion=True)
+    plain = eval_video(str(VTEST), max_frames=100)
+    assert [still[k] for k in keys] == [plain[k] for k in keys] and "motion_error_deg" not in still
+    with pytest.raises(ValueError, match="estimate_motion"):
+        eval_video(str(VTEST), max_frames=2, pan_speed_deg=5.0, estimate_motion=True)
+
+
 def test_cli_prints_json_last_and_fails_cleanly(capsys):
     assert main(["--scene", "synthetic", "--frames", "6"]) == 0
     out = capsys.readouterr()

@@ -23,7 +23,8 @@ The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at ti
 between +90 and -90 deg, joined by vertical moves, at 2 deg per frame (20 deg/s at 10 Hz); 300 frames cover it once.
 
 Run: `python -m apes_eval.discovery --scene lab [--frames N] [--thesis]`,
-`--video FILE [--pan-deg P --tilt-deg T] [--pan-speed-deg S | --pan-window-speed-deg S]` or `--bag FILE`: progress
+`--video FILE [--pan-deg P --tilt-deg T] [--pan-speed-deg S | --pan-window-speed-deg S] [--estimate-motion]` or
+`--bag FILE`: progress
 on stderr, the JSON figures as the last stdout line. `--thesis` runs the literal thesis method (one 640x480
 segmentation, no additions) for comparison.
 """
@@ -45,6 +46,7 @@ from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_
 from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
 from apes_sim.world import SimWorld
+from attentive_robot.discovery.egomotion import ImageMotionHead
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult, touches_border
 
 # ---------------------------------------------------------------------------------------------------------- scoring
@@ -484,23 +486,30 @@ def eval_video(
     progress: bool = False,
     pan_speed_deg: float = 0.0,
     pan_window_speed_deg: float | None = None,
+    estimate_motion: bool = False,
 ) -> dict:
     """Candidate stability on a real video (camera: hfov_deg, square pixels), the head fixed at (pan_deg, tilt_deg)
     or, with pan_speed_deg, read as if it panned at that speed (deg/s, between -90 and +90 deg): the image stays
     what it is while the directions of its segments move, as a panning head's would if the world moved with it.
     With pan_window_speed_deg (not None) discovery sees the video through a PanningWindow instead, the head
     panning at that speed: the image moves and static things keep their direction, as on the robot. Compare with
-    the window held still (speed 0): it is a smaller image than the whole frame."""
+    the window held still (speed 0): it is a smaller image than the whole frame.
+    estimate_motion: discovery is given the head angles that ImageMotionHead estimates from the images (a moving
+    camera that reports nothing) instead of the reading's own; with the window, the result also says how far the
+    estimate strayed from the window's true pan (motion_error_deg: mean and largest)."""
     if pan_speed_deg and pan_window_speed_deg is not None:
         raise ValueError("choose one panning reading: pan_speed_deg or pan_window_speed_deg")
+    if estimate_motion and pan_speed_deg:
+        raise ValueError("estimate_motion reads the motion from the images: not with pan_speed_deg")
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise ValueError(f"cannot open video '{path}'")
     fps = cap.get(cv2.CAP_PROP_FPS)
     fps = fps if fps and math.isfinite(fps) and fps > 0 else 30.0
     tilt = math.radians(tilt_deg)
-    pipeline = window = None
+    pipeline = window = motion = None
     figures: VideoFigures | None = None
+    motion_errors: list[float] = []
     try:
         while max_frames is None or (figures.frames if figures else 0) < max_frames:
             ok, bgr = cap.read()
@@ -516,11 +525,17 @@ def eval_video(
                     camera = window.camera
                 pipeline = DiscoveryPipeline(params, camera)
                 figures = VideoFigures(pipeline.params.track_window)
+                if estimate_motion:
+                    motion = ImageMotionHead(camera, math.radians(pan_deg), tilt)
             t = figures.frames / fps
             if window is not None:
                 rgb, pan, tilt = window.at(rgb, t)
             else:
                 pan = panning_head(pan_deg, pan_speed_deg, t) if pan_speed_deg else math.radians(pan_deg)
+            if motion is not None:
+                true_pan = pan
+                pan, tilt = motion.update(rgb)
+                motion_errors.append(abs(math.degrees(pan - true_pan)))
             figures.update(pipeline.process(rgb, pan, tilt, stamp=t))
             if progress and figures.frames % 50 == 0:
                 _log(
@@ -531,7 +546,9 @@ def eval_video(
         cap.release()
     if figures is None or figures.frames == 0:
         raise ValueError(f"no frames could be read from '{path}'")
-    out = {"video": str(path), "fps_video": fps, "pan_speed_deg": pan_speed_deg}
+    out = {"video": str(path), "fps_video": fps, "pan_speed_deg": pan_speed_deg, "estimate_motion": estimate_motion}
+    if window is not None and motion is not None:
+        out["motion_error_deg"] = {"mean": float(np.mean(motion_errors)), "max": float(np.max(motion_errors))}
     if window is not None:
         out.update(
             pan_window_speed_deg=pan_window_speed_deg,
@@ -729,6 +746,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help="video: seen through a window panning across it (deg/s; 0: held still), the head to match",
     )
+    ap.add_argument(
+        "--estimate-motion",
+        action="store_true",
+        help="video: the head angles estimated from the image motion (a moving camera that reports none)",
+    )
     ap.add_argument("--thesis", action="store_true", help="the literal thesis parameters (640x480, no merging)")
     args = ap.parse_args(argv)
     cv2.setNumThreads(1)
@@ -752,6 +774,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 progress=True,
                 pan_speed_deg=args.pan_speed_deg,
                 pan_window_speed_deg=args.pan_window_speed_deg,
+                estimate_motion=args.estimate_motion,
             )
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)

@@ -4,6 +4,7 @@ Pure Python (numpy, scipy, OpenCV); no ROS. `DiscoveryPipeline(params, camera).p
 is the per-frame entry point.
 """
 
+from attentive_robot.discovery.egomotion import ImageMotionHead
 from attentive_robot.discovery.pipeline import (
     Candidate,
     DiscoveryParams,
@@ -14,4 +15,13 @@ from attentive_robot.discovery.pipeline import (
     debug_image,
 )
 
-__all__ = ["Candidate", "DiscoveryParams", "DiscoveryPipeline", "FrameResult", "LevelResult", "Segment", "debug_image"]
+__all__ = [
+    "Candidate",
+    "DiscoveryParams",
+    "DiscoveryPipeline",
+    "FrameResult",
+    "ImageMotionHead",
+    "LevelResult",
+    "Segment",
+    "debug_image",
+]
