@@ -32,4 +32,5 @@ agreement_iou: 0.5          # ... by more than this IoU
 publish_debug_image: true   # discovery/debug_image: candidates green, other segments red (Fig. 2.4)
 send_masks: true            # candidate masks (bbox crops) in the ObjectCandidate messages
 max_extrapolation_s: 0.1    # joint states may be this far from an image stamp
+head_from_images: false     # head angles estimated from the image motion instead of joint_states (no head, no joint states)
 depth_match_s: 0.05         # the depth image within this of an image's stamp gives its candidates' ranges
