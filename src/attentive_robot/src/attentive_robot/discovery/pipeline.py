@@ -146,7 +146,8 @@ class DiscoveryParams:
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
-        precision 0.465 (on: 0.518). Indices of missing levels are ignored.
+        precision 0.465 (on: 0.518). Indices of missing levels are ignored. (1, 2), the coarse level as well: lab
+        0.806 / 0.600, lounge 0.739 / 0.533 (recall under its target), office 0.732 / 0.476, studio 0.805 / 0.510.
     Tried and not shipped (same figures): dropping every candidate that touches the image border (more than half of
     vtest.avi's candidates): 0.9 / 4 / 98 but lab recall 0.181, walls and floor always touch it; dedup_iou 0.5:
     10.3 / 14 / 123 but lab recall 0.792 (lounge 0.749); merge_delta_e 4 (merging similar neighbours): 13.0 / 11 /
