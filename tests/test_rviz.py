@@ -59,7 +59,8 @@ def test_rviz_shows_the_place_model_during_a_mission(tmp_path):
         demo = subprocess.Popen(
             [str(ROOT / "apes"), "demo", "--gui", "--head", "ideal", "--max-movements", "3"]
             + ["--base-points", "[0, 1]", "--camera-width", "320", "--no-record", "--out", str(out)]
-            + ["--timeout", "240"],
+            # --hold: rviz stays up 15 s after the mission, so a slow first start still draws the final place model
+            + ["--timeout", "240", "--hold", "15"],
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,

@@ -286,6 +286,8 @@ def _free_port() -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     """The mission on the simulated robot, through roslaunch (a private master), outputs under --out."""
     out = Path(args.out).resolve()
+    if not args.hold >= 0:
+        raise CliError(f"--hold must be >= 0 s, got {args.hold}")
     if args.base_points == "all":
         from apes_sim.scene import load_scene
 
@@ -309,6 +311,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"camera_width:={args.camera_width}",
         f"record:={'false' if args.no_record else 'true'}",
         f"gui:={'true' if args.gui else 'false'}",
+        f"hold_s:={args.hold}",
     ]
     log(f"apes demo: {' '.join(cmd)}")
     try:
@@ -343,6 +346,12 @@ def parser() -> argparse.ArgumentParser:
     demo.add_argument("--timeout", type=float, default=1800.0, help="give up after this many seconds")
     demo.add_argument("--no-record", action="store_true", help="do not record the mission to OUT/mission.bag")
     demo.add_argument("--gui", action="store_true", help="open rviz with the shipped configuration")
+    demo.add_argument(
+        "--hold",
+        type=float,
+        default=0.0,
+        help="seconds to keep the robot and rviz up after the mission (Ctrl-C: sooner)",
+    )
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")

@@ -7,4 +7,5 @@ timeout_s: 900.0      # a base point not done by then is an error
 stitch_every: 2       # every n-th camera frame goes into the panorama
 deg_per_px: 0.25      # panorama resolution
 label_wait_s: 10.0    # after a base point, wait this long for the labels of its last fixations
+hold_s: 0.0           # once the outputs are written, keep the robot and rviz up this long (Ctrl-C ends it sooner)
 spm_wait_s: 30.0      # then this long for the place model to merge it

@@ -12,6 +12,7 @@
   <arg name="gui" default="false"/>
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
   <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
+  <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
     <arg name="scene" value="$(arg scene)"/>
@@ -40,6 +41,7 @@
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>
     <param name="out_dir" value="$(arg out_dir)"/>
     <param name="scene" value="$(arg scene)"/>
+    <param name="hold_s" value="$(arg hold_s)"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
   </node>
 </launch>

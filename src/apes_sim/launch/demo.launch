@@ -10,6 +10,7 @@
   <arg name="gui" default="false" doc="true: rviz with the shipped config"/>
   <arg name="record" default="true" doc="true: record the mission to out_dir/mission.bag"/>
   <arg name="database" default="$(arg out_dir)/places.db"/>
+  <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
 
   <include file="$(find apes_eval)/launch/demo.launch">
     <arg name="scene" value="$(arg scene)"/>
@@ -19,5 +20,6 @@
     <arg name="gui" value="$(arg gui)"/>
     <arg name="record" value="$(arg record)"/>
     <arg name="database" value="$(arg database)"/>
+    <arg name="hold_s" value="$(arg hold_s)"/>
   </include>
 </launch>

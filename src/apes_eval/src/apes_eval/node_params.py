@@ -13,7 +13,9 @@ class MissionParams:
     base points to explore, in order (none: every base point of the scene); timeout_s: a base point not done by then
     is an error; stitch_every: every n-th camera frame goes into the panorama; deg_per_px: the panorama's
     resolution; label_wait_s: after a base point, how long to wait for the labels of its last fixations (the
-    recogniser answers a moment later); spm_wait_s: then how long to wait for the place model to merge it."""
+    recogniser answers a moment later); spm_wait_s: then how long to wait for the place model to merge it; hold_s:
+    once the outputs are written, keep the simulated robot (and rviz) up this long before ending the launch, to look
+    at the final place model (Ctrl-C ends it sooner)."""
 
     out_dir: str = "out/demo"
     scene: str = "lab"
@@ -23,10 +25,11 @@ class MissionParams:
     deg_per_px: float = 0.25
     label_wait_s: float = 10.0
     spm_wait_s: float = 30.0
+    hold_s: float = 0.0
 
     def __post_init__(self):
         if not all(isinstance(b, int) and not isinstance(b, bool) and b >= 0 for b in self.base_points):
             raise ValueError(f"base_points must be base point indices >= 0, got {list(self.base_points)}")
         require_at_least(self, ("stitch_every",), minimum=1)
         require_at_least(self, ("timeout_s", "deg_per_px"), strict=True)
-        require_at_least(self, ("label_wait_s", "spm_wait_s"))
+        require_at_least(self, ("label_wait_s", "spm_wait_s", "hold_s"))
