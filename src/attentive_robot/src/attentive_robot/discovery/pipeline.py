@@ -148,14 +148,14 @@ class DiscoveryParams:
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
         precision 0.465 (on: 0.518). Indices of missing levels are ignored. (1, 2), the coarse level as well: lab
         0.806 / 0.600, lounge 0.739 / 0.533 (recall under its target), office 0.732 / 0.476, studio 0.805 / 0.510.
-    Tried and not shipped (same figures): working resolutions at the video's own aspect ratio, same pixel count
-    (the levels are 4:3 whatever the input): carphone_pristine.mp4 (11:9) 11.8 / 60 / 53 against 9.8 / 15 / 66,
-    bikes.mp4 (2.35:1) 5.0 / 12 / 61 against 5.1 / 24 / 67; dropping every candidate that touches the image border
-    (more than half of vtest.avi's candidates): 0.9 / 4 / 98 but lab recall 0.181, walls and floor always touch it; dedup_iou 0.5:
-    10.3 / 14 / 123 but lab recall 0.792 (lounge 0.749); merge_delta_e 4 (merging similar neighbours): 13.0 / 11 /
-    131 but lab recall 0.775; seg_sigma 1.0 (more smoothing against sensor noise): 12.2 / 12 / 127 but lab recall
-    0.758; limits on texture (mean gradient): vtest.avi is textured almost everywhere (37.8 of its 43.6 candidates
-    per frame have a mean gradient above 8 grey levels per pixel).
+    Tried and not shipped (same figures): working resolutions at the video's own aspect ratio, same pixel count (the
+    levels are 4:3 whatever the input): carphone_pristine.mp4 (11:9) 11.8 / 60 / 53 against 9.8 / 15 / 66, bikes.mp4
+    (2.35:1) 5.0 / 12 / 61 against 5.1 / 24 / 67; dropping every candidate that touches the image border (more than half
+    of vtest.avi's candidates): 0.9 / 4 / 98 but lab recall 0.181, walls and floor always touch it; dedup_iou 0.5: 10.3
+    / 14 / 123 but lab recall 0.792 (lounge 0.749); merge_delta_e 4 (merging similar neighbours): 13.0 / 11 / 131 but
+    lab recall 0.775; seg_sigma 1.0 (more smoothing against sensor noise): 12.2 / 12 / 127 but lab recall 0.758; limits
+    on texture (mean gradient): vtest.avi is textured almost everywhere (37.8 of its 43.6 candidates per frame have a
+    mean gradient above 8 grey levels per pixel).
     """
 
     seg_sigma: float = 0.7
