@@ -37,7 +37,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -59,6 +59,7 @@ class FrameScore:
     candidates: int
     candidates_hit: int
     hit_objects: list[int]  # GT ids hit (visible or not)
+    dominant: list[int] = field(default_factory=list)  # score_regions: per candidate, the GT id of most of its pixels
 
     @property
     def recall(self) -> float | None:
@@ -149,6 +150,7 @@ def score_regions(
     visible = (gids >= 0) & (gt_area >= min_visible_frac * gt.size)
     hit_any = np.zeros(gids.size, bool)
     n_cand = n_hit = 0
+    dominant: list[int] = []
     for labels, chosen in levels:
         labels = np.asarray(labels)
         if labels.shape != gt.shape:
@@ -162,6 +164,7 @@ def score_regions(
         if np.any(rows >= cids.size) or np.any(cids[np.minimum(rows, cids.size - 1)] != chosen):
             raise ValueError("a candidate label does not occur in its label image")
         t = table[rows]
+        dominant.extend(int(g) for g in gids[np.argmax(t, axis=1)])
         ratio = t / (t.sum(axis=1)[:, None] + gt_area[None, :] - t)
         ratio[:, gids < 0] = 0.0
         good = ratio >= iou
@@ -174,6 +177,7 @@ def score_regions(
         candidates=n_cand,
         candidates_hit=n_hit,
         hit_objects=[int(i) for i in gids[hit_any]],
+        dominant=dominant,
     )
 
 
@@ -183,30 +187,22 @@ def score_result(
     """Score a pipeline FrameResult's candidates (all levels) against the GT instance image."""
     levels = []
     for level in range(len(result.levels)):
-        chosen = [c.label for c in result.candidates if c.level == level]
+        chosen = [c.label for c in result.candidates if c.level == level]  # the order of _level_order
         if chosen:
             levels.append((result.levels[level].graph.label_image(), np.array(chosen)))
     return score_regions(levels, gt_instance, min_visible_frac, iou)
 
 
-def dominant_objects(result: FrameResult, gt_instance: np.ndarray) -> list[tuple[int, int]]:
-    """(candidate id, GT id covering most of its pixels, -1 for none) for each candidate of a frame."""
-    gt = np.asarray(gt_instance)
-    gids, gi = np.unique(gt, return_inverse=True)
-    gi = gi.ravel()
-    out = []
-    for level in range(len(result.levels)):
-        cands = [c for c in result.candidates if c.level == level]
-        if not cands:
-            continue
-        labels = result.levels[level].graph.label_image()
-        if labels.shape != gt.shape:
-            raise ValueError(f"candidate label image {labels.shape} does not match GT {gt.shape}")
-        n = max(result.levels[level].graph.n, int(labels.max()) + 1)
-        table = np.bincount(labels.ravel().astype(np.int64) * gids.size + gi, minlength=n * gids.size)
-        table = table.reshape(n, gids.size)
-        out.extend((c.id, int(gids[np.argmax(table[c.label])])) for c in cands)
-    return out
+def _level_order(result: FrameResult) -> list:
+    """The candidates in the order score_result scores them: level by level."""
+    return [c for level in range(len(result.levels)) for c in result.candidates if c.level == level]
+
+
+def dominant_objects(result: FrameResult, gt_instance: np.ndarray, score: FrameScore | None = None):
+    """(candidate id, GT id covering most of its pixels, -1 for none) for each candidate of a frame; score: the
+    frame's score_result, whose contingency tables give them (computed here when not given)."""
+    score = score if score is not None else score_result(result, gt_instance)
+    return [(c.id, obj) for c, obj in zip(_level_order(result), score.dominant, strict=True)]
 
 
 class TrackPurity:
@@ -325,7 +321,7 @@ def eval_scene(
             res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1)
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
-            purity.update(dominant_objects(res, fr.instance))
+            purity.update(dominant_objects(res, fr.instance, scores[-1]))
             stability.update(res)
             if progress and (i + 1) % 25 == 0:
                 s = summarise(scores)
@@ -535,7 +531,8 @@ def eval_video(
             if motion is not None:
                 true_pan = pan
                 pan, tilt = motion.update(rgb)
-                motion_errors.append(abs(math.degrees(pan - true_pan)))
+                if window is not None:
+                    motion_errors.append(abs(math.degrees(pan - true_pan)))
             figures.update(pipeline.process(rgb, pan, tilt, stamp=t))
             if progress and figures.frames % 50 == 0:
                 _log(

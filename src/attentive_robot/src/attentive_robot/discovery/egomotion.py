@@ -67,7 +67,7 @@ class ImageMotionHead:
         self.min_shift_px = float(min_shift_px)
         self.last_shift: tuple[float, float] = (0.0, 0.0)  # px at the camera's size, from the key frame's view
         self.last_response = 0.0
-        self._prev: np.ndarray | None = None
+        self._key: np.ndarray | None = None  # the key frame (grey, work size), seen at (self.pan, self.tilt)
         self._window: np.ndarray | None = None
 
     def _grey(self, rgb: np.ndarray) -> np.ndarray:
@@ -112,10 +112,10 @@ class ImageMotionHead:
         """The head angles of this frame: the key frame's turned by the image motion since it."""
         grey = self._grey(rgb)
         self.last_shift = (0.0, 0.0)
-        if self._prev is None or self._prev.shape != grey.shape:
-            self._prev = grey  # the key frame, seen at (self.pan, self.tilt)
+        if self._key is None or self._key.shape != grey.shape:
+            self._key = grey
             return self.pan, self.tilt
-        shift = self.shift(self._prev, grey)
+        shift = self.shift(self._key, grey)
         if shift is None or math.hypot(*shift) < self.min_shift_px:
             return self.pan, self.tilt
         scale = self.camera.width / grey.shape[1]
@@ -125,5 +125,5 @@ class ImageMotionHead:
         pan, tilt = pixels_to_directions(self.camera, self.camera.cx - dx, self.camera.cy - dy, self.pan, self.tilt)
         self.pan = float(pan)
         self.tilt = float(np.clip(tilt, -_MAX_TILT, _MAX_TILT))
-        self._prev = grey
+        self._key = grey
         return self.pan, self.tilt

@@ -264,8 +264,9 @@ class SegmentTracker:
             latest = latest[~np.isin(tids[latest], last.track_ids)]
             if latest.size:
                 pool = Signatures.concat([row.signatures for row in older]).subset(latest)
-                cost = signature_distance(sig.subset(free), pool, self.weights, self.position_scale)
-                r, c = gated_assignment(cost, self.match_threshold, self._lockable(sig.subset(free), pool))
+                unmatched = sig.subset(free)
+                cost = signature_distance(unmatched, pool, self.weights, self.position_scale)
+                r, c = gated_assignment(cost, self.match_threshold, self._lockable(unmatched, pool))
                 ids[free[r]] = tids[latest[c]]
         free = np.flatnonzero(ids < 0)
         if free.size and rows and self.reid_distance > 0:
