@@ -143,6 +143,18 @@ class DiscoveryParams:
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
         the rule: 11.2 / 4 / 147 but lab recall 0.752.
+    still_lifespan: the lifespan a steady track needs while the head is still (turned by less than one working pixel
+        since the last frame), in place of steady_lifespan; a track already reported stays a candidate. 0 disables.
+        A still head gives every object in view as many frames as it needs, so there is no reason to report a track
+        on its second frame: 5 is the thesis's tau_s, and the gaze loop's dwell (0.5 s at 10 Hz) waits as long. The
+        sweeps turn the head every frame, so their figures do not move (lab 0.820 / 0.571, lounge 0.758 / 0.513,
+        office 0.761 / 0.467, studio 0.814 / 0.492; the place model's missions and the exploration unchanged). A
+        still camera, off / 5 / 8 / 12 (the last two not shipped: fewer candidates for little more): vtest.avi
+        12.8 / 14 / 126, 11.2 / 3.8 / 147, 10.6 / 0.8 / 158, 10.1 / 0.8 / 167; clips never tuned on, cut short by
+        their length or shots: Megamind.avi (270 frames) 8.5 / 32 / 62, 6.5 / 16 / 81, 5.2 / 5.3 / 88, 4.7 / 0 / 94;
+        carphone 9.8 / 15 / 66, 7.1 / 15 / 78, 5.9 / 15 / 88, 5.7 / 15 / 88; bikes 5.1 / 24 / 67, 3.9 / 12 / 82, 3.6 /
+        12 / 86, 2.3 / 6 / 86; bigbuckbunny (132 frames) 5.7 / 11 / 56, 4.7 / 11 / 72, 3.3 / 0 / 79, 3.0 / 0 / 90.
+        A panning head changes nothing (5 and 20 deg/s through the window: 14.3 / 48 / 100 and 15.2 / 46 / 93).
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -184,6 +196,7 @@ class DiscoveryParams:
     steady_max_edge_change: float = 0.6
     track_partial_max_turn: float = 0.1
     track_lock_mutual: str = "off"
+    still_lifespan: int = 5
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -203,8 +216,8 @@ class DiscoveryParams:
         self.agreement_levels = tuple(int(i) for i in self.agreement_levels)
         if any(i < 0 for i in self.agreement_levels):
             raise ValueError(f"agreement_levels must be level indices >= 0, got {self.agreement_levels}")
-        if self.steady_max_area_change < 0 or self.steady_lifespan < 1:
-            raise ValueError("steady_max_area_change must be >= 0 (0: off) and steady_lifespan >= 1")
+        if self.steady_max_area_change < 0 or self.steady_lifespan < 1 or self.still_lifespan < 0:
+            raise ValueError("steady_max_area_change must be >= 0 (0: off), steady_lifespan >= 1, still_lifespan >= 0")
         if isinstance(self.track_lock_mutual, bool):  # YAML 1.1 reads an unquoted off / on as a bool
             self.track_lock_mutual = "all" if self.track_lock_mutual else "off"
         if self.track_lock_mutual not in LOCK_MODES:
@@ -450,13 +463,16 @@ class DiscoveryPipeline:
         coherent_levels: list[np.ndarray] = []  # before the size rule and the dedup, for the debug segments
         # A pan, not a saccade: the head turned since the last frame, by less than a share of the field of view.
         panning = None
+        turn = (
+            abs(head_pan - self._last_head[0]) + abs(head_tilt - self._last_head[1])
+            if self._last_head is not None
+            else 0.0
+        )
         if p.track_partial_max_turn > 0:
-            turn = (
-                abs(head_pan - self._last_head[0]) + abs(head_tilt - self._last_head[1])
-                if self._last_head is not None
-                else 0.0
-            )
             panning = 1e-6 < turn < p.track_partial_max_turn * camera.hfov
+        # A still head gives every object in view all the frames it needs: ask for the longer lifespan then.
+        still = turn < camera.hfov / p.working_width
+        needed = max(p.steady_lifespan, p.still_lifespan) if still else p.steady_lifespan
         for lv in self.levels:
             t0 = time.perf_counter()
             # Extra levels from the working image: cheap (mostly integer) factors.
@@ -485,7 +501,7 @@ class DiscoveryPipeline:
                     lv.tracker.alive(),
                     sides,
                 )
-                reported = steady & (lifespans >= p.steady_lifespan)
+                reported = steady & ((lifespans >= needed) | lv.steadiness.confirmed(ids))
                 coherent_levels.append(reported.copy())
             if p.min_candidate_frac > 0:
                 reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height

@@ -489,6 +489,10 @@ class TrackSteadiness:
             return None  # an edge went behind the camera: a turn of 90 deg between two frames
         return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
 
+    def confirmed(self, track_ids: np.ndarray) -> np.ndarray:
+        """(n,) bool: which of these tracks were reported before."""
+        return np.array([s is not None and s.confirmed for s in map(self._state.get, track_ids.tolist())], bool)
+
     def confirm(self, track_ids: np.ndarray) -> None:
         """These tracks were reported: they stay steady from now on."""
         for t in track_ids.tolist():
