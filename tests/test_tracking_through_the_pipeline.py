@@ -86,28 +86,37 @@ def test_hidden_shape_comes_back_with_its_id_only_within_the_window(hidden, same
         assert int(res.lifespans[j]) == 1 and int(res.track_ids[j]) != before[6]
 
 
-@pytest.mark.parametrize("still_lifespan", [0, 5, 8])
-def test_a_still_head_asks_for_the_longer_lifespan(still_lifespan):
+@pytest.mark.parametrize("rate, min_age, first", [(10.0, 0.0, 2), (10.0, 0.4, 5), (10.0, 0.8, 9), (5.0, 0.4, 3)])
+def test_a_still_head_asks_a_track_to_have_been_seen_for_a_while(rate, min_age, first):
     world, camera = _world()
-    params = _params(still_lifespan=still_lifespan)
-    pipe = DiscoveryPipeline(params, camera)
-    first = max(params.steady_lifespan, still_lifespan)  # frames until the shapes are candidates
+    pipe = DiscoveryPipeline(_params(still_min_age_s=min_age), camera)
     fr = world.render(0.0, 0.0)
-    for k in range(first + 3):
-        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt), world)
+    for k in range(first + 3):  # `first` frames at `rate` until the shapes are candidates
+        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt, stamp=k / rate), world)
         found = [v is not None for v in ids.values()]
         assert all(found) if k >= first - 1 else not any(found), (k, ids)
 
 
+def test_without_stamps_a_still_head_asks_for_steady_lifespan_frames():
+    world, camera = _world()
+    params = _params(still_min_age_s=0.8)
+    pipe = DiscoveryPipeline(params, camera)
+    fr = world.render(0.0, 0.0)
+    for k in range(params.steady_lifespan + 2):
+        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt), world)
+        found = [v is not None for v in ids.values()]
+        assert all(found) if k >= params.steady_lifespan - 1 else not any(found), (k, ids)
+
+
 def test_a_candidate_found_while_the_head_turns_stays_one_when_it_stops():
     world, camera = _world()
-    params = _params(still_lifespan=8)
+    params = _params(still_min_age_s=0.8)
     pipe = DiscoveryPipeline(params, camera)
     seen = []
     for k in range(10):
         pan = (-6.0 + 0.8 * min(k, params.steady_lifespan)) * DEG  # turns 0.8 deg a frame, then stops
         fr = world.render(pan, 0.0)
-        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt), world)
+        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt, stamp=0.1 * k), world)
         if k >= params.steady_lifespan - 1:
             assert all(v is not None for v in ids.values()), (k, ids)
             seen.append(ids)

@@ -151,9 +151,9 @@ def _static_video(tmp_path):
     )
     path = tmp_path / "static.avi"
     _write_video(path, [world.render(0.1, 0.0).rgb for _ in range(20)])
-    # A still head waits still_lifespan frames for a candidate, a turning one steady_lifespan: the tests that
+    # A still head waits still_min_age_s for a candidate, a turning one steady_lifespan frames: the tests that
     # compare a still reading with a panning one ask for the same under both.
-    return path, DiscoveryParams(working_width=160, working_height=120, still_lifespan=0)
+    return path, DiscoveryParams(working_width=160, working_height=120, still_min_age_s=0.0)
 
 
 def test_eval_video_on_a_static_scene_is_stable(tmp_path):
@@ -206,7 +206,7 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")  # Debian open
 def test_real_footage_regression_on_a_clip_of_vtest():
     # The first 10 s (100 frames, 768x576) of a real indoor video: sensor noise, compression, people walking.
     # Measured with the shipped parameters: 9.1 candidates per frame, 6 id switches per minute (one), mean lifespan
-    # 66 frames (with still_lifespan 0: 10.5, 0, 58.9);
+    # 66 frames (with still_min_age_s 0: 10.5, 0, 58.9);
     # before the steadiness rule, re-identification and level agreement (issue 14): 39.9, 294 per minute, 38.5.
     # The ceilings sit well above the measured figures and well below the old ones.
     assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
@@ -443,7 +443,7 @@ def test_a_panning_window_keeps_static_things_at_their_direction():
 
 def test_a_static_video_seen_through_a_panning_window_keeps_its_ids(tmp_path):
     path, _ = _static_video(tmp_path)
-    params = DiscoveryParams(working_width=132, working_height=100, still_lifespan=0)
+    params = DiscoveryParams(working_width=132, working_height=100, still_min_age_s=0.0)
     still = eval_video(str(path), params=params, pan_window_speed_deg=0.0)
     panned = eval_video(str(path), params=params, pan_window_speed_deg=20.0)
     assert panned["window"] == [132, 100] and panned["pan_window_speed_deg"] == 20.0

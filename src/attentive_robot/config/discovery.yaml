@@ -26,7 +26,7 @@ steady_max_edge_change: 0.6 # ... while the head turns, border segments: jump of
 track_partial_max_turn: 0.1 # tracking: the size of a segment cut by the border is not compared while the head pans (turns < this share of the hfov a frame; 0 = off)
 track_lock_mutual: "off"        # tracking: "all" or "partial" (segments cut by the border while the head pans): a node and a track that are each other's best match keep each other; "off": the most matches first
 steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
-still_lifespan: 5           # ... while the head is still (turned less than a working pixel since the last frame; 0 = off)
+still_min_age_s: 0.4        # ... while the head is still (turned less than a working pixel since the last frame), once seen this long (s; 0 = off)
 agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
 agreement_iou: 0.5          # ... by more than this IoU
 # node

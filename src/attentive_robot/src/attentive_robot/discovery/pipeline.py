@@ -143,18 +143,23 @@ class DiscoveryParams:
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
         the rule: 11.2 / 4 / 147 but lab recall 0.752.
-    still_lifespan: the lifespan a steady track needs while the head is still (turned by less than one working pixel
-        since the last frame), in place of steady_lifespan; a track already reported stays a candidate. 0 disables.
-        A still head gives every object in view as many frames as it needs, so there is no reason to report a track
-        on its second frame: 5 is the thesis's tau_s, and the gaze loop's dwell (0.5 s at 10 Hz) waits as long. The
+    still_min_age_s: while the head is still (turned by less than one working pixel since the last frame), a steady
+        track becomes a candidate only once it was first seen at least this long ago (s, by the frames' stamps;
+        without a stamp the rule does not apply); a track already reported stays a candidate. 0 disables. A still head
+        gives every object in view as much time as it needs, so there is no reason to report a track on its second
+        frame. 0.4 s: the thesis's tau_s of 5 frames at 10 Hz, within the gaze loop's dwell (0.5 s) at any frame rate;
+        a rule in seconds rather than frames keeps it so on a 30 Hz camera and in the simulator's slower one. The
         sweeps turn the head every frame, so their figures do not move (lab 0.820 / 0.571, lounge 0.758 / 0.513,
-        office 0.761 / 0.467, studio 0.814 / 0.492; the place model's missions and the exploration unchanged). A
-        still camera, off / 5 / 8 / 12 (the last two not shipped: fewer candidates for little more): vtest.avi
-        12.8 / 14 / 126, 11.2 / 3.8 / 147, 10.6 / 0.8 / 158, 10.1 / 0.8 / 167; clips never tuned on, cut short by
-        their length or shots: Megamind.avi (270 frames) 8.5 / 32 / 62, 6.5 / 16 / 81, 5.2 / 5.3 / 88, 4.7 / 0 / 94;
-        carphone 9.8 / 15 / 66, 7.1 / 15 / 78, 5.9 / 15 / 88, 5.7 / 15 / 88; bikes 5.1 / 24 / 67, 3.9 / 12 / 82, 3.6 /
-        12 / 86, 2.3 / 6 / 86; bigbuckbunny (132 frames) 5.7 / 11 / 56, 4.7 / 11 / 72, 3.3 / 0 / 79, 3.0 / 0 / 90.
-        A panning head changes nothing (5 and 20 deg/s through the window: 14.3 / 48 / 100 and 15.2 / 46 / 93).
+        office 0.761 / 0.467, studio 0.814 / 0.492; `./apes eval spm` and `eval exploration` unchanged). Off / 0.4 s
+        / 5 frames instead of 0.4 s (tried first: still_lifespan), candidates per frame / switches per minute /
+        lifespan: vtest.avi (10 fps) 12.8 / 14 / 126, 11.5 / 2.3 / 142, 11.2 / 3.8 / 147; clips never tuned on, cut
+        short by their length or shots: Megamind.avi (24 fps, 270 frames) 8.5 / 32 / 62, 5.1 / 5.3 / 92, 6.5 / 16 /
+        81; carphone (120 frames) 9.8 / 15 / 66, 5.7 / 15 / 88, 7.1 / 15 / 78; bikes 5.1 / 24 / 67, 2.5 / 6 / 87, 3.9
+        / 12 / 82; bigbuckbunny (132 frames) 5.7 / 11 / 56, 3.1 / 0 / 84, 4.7 / 11 / 72. A panning head changes
+        nothing (5 and 20 deg/s through the window: 14.3 / 48 / 100 and 15.2 / 46 / 93). A live `./apes demo` (the
+        simulator's camera at about 8 Hz, saccades and dwells): 0.958 / 0.0 / 1.0 / 0.82 with it and without,
+        discovery at the fixations recall 0.77 and 0.80, pooled precision 0.52 and 0.50 (a run's fixations vary);
+        rerun on that mission's bag 12.5 / 38 / 16 against 12.8 / 39 / 16.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -196,7 +201,7 @@ class DiscoveryParams:
     steady_max_edge_change: float = 0.6
     track_partial_max_turn: float = 0.1
     track_lock_mutual: str = "off"
-    still_lifespan: int = 5
+    still_min_age_s: float = 0.4
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -216,8 +221,8 @@ class DiscoveryParams:
         self.agreement_levels = tuple(int(i) for i in self.agreement_levels)
         if any(i < 0 for i in self.agreement_levels):
             raise ValueError(f"agreement_levels must be level indices >= 0, got {self.agreement_levels}")
-        if self.steady_max_area_change < 0 or self.steady_lifespan < 1 or self.still_lifespan < 0:
-            raise ValueError("steady_max_area_change must be >= 0 (0: off), steady_lifespan >= 1, still_lifespan >= 0")
+        if self.steady_max_area_change < 0 or self.steady_lifespan < 1 or not self.still_min_age_s >= 0:
+            raise ValueError("steady_max_area_change must be >= 0 (0: off), steady_lifespan >= 1, still_min_age_s >= 0")
         if isinstance(self.track_lock_mutual, bool):  # YAML 1.1 reads an unquoted off / on as a bool
             self.track_lock_mutual = "all" if self.track_lock_mutual else "off"
         if self.track_lock_mutual not in LOCK_MODES:
@@ -470,9 +475,8 @@ class DiscoveryPipeline:
         )
         if p.track_partial_max_turn > 0:
             panning = 1e-6 < turn < p.track_partial_max_turn * camera.hfov
-        # A still head gives every object in view all the frames it needs: ask for the longer lifespan then.
-        still = turn < camera.hfov / p.working_width
-        needed = max(p.steady_lifespan, p.still_lifespan) if still else p.steady_lifespan
+        # A still head gives every object in view all the time it needs: a track must have been seen for a while.
+        still = stamp is not None and p.still_min_age_s > 0 and turn < camera.hfov / p.working_width
         for lv in self.levels:
             t0 = time.perf_counter()
             # Extra levels from the working image: cheap (mostly integer) factors.
@@ -500,8 +504,13 @@ class DiscoveryPipeline:
                     (head_pan, head_tilt),
                     lv.tracker.alive(),
                     sides,
+                    stamp,
                 )
-                reported = steady & ((lifespans >= needed) | lv.steadiness.confirmed(ids))
+                reported = steady & (lifespans >= p.steady_lifespan)
+                if still:
+                    # Seen for still_min_age_s (1 ms of slack for float stamps); the reported ones stay candidates.
+                    old = lv.steadiness.ages(ids, stamp) >= p.still_min_age_s - 1e-3
+                    reported &= old | lv.steadiness.confirmed(ids)
                 coherent_levels.append(reported.copy())
             if p.min_candidate_frac > 0:
                 reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height

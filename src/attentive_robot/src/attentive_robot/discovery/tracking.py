@@ -378,6 +378,7 @@ class _Steadiness:
     sides: np.ndarray | None = None  # (4,) bool: touches the left, right, top, bottom image border
     edges: tuple[np.ndarray, np.ndarray] | None = None  # (pan, tilt) (4,) of its box's edge midpoints
     radius_px: float = 0.0
+    first_stamp: float | None = None  # the stamp of its first observation
 
 
 class TrackSteadiness:
@@ -426,13 +427,15 @@ class TrackSteadiness:
         head: tuple[float, float],
         alive: Iterator[int] | set[int] | None = None,
         sides: np.ndarray | None = None,
+        stamp: float | None = None,
     ) -> np.ndarray:
         """Measure this frame's nodes (track_ids[j] is node j's track); returns which nodes are steady (bool (n,)).
 
         at_border (n,) bool: the node touches the image border. sides (n, 4) bool, optional: which borders (left,
         right, top, bottom); with it, and max_edge_change > 0, a border node is measured by its other edges while
         the head turns (graph then needs bbox, centroid, radius_px and its camera, see the class docstring). alive:
-        the tracks the tracker still keeps; the state of the others is dropped.
+        the tracks the tracker still keeps; the state of the others is dropped. stamp: the frame's time (s), kept
+        as a new track's first sighting (`ages`).
         """
         steady = np.ones(track_ids.size, bool)
         a = self.alpha
@@ -444,7 +447,7 @@ class TrackSteadiness:
             radius, border = float(graph.angular_radius[j]), bool(at_border[j])
             s = self._state.get(t)
             if s is None:
-                s = self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head)
+                s = self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head, first_stamp=stamp)
             else:
                 head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
                 da = dp = de = None
@@ -488,6 +491,11 @@ class TrackSteadiness:
         if not np.all(np.isfinite(jump)):
             return None  # an edge went behind the camera: a turn of 90 deg between two frames
         return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
+
+    def ages(self, track_ids: np.ndarray, stamp: float) -> np.ndarray:
+        """(n,) seconds since each track was first seen (0 where its first sighting had no stamp)."""
+        firsts = [getattr(self._state.get(t), "first_stamp", None) for t in track_ids.tolist()]
+        return np.array([0.0 if f is None else stamp - f for f in firsts], float)
 
     def confirmed(self, track_ids: np.ndarray) -> np.ndarray:
         """(n,) bool: which of these tracks were reported before."""
