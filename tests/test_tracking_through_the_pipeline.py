@@ -97,6 +97,24 @@ def test_a_still_head_asks_a_track_to_have_been_seen_for_a_while(rate, min_age, 
         assert all(found) if k >= first - 1 else not any(found), (k, ids)
 
 
+def test_a_still_head_whose_time_goes_back_still_finds_the_shapes():
+    # A bag replayed from its start: the stamps jump back by 100 s. The candidates keep their ids, and a shape that
+    # appeared just before the jump is found 0.4 s after it by the new clock (not 100 s later).
+    world, camera = _world()
+    pipe = DiscoveryPipeline(_params(), camera)
+    world.hidden = {8}
+    for k in range(8):
+        if k == 6:
+            world.hidden = set()
+        fr = world.render(0.0, 0.0)
+        before = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt, stamp=100.0 + 0.1 * k), world)
+    assert before[6] is not None and before[8] is None
+    for k in range(6):
+        ids = _shape_candidates(pipe.process(fr.rgb, fr.pan, fr.tilt, stamp=0.1 * k), world)
+        assert ids[6] == before[6] and ids[7] == before[7]
+        assert (ids[8] is not None) == (k >= 4), (k, ids)
+
+
 def test_without_stamps_a_still_head_asks_for_steady_lifespan_frames():
     world, camera = _world()
     params = _params(still_min_age_s=0.8)

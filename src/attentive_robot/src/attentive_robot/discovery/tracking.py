@@ -493,9 +493,15 @@ class TrackSteadiness:
         return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
 
     def ages(self, track_ids: np.ndarray, stamp: float) -> np.ndarray:
-        """(n,) seconds since each track was first seen (0 where its first sighting had no stamp)."""
-        firsts = [getattr(self._state.get(t), "first_stamp", None) for t in track_ids.tolist()]
-        return np.array([0.0 if f is None else stamp - f for f in firsts], float)
+        """(n,) seconds since each track was first seen (0 where its first sighting had no stamp). Where time went
+        back (a bag replayed from its start), the track's first sighting moves to now."""
+        out = np.zeros(track_ids.size)
+        for j, t in enumerate(track_ids.tolist()):
+            s = self._state.get(t)
+            if s is not None and s.first_stamp is not None:
+                s.first_stamp = min(s.first_stamp, stamp)
+                out[j] = stamp - s.first_stamp
+        return out
 
     def confirmed(self, track_ids: np.ndarray) -> np.ndarray:
         """(n,) bool: which of these tracks were reported before."""
