@@ -156,3 +156,11 @@ def test_eval_discovery_runs_on_a_scene_and_on_a_video(tmp_path):
     assert out["frames"] == 3 and {"recall", "precision", "candidates_per_frame"} <= set(out)
     proc = apes("eval", "discovery", "--video", "/nonexistent.avi")
     assert proc.returncode == 1 and "no such video file" in proc.stderr.strip().splitlines()[-1]
+    # A discovery parameter set on the command line: every region held back, so no candidate at all.
+    sets = ("--set", "sprawl_max_fill=1.01", "--set", "sprawl_min_gradient=-1")
+    proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3", *sets)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert json.loads(proc.stdout.strip().splitlines()[-1])["candidates_per_frame"] == 0
+    for bad, says in (("seg_kk=3", "discovery parameter"), ("steady_lifespan=0", "steady_lifespan")):
+        proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3", "--set", bad)
+        assert proc.returncode == 1 and says in proc.stderr.strip().splitlines()[-1], proc.stderr[-500:]

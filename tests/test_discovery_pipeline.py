@@ -9,6 +9,8 @@ from apes_common.geometry import PinholeCamera, pixels_to_directions
 from apes_eval.discovery_bench import run_discovery_bench
 from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery import DiscoveryParams, DiscoveryPipeline, debug_image
+from attentive_robot.discovery.pipeline import sprawling
+from attentive_robot.discovery.rag import PixelGrid, build_rag
 
 DEG = math.pi / 180.0
 
@@ -39,6 +41,34 @@ def test_thesis_defaults():
     assert DiscoveryParams(track_lock_mutual=True).track_lock_mutual == "all"
     with pytest.raises(ValueError, match="track_lock_mutual"):
         DiscoveryParams(track_lock_mutual="sometimes")
+
+
+@pytest.mark.parametrize("textured", [False, True])
+def test_sprawling_regions_are_sparse_in_their_box_and_textured(textured):
+    # 24 x 24: an L of two 2-px strokes, 16 px long (60 px in a 16 x 16 box: fill 0.23), and a 6 x 6 square (fill 1).
+    labels = np.zeros((24, 24), np.int32)
+    labels[2:18, 2:4] = 1
+    labels[16:18, 2:18] = 1
+    labels[10:16, 12:18] = 2
+    rgb = np.full((24, 24, 3), 120, np.uint8)  # one flat grey: no gradient anywhere
+    if textured:  # noise over everything: a large gradient inside every region
+        rgb = np.random.default_rng(0).integers(0, 256, (24, 24, 3), dtype=np.uint8)
+    graph = build_rag(labels, rgb, PixelGrid(PinholeCamera.from_fov(24, 24, 58.0, 58.0), 24, 24), 0.0, 0.0)
+    assert graph.area_px[1] == 60 and tuple(graph.bbox[1][2:]) == (16, 16)
+    assert sprawling(graph, rgb, 0.3, 12.0).tolist() == [False, textured, False]
+    assert not sprawling(graph, rgb, 0.2, 12.0).any()  # 0.23 is not below 0.2
+    assert not DiscoveryParams.thesis().sprawl_max_fill  # the thesis has no such rule
+
+
+def test_the_sprawl_rule_holds_candidates_back(world):
+    # Every region fills less than 1.01 of its box and has a gradient over -1: with those limits nothing is reported.
+    plain, held = _pipeline(world), _pipeline(world, sprawl_max_fill=1.01, sprawl_min_gradient=-1.0)
+    found = 0
+    for k in range(6):
+        fr = world.render(0.5 * k * DEG, 0.0)
+        found += len(plain.process(fr.rgb, fr.pan, fr.tilt).candidates)
+        assert not held.process(fr.rgb, fr.pan, fr.tilt).candidates
+    assert found > 0
 
 
 def test_params_from_dict_rejects_unknown_keys():

@@ -52,6 +52,28 @@ def cmd_bench(args: argparse.Namespace) -> int:
     raise CliError(f"unknown benchmark '{args.what}'")
 
 
+def discovery_params(base, settings: list[str]):
+    """base with the --set KEY=VALUE settings applied (values read as YAML, as in config/discovery.yaml)."""
+    import dataclasses
+
+    import yaml
+
+    known = {f.name for f in dataclasses.fields(base)}
+    values = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        if not sep or key not in known:
+            raise CliError(f"--set {item}: expected KEY=VALUE with a discovery parameter as KEY")
+        try:
+            values[key] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise CliError(f"--set {item}: {exc}".splitlines()[0]) from None
+    try:
+        return dataclasses.replace(base, **values)
+    except (TypeError, ValueError) as exc:
+        raise CliError(f"--set: {exc}") from None
+
+
 def cmd_eval(args: argparse.Namespace) -> int:
     if args.bag and args.what == "recognition":
         from apes_eval.bag_eval import eval_recognition_bag
@@ -65,7 +87,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from apes_eval import discovery as evaluation
         from attentive_robot.discovery.pipeline import DiscoveryParams
 
-        params = DiscoveryParams.thesis() if args.thesis else None
+        params = discovery_params(DiscoveryParams.thesis() if args.thesis else DiscoveryParams(), args.set or [])
         if args.bag:  # a BagError is a ValueError: one line, exit 1 (main)
             return emit(evaluation.eval_bag(args.bag, params=params, max_frames=args.frames, progress=True))
         if args.video:
@@ -365,6 +387,13 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
     ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
+    ev.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="discovery: a discovery parameter (config/discovery.yaml's keys), e.g. --set sprawl_max_fill=0.3; "
+        "repeatable",
+    )
     ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
     ev.add_argument(
         "--out",

@@ -27,6 +27,8 @@ track_partial_max_turn: 0.1 # tracking: the size of a segment cut by the border 
 track_lock_mutual: "off"        # tracking: "all" or "partial" (segments cut by the border while the head pans): a node and a track that are each other's best match keep each other; "off": the most matches first
 steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
 still_min_age_s: 0.4        # ... while the head is still (turned less than a working pixel since the last frame), once seen this long (s; 0 = off)
+sprawl_max_fill: 0.0        # candidates filling less than this of their bounding box (0.3 measured; 0 = off) ...
+sprawl_min_gradient: 12.0   # ... with a mean grey-level gradient above this inside are not reported (0 fill = off)
 agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
 agreement_iou: 0.5          # ... by more than this IoU
 # node

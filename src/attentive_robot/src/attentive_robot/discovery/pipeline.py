@@ -160,6 +160,26 @@ class DiscoveryParams:
         simulator's camera at about 8 Hz, saccades and dwells): 0.958 / 0.0 / 1.0 / 0.82 with it and without,
         discovery at the fixations recall 0.77 and 0.80, pooled precision 0.52 and 0.50 (a run's fixations vary);
         rerun on that mission's bag 12.5 / 38 / 16 against 12.8 / 39 / 16.
+    sprawl_max_fill, sprawl_min_gradient: a region that fills less than sprawl_max_fill of its bounding box and whose
+        mean grey-level gradient over its working pixels exceeds sprawl_min_gradient (grey levels per pixel) is not
+        reported (`sprawling`; it is still tracked, and not spared once reported: most were compact then). 0 disables.
+        Such a region snakes around other things and is busy inside: a union of pieces of several things, or the
+        gaps of a textured surface. A sparse region that is smooth inside is kept: a table, a chair, a plant or a
+        floor seen around the furniture on it. On the lab sweep, candidates filling under 0.2 of their box hit an
+        object 12 % of the time, 0.2-0.35 16 %, over 0.7 80 %. Fill alone costs the lounge its recall (under 0.3:
+        0.736; its tables and plants); texture alone (a grey-level spread over 30) costs the lab (0.71). Tuned on
+        the lab and the lounge (recall / pooled precision, off: 0.820 / 0.571 and 0.758 / 0.513), checked on the
+        office and the studio (0.761 / 0.467 and 0.814 / 0.492): fill 0.2 and gradient 8: 0.815 / 0.612, 0.754 /
+        0.530, 0.761 / 0.496, 0.813 / 0.510; 0.3 and 12: 0.813 / 0.660, 0.753 / 0.534, 0.761 / 0.507, 0.810 / 0.511
+        (every scene over 0.5 pooled), track purity 0.629 / 0.572 / 0.613 / 0.579 (0.562 / 0.554 / 0.596 / 0.568). Spared once reported
+        (hysteresis) it keeps little: lab 0.819 / 0.600, office 0.761 / 0.476. vtest.avi 10.9 / 2.3 / 141 (11.5 /
+        2.3 / 142); at 5 and 20 deg/s through the window 12.4 / 51 / 99 and 13.3 / 54 / 94 (14.3 / 48 / 100 and
+        15.2 / 46 / 93): fewer candidates, a few more switches where a sprawling candidate was one before. It costs
+        under 1 ms a frame (a Sobel and a weighted bincount per level). Not the default (0 shipped; 0.3 and 12 are the
+        values to try): as with track_lock_mutual, the place model's missions move with the fixations and fall below
+        their targets (`./apes eval spm` lab 0.870 / 0.05 / 1.0 / 0.71, lounge 0.909 / 0.05 / 0.889 / 0.77, wrong
+        nodes from the cabinet and the duck), though `./apes eval exploration` (lab: objects found 0.90, 6 movements
+        to 80 % against 7) and `eval recognition` (mean precision 0.988, unknown 0.891) hold.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -202,6 +222,8 @@ class DiscoveryParams:
     track_partial_max_turn: float = 0.1
     track_lock_mutual: str = "off"
     still_min_age_s: float = 0.4
+    sprawl_max_fill: float = 0.0
+    sprawl_min_gradient: float = 12.0
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -245,6 +267,7 @@ class DiscoveryParams:
             track_lock_mutual="off",
             steady_max_area_change=0.0,
             agreement_levels=(),
+            sprawl_max_fill=0.0,
         )
 
     @classmethod
@@ -363,6 +386,24 @@ def border_sides(labels: np.ndarray, n: int) -> np.ndarray:
     for k, line in enumerate((labels[:, 0], labels[:, -1], labels[0], labels[-1])):
         out[line, k] = True
     return out
+
+
+def grey_gradient(rgb: np.ndarray) -> np.ndarray:
+    """(h, w) float32 grey-level gradient magnitude, in grey levels per pixel (3x3 Sobel / 8)."""
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    return cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)) * 0.125
+
+
+def sprawling(graph: RegionGraph, work: np.ndarray, max_fill: float, min_gradient: float) -> np.ndarray:
+    """(n,) bool: regions that fill less than max_fill of their bounding box and whose mean grey-level gradient
+    (over their pixels of the working image `work`) exceeds min_gradient: a union of pieces of several things."""
+    box = graph.bbox[:, 2].astype(np.float64) * graph.bbox[:, 3]
+    sparse = graph.area_px < max_fill * np.maximum(box, 1.0)
+    if not sparse.any():
+        return sparse
+    total = np.bincount(graph.labels.ravel(), weights=grey_gradient(work).ravel(), minlength=graph.n)
+    mean = total / np.maximum(graph.sums[:, 3], 1.0)  # the working pixel count
+    return sparse & (mean > min_gradient)
 
 
 def level_overlap(a: RegionGraph, b: RegionGraph) -> np.ndarray:
@@ -514,6 +555,9 @@ class DiscoveryPipeline:
                 coherent_levels.append(reported.copy())
             if p.min_candidate_frac > 0:
                 reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
+            if p.sprawl_max_fill > 0 and reported.any():
+                # Not held back by the hysteresis: most such regions were compact when they were reported.
+                reported &= ~sprawling(graph, work, p.sprawl_max_fill, p.sprawl_min_gradient)
             t5 = time.perf_counter()
             steps = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)
             for key, dt in zip(("resize", "segment", "rag", "merge", "track"), steps, strict=True):
@@ -590,10 +634,7 @@ class DiscoveryPipeline:
         if stats.n > 1 and p.merge_sliver_ratio > 0:
             stats = merge_stats(stats, merge_slivers(stats, p.merge_sliver_ratio))
         if stats.n > 1 and p.merge_delta_e > 0:
-            grey = cv2.cvtColor(work, cv2.COLOR_RGB2GRAY)
-            # /8 turns the 3x3 Sobel response into grey levels per pixel.
-            grad = cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)) * 0.125
-            lut = merge_similar(stats, p.merge_delta_e, edge_strengths(stats, grad), p.merge_max_edge)
+            lut = merge_similar(stats, p.merge_delta_e, edge_strengths(stats, grey_gradient(work)), p.merge_max_edge)
             stats = merge_stats(stats, lut)
         return stats
 
