@@ -171,15 +171,16 @@ class DiscoveryParams:
         the lab and the lounge (recall / pooled precision, off: 0.820 / 0.571 and 0.758 / 0.513), checked on the
         office and the studio (0.761 / 0.467 and 0.814 / 0.492): fill 0.2 and gradient 8: 0.815 / 0.612, 0.754 /
         0.530, 0.761 / 0.496, 0.813 / 0.510; 0.3 and 12: 0.813 / 0.660, 0.753 / 0.534, 0.761 / 0.507, 0.810 / 0.511
-        (every scene over 0.5 pooled), track purity 0.629 / 0.572 / 0.613 / 0.579 (0.562 / 0.554 / 0.596 / 0.568). Spared once reported
-        (hysteresis) it keeps little: lab 0.819 / 0.600, office 0.761 / 0.476. vtest.avi 10.9 / 2.3 / 141 (11.5 /
-        2.3 / 142); at 5 and 20 deg/s through the window 12.4 / 51 / 99 and 13.3 / 54 / 94 (14.3 / 48 / 100 and
-        15.2 / 46 / 93): fewer candidates, a few more switches where a sprawling candidate was one before. It costs
-        under 1 ms a frame (a Sobel and a weighted bincount per level). Not the default (0 shipped; 0.3 and 12 are the
-        values to try): as with track_lock_mutual, the place model's missions move with the fixations and fall below
-        their targets (`./apes eval spm` lab 0.870 / 0.05 / 1.0 / 0.71, lounge 0.909 / 0.05 / 0.889 / 0.77, wrong
-        nodes from the cabinet and the duck), though `./apes eval exploration` (lab: objects found 0.90, 6 movements
-        to 80 % against 7) and `eval recognition` (mean precision 0.988, unknown 0.891) hold.
+        (every scene over 0.5 pooled), track purity 0.629 / 0.572 / 0.613 / 0.579 (off: 0.562 / 0.554 / 0.596 /
+        0.568). Spared once reported (hysteresis) it keeps little: lab 0.819 / 0.600, office 0.761 / 0.476.
+        vtest.avi 10.9 / 2.3 / 141 (off: 11.5 / 2.3 / 142); at 5 and 20 deg/s through the window 12.4 / 51 / 99 and
+        13.3 / 54 / 94 (off: 14.3 / 48 / 100 and 15.2 / 46 / 93): fewer candidates, a few more switches where a
+        sprawling candidate was one before. It costs under 1 ms a frame (a Sobel and a weighted bincount per level).
+        Not the default (0 shipped; 0.3 and 12 are the values to try): as with track_lock_mutual, the place model's
+        missions move with the fixations and fall below their targets (`./apes eval spm` lab 0.870 / 0.05 / 1.0 /
+        0.71, lounge 0.909 / 0.05 / 0.889 / 0.77, wrong nodes from the cabinet and the duck), though `./apes eval
+        exploration` (lab: objects found 0.90, 6 movements to 80 % against 7) and `eval recognition` (mean precision
+        0.988, unknown 0.891) hold.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
