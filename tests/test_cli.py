@@ -164,3 +164,5 @@ def test_eval_discovery_runs_on_a_scene_and_on_a_video(tmp_path):
     for bad, says in (("seg_kk=3", "discovery parameter"), ("steady_lifespan=0", "steady_lifespan")):
         proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3", "--set", bad)
         assert proc.returncode == 1 and says in proc.stderr.strip().splitlines()[-1], proc.stderr[-500:]
+    proc = apes("eval", "recognition", "--set", "sprawl_max_fill=0.3")  # its evaluation takes no discovery parameters
+    assert proc.returncode == 1 and "--set" in proc.stderr.strip().splitlines()[-1]

@@ -74,7 +74,18 @@ def discovery_params(base, settings: list[str]):
         raise CliError(f"--set: {exc}") from None
 
 
+def _set_discovery(args: argparse.Namespace):
+    """The shipped DiscoveryParams with --set applied, or None (the shipped ones) without --set."""
+    if not args.set:
+        return None
+    from attentive_robot.discovery.pipeline import DiscoveryParams
+
+    return discovery_params(DiscoveryParams(), args.set)
+
+
 def cmd_eval(args: argparse.Namespace) -> int:
+    if args.set and (args.what == "recognition" or (args.bag and args.what != "discovery")):
+        raise CliError("--set: discovery parameters apply to discovery, and to exploration and spm in the simulator")
     if args.bag and args.what == "recognition":
         from apes_eval.bag_eval import eval_recognition_bag
 
@@ -118,11 +129,19 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.what == "exploration":
         from apes_eval.exploration import eval_exploration, eval_exploration_all
 
+        params = _set_discovery(args)
         if args.all_base_points:
-            return emit(eval_exploration_all(args.scene or "lab", quick=args.quick, progress=True))
+            return emit(
+                eval_exploration_all(args.scene or "lab", quick=args.quick, discovery_params=params, progress=True)
+            )
         return emit(
             eval_exploration(
-                args.scene or "lab", base_point=args.base_point, quick=args.quick, out_dir=args.out, progress=True
+                args.scene or "lab",
+                base_point=args.base_point,
+                quick=args.quick,
+                out_dir=args.out,
+                progress=True,
+                discovery_params=params,
             )
         )
     if args.what == "recognition":
@@ -150,6 +169,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 progress=True,
                 second_looks=not args.no_second_looks,
                 use_depth=not args.no_depth,
+                discovery_params=_set_discovery(args),
             )
         )
     raise CliError(f"unknown evaluation '{args.what}'")
@@ -391,8 +411,8 @@ def parser() -> argparse.ArgumentParser:
         "--set",
         action="append",
         metavar="KEY=VALUE",
-        help="discovery: a discovery parameter (config/discovery.yaml's keys), e.g. --set sprawl_max_fill=0.3; "
-        "repeatable",
+        help="discovery, exploration, spm: a discovery parameter (config/discovery.yaml's keys), e.g. --set "
+        "sprawl_max_fill=0.3; repeatable",
     )
     ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
     ev.add_argument(

@@ -463,13 +463,17 @@ def eval_exploration(
     run: RunParams | None = None,
     explorer_overrides: dict | None = None,
     progress: bool = False,
+    discovery_params=None,
 ) -> dict[str, Any]:
     """The closed-loop exploration figures of a scene (see the module docstring for each measure).
 
-    quick: render at 320 px width (discovery segments at 256x192 either way), for about half the run time."""
+    quick: render at 320 px width (discovery segments at 256x192 either way), for about half the run time.
+    discovery_params: DiscoveryParams (None: the shipped ones)."""
     if run is None:
         run = RunParams(render_width=320 if quick else 0)
-    _, figures = run_exploration(scene, out_dir, base_point, seed, run, explorer_overrides, progress=progress)
+    _, figures = run_exploration(
+        scene, out_dir, base_point, seed, run, explorer_overrides, discovery_params, progress=progress
+    )
     return figures
 
 
