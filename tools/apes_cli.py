@@ -52,35 +52,32 @@ def cmd_bench(args: argparse.Namespace) -> int:
     raise CliError(f"unknown benchmark '{args.what}'")
 
 
-def discovery_params(base, settings: list[str]):
-    """base with the --set KEY=VALUE settings applied (values read as YAML, as in config/discovery.yaml)."""
+def _discovery_params(args: argparse.Namespace, thesis: bool = False):
+    """DiscoveryParams with --set KEY=VALUE applied (values read as YAML, as in config/discovery.yaml) on the
+    thesis's (thesis) or the shipped ones; None (the shipped ones) without either."""
     import dataclasses
 
     import yaml
 
-    known = {f.name for f in dataclasses.fields(base)}
+    from attentive_robot.discovery.pipeline import DiscoveryParams
+
+    if not args.set and not thesis:
+        return None
     values = {}
-    for item in settings:
+    for item in args.set or []:
         key, sep, text = item.partition("=")
-        if not sep or key not in known:
+        if not sep:
             raise CliError(f"--set {item}: expected KEY=VALUE with a discovery parameter as KEY")
         try:
             values[key] = yaml.safe_load(text)
         except yaml.YAMLError as exc:
             raise CliError(f"--set {item}: {exc}".splitlines()[0]) from None
+    base = DiscoveryParams.thesis() if thesis else DiscoveryParams()
+    current = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     try:
-        return dataclasses.replace(base, **values)
+        return DiscoveryParams.from_dict({**current, **values})  # names an unknown key
     except (TypeError, ValueError) as exc:
         raise CliError(f"--set: {exc}") from None
-
-
-def _set_discovery(args: argparse.Namespace):
-    """The shipped DiscoveryParams with --set applied, or None (the shipped ones) without --set."""
-    if not args.set:
-        return None
-    from attentive_robot.discovery.pipeline import DiscoveryParams
-
-    return discovery_params(DiscoveryParams(), args.set)
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
@@ -96,9 +93,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         return emit(eval_exploration_bag(args.bag))
     if args.what == "discovery":
         from apes_eval import discovery as evaluation
-        from attentive_robot.discovery.pipeline import DiscoveryParams
 
-        params = discovery_params(DiscoveryParams.thesis() if args.thesis else DiscoveryParams(), args.set or [])
+        params = _discovery_params(args, thesis=args.thesis)
         if args.bag:  # a BagError is a ValueError: one line, exit 1 (main)
             return emit(evaluation.eval_bag(args.bag, params=params, max_frames=args.frames, progress=True))
         if args.video:
@@ -129,7 +125,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.what == "exploration":
         from apes_eval.exploration import eval_exploration, eval_exploration_all
 
-        params = _set_discovery(args)
+        params = _discovery_params(args)
         if args.all_base_points:
             return emit(
                 eval_exploration_all(args.scene or "lab", quick=args.quick, discovery_params=params, progress=True)
@@ -169,7 +165,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 progress=True,
                 second_looks=not args.no_second_looks,
                 use_depth=not args.no_depth,
-                discovery_params=_set_discovery(args),
+                discovery_params=_discovery_params(args),
             )
         )
     raise CliError(f"unknown evaluation '{args.what}'")

@@ -435,7 +435,8 @@ class TrackSteadiness:
         right, top, bottom); with it, and max_edge_change > 0, a border node is measured by its other edges while
         the head turns (graph then needs bbox, centroid, radius_px and its camera, see the class docstring). alive:
         the tracks the tracker still keeps; the state of the others is dropped. stamp: the frame's time (s), kept
-        as a new track's first sighting (`ages`).
+        as a new track's first sighting (`ages`); where time went back (a bag replayed from its start), a track's
+        first sighting moves to now.
         """
         steady = np.ones(track_ids.size, bool)
         a = self.alpha
@@ -449,6 +450,8 @@ class TrackSteadiness:
             if s is None:
                 s = self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head, first_stamp=stamp)
             else:
+                if stamp is not None and s.first_stamp is not None and stamp < s.first_stamp:
+                    s.first_stamp = stamp
                 head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
                 da = dp = de = None
                 if not ((border or s.at_border) and head_moved):
@@ -493,15 +496,9 @@ class TrackSteadiness:
         return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
 
     def ages(self, track_ids: np.ndarray, stamp: float) -> np.ndarray:
-        """(n,) seconds since each track was first seen (0 where its first sighting had no stamp). Where time went
-        back (a bag replayed from its start), the track's first sighting moves to now."""
-        out = np.zeros(track_ids.size)
-        for j, t in enumerate(track_ids.tolist()):
-            s = self._state.get(t)
-            if s is not None and s.first_stamp is not None:
-                s.first_stamp = min(s.first_stamp, stamp)
-                out[j] = stamp - s.first_stamp
-        return out
+        """(n,) seconds since each track was first seen (0 where its first sighting had no stamp)."""
+        firsts = [getattr(self._state.get(t), "first_stamp", None) for t in track_ids.tolist()]
+        return np.array([0.0 if f is None else stamp - f for f in firsts], float)
 
     def confirmed(self, track_ids: np.ndarray) -> np.ndarray:
         """(n,) bool: which of these tracks were reported before."""
