@@ -41,6 +41,10 @@ def test_thesis_defaults():
     assert DiscoveryParams(track_lock_mutual=True).track_lock_mutual == "all"
     with pytest.raises(ValueError, match="track_lock_mutual"):
         DiscoveryParams(track_lock_mutual="sometimes")
+    # The view's common motion in tracking: on (5 matches), off in the thesis method, never negative.
+    assert (p.track_drift_min_matches, t.track_drift_min_matches) == (5, 0)
+    with pytest.raises(ValueError, match="track_drift_min_matches"):
+        DiscoveryParams(track_drift_min_matches=-1)
 
 
 @pytest.mark.parametrize("textured", [False, True])

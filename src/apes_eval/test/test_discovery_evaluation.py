@@ -230,6 +230,19 @@ def test_real_footage_regression_with_the_head_panning():
     assert out["mean_lifespan"] >= 45
 
 
+def test_real_footage_read_as_if_the_head_panned_keeps_its_ids_with_the_views_common_motion():
+    # The same 10 s read with --pan-speed-deg 20: the image still while the head angle moves 2 deg a frame, so the
+    # whole view moves on the sphere (as where joint states are late against the images). Measured with the shipped
+    # parameters: 15.0 candidates per frame, 18 switches per minute, lifespan 52.5; without moving the previous
+    # segments by the view's common motion (track_drift_min_matches 0): 14.2, 48, 44.2.
+    assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
+    shipped = eval_video(str(VTEST), max_frames=100, pan_speed_deg=20.0)
+    off = eval_video(str(VTEST), max_frames=100, pan_speed_deg=20.0, params=DiscoveryParams(track_drift_min_matches=0))
+    assert 3 <= shipped["candidates_per_frame"] <= 20
+    assert shipped["id_switches_per_minute"] <= 36 < off["id_switches_per_minute"]
+    assert shipped["mean_lifespan"] > off["mean_lifespan"]
+
+
 def test_head_motion_estimated_from_the_images_of_real_footage():
     # A moving camera that reports nothing: through the window panning at 5 deg/s, discovery given the estimated
     # angles must find about as many candidates as with the true ones (measured on these 100 frames: 15.7 against

@@ -25,6 +25,7 @@ steady_alpha: 0.15          # weight of the newest observation in those running 
 steady_max_edge_change: 0.6 # ... while the head turns, border segments: jump of the edges away from the border (0 = not measured)
 track_partial_max_turn: 0.1 # tracking: the size of a segment cut by the border is not compared while the head pans (turns < this share of the hfov a frame; 0 = off)
 track_lock_mutual: "off"        # tracking: "all" or "partial" (segments cut by the border while the head pans): a node and a track that are each other's best match keep each other; "off": the most matches first
+track_drift_min_matches: 5  # tracking: previous segments moved by the view's common motion (median shift of at least this many matches; 0 = off)
 steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
 still_min_age_s: 0.4        # ... while the head is still (turned less than a working pixel since the last frame), once seen this long (s; 0 = off)
 sprawl_max_fill: 0.0        # candidates filling less than this of their bounding box (0.3 measured; 0 = off) ...

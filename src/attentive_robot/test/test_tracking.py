@@ -11,6 +11,8 @@ from attentive_robot.discovery.tracking import (
     SegmentTracker,
     Signatures,
     TrackSteadiness,
+    _agreed,
+    _common_motion,
     gated_assignment,
     signature_distance,
 )
@@ -113,6 +115,82 @@ def test_ids_survive_known_camera_pan_on_directions():
         ]
         ids, _ = tracker.update_signatures(_sig(noisy[::-1]))  # node order changes between frames
         assert ids[::-1].tolist() == first.tolist()
+
+
+# Seven segments unlike each other and a row of like ones 2.5 deg apart, seen between -20 and -5 deg of pan.
+UNLIKE = [(-40 + 9 * i, 10 - 3 * i, 0.01 + 0.004 * i, 30 + 9 * i, -60 + 20 * i, 50 - 15 * i) for i in range(7)]
+
+
+def _moving_view(k: int, step_deg: float):
+    """Frame k of a view that moves by step_deg of pan a frame on the sphere (the head's angles wrong while it
+    turns): the signatures and, per node, which member of the row it is (None: an unlike segment)."""
+    rows = [(p + step_deg * k, *rest) for p, *rest in UNLIKE]
+    members: list[int | None] = [None] * len(UNLIKE)
+    for j in range(-40, 40):
+        q = -20 + 2.5 * j + step_deg * k
+        if -20 <= q <= -5:
+            rows.append((q, -15, 0.004, 60, 0, 0))
+            members.append(j)
+    return _sig(rows), members
+
+
+@pytest.mark.parametrize("drift_min_matches, handed_on", [(0, True), (5, False)])
+def test_the_common_motion_of_the_view_keeps_like_neighbours_on_their_tracks(drift_min_matches, handed_on):
+    # The row moves 2 deg a frame, one member entering and one leaving now and then: a member's old place lies 2 deg
+    # behind it, its neighbour's 0.5 deg. A gate (0.03: about 2.2 deg of position alone) that admits both pairs,
+    # and the assignment's most matches first, hand every track on to the next member unless the old places are
+    # moved by the view's motion first: then the member's own lies where it is and its neighbour's beyond the gate.
+    tracker = SegmentTracker(match_threshold=0.03, drift_min_matches=drift_min_matches)
+    previous: dict[int, int] = {}
+    handed = 0
+    for k in range(12):
+        sig, members = _moving_view(k, 2.0)
+        ids, _ = tracker.update_signatures(sig)
+        assert ids[: len(UNLIKE)].tolist() == list(range(len(UNLIKE)))  # the unlike ones keep theirs either way
+        row = {m: i for m, i in zip(members, ids.tolist(), strict=True) if m is not None}
+        if k >= 3:  # the first two moves are measured, not yet predicted
+            handed += sum(previous[m] != i for m, i in row.items() if m in previous)
+        previous = row
+    assert (handed > 0) == handed_on
+    want = (2.0 * DEG, 0.0) if drift_min_matches else (0.0, 0.0)
+    assert tracker.drift == pytest.approx(want, abs=1e-9)
+
+
+def test_a_still_view_jittering_has_no_common_motion_nor_one_of_too_few_or_cut_segments():
+    # Hand-computed: a shift stands out when |median| > 4 * 1.2533 * 1.4826 * MAD / sqrt(n).
+    assert _common_motion(np.array([2.0, 2.0, 2.0, 2.1, 1.9])) == pytest.approx(2.0)  # MAD 0
+    # median 0.1, MAD 0.05: 4 standard errors are 0.166 > 0.1; with the MAD at 0.02, 0.066 < 0.1.
+    assert _common_motion(np.array([0.1, 0.15, 0.05, 0.2, 0.0])) == 0.0
+    assert _common_motion(np.array([0.1, 0.12, 0.08, 0.2, 0.09])) == pytest.approx(0.1)  # MAD 0.01
+    # Two measurements in a row must agree: the smaller where they go the same way, else none.
+    assert _agreed(0.3, 0.2) == 0.2 and _agreed(-0.1, -0.4) == -0.1
+    assert _agreed(0.3, -0.2) == 0.0 and _agreed(0.3, 0.0) == 0.0 and _agreed(0.0, 0.3) == 0.0
+    tracker = SegmentTracker(drift_min_matches=5)
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        jitter = [(p + rng.normal(0, 0.2), t + rng.normal(0, 0.2), *rest) for p, t, *rest in UNLIKE]
+        tracker.update_signatures(_sig(jitter))
+        assert tracker.drift == (0.0, 0.0)
+    # Four matches moving 2 deg a frame are fewer than 5: no motion.
+    few = SegmentTracker(drift_min_matches=5)
+    for k in range(4):
+        few.update_signatures(_moving_view(k, 2.0)[0].subset(np.arange(4)))
+        assert few.drift == (0.0, 0.0)
+    # Segments cut by the border while the head pans move as they enter the view: they are left out.
+    cut = SegmentTracker(drift_min_matches=5)
+    for k in range(4):
+        sig = _moving_view(k, 2.0)[0]
+        sig.partial = np.ones(sig.n, bool)
+        cut.update_signatures(sig)
+        assert cut.drift == (0.0, 0.0)
+    moving = SegmentTracker(drift_min_matches=5)
+    for k in range(4):
+        moving.update_signatures(_moving_view(k, 2.0)[0])
+    assert moving.drift == pytest.approx((2.0 * DEG, 0.0))
+    moving.reset()
+    assert moving.drift == (0.0, 0.0)
+    with pytest.raises(ValueError, match="drift_min_matches"):
+        SegmentTracker(drift_min_matches=-1)
 
 
 def test_lifespan_and_coherence_follow_the_parameters_exactly():

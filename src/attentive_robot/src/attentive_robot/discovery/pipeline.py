@@ -139,6 +139,23 @@ class DiscoveryParams:
         0.0 / 1.0 / 0.71, lounge 0.909 / 0.0 / 0.926 / 0.77; "partial" lab 0.96 / 0.043 / 1.0 / 0.82, lounge 1.0 /
         0.0 / 0.931 / 0.77 (off: 0.917 / 0.0 / 1.0 / 0.79 and 1.0 / 0.0 / 1.0 / 0.81); on the office and the studio
         "partial" gives the figures of off, "all" 1.0 / 0.1 / 1.0 / 0.53 and 0.917 / 0.0 / 0.833 / 0.65.
+    track_drift_min_matches: the trackers move the previous frames' segments by the common motion of the view before
+        matching (SegmentTracker.drift: the median shift on the sphere of the last frame's matches, those cut by the
+        border while the head pans left out, taken where it stands out of their spread, with at least this many;
+        0: off). A static room keeps its directions, so on the robot it is 0 but where the whole view moves on the
+        sphere: the head's angles late or early against the images while it turns, a camera that reports wrong
+        angles, footage read with `--pan-speed-deg`. There a neighbour of like size and colour lies nearer a
+        segment's old place than the segment itself, and the assignment hands the tracks on. 5: the fewest shifts
+        whose median means something. vtest.avi read with the head panning (`--pan-speed-deg`), candidates per
+        frame / switches per minute / lifespan, off / 5: 20 deg/s 14.7 / 47 / 87, 13.7 / 33 / 108; 5 deg/s 18.1 / 54
+        / 132, 19.2 / 46 / 156. Without leaving the border segments out, 20 deg/s 14.6 / 30 / 128, but 59 switches
+        through the window panning at 20 deg/s. Where the directions are right it changes nothing: vtest.avi still
+        11.5 / 2.3 / 142, through the window at 5 and 20 deg/s 14.6 / 48 / 99 and 15.4 / 47 / 93 (off: 14.3 / 48 /
+        100, 15.2 / 46 / 93), the sweeps' recall and pooled precision to the third digit, the still clips the same
+        figures; bikes.mp4 (a moving camera) 3.0 / 6 / 92 against 2.5 / 6 / 87. The angles estimated from the images
+        through the window (`--estimate-motion`): 5 deg/s 14.5 / 54 / 95 against 14.8 / 53 / 103, 20 deg/s 13.3 / 37
+        / 94 against 13.7 / 42 / 94. The place model's missions move a little with it and hold their targets
+        (`./apes eval spm`): lab 1.0 / 0.043 / 1.0 / 0.82, lounge 0.957 / 0.0 / 1.0 / 0.85.
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
@@ -222,6 +239,7 @@ class DiscoveryParams:
     steady_max_edge_change: float = 0.6
     track_partial_max_turn: float = 0.1
     track_lock_mutual: str = "off"
+    track_drift_min_matches: int = 5
     still_min_age_s: float = 0.4
     sprawl_max_fill: float = 0.0
     sprawl_min_gradient: float = 12.0
@@ -250,6 +268,9 @@ class DiscoveryParams:
             self.track_lock_mutual = "all" if self.track_lock_mutual else "off"
         if self.track_lock_mutual not in LOCK_MODES:
             raise ValueError(f"track_lock_mutual must be one of {LOCK_MODES}, got {self.track_lock_mutual!r}")
+        self.track_drift_min_matches = int(self.track_drift_min_matches)
+        if self.track_drift_min_matches < 0:
+            raise ValueError(f"track_drift_min_matches must be >= 0 (0: off), got {self.track_drift_min_matches}")
         if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
             raise ValueError("steady_max_edge_change and track_partial_max_turn must be >= 0 (0: off)")
 
@@ -266,6 +287,7 @@ class DiscoveryParams:
             min_candidate_frac=0.0,
             reid_distance=0.0,
             track_lock_mutual="off",
+            track_drift_min_matches=0,
             steady_max_area_change=0.0,
             agreement_levels=(),
             sprawl_max_fill=0.0,
@@ -443,6 +465,7 @@ class DiscoveryPipeline:
                 p.reid_distance,
                 p.reid_colour,
                 p.track_lock_mutual,
+                p.track_drift_min_matches,
             )
 
         def steadiness() -> TrackSteadiness | None:

@@ -35,7 +35,7 @@ import itertools
 import math
 from collections import deque
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -157,6 +157,24 @@ def _max_valid_assignment(cost: np.ndarray, threshold: float) -> tuple[np.ndarra
     return rows[keep], cols[keep]
 
 
+def _common_motion(shifts: np.ndarray) -> float:
+    """The median of the shifts where it stands out of their spread (more than 4 of its standard errors, 1.2533
+    sigma / sqrt(n) with sigma from the median absolute deviation), else 0: a static view's centroids jitter by a
+    pixel or so between frames (vtest.avi held still: 0.07 deg on average, 0.2 deg at the 90th percentile)."""
+    median = float(np.median(shifts))
+    sigma = 1.4826 * float(np.median(np.abs(shifts - median)))
+    return median if abs(median) > 4.0 * 1.2533 * sigma / math.sqrt(shifts.size) else 0.0
+
+
+def _agreed(now: float, before: float) -> float:
+    """The motion two consecutive measurements agree on: the smaller of the two where they go the same way, else
+    0. The median of a handful of jittering centroids stands out by chance now and then (4 % of the frames with 7
+    matches, 1.4 % with 10, for normal jitter), never for long; a moving view moves for many frames."""
+    if now * before <= 0.0:
+        return 0.0
+    return now if abs(now) <= abs(before) else before
+
+
 @dataclass
 class _Row:
     """One row of the existence matrix: a frame's nodes, their track ids and signatures."""
@@ -188,6 +206,7 @@ class SegmentTracker:
         reid_distance: float = 0.0,
         reid_colour: float = 0.05,
         lock_mutual: str = "off",
+        drift_min_matches: int = 0,
     ):
         if window < 1 or coherence_lifespan < 1:
             raise ValueError(f"window ({window}) and coherence_lifespan ({coherence_lifespan}) must be >= 1")
@@ -207,6 +226,11 @@ class SegmentTracker:
         if lock_mutual not in LOCK_MODES:
             raise ValueError(f"lock_mutual must be one of {LOCK_MODES}, got {lock_mutual!r}")
         self.lock_mutual = lock_mutual
+        if drift_min_matches < 0:
+            raise ValueError(f"drift_min_matches must be >= 0 (0: off), got {drift_min_matches}")
+        self.drift_min_matches = int(drift_min_matches)
+        self._drift = (0.0, 0.0)  # (pan, tilt) rad per frame: the common motion the next update expects
+        self._measured = (0.0, 0.0)  # the last frame's own measurement of it
         self.frame = -1
         self._history: deque[_Row] = deque(maxlen=self.window)
         self._tracks: dict[int, Track] = {}
@@ -232,6 +256,7 @@ class SegmentTracker:
         """Forget every track; ids keep counting up, so an old id is never reused."""
         self._history.clear()
         self._tracks.clear()
+        self._drift = self._measured = (0.0, 0.0)
         self.frame = -1
 
     def update(self, graph: RegionGraph, partial: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -248,12 +273,14 @@ class SegmentTracker:
         if rows:
             # The previous frame's graph first (eq. B.1 and the optimal one-to-one assignment).
             last = rows[-1]
+            previous = self._predicted(last)
             r, c = gated_assignment(
-                signature_distance(sig, last.signatures, self.weights, self.position_scale),
+                signature_distance(sig, previous, self.weights, self.position_scale),
                 self.match_threshold,
-                self._lockable(sig, last.signatures),
+                self._lockable(sig, previous),
             )
             ids[r] = last.track_ids[c]
+            self._measure_drift(sig, last.signatures, r, c)
         free = np.flatnonzero(ids < 0)
         if free.size and len(rows) > 1:
             # Then the older graphs, for the nodes still unmatched: every track missing from the previous frame,
@@ -263,7 +290,7 @@ class SegmentTracker:
             _, latest = np.unique(tids, return_index=True)
             latest = latest[~np.isin(tids[latest], last.track_ids)]
             if latest.size:
-                pool = Signatures.concat([row.signatures for row in older]).subset(latest)
+                pool = Signatures.concat([self._predicted(row) for row in older]).subset(latest)
                 unmatched = sig.subset(free)
                 cost = signature_distance(unmatched, pool, self.weights, self.position_scale)
                 r, c = gated_assignment(cost, self.match_threshold, self._lockable(unmatched, pool))
@@ -302,7 +329,7 @@ class SegmentTracker:
         latest = latest[~np.isin(tids[latest], ids)]
         if not latest.size:
             return
-        pool = Signatures.concat([row.signatures for row in older]).subset(latest)
+        pool = Signatures.concat([self._predicted(row) for row in older]).subset(latest)
         new = sig.subset(free)
         dpan = np.abs((new.pan[:, None] - pool.pan[None, :] + math.pi) % (2.0 * math.pi) - math.pi)
         mean_tilt = 0.5 * (new.tilt[:, None] + pool.tilt[None, :])
@@ -315,6 +342,40 @@ class SegmentTracker:
         cost = np.where(colour <= 1.0, reach + colour, np.inf)
         r, c = gated_assignment(np.where(reach <= 1.0, cost, np.inf), 2.0, self._lockable(new, pool))
         ids[free[r]] = tids[latest[c]]
+
+    @property
+    def drift(self) -> tuple[float, float]:
+        """The common motion on the sphere (pan, tilt; rad per frame) the next update expects (0, 0 when off)."""
+        return self._drift
+
+    def _measure_drift(self, sig: Signatures, previous: Signatures, r: np.ndarray, c: np.ndarray) -> None:
+        """The median motion of this frame's matches to the previous frame, where the frame before agrees (_agreed):
+        what the whole view moves on the sphere a frame.
+        A static room keeps its directions, so it is about 0 on the robot; it is not where the head's angles are
+        late or early against the images (the view moves with the head while it turns) or where the whole view
+        moves (footage read with --pan-speed-deg). Where it is not, the previous positions of a neighbour of similar
+        size and colour lie closer than the segment's own, and the assignment swaps them. Too few matches: 0.
+        Segments cut by the border while the head pans are left out: they move as they enter or leave the view."""
+        if not self.drift_min_matches:
+            return
+        if sig.partial is not None or previous.partial is not None:  # a border segment moves as it enters the view
+            whole = ~(sig.partial[r] if sig.partial is not None else False)
+            whole &= ~(previous.partial[c] if previous.partial is not None else False)
+            r, c = r[whole], c[whole]
+        measured = (0.0, 0.0)
+        if r.size >= self.drift_min_matches:
+            dpan = (sig.pan[r] - previous.pan[c] + math.pi) % (2.0 * math.pi) - math.pi
+            measured = (_common_motion(dpan), _common_motion(sig.tilt[r] - previous.tilt[c]))
+        self._drift = (_agreed(measured[0], self._measured[0]), _agreed(measured[1], self._measured[1]))
+        self._measured = measured
+
+    def _predicted(self, row: _Row) -> Signatures:
+        """A row's signatures moved by the drift over the frames since (constant motion); as they are when off."""
+        gap = self.frame - row.frame
+        if not self.drift_min_matches or self._drift == (0.0, 0.0):
+            return row.signatures
+        sig = row.signatures
+        return replace(sig, pan=sig.pan + self._drift[0] * gap, tilt=sig.tilt + self._drift[1] * gap)
 
     def _lockable(self, a: Signatures, b: Signatures) -> bool | np.ndarray:
         """Which (a, b) pairs the assignment may fix first when they are each other's best (gated_assignment)."""
