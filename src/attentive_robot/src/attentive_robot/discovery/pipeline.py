@@ -141,21 +141,21 @@ class DiscoveryParams:
         "partial" gives the figures of off, "all" 1.0 / 0.1 / 1.0 / 0.53 and 0.917 / 0.0 / 0.833 / 0.65.
     track_drift_min_matches: the trackers move the previous frames' segments by the common motion of the view before
         matching (SegmentTracker.drift: the median shift on the sphere of the last frame's matches, those cut by the
-        border while the head pans left out, taken where it stands out of their spread, with at least this many;
-        0: off). A static room keeps its directions, so on the robot it is 0 but where the whole view moves on the
-        sphere: the head's angles late or early against the images while it turns, a camera that reports wrong
-        angles, footage read with `--pan-speed-deg`. There a neighbour of like size and colour lies nearer a
-        segment's old place than the segment itself, and the assignment hands the tracks on. 5: the fewest shifts
-        whose median means something. vtest.avi read with the head panning (`--pan-speed-deg`), candidates per
-        frame / switches per minute / lifespan, off / 5: 20 deg/s 14.7 / 47 / 87, 13.7 / 33 / 108; 5 deg/s 18.1 / 54
-        / 132, 19.2 / 46 / 156. Without leaving the border segments out, 20 deg/s 14.6 / 30 / 128, but 59 switches
-        through the window panning at 20 deg/s. Where the directions are right it changes nothing: vtest.avi still
-        11.5 / 2.3 / 142, through the window at 5 and 20 deg/s 14.6 / 48 / 99 and 15.4 / 47 / 93 (off: 14.3 / 48 /
-        100, 15.2 / 46 / 93), the sweeps' recall and pooled precision to the third digit, the still clips the same
-        figures; bikes.mp4 (a moving camera) 3.0 / 6 / 92 against 2.5 / 6 / 87. The angles estimated from the images
-        through the window (`--estimate-motion`): 5 deg/s 14.5 / 54 / 95 against 14.8 / 53 / 103, 20 deg/s 13.3 / 37
-        / 94 against 13.7 / 42 / 94. The place model's missions move a little with it and hold their targets
-        (`./apes eval spm`): lab 1.0 / 0.043 / 1.0 / 0.82, lounge 0.957 / 0.0 / 1.0 / 0.85.
+        border while the head pans left out, with at least this many, where it stands out of their spread and the
+        frame before agrees; 0: off). A static room keeps its directions, so on the robot it is 0 but where the
+        whole view moves on the sphere: the head's angles late or early against the images while it turns, a head
+        that reports wrong angles, footage read with `--pan-speed-deg`. There a neighbour of like size and colour
+        lies nearer a segment's old place than the segment itself, and the assignment hands the tracks on. 5: the
+        fewest shifts whose median means something. vtest.avi read with the head panning (`--pan-speed-deg`),
+        candidates per frame / switches per minute / lifespan, off / 5: 20 deg/s 14.7 / 47 / 87, 13.3 / 32 / 109;
+        5 deg/s 18.1 / 54 / 132, 18.7 / 56 / 146. Where the directions are right it changes nothing: vtest.avi
+        still and the other still clips give the figures of off to the last digit, the window panning at 5 and 20
+        deg/s 14.3 / 48 / 100 and 15.2 / 46 / 93 (off: the same), the sweeps the same recall, pooled precision and
+        track purity, `./apes eval spm` lab 0.917 / 0.0 / 1.0 / 0.79 and lounge 1.0 / 0.0 / 1.0 / 0.81 (off: the
+        same). The angles estimated from the images (`--estimate-motion`) through the window: 14.8 / 53 / 103 and
+        13.7 / 43 / 94 (off: 14.8 / 53 / 103, 13.7 / 42 / 94). Tried first, the median whenever it stood out by 3
+        standard errors, border segments included: 14.6 / 30 / 128 at 20 deg/s, but 59 switches a minute through
+        the window panning at 20 deg/s (46 off).
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
         coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
         is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
@@ -193,11 +193,11 @@ class DiscoveryParams:
         vtest.avi 10.9 / 2.3 / 141 (off: 11.5 / 2.3 / 142); at 5 and 20 deg/s through the window 12.4 / 51 / 99 and
         13.3 / 54 / 94 (off: 14.3 / 48 / 100 and 15.2 / 46 / 93): fewer candidates, a few more switches where a
         sprawling candidate was one before. It costs under 1 ms a frame (a Sobel and a weighted bincount per level).
-        Not the default (0 shipped; 0.3 and 12 are the values to try): as with track_lock_mutual, the place model's
-        missions move with the fixations and fall below their targets (`./apes eval spm` lab 0.870 / 0.05 / 1.0 /
-        0.71, lounge 0.909 / 0.05 / 0.889 / 0.77, wrong nodes from the cabinet and the duck), though `./apes eval
-        exploration` (lab: objects found 0.90, 6 movements to 80 % against 7) and `eval recognition` (mean precision
-        0.988, unknown 0.891) hold.
+        Not the default (0 shipped; 0.3 and 12 are the values to try): the place model falls below its targets
+        (`./apes eval spm` lab 0.870 / 0.05 / 1.0 / 0.71, lounge 0.909 / 0.05 / 0.889 / 0.77) and loses coverage on
+        every place, the unseen ones too (office 0.58 to 0.53, studio 0.65 to 0.47: eight objects lose their named
+        node, two gain one), though `./apes eval exploration` (lab: objects found 0.90, 6 movements to 80 % against
+        7) and `eval recognition` (mean precision 0.988, unknown 0.891) hold.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
