@@ -3,12 +3,13 @@ objects with a recogniser that names them by colour (independent of the shipped 
 
 import math
 from collections import Counter
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from tiny_scene import with_base_points
 
-from apes_eval.place_model import NONE, TruthLedger, eval_place_model, majority
+from apes_eval.place_model import NONE, TruthLedger, eval_place_model, majority, place_figures
 from object_recognition.recognizer import Recognition
 from spm.graph import SceneGraph
 from spm.graph_file import read_graph
@@ -53,6 +54,18 @@ def test_ledger_by_hand():
     fourth = BasePointMerge(3, g(1), [[0]], None, g(3), np.array([2]), g(3), np.array([0, 1, 1]))
     led.merged(fourth)
     assert led.spm_nodes == [[7, 7, NONE, 7, 7], [8, 8, 9, 9], [5]]
+
+
+def test_place_figures_name_each_wrong_node_on_what_it_is():
+    # Nodes: red on object 1 (red: right), green on views of no object, blue on object 2 (red: wrong), unknown.
+    spm = SceneGraph(np.zeros((4, 2)), ["red", "green", "blue", "unknown"], [2, 1, 2, 1], [Counter(a=1)] * 4, [1.0] * 4)
+    ledger = TruthLedger()
+    ledger.spm_nodes = [[1, 1], [NONE], [2, 2], [3]]
+    objects = {1: "red", 2: "red", 3: "green"}
+    fig = place_figures(SimpleNamespace(spm=spm), ledger, objects, {1, 2, 3}, ["red", "green", "blue"], "unknown")
+    assert fig["wrong"] == ["green on none", "blue on red"]
+    assert (fig["correct_nodes"], fig["wrong_nodes"], fig["unknown_nodes"]) == (1, 2, 1)
+    assert fig["label_accuracy"] == pytest.approx(1 / 3)
 
 
 class ColourRecogniser:

@@ -119,6 +119,13 @@ def test_table_2_1_sets_the_missions_discovery_beside_the_theses(tmp_path):
     assert "explored fixations" in page and "0.375" in page and "Table 4.1" in page
 
 
+def test_the_wrong_nodes_are_named_on_what_they_are_escaped(tmp_path):
+    fig = {"nodes": 3, "correct_nodes": 1, "wrong_nodes": 2, "wrong": ["table on none", "mug on <cup>"]}
+    page = html_report(tmp_path, SUMMARY | {"spm_figures": fig})
+    assert "Wrong nodes, named on what they are: table on none, mug on &lt;cup&gt;." in page
+    assert "Wrong nodes" not in html_report(tmp_path, SUMMARY | {"spm_figures": fig | {"wrong": []}})
+
+
 def test_the_apf_figure_peaks_at_the_lone_candidate_and_draws_the_scanpath():
     from apes_eval.mission_report import BasePointRecord, apf_figure
     from apes_eval.stitching import EquirectMosaic

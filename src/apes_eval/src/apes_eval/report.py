@@ -209,6 +209,9 @@ def html_report(folder: str | Path, summary: dict) -> str:
             "thesis: nodes / correct / wrong / unknown",
         )
         parts.append(_table(rows, header))
+        if fig.get("wrong"):
+            wrong = ", ".join(html.escape(str(w)) for w in fig["wrong"])
+            parts.append(f'<p class="note">Wrong nodes, named on what they are: {wrong}.</p>')
         rec = fig.get("recognition") or {}
         if rec:
             parts.append("<h3>Recognition of the candidates at the fixations (Table 3.2)</h3>")
