@@ -41,10 +41,12 @@ class ExplorationNode(unittest.TestCase):
         cls.fixations, cls.goals, cls.states, cls.done, cls.markers, cls.apf = [], [], [], [], [], []
         cls.stamps = []
         cls.gaze = (0.0, 0.0)
-        rospy.Subscriber("exploration/fixation", Fixation, cls.keep(cls.fixations))
-        rospy.Subscriber("look_at/goal", LookAtActionGoal, cls.keep(cls.goals))
-        rospy.Subscriber("exploration/state", String, cls.keep(cls.states))
-        rospy.Subscriber("exploration/done", UInt32, cls.keep(cls.done))
+        counted = [
+            rospy.Subscriber("exploration/fixation", Fixation, cls.keep(cls.fixations)),
+            rospy.Subscriber("look_at/goal", LookAtActionGoal, cls.keep(cls.goals)),
+            rospy.Subscriber("exploration/state", String, cls.keep(cls.states)),
+            rospy.Subscriber("exploration/done", UInt32, cls.keep(cls.done)),
+        ]
         rospy.Subscriber("exploration/markers", MarkerArray, cls.keep(cls.markers))
         rospy.Subscriber("exploration/apf_image", rospy.AnyMsg, cls.keep(cls.apf))
         rospy.Subscriber("joint_states", JointState, cls.on_joints)
@@ -54,7 +56,10 @@ class ExplorationNode(unittest.TestCase):
         cls.info_pub = rospy.Publisher("camera/rgb/camera_info", CameraInfo, queue_size=5)
         threading.Thread(target=cls.stream, daemon=True).start()
         deadline = time.time() + 30
-        while cls.cmd.get_num_connections() == 0 and time.time() < deadline:
+        # The tests count goals and fixations from the first one: every topic they count must be connected first.
+        while time.time() < deadline and (
+            cls.cmd.get_num_connections() == 0 or any(sub.get_num_connections() == 0 for sub in counted)
+        ):
             time.sleep(0.1)
 
     @classmethod
