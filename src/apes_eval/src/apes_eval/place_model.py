@@ -138,8 +138,7 @@ def place_figures(model: PlaceModel, ledger: TruthLedger, objects: dict[int, str
         # What each wrong node was named and what it is ("none": its views overlap no object with IoU >= 0.5).
         "wrong": [
             f"{spm.labels[k]} on {objects[truth[k]] if truth[k] != NONE else 'none'}"
-            for k in labelled
-            if str(spm.labels[k]) != true_label[k]
+            for k in sorted(set(labelled) - set(correct))
         ],
         "unknown_nodes": len(spm) - len(labelled),
         "true_objects": len(countable),

@@ -74,6 +74,11 @@ class Signatures:
     def n(self) -> int:
         return int(self.pan.shape[0])
 
+    @property
+    def cut(self) -> np.ndarray:
+        """(n,) bool: partial, or all False where it is not given."""
+        return self.partial if self.partial is not None else np.zeros(self.n, bool)
+
     def subset(self, idx: np.ndarray) -> Signatures:
         partial = None if self.partial is None else self.partial[idx]
         return Signatures(self.pan[idx], self.tilt[idx], self.area[idx], self.lab[idx], self.degree[idx], partial)
@@ -83,7 +88,7 @@ class Signatures:
         fields = [np.concatenate([getattr(p, f) for p in parts]) for f in ("pan", "tilt", "area", "lab", "degree")]
         partial = None
         if any(p.partial is not None for p in parts):
-            partial = np.concatenate([p.partial if p.partial is not None else np.zeros(p.n, bool) for p in parts])
+            partial = np.concatenate([p.cut for p in parts])
         return cls(*fields, partial)
 
 
@@ -100,9 +105,7 @@ def signature_distance(
         larger = np.maximum(np.maximum(a.area[:, None], b.area[None, :]), 1e-12)
         area = np.abs(a.area[:, None] - b.area[None, :]) / larger
         if a.partial is not None or b.partial is not None:  # a size cut by the border is not compared
-            pa = a.partial if a.partial is not None else np.zeros(a.n, bool)
-            pb = b.partial if b.partial is not None else np.zeros(b.n, bool)
-            area = np.where(pa[:, None] | pb[None, :], 0.0, area)
+            area = np.where(a.cut[:, None] | b.cut[None, :], 0.0, area)
         cost += wa * area
     if wc:
         dcol = np.abs(a.lab[:, None, :] - b.lab[None, :, :]) / _LAB_RANGE
@@ -358,10 +361,8 @@ class SegmentTracker:
         Segments cut by the border while the head pans are left out: they move as they enter or leave the view."""
         if not self.drift_min_matches:
             return
-        if sig.partial is not None or previous.partial is not None:  # a border segment moves as it enters the view
-            whole = ~(sig.partial[r] if sig.partial is not None else False)
-            whole &= ~(previous.partial[c] if previous.partial is not None else False)
-            r, c = r[whole], c[whole]
+        whole = ~(sig.cut[r] | previous.cut[c])  # a border segment moves as it enters the view
+        r, c = r[whole], c[whole]
         measured = (0.0, 0.0)
         if r.size >= self.drift_min_matches:
             dpan = (sig.pan[r] - previous.pan[c] + math.pi) % (2.0 * math.pi) - math.pi
@@ -371,10 +372,10 @@ class SegmentTracker:
 
     def _predicted(self, row: _Row) -> Signatures:
         """A row's signatures moved by the drift over the frames since (constant motion); as they are when off."""
-        gap = self.frame - row.frame
-        if not self.drift_min_matches or self._drift == (0.0, 0.0):
-            return row.signatures
         sig = row.signatures
+        if self._drift == (0.0, 0.0):  # always so when off
+            return sig
+        gap = self.frame - row.frame
         return replace(sig, pan=sig.pan + self._drift[0] * gap, tilt=sig.tilt + self._drift[1] * gap)
 
     def _lockable(self, a: Signatures, b: Signatures) -> bool | np.ndarray:
@@ -382,9 +383,7 @@ class SegmentTracker:
         if self.lock_mutual == "all":
             return True
         if self.lock_mutual == "partial" and (a.partial is not None or b.partial is not None):
-            pa = a.partial if a.partial is not None else np.zeros(a.n, bool)
-            pb = b.partial if b.partial is not None else np.zeros(b.n, bool)
-            return pa[:, None] | pb[None, :]
+            return a.cut[:, None] | b.cut[None, :]
         return False
 
     def coherent(self, lifespans: np.ndarray) -> np.ndarray:
