@@ -66,6 +66,18 @@ def firmware() -> tuple[int, int]:
     return passed, failed
 
 
+def print_failures(report: Path, suites: list) -> None:
+    """What failed and why, so that a CI log names the assertion rather than only a count."""
+    for suite in suites:
+        for case in suite.iter("testcase"):
+            for bad in [*case.findall("failure"), *case.findall("error")]:
+                text = (bad.get("message") or "") + "\n" + (bad.text or "")
+                lines = [ln for ln in text.strip().splitlines() if ln.strip()][-15:]
+                print(f"[test] FAILED {report.parent.name}/{case.get('classname')}.{case.get('name')}:", flush=True)
+                for ln in lines:
+                    print(f"[test]   {ln}", flush=True)
+
+
 def rostests() -> tuple[int, int]:
     """rostests through catkin; each unit test counts once (rosunit-*.xml), a launch that failed counts as failed."""
     results = BUILD / "test_results"
@@ -80,6 +92,8 @@ def rostests() -> tuple[int, int]:
         root = ET.parse(report).getroot()
         suites = [root] if root.tag == "testsuite" else root.findall("testsuite")
         bad = sum(int(s.get("failures", 0)) + int(s.get("errors", 0)) for s in suites)
+        if bad:
+            print_failures(report, suites)
         if report.name.startswith("rosunit-"):
             total = sum(int(s.get("tests", 0)) - int(s.get("skipped", 0) or 0) for s in suites)
             passed += total - bad

@@ -68,11 +68,18 @@ class HeadFaults(unittest.TestCase):
         pid = rospy.get_param("/simavr_head/state/pid")
         os.kill(pid, signal.SIGKILL)  # the simulated Arduino dies; simavr_head respawns a fresh one on a new pty
         killed_at = time.time()
+        old_clock_ms = self.telemetry[-1][1].mcu_time_ms
         self.wait_for(lambda: rospy.get_param("/simavr_head/state/pid", pid) != pid, 30.0, "a new simulator")
         restarted_at = time.time()
-        # Telemetry again from the new firmware: the bridge reopened the port by its stable link.
-        self.wait_for(lambda: self.telemetry[-1][0] > restarted_at, 10.0, "telemetry after the restart")
-        first = next(t for t, _ in self.telemetry if t > killed_at)
+
+        # The new firmware's telemetry: its clock starts again from boot. (What the old one had sent before it died
+        # may still arrive after the kill.)
+        def rebooted():
+            return [t for t, m in self.telemetry if t > killed_at and m.mcu_time_ms < old_clock_ms]
+
+        self.wait_for(rebooted, 10.0, "telemetry from the restarted firmware")
+        first = rebooted()[0]
+        print(f"head_faults: telemetry {first - restarted_at:.3f} s after the new simulator", flush=True)
         self.assertLess(first - restarted_at, 1.0 + 0.5, "reconnect took longer than 1 s after the port came back")
         res = self.look(-30.0, 10.0)
         self.assertTrue(res.reached and res.settled, res.reason)
@@ -124,14 +131,16 @@ class HeadFaults(unittest.TestCase):
         self.mute.publish(Bool(True))
         muted_at = time.time()
         self.wait_for(lambda: self.telemetry[-1][1].watchdog, 5.0, "the watchdog flag")
-        # On the firmware's clock: the last telemetry before the host went silent vs the first with the flag.
-        before = [m for t, m in self.telemetry if t <= muted_at]
-        self.assertTrue(before, "no telemetry before the host went silent")
+        # On the firmware's clock: where the bridge last wrote (its latest telemetry then) vs the first flagged
+        # telemetry. The bridge's own reference, so that this process's delays in receiving do not count.
+        self.wait_for(lambda: "host_silent_since_mcu_ms" in self.diag, 5.0, "the bridge's silence in diagnostics")
+        silent_since = int(self.diag["host_silent_since_mcu_ms"])
         flagged = next((m for t, m in self.telemetry if t > muted_at and m.watchdog), None)
         self.assertIsNotNone(flagged, "no telemetry with the watchdog flag after the host went silent")
-        dt_ms = flagged.mcu_time_ms - before[-1].mcu_time_ms
-        self.assertLessEqual(dt_ms, 500 + 20 + 60)  # watchdog period + one telemetry period + message transit
-        self.assertGreaterEqual(dt_ms, 400)
+        dt_ms = flagged.mcu_time_ms - silent_since
+        print(f"head_faults: watchdog flag {dt_ms} ms (firmware clock) after the host's last frame", flush=True)
+        self.assertLessEqual(dt_ms, 500 + 20 + 60)  # watchdog period + one telemetry period + the transits
+        self.assertGreaterEqual(dt_ms, 500 - 20)  # the bridge's latest telemetry lags the firmware by up to a period
         # Holding: the head stays where it was.
         self.assertAlmostEqual(flagged.pan, math.radians(10.0), delta=TOL)
         self.mute.publish(Bool(False))

@@ -41,6 +41,9 @@ class HeadBridge:
         self._next_ping = 0.0
         self._write_lock = threading.Lock()
         self.muted = False  # fault injection: the host goes silent (no pings, no targets)
+        # The firmware's clock (its latest telemetry) at the last frame written: where the firmware's watchdog counts
+        # from, as near as the host can tell (the telemetry lags the firmware by one transit). None before any.
+        self.last_write_mcu_ms: int | None = None
         self.telemetry: protocol.Telemetry | None = None
         self.telemetry_time: float | None = None
         self.status: protocol.Status | None = None
@@ -99,7 +102,10 @@ class HeadBridge:
         if self.muted:
             return False
         with self._write_lock:
-            return self.link.write(data)
+            ok = self.link.write(data)
+            if ok and self.telemetry is not None:
+                self.last_write_mcu_ms = self.telemetry.t_ms
+            return ok
 
     def send_target(self, pan_rad: float, tilt_rad: float) -> bool:
         """Forward a setpoint; non-finite values are refused (and counted), never sent."""
