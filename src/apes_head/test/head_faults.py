@@ -116,10 +116,25 @@ class HeadFaults(unittest.TestCase):
         injector.join()
         self.assertTrue(res.reached and res.settled, res.reason)
         self.assertLess(res.error, TOL)
-        # The garbage was rejected by the firmware (never acted on: the bad TGT to 90,90 never moved the head) ...
-        after = [m for t, m in self.telemetry[-50:] if t > goal_at]
-        self.assertGreaterEqual(len(after), 10, "fewer than 10 telemetry messages during the goal to check")
-        self.assertTrue(all(abs(m.target_pan - math.radians(30.0)) < 0.01 for m in after[-10:]))
+        # The garbage was rejected by the firmware, never acted on: every target the firmware held during the goal
+        # lay on the setpoint's way from (0, 0) to (30, -10) deg, never at the bad TGT's (90, 90), and the last is the
+        # goal. (The setpoint ramps at max_rate_deg_s and reaches the goal only a little before the head settles, so
+        # the telemetry is read until after the result.)
+        done_at = time.time()
+        self.wait_for(lambda: self.telemetry[-1][0] > done_at + 0.1, 2.0, "telemetry after the goal")
+        during = [m for t, m in self.telemetry if t > goal_at]
+        self.assertGreaterEqual(len(during), 10, "fewer than 10 telemetry messages during the goal to check")
+        off_way = [
+            (round(math.degrees(m.target_pan), 2), round(math.degrees(m.target_tilt), 2))
+            for m in during
+            if not (-0.01 <= m.target_pan <= math.radians(30.0) + 0.01)
+            or not (-math.radians(10.0) - 0.01 <= m.target_tilt <= 0.01)
+        ]
+        self.assertEqual(off_way, [], "targets off the way to the goal (deg): the garbage was acted on")
+        at_goal = next(t for t, m in self.telemetry if t > goal_at and abs(m.target_pan - math.radians(30.0)) < 0.01)
+        print(f"head_faults: the target reached the goal {done_at - at_goal:.3f} s before the result", flush=True)
+        self.assertAlmostEqual(during[-1].target_pan, math.radians(30.0), delta=0.01)
+        self.assertAlmostEqual(during[-1].target_tilt, math.radians(-10.0), delta=0.01)
         time.sleep(1.5)
         self.assertGreater(int(self.diag.get("mcu_rx_cksum", 0)) + int(self.diag.get("mcu_rx_trunc", 0)), 0)
 
