@@ -45,6 +45,9 @@ def test_thesis_defaults():
     assert (p.track_drift_min_matches, t.track_drift_min_matches) == (5, 0)
     with pytest.raises(ValueError, match="track_drift_min_matches"):
         DiscoveryParams(track_drift_min_matches=-1)
+    assert (p.sprawl_max_fill, p.sprawl_max_frac) == (0.0, 0.0)  # the sprawl rule is off, at any size
+    with pytest.raises(ValueError, match="sprawl_max_frac"):
+        DiscoveryParams(sprawl_max_frac=-0.01)
 
 
 @pytest.mark.parametrize("textured", [False, True])
@@ -61,6 +64,9 @@ def test_sprawling_regions_are_sparse_in_their_box_and_textured(textured):
     assert graph.area_px[1] == 60 and tuple(graph.bbox[1][2:]) == (16, 16)
     assert sprawling(graph, rgb, 0.3, 12.0).tolist() == [False, textured, False]
     assert not sprawling(graph, rgb, 0.2, 12.0).any()  # 0.23 is not below 0.2
+    # The size ceiling: only regions under max_area_px count (the L covers 60 px).
+    assert sprawling(graph, rgb, 0.3, 12.0, max_area_px=61).tolist() == [False, textured, False]
+    assert not sprawling(graph, rgb, 0.3, 12.0, max_area_px=60).any()
     assert not DiscoveryParams.thesis().sprawl_max_fill  # the thesis has no such rule
 
 
@@ -73,6 +79,12 @@ def test_the_sprawl_rule_holds_candidates_back(world):
         found += len(plain.process(fr.rgb, fr.pan, fr.tilt).candidates)
         assert not held.process(fr.rgb, fr.pan, fr.tilt).candidates
     assert found > 0
+    # With a size ceiling of a millionth of the image no region is small enough to be held back.
+    ceiling = _pipeline(world, sprawl_max_fill=1.01, sprawl_min_gradient=-1.0, sprawl_max_frac=1e-6)
+    fr = world.render(0.0, 0.0)
+    for _ in range(3):
+        res = ceiling.process(fr.rgb, fr.pan, fr.tilt)
+    assert res.candidates
 
 
 def test_params_from_dict_rejects_unknown_keys():

@@ -29,7 +29,8 @@ track_drift_min_matches: 5  # tracking: previous segments moved by the view's co
 steady_lifespan: 2          # lifespan at which a steady track is a candidate (stands in for coherence_lifespan)
 still_min_age_s: 0.4        # ... while the head is still (turned less than a working pixel since the last frame), once seen this long (s; 0 = off)
 sprawl_max_fill: 0.0        # candidates filling less than this of their bounding box (0.3 measured; 0 = off) ...
-sprawl_min_gradient: 12.0   # ... with a mean grey-level gradient above this inside are not reported (0 fill = off)
+sprawl_min_gradient: 12.0   # ... with a mean grey-level gradient above this inside are not reported (0 fill = off) ...
+sprawl_max_frac: 0.0        # ... if they cover less than this share of the image (0.03 with 0.3 and 10 measured; 0 = any size)
 agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
 agreement_iou: 0.5          # ... by more than this IoU
 # node

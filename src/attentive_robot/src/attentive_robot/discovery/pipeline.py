@@ -198,6 +198,18 @@ class DiscoveryParams:
         every place, the unseen ones too (office 0.58 to 0.53, studio 0.65 to 0.47: eight objects lose their named
         node, two gain one), though `./apes eval exploration` (lab: objects found 0.90, 6 movements to 80 % against
         7) and `eval recognition` (mean precision 0.988, unknown 0.891) hold.
+    sprawl_max_frac: the sprawl rule holds back only regions under this share of the image (0: any size). The
+        small ones are the least precise (under 1 % of the image 0.13-0.30 of them hit an object, 2-3 % 0.33-0.42,
+        over 20 % 0.92-0.99) and a small crop that is mostly other things' pixels is what recognition can name
+        least, while large sparse regions (tables, floors around furniture) were what the place model lost with
+        the rule at any size. 0.03 with fill 0.3 and gradient 10 (tuned offline on the lab and the lounge,
+        checked on the office and the studio): recall / pooled precision lab 0.820 / 0.630, lounge 0.754 / 0.531,
+        office 0.760 / 0.503, studio 0.811 / 0.507 (every scene over 0.5 pooled; gradient 8: lounge recall 0.751,
+        office 0.507; 12: office 0.498); vtest.avi 11.0 / 2.3 / 141, window at 20 deg/s 13.6 / 51 / 93. Not the
+        default either: `./apes eval spm` lab 0.955 / 0.0 / 0.917 (12 matches) / 0.75 (match precision under its
+        target), lounge 0.952 / 0.0 / 1.0 / 0.77, office 1.0 / 0.0 / 1.0 / 0.58, studio 0.786 / 0.0 / 0.833 / 0.61
+        (off: 0.917 / 0.0 / 1.0 / 0.79, 1.0 / 0.0 / 1.0 / 0.81, 0.917 / 0.0 / 1.0 / 0.58, 0.917 / 0.0 / 1.0 /
+        0.65): better on one place, worse on three.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -243,6 +255,7 @@ class DiscoveryParams:
     still_min_age_s: float = 0.4
     sprawl_max_fill: float = 0.0
     sprawl_min_gradient: float = 12.0
+    sprawl_max_frac: float = 0.0
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
 
@@ -271,6 +284,8 @@ class DiscoveryParams:
         self.track_drift_min_matches = int(self.track_drift_min_matches)
         if self.track_drift_min_matches < 0:
             raise ValueError(f"track_drift_min_matches must be >= 0 (0: off), got {self.track_drift_min_matches}")
+        if not self.sprawl_max_frac >= 0:
+            raise ValueError(f"sprawl_max_frac must be >= 0 (0: any size), got {self.sprawl_max_frac}")
         if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
             raise ValueError("steady_max_edge_change and track_partial_max_turn must be >= 0 (0: off)")
 
@@ -417,11 +432,14 @@ def grey_gradient(rgb: np.ndarray) -> np.ndarray:
     return cv2.magnitude(cv2.Sobel(grey, cv2.CV_32F, 1, 0), cv2.Sobel(grey, cv2.CV_32F, 0, 1)) * 0.125
 
 
-def sprawling(graph: RegionGraph, work: np.ndarray, max_fill: float, min_gradient: float) -> np.ndarray:
+def sprawling(
+    graph: RegionGraph, work: np.ndarray, max_fill: float, min_gradient: float, max_area_px: float = np.inf
+) -> np.ndarray:
     """(n,) bool: regions that fill less than max_fill of their bounding box and whose mean grey-level gradient
-    (over their pixels of the working image `work`) exceeds min_gradient: a union of pieces of several things."""
+    (over their pixels of the working image `work`) exceeds min_gradient: a union of pieces of several things.
+    Only regions under max_area_px (input pixels) count."""
     box = graph.bbox[:, 2].astype(np.float64) * graph.bbox[:, 3]
-    sparse = graph.area_px < max_fill * np.maximum(box, 1.0)
+    sparse = (graph.area_px < max_fill * np.maximum(box, 1.0)) & (graph.area_px < max_area_px)
     if not sparse.any():
         return sparse
     total = np.bincount(graph.labels.ravel(), weights=grey_gradient(work).ravel(), minlength=graph.n)
@@ -581,7 +599,8 @@ class DiscoveryPipeline:
                 reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
             if p.sprawl_max_fill > 0 and reported.any():
                 # Not held back by the hysteresis: most such regions were compact when they were reported.
-                reported &= ~sprawling(graph, work, p.sprawl_max_fill, p.sprawl_min_gradient)
+                small = p.sprawl_max_frac * camera.width * camera.height if p.sprawl_max_frac > 0 else np.inf
+                reported &= ~sprawling(graph, work, p.sprawl_max_fill, p.sprawl_min_gradient, small)
             t5 = time.perf_counter()
             steps = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)
             for key, dt in zip(("resize", "segment", "rag", "merge", "track"), steps, strict=True):
