@@ -45,7 +45,6 @@ import numpy as np
 from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
 from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
-from apes_sim.world import SimWorld
 from attentive_robot.discovery.egomotion import ImageMotionHead
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult, touches_border
 
@@ -280,6 +279,8 @@ def open_world(scene: str):
     """A world with SimWorld's interface: 'synthetic' or an apes_sim scene name/path."""
     if scene == "synthetic":
         return SyntheticWorld(), "synthetic"
+
+    from apes_sim.world import SimWorld  # here: pybullet loads (and prints its banner) only for a scene
 
     sc = load_scene(scene)
     return SimWorld(sc), str(getattr(sc, "name", scene))
