@@ -209,7 +209,9 @@ class DiscoveryParams:
         default either: `./apes eval spm` lab 0.955 / 0.0 / 0.917 (12 matches) / 0.75 (match precision under its
         target), lounge 0.952 / 0.0 / 1.0 / 0.77, office 1.0 / 0.0 / 1.0 / 0.58, studio 0.786 / 0.0 / 0.833 / 0.61
         (off: 0.917 / 0.0 / 1.0 / 0.79, 1.0 / 0.0 / 1.0 / 0.81, 0.917 / 0.0 / 1.0 / 0.58, 0.917 / 0.0 / 1.0 /
-        0.65): better on one place, worse on three.
+        0.65): better on one place, worse on three. With track_lock_mutual "partial" too: sweeps 0.807 / 0.642,
+        0.753 / 0.550, 0.770 / 0.511, 0.811 / 0.513, `eval spm` lab 0.957 / 0.0 / 0.917 / 0.79, lounge 0.913 /
+        0.048 / 0.885 / 0.81.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
