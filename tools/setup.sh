@@ -57,4 +57,11 @@ else
     || { tail -30 build.log >&2; say "error: catkin_make failed (full log: build.log)"; exit 1; }
   echo "$STAMP" > build/.apes-stamp
 fi
+
+# 4. The recogniser's backbone exported once to ONNX (cached under $ROS_HOME/apes/onnx): without it the first mission
+#    on a fresh machine would wait about a minute for the export while the head already looks around.
+WARM='from object_recognition.recognizer import Recognizer
+r = Recognizer()
+print(f"[setup] recogniser: {r.bundle.backbone} ready ({r.backbone.onnx_path})")'
+bash -c 'source tools/env.sh && python -c "$1"' _ "$WARM" >&2 || { say "error: the recogniser's model cannot be loaded"; exit 1; }
 say "ready"

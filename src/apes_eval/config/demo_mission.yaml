@@ -9,3 +9,4 @@ deg_per_px: 0.25      # panorama resolution
 label_wait_s: 10.0    # after a base point, wait this long for the labels of its last fixations
 hold_s: 0.0           # once the outputs are written, keep the robot and rviz up this long (Ctrl-C ends it sooner)
 spm_wait_s: 30.0      # then this long for the place model to merge it
+recognizer_wait_s: 300.0  # at the start, wait this long for the recogniser's model (recognize_image served); 0: not

@@ -3,3 +3,4 @@ base_points: [0, 1]   # the base points of the place, in the order the robot vis
 prompt: console       # console: Enter on the terminal (topic without one); topic: mission/next (std_msgs/UInt32)
 timeout_s: 900.0      # a base point not done by then is stopped and reported
 merge_wait_s: 60.0    # how long the place model may take to merge a base point
+recognizer_wait_s: 300.0 # at the start, wait this long for the recogniser's model (recognize_image served); 0: not

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""rostest: place_mission drives a scripted exploration over base points 0 and 1: "start 0", the base point's
-labelled fixations and done, its merge by the spm node, the operator's "1" on mission/next, then "start 1"; both
-base points are merged and stored."""
+"""rostest: place_mission waits for the recogniser (recognize_image served), then drives a scripted exploration over
+base points 0 and 1: "start 0", the base point's labelled fixations and done, its merge by the spm node, the
+operator's "1" on mission/next, then "start 1"; both base points are merged and stored."""
 
 import math
 import sys
@@ -16,6 +16,7 @@ from std_msgs.msg import String, UInt32
 
 from attentive_robot.msg import ObjectCandidate
 from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
+from object_recognition.srv import RecognizeImage, RecognizeImageResponse
 from spm.msg import SceneGraph
 
 OBJECTS = {"cup": (0.0, -5.0), "book": (20.0, 0.0)}
@@ -56,6 +57,9 @@ class ScriptedExploration:
 class PlaceMissionTest(unittest.TestCase):
     def test_two_base_points_explored_merged_and_stored(self):
         robot = ScriptedExploration()
+        time.sleep(3.0)  # the exploration and the place model are up; the recogniser's model still loads
+        self.assertEqual(robot.commands, [], "no base point before the recogniser serves")
+        rospy.Service("recognize_image", RecognizeImage, lambda req: RecognizeImageResponse(success=False))
         graphs = []
         rospy.Subscriber("spm/graph", SceneGraph, graphs.append)
         next_pub = rospy.Publisher("mission/next", UInt32, queue_size=1)

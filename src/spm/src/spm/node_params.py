@@ -36,12 +36,15 @@ PROMPTS = ("console", "topic")
 class MissionNodeParams:
     """place_mission. base_points: the base points of the place, in the order the robot visits them; prompt:
     console (Enter on the terminal; falls back to the topic without one) or topic (mission/next); timeout_s: a base
-    point not done by then is stopped and reported; merge_wait_s: how long the place model may take to merge it."""
+    point not done by then is stopped and reported; merge_wait_s: how long the place model may take to merge it;
+    recognizer_wait_s: how long to wait at the start for the recogniser to serve recognize_image (its model loaded)
+    before the first base point, whose fixations would otherwise go unlabelled; 0: do not wait."""
 
     base_points: tuple[int, ...] = (0, 1)
     prompt: str = "console"
     timeout_s: float = 900.0
     merge_wait_s: float = 60.0
+    recognizer_wait_s: float = 300.0
 
     def __post_init__(self):
         if not self.base_points or min(self.base_points) < 0:
@@ -49,3 +52,4 @@ class MissionNodeParams:
         if self.prompt not in PROMPTS:
             raise ValueError(f"prompt must be one of {PROMPTS}, got {self.prompt!r}")
         require_at_least(self, ("timeout_s", "merge_wait_s"), strict=True)
+        require_at_least(self, ("recognizer_wait_s",))
