@@ -219,6 +219,8 @@ def test_bench_reports_pipeline_against_segmentation_alone():
     out = run_discovery_bench(seconds=0.2, frames=6, baseline_frames=1)
     assert (out["width"], out["height"]) == (640, 480) and out["threads"] == 1
     assert out["frames_timed"] >= 6 and out["source"] == "apes_sim:lab"
+    # the baseline is timed inside the loop: one thesis frame per BASELINE_EVERY pipeline frames, at least one
+    assert out["thesis_frames_timed"] >= max(1, out["frames_timed"] // 4)
     assert out["fps"] == pytest.approx(1000.0 / out["pipeline_ms"])
     assert out["segmentation_fps"] == pytest.approx(1000.0 / out["segmentation_ms"])
     assert out["overhead_pct"] == pytest.approx(100 * (1 - out["segmentation_ms"] / out["pipeline_ms"]))

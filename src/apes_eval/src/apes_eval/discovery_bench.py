@@ -5,7 +5,9 @@ synthetic panorama room when apes_sim/pybullet are missing. Each frame is timed 
 the same machine load: segmentation alone (the GraphSegmentation calls of every level, on images already at their
 working resolutions) and the full pipeline (resize, segmentation, region graphs, merging, tracking, candidates).
 overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the same run is the literal thesis method
-(one segmentation at 640x480) on a few of the same frames.
+(one segmentation at 640x480) on the same frames, in its own pass of the sweep, one of its frames timed after every
+BASELINE_EVERY of the pipeline's, so that it too sees the same machine load (timed after the pipeline's run, 6
+frames of it gave ratios of 3.57-3.88 in three runs on one quiet machine).
 
 `python -m apes_eval.discovery_bench [--seconds S]`: progress on stderr, JSON last on stdout.
 """
@@ -26,6 +28,8 @@ from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
 from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
+
+BASELINE_EVERY = 4  # pipeline frames per thesis-method frame in the timing loop
 
 
 def _log(msg: str) -> None:
@@ -74,14 +78,17 @@ def run_discovery_bench(
     for img in imgs:
         base = pipe.levels[0].segmenter.resize(img)
         seg_inputs.append([lv.segmenter.resize(base) for lv in pipe.levels])
+    thesis = DiscoveryPipeline(DiscoveryParams.thesis(), camera)
     for i in range(3):  # warm-up: caches, pixel grids, lazy imports
         pipe.process(imgs[i], *angles[i])
+        thesis.process(imgs[i], *angles[i])
     pipe.reset()
+    thesis.reset()
 
-    seg_ms, pipe_ms, steps = [], [], []
+    seg_ms, pipe_ms, steps, base_ms = [], [], [], []
     deadline = time.perf_counter() + max(1.0, seconds)
     k = 0
-    while time.perf_counter() < deadline or k < len(imgs):
+    while time.perf_counter() < deadline or k < len(imgs) or len(base_ms) < baseline_frames:
         i = k % len(imgs)
         if i == 0 and k:
             pipe.reset()  # replay the sweep as a new run (the head would not jump back)
@@ -95,13 +102,13 @@ def run_discovery_bench(
         pipe_ms.append((t2 - t1) * 1e3)
         steps.append(res.timings)
         k += 1
-
-    thesis = DiscoveryPipeline(DiscoveryParams.thesis(), camera)
-    base_ms = []
-    for i in range(min(baseline_frames, len(imgs))):
-        t0 = time.perf_counter()
-        thesis.process(imgs[i], *angles[i])
-        base_ms.append((time.perf_counter() - t0) * 1e3)
+        if k % BASELINE_EVERY == 0 or (len(base_ms) < baseline_frames and time.perf_counter() >= deadline):
+            j = len(base_ms) % len(imgs)  # the thesis method's own pass of the sweep
+            if j == 0 and base_ms:
+                thesis.reset()
+            t0 = time.perf_counter()
+            thesis.process(imgs[j], *angles[j])
+            base_ms.append((time.perf_counter() - t0) * 1e3)
 
     seg_mean, pipe_mean = float(np.mean(seg_ms)), float(np.mean(pipe_ms))
     out = {
@@ -119,6 +126,7 @@ def run_discovery_bench(
         "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles),
         "frames_timed": len(pipe_ms),
         "thesis_fps": 1000.0 / float(np.mean(base_ms)),
+        "thesis_frames_timed": len(base_ms),
         "speedup_vs_thesis": float(np.mean(base_ms)) / pipe_mean,
         "threads": cv2.getNumThreads(),
         "source": source,
