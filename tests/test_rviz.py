@@ -1,7 +1,6 @@
 """rviz with the shipped configuration during a short simulated mission (`./apes demo --gui`), under Xvfb: the
 screenshot is not blank and shows the place model's markers in their labels' colours (spm.display.label_rgba)."""
 
-import colorsys
 import json
 import os
 import shutil
@@ -12,20 +11,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from attentive_robot.exploration.display import (
-    CANDIDATE_RGBA,
-    FIXATION_RGBA,
-    INHIBITED_RGBA,
-    PLAN_RGBA,
-    TARGET_RGBA,
-)
-from spm.display import label_rgba
+from spm.display import EXPLORATION_RGBAS, hue_deg, label_rgba
 
 # the exploration's marker colours: a label of a hue near one of these would not tell the place model apart
-OTHER_HUES = [
-    colorsys.rgb_to_hsv(*c[:3])[0] * 360.0
-    for c in (CANDIDATE_RGBA, FIXATION_RGBA, INHIBITED_RGBA, PLAN_RGBA, TARGET_RGBA)
-]
+OTHER_HUES = [hue_deg(c) for c in EXPLORATION_RGBAS]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +29,7 @@ def free_display() -> int:
 def hue_mask(img_bgr: np.ndarray, rgba, tol_deg: float = 6.0) -> np.ndarray:
     """Saturated, not dark pixels whose hue is within tol of the colour's (rviz shades the spheres)."""
     hsv = cv2.cvtColor(img_bgr, cv2.COLOR_BGR2HSV).astype(float)
-    h = colorsys.rgb_to_hsv(*rgba[:3])[0] * 180.0  # OpenCV hue: 0..180
+    h = hue_deg(rgba) / 2.0  # OpenCV hue: 0..180
     dh = np.abs(hsv[..., 0] - h)
     dh = np.minimum(dh, 180.0 - dh)
     return (dh <= tol_deg / 2.0) & (hsv[..., 1] > 120) & (hsv[..., 2] > 60)
@@ -80,16 +69,13 @@ def test_rviz_shows_the_place_model_during_a_mission(tmp_path):
         xvfb.wait(timeout=10)
     summary = json.loads(stdout.strip().splitlines()[-1])
 
-    def hue(lab):
-        return colorsys.rgb_to_hsv(*label_rgba(lab)[:3])[0] * 360.0
-
     def apart(a, b):
         return min(abs(a - b), 360.0 - abs(a - b))
 
     labels = [
         lab
         for lab in summary["spm"]["labels"]
-        if lab != "unknown" and all(apart(hue(lab), h) > 12.0 for h in OTHER_HUES)
+        if lab != "unknown" and all(apart(hue_deg(label_rgba(lab)), h) > 12.0 for h in OTHER_HUES)
     ]
     assert len(labels) >= 2, f"too few place-model labels of a distinctive colour: {summary['spm']['labels']}"
     images = [cv2.imread(str(s)) for s in shots]
