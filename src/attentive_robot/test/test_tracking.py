@@ -312,7 +312,7 @@ def test_steadiness_excuses_border_segments_only_while_the_head_turns_and_holds_
     assert all(held.update(ids, _Nodes(0.01 * (1 + k % 2)), border, (0.0, 0.0))[0] for k in range(1, 6))
     # A track the tracker has forgotten loses its state.
     held.update(np.array([8]), _Nodes(0.01), border, (0.0, 0.0), alive={8})
-    assert 7 not in held._state
+    assert 7 not in held and 8 in held
 
 
 def _entering(right_u: float, head_pan: float, camera: PinholeCamera):
@@ -347,7 +347,8 @@ def test_steadiness_measures_the_far_edge_of_a_border_segment_while_the_head_tur
         for u, h in zip(fixed, heads, strict=True)
     ]
     assert all(got)
-    assert entering._state[3].edge_change < 0.05 and entering._state[3].area_change is None
+    m = entering.measures(3)
+    assert m.edge_change < 0.05 and m.area_change is None and entering.measures(4) is None
     # A segment that splits and merges at the border: its right edge jumps by half its width every other frame.
     flicker = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
     jumpy = [u * (1.0 if k % 2 else 0.5) for k, u in enumerate(fixed)]

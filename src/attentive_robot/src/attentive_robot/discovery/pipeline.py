@@ -35,7 +35,7 @@ from attentive_robot.discovery.rag import (
     region_stats,
 )
 from attentive_robot.discovery.segmentation import GraphSegmenter
-from attentive_robot.discovery.tracking import LOCK_MODES, SegmentTracker, TrackSteadiness
+from attentive_robot.discovery.tracking import LOCK_MODES, NodeViews, SegmentTracker, TrackSteadiness
 
 
 @dataclass
@@ -400,12 +400,10 @@ class _Level:
         index: int,
         segmenter: GraphSegmenter,
         tracker: SegmentTracker,
-        steadiness: TrackSteadiness | None = None,
     ):
         self.index = index
         self.segmenter = segmenter
         self.tracker = tracker
-        self.steadiness = steadiness
         self.grid: PixelGrid | None = None
 
     def grid_for(self, camera: PinholeCamera) -> PixelGrid:
@@ -488,16 +486,12 @@ class DiscoveryPipeline:
                 p.track_drift_min_matches,
             )
 
-        def steadiness() -> TrackSteadiness | None:
-            if p.steady_max_area_change <= 0:
-                return None
-            return TrackSteadiness(
-                p.steady_max_area_change,
-                p.steady_max_position_change,
-                p.steady_alpha,
-                p.steady_max_edge_change,
+        # One steadiness for every level: track ids are unique across levels.
+        self.steadiness: TrackSteadiness | None = None
+        if p.steady_max_area_change > 0:
+            self.steadiness = TrackSteadiness(
+                p.steady_max_area_change, p.steady_max_position_change, p.steady_alpha, p.steady_max_edge_change
             )
-
         self.levels = [
             _Level(
                 0,
@@ -505,13 +499,10 @@ class DiscoveryPipeline:
                     p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width, p.working_height, p.seg_k_working
                 ),
                 tracker(),
-                steadiness(),
             )
         ]
         for i, (w, h, k, min_size) in enumerate(p.extra_levels, start=1):
-            self.levels.append(
-                _Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker(), steadiness())
-            )
+            self.levels.append(_Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker()))
         self._last_head: tuple[float, float] | None = None  # head angles of the previous frame
 
     @property
@@ -526,8 +517,8 @@ class DiscoveryPipeline:
         """Forget all tracks (e.g. after the base moved)."""
         for lv in self.levels:
             lv.tracker.reset()
-            if lv.steadiness is not None:
-                lv.steadiness.reset()
+        if self.steadiness is not None:
+            self.steadiness.reset()
         self._last_head = None
 
     def segment(self, rgb: np.ndarray) -> list[np.ndarray]:
@@ -551,6 +542,8 @@ class DiscoveryPipeline:
         base = None
         results: list[LevelResult] = []
         coherent_levels: list[np.ndarray] = []  # before the size rule and the dedup, for the debug segments
+        level_sides: list[np.ndarray] = []
+        works: list[np.ndarray] = []  # each level's working image
         # A pan, not a saccade: the head turned since the last frame, by less than a share of the field of view.
         panning = None
         turn = (
@@ -575,41 +568,49 @@ class DiscoveryPipeline:
             graph = assemble(self._merge(stats, work), head_pan, head_tilt)
             t4 = time.perf_counter()
             sides = border_sides(graph.labels, graph.n)
-            at_border = sides.any(axis=1)
-            partial = at_border & panning if panning is not None else None
+            partial = sides.any(axis=1) & panning if panning is not None else None
             ids, lifespans = lv.tracker.update(graph, partial)
-            if lv.steadiness is None:
-                reported = lv.tracker.coherent(lifespans)
-                coherent_levels.append(reported.copy())
-            else:
-                steady = lv.steadiness.update(
-                    ids,
-                    graph,
-                    at_border,
-                    (head_pan, head_tilt),
-                    lv.tracker.alive(),
-                    sides,
-                    stamp,
-                )
-                reported = steady & (lifespans >= p.steady_lifespan)
-                if still:
-                    # Seen for still_min_age_s (1 ms of slack for float stamps); the reported ones stay candidates.
-                    old = lv.steadiness.ages(ids, stamp) >= p.still_min_age_s - 1e-3
-                    reported &= old | lv.steadiness.confirmed(ids)
-                coherent_levels.append(reported.copy())
-            if p.min_candidate_frac > 0:
-                reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
-            if p.sprawl_max_fill > 0 and reported.any():
-                # Not held back by the hysteresis: most such regions were compact when they were reported.
-                small = p.sprawl_max_frac * camera.width * camera.height if p.sprawl_max_frac > 0 else np.inf
-                reported &= ~sprawling(graph, work, p.sprawl_max_fill, p.sprawl_min_gradient, small)
             t5 = time.perf_counter()
             steps = (t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4)
             for key, dt in zip(("resize", "segment", "rag", "merge", "track"), steps, strict=True):
                 timings[key] += dt * 1e3
-            results.append(LevelResult(graph, ids, lifespans, reported))
+            results.append(LevelResult(graph, ids, lifespans, lv.tracker.coherent(lifespans)))
+            level_sides.append(sides)
+            works.append(work)
+        t5 = time.perf_counter()
+        if self.steadiness is not None:
+            # Every level's nodes in one update (ids are unique across levels): a third of the cost of one per level.
+            ids = np.concatenate([res.track_ids for res in results])
+            sides = np.concatenate(level_sides)
+            steady = self.steadiness.update(
+                ids,
+                NodeViews.concat([NodeViews.of(res.graph) for res in results]),
+                sides.any(axis=1),
+                (head_pan, head_tilt),
+                set().union(*(lv.tracker.alive() for lv in self.levels)),
+                sides,
+                stamp,
+            )
+            steady &= np.concatenate([res.lifespans for res in results]) >= p.steady_lifespan
+            if still:
+                # Seen for still_min_age_s (1 ms of slack for float stamps); the reported ones stay candidates.
+                steady &= (self.steadiness.ages(ids, stamp) >= p.still_min_age_s - 1e-3) | self.steadiness.confirmed(
+                    ids
+                )
+            for res, part in zip(results, np.split(steady, np.cumsum([r.graph.n for r in results])[:-1]), strict=True):
+                res.reported = part
+        for res, work in zip(results, works, strict=True):
+            coherent_levels.append(res.reported.copy())
+            graph = res.graph
+            if p.min_candidate_frac > 0:
+                res.reported &= graph.area_px >= p.min_candidate_frac * camera.width * camera.height
+            if p.sprawl_max_fill > 0 and res.reported.any():
+                # Not held back by the hysteresis: most such regions were compact when they were reported.
+                small = p.sprawl_max_frac * camera.width * camera.height if p.sprawl_max_frac > 0 else np.inf
+                res.reported &= ~sprawling(graph, work, p.sprawl_max_fill, p.sprawl_min_gradient, small)
         self._last_head = (head_pan, head_tilt)
         t6 = time.perf_counter()
+        timings["track"] += (t6 - t5) * 1e3
         overlaps: dict[tuple[int, int], np.ndarray] = {}
 
         def overlap(a: int, b: int) -> np.ndarray:
@@ -629,9 +630,8 @@ class DiscoveryPipeline:
                 if results[a].reported.any() and results[b].reported.any():
                     iou = overlap(a, b)[results[a].reported]
                     results[b].reported &= ~(iou > p.dedup_iou).any(axis=0)
-        for lv, res in zip(self.levels, results, strict=True):
-            if lv.steadiness is not None:
-                lv.steadiness.confirm(res.track_ids[res.reported])
+        if self.steadiness is not None:
+            self.steadiness.confirm(np.concatenate([res.track_ids[res.reported] for res in results]))
         candidates: list[Candidate] = []
         segments: list[Segment] = []
         for lv, res, coherent in zip(self.levels, results, coherent_levels, strict=True):

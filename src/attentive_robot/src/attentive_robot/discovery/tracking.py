@@ -160,12 +160,19 @@ def _max_valid_assignment(cost: np.ndarray, threshold: float) -> tuple[np.ndarra
     return rows[keep], cols[keep]
 
 
+def _median(x: np.ndarray) -> float:
+    """np.median of a small 1-d array, to the last bit, without its overhead (it runs several times a frame)."""
+    s = np.sort(x)
+    m = s.size // 2
+    return float(s[m]) if s.size % 2 else float((s[m - 1] + s[m]) / 2.0)
+
+
 def _common_motion(shifts: np.ndarray) -> float:
     """The median of the shifts where it stands out of their spread (more than 4 of its standard errors, 1.2533
     sigma / sqrt(n) with sigma from the median absolute deviation), else 0: a static view's centroids jitter by a
     pixel or so between frames (vtest.avi held still: 0.07 deg on average, 0.2 deg at the 90th percentile)."""
-    median = float(np.median(shifts))
-    sigma = 1.4826 * float(np.median(np.abs(shifts - median)))
+    median = _median(shifts)
+    sigma = 1.4826 * _median(np.abs(shifts - median))
     return median if abs(median) > 4.0 * 1.2533 * sigma / math.sqrt(shifts.size) else 0.0
 
 
@@ -404,41 +411,105 @@ class SegmentTracker:
         return frames, tracks, m
 
 
-def box_edges(graph, head: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+@dataclass
+class NodeViews:
+    """What TrackSteadiness reads of a frame's nodes, of one level or of several concatenated (all seen by one
+    camera at one head angle): one update for every level costs a third of one per level."""
+
+    solid_angle: np.ndarray  # (n,) sr
+    pan: np.ndarray
+    tilt: np.ndarray
+    angular_radius: np.ndarray
+    bbox: np.ndarray | None = None  # (n, 4) x, y, w, h in input pixels; None: the box edges cannot be measured
+    centroid: np.ndarray | None = None  # (n, 2) u, v in input pixels
+    radius_px: np.ndarray | None = None
+    quantum: np.ndarray | None = None  # (n,) one pixel of the node's segmentation in input pixels
+    camera: object = None
+
+    @classmethod
+    def of(cls, graph) -> NodeViews:
+        """From a RegionGraph (or anything with its attributes; the box ones are optional)."""
+        if isinstance(graph, NodeViews):
+            return graph
+        views = cls(graph.solid_angle, graph.pan, graph.tilt, graph.angular_radius)
+        if getattr(graph, "bbox", None) is not None:
+            camera = graph.grid.camera
+            quantum = np.full(len(graph.solid_angle), camera.width / graph.labels.shape[1])
+            views = replace(
+                views,
+                bbox=graph.bbox,
+                centroid=graph.centroid,
+                radius_px=graph.radius_px,
+                quantum=quantum,
+                camera=camera,
+            )
+        return views
+
+    @classmethod
+    def concat(cls, parts: list[NodeViews]) -> NodeViews:
+        def cat(name):
+            return np.concatenate([getattr(p, name) for p in parts])
+
+        views = cls(cat("solid_angle"), cat("pan"), cat("tilt"), cat("angular_radius"))
+        if parts and all(p.bbox is not None for p in parts):
+            views = replace(
+                views,
+                bbox=cat("bbox"),
+                centroid=cat("centroid"),
+                radius_px=cat("radius_px"),
+                quantum=cat("quantum"),
+                camera=parts[0].camera,
+            )
+        return views
+
+
+def box_edges(nodes: NodeViews, head: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(pan, tilt) (n, 4) of the midpoints of each node's box edges (left, right, top, bottom; on the rows and
     columns of its centroid) seen at the head angles, and their image coordinates (n, 4): u of the left and right
     edges, v of the top and bottom ones (input pixels)."""
-    x, y, w, h = (graph.bbox[:, k].astype(float) for k in range(4))
-    cu, cv = graph.centroid[:, 0], graph.centroid[:, 1]
+    x, y, w, h = (nodes.bbox[:, k].astype(float) for k in range(4))
+    cu, cv = nodes.centroid[:, 0], nodes.centroid[:, 1]
     u = np.stack([x, x + w, cu, cu], axis=1)
     v = np.stack([cv, cv, y, y + h], axis=1)
-    pan, tilt = pixels_to_directions(graph.grid.camera, u, v, head[0], head[1])
+    pan, tilt = pixels_to_directions(nodes.camera, u, v, head[0], head[1])
     return pan, tilt, np.stack([x, x + w, y, y + h], axis=1)
 
 
-def _running_mean(mean: float | None, value: float | None, alpha: float) -> float | None:
-    """An exponential running mean; None for no value yet, and a value of None leaves it as it is."""
-    if value is None:
-        return mean
-    return value if mean is None else mean + alpha * (value - mean)
+def _running_means(mean: np.ndarray, value: np.ndarray, alpha: float) -> np.ndarray:
+    """Exponential running means, elementwise; NaN stands for no value (yet): a NaN value leaves the mean as it is."""
+    return np.where(np.isnan(value), mean, np.where(np.isnan(mean), value, mean + alpha * (value - mean)))
 
 
-@dataclass
-class _Steadiness:
-    omega: float  # solid angle at the last observation
-    pan: float
-    tilt: float
-    radius: float  # angular radius at the last observation
-    at_border: bool
-    head: tuple[float, float]
-    area_change: float | None = None  # running mean of the relative solid-angle change between observations
-    position_change: float | None = None  # running mean of the centroid jump in radii
-    edge_change: float | None = None  # running mean of the jump of the edges away from the border, in radii
-    confirmed: bool = False  # reported once: stays a candidate while tracked
-    sides: np.ndarray | None = None  # (4,) bool: touches the left, right, top, bottom image border
-    edges: tuple[np.ndarray, np.ndarray] | None = None  # (pan, tilt) (4,) of its box's edge midpoints
-    radius_px: float = 0.0
-    first_stamp: float | None = None  # the stamp of its first observation
+@dataclass(frozen=True)
+class SteadinessMeasures:
+    """One track's running means (None: never measured) and whether it was reported."""
+
+    area_change: float | None
+    position_change: float | None
+    edge_change: float | None
+    confirmed: bool
+
+
+# Per-track state of TrackSteadiness, one array each (row i: track ids[i]); NaN where there is no value.
+_STATE_SHAPES = {
+    "omega": (),  # solid angle at the last observation
+    "pan": (),
+    "tilt": (),
+    "radius": (),  # angular radius at the last observation
+    "at_border": (),
+    "head": (2,),  # head angles at the last observation
+    "area_change": (),  # running mean of the relative solid-angle change between observations
+    "position_change": (),  # running mean of the centroid jump in radii
+    "edge_change": (),  # running mean of the jump of the edges away from the border, in radii
+    "confirmed": (),  # reported once: stays a candidate while tracked
+    "has_edges": (),  # its last observation was at the border with its box edges measured
+    "sides": (4,),  # touches the left, right, top, bottom image border
+    "edge_pan": (4,),  # directions of its box's edge midpoints
+    "edge_tilt": (4,),
+    "radius_px": (),
+    "first_stamp": (),  # the stamp of its first observation
+}
+_BOOL_STATE = ("at_border", "confirmed", "has_edges", "sides")
 
 
 class TrackSteadiness:
@@ -464,6 +535,10 @@ class TrackSteadiness:
     blink in and out as its running means hover about the limits.
     """
 
+    # The state is kept as arrays over the tracks, not one object per track: the rule runs on every node of
+    # every level and frame, and per-node Python cost 2 ms a frame (a third of the pipeline's besides
+    # segmentation).
+
     def __init__(
         self, max_area_change: float, max_position_change: float, alpha: float = 0.15, max_edge_change: float = 0.0
     ):
@@ -474,22 +549,44 @@ class TrackSteadiness:
         self.max_position_change = float(max_position_change)
         self.max_edge_change = float(max_edge_change)
         self.alpha = float(alpha)
-        self._state: dict[int, _Steadiness] = {}
+        self.reset()
 
     def reset(self) -> None:
-        self._state.clear()
+        self._ids = np.zeros(0, np.int64)  # sorted
+        self._s = {
+            key: np.zeros((0, *shape), bool if key in _BOOL_STATE else float) for key, shape in _STATE_SHAPES.items()
+        }
+
+    def __contains__(self, track_id: int) -> bool:
+        return bool(self._rows(np.array([track_id]))[1][0])
+
+    def measures(self, track_id: int) -> SteadinessMeasures | None:
+        """A track's running means, or None for a track without state."""
+        row, found = self._rows(np.array([track_id]))
+        if not found[0]:
+            return None
+        means = [float(self._s[key][row[0]]) for key in ("area_change", "position_change", "edge_change")]
+        return SteadinessMeasures(*(None if math.isnan(m) else m for m in means), bool(self._s["confirmed"][row[0]]))
+
+    def _rows(self, track_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, found) of these tracks in the state arrays (rows clipped where not found)."""
+        track_ids = np.asarray(track_ids, np.int64)
+        rows = np.minimum(np.searchsorted(self._ids, track_ids), max(self._ids.size - 1, 0))
+        found = (self._ids[rows] == track_ids) if self._ids.size else np.zeros(track_ids.size, bool)
+        return rows, found
 
     def update(
         self,
         track_ids: np.ndarray,
-        graph: RegionGraph,
+        graph: RegionGraph | NodeViews,
         at_border: np.ndarray,
         head: tuple[float, float],
         alive: Iterator[int] | set[int] | None = None,
         sides: np.ndarray | None = None,
         stamp: float | None = None,
     ) -> np.ndarray:
-        """Measure this frame's nodes (track_ids[j] is node j's track); returns which nodes are steady (bool (n,)).
+        """Measure this frame's nodes (track_ids[j] is node j's track, each at most once); returns which nodes are
+        steady (bool (n,)).
 
         at_border (n,) bool: the node touches the image border. sides (n, 4) bool, optional: which borders (left,
         right, top, bottom); with it, and max_edge_change > 0, a border node is measured by its other edges while
@@ -498,75 +595,117 @@ class TrackSteadiness:
         as a new track's first sighting (`ages`); where time went back (a bag replayed from its start), a track's
         first sighting moves to now.
         """
-        steady = np.ones(track_ids.size, bool)
-        a = self.alpha
-        edge_pan = edge_tilt = None
-        if sides is not None and self.max_edge_change > 0 and np.any(at_border):
+        track_ids = np.asarray(track_ids, np.int64)
+        n = track_ids.size
+        st = self._s
+        graph = NodeViews.of(graph)
+        border = np.asarray(at_border, bool)
+        omega = np.asarray(graph.solid_angle, float)[:n]
+        pan, tilt = np.asarray(graph.pan, float)[:n], np.asarray(graph.tilt, float)[:n]
+        radius = np.asarray(graph.angular_radius, float)[:n]
+        head_now = np.array([float(head[0]), float(head[1])])
+        rows, found = self._rows(track_ids)
+        known, r = np.flatnonzero(found), rows[found]
+        with_edges = sides is not None and self.max_edge_change > 0 and bool(np.any(border)) and graph.bbox is not None
+        if with_edges:
             edge_pan, edge_tilt, edge_px = box_edges(graph, head)
-        for j, t in enumerate(track_ids.tolist()):
-            omega, pan, tilt = float(graph.solid_angle[j]), float(graph.pan[j]), float(graph.tilt[j])
-            radius, border = float(graph.angular_radius[j]), bool(at_border[j])
-            s = self._state.get(t)
-            if s is None:
-                s = self._state[t] = _Steadiness(omega, pan, tilt, radius, border, head, first_stamp=stamp)
-            else:
-                if stamp is not None and s.first_stamp is not None and stamp < s.first_stamp:
-                    s.first_stamp = stamp
-                head_moved = abs(head[0] - s.head[0]) + abs(head[1] - s.head[1]) > 1e-6
-                da = dp = de = None
-                if not ((border or s.at_border) and head_moved):
-                    da = abs(omega - s.omega) / max(omega, s.omega, 1e-12)
-                    dpan = abs((pan - s.pan + math.pi) % (2.0 * math.pi) - math.pi)
-                    dp = math.hypot(dpan * math.cos(0.5 * (tilt + s.tilt)), tilt - s.tilt)
-                    dp /= max(radius, s.radius, 1e-9)
-                elif edge_pan is not None and s.edges is not None:
-                    de = self._edge_jump(graph, j, sides[j], edge_px[j], s, head)
-                s.area_change = _running_mean(s.area_change, da, a)
-                s.position_change = _running_mean(s.position_change, dp, a)
-                s.edge_change = _running_mean(s.edge_change, de, a)
-                s.omega, s.pan, s.tilt, s.radius, s.at_border, s.head = omega, pan, tilt, radius, border, head
-            if edge_pan is not None and border:
-                s.sides, s.edges, s.radius_px = sides[j].copy(), (edge_pan[j], edge_tilt[j]), float(graph.radius_px[j])
-            else:
-                s.sides = s.edges = None
-            steady[j] = s.confirmed or (
-                (s.area_change is None or s.area_change <= self.max_area_change)
-                and (s.position_change is None or s.position_change <= self.max_position_change)
-                and (s.edge_change is None or s.edge_change <= self.max_edge_change)
-            )
+        if stamp is not None:
+            first = st["first_stamp"][r]
+            st["first_stamp"][r] = np.where(first > stamp, stamp, first)  # time went back (NaN compares False)
+        # A border segment grows and shrinks as it enters or leaves the view while the head turns: excused.
+        moved = np.abs(head_now[0] - st["head"][r, 0]) + np.abs(head_now[1] - st["head"][r, 1]) > 1e-6
+        excused = (border[known] | st["at_border"][r]) & moved
+        area = np.abs(omega[known] - st["omega"][r]) / np.maximum(np.maximum(omega[known], st["omega"][r]), 1e-12)
+        dpan = np.abs((pan[known] - st["pan"][r] + math.pi) % (2.0 * math.pi) - math.pi)
+        jump = np.hypot(dpan * np.cos(0.5 * (tilt[known] + st["tilt"][r])), tilt[known] - st["tilt"][r])
+        jump /= np.maximum(np.maximum(radius[known], st["radius"][r]), 1e-9)
+        edge = np.full(known.size, np.nan)
+        by_edges = np.flatnonzero(excused & st["has_edges"][r]) if with_edges else np.zeros(0, np.int64)
+        if by_edges.size:
+            edge[by_edges] = self._edge_jumps(graph, known[by_edges], sides, edge_px, r[by_edges], head)
+        a = self.alpha
+        st["area_change"][r] = _running_means(st["area_change"][r], np.where(excused, np.nan, area), a)
+        st["position_change"][r] = _running_means(st["position_change"][r], np.where(excused, np.nan, jump), a)
+        st["edge_change"][r] = _running_means(st["edge_change"][r], edge, a)
+        new = np.flatnonzero(~found)
+        if new.size:
+            r = self._append(track_ids[new], stamp)
+            rows[new] = r
+            if r.size and (np.diff(self._ids) <= 0).any():  # ids out of order (not so from a SegmentTracker)
+                order = np.argsort(self._ids, kind="stable")
+                self._ids = self._ids[order]
+                self._s = st = {key: v[order] for key, v in st.items()}
+                rows = np.searchsorted(self._ids, track_ids)
+        st["omega"][rows], st["pan"][rows], st["tilt"][rows], st["radius"][rows] = omega, pan, tilt, radius
+        st["at_border"][rows], st["head"][rows] = border, head_now
+        st["has_edges"][rows] = border & with_edges
+        if with_edges:
+            at = rows[border]
+            st["sides"][at] = sides[border]
+            st["edge_pan"][at], st["edge_tilt"][at] = edge_pan[border], edge_tilt[border]
+            st["radius_px"][at] = np.asarray(graph.radius_px, float)[border]
+
+        def within(key: str, limit: float) -> np.ndarray:
+            mean = st[key][rows]
+            return np.isnan(mean) | (mean <= limit)
+
+        steady = st["confirmed"][rows] | (
+            within("area_change", self.max_area_change)
+            & within("position_change", self.max_position_change)
+            & within("edge_change", self.max_edge_change)
+        )
         if alive is not None:
-            keep = set(alive)
-            self._state = {t: s for t, s in self._state.items() if t in keep}
+            kept = np.sort(np.fromiter(alive, np.int64))  # np.isin costs more on these small arrays
+            keep = np.zeros(self._ids.size, bool)
+            if kept.size:
+                keep = kept[np.minimum(np.searchsorted(kept, self._ids), kept.size - 1)] == self._ids
+            if not keep.all():
+                self._ids = self._ids[keep]
+                self._s = {key: v[keep] for key, v in self._s.items()}
         return steady
 
-    @staticmethod
-    def _edge_jump(graph, j: int, sides: np.ndarray, edges_now: np.ndarray, s: _Steadiness, head) -> float | None:
-        """The largest jump, in radii, of the box edges that are away from the border in both frames (None: none)."""
-        touched = sides | s.sides
-        interior = touched[[1, 0, 3, 2]] & ~touched  # the edge opposite a border, away from it in both frames
-        if not interior.any():
-            return None
-        u, v, _ = directions_to_pixels(graph.grid.camera, s.edges[0], s.edges[1], head[0], head[1])
-        predicted = np.array([u[0], u[1], v[2], v[3]])
+    def _append(self, track_ids: np.ndarray, stamp: float | None) -> np.ndarray:
+        """New rows for these tracks, never measured; returns their rows."""
+        start = self._ids.size
+        self._ids = np.concatenate([self._ids, track_ids])
+        for key, shape in _STATE_SHAPES.items():
+            fill = False if key in _BOOL_STATE else np.nan
+            self._s[key] = np.concatenate([self._s[key], np.full((track_ids.size, *shape), fill)])
+        self._s["first_stamp"][start:] = np.nan if stamp is None else stamp
+        return np.arange(start, self._ids.size)
+
+    def _edge_jumps(
+        self, graph: NodeViews, js: np.ndarray, sides: np.ndarray, edge_px: np.ndarray, rows: np.ndarray, head
+    ) -> np.ndarray:
+        """(m,) the largest jump, in radii, of the box edges of nodes js that are away from the border in both frames
+        (NaN where there is none): each node's edges of its previous observation (state rows) projected at this
+        frame's head angles against where they are now (edge_px)."""
+        st = self._s
+        touched = sides[js] | st["sides"][rows]
+        interior = touched[:, [1, 0, 3, 2]] & ~touched  # the edge opposite a border, away from it in both frames
+        u, v, _ = directions_to_pixels(graph.camera, st["edge_pan"][rows], st["edge_tilt"][rows], *head)
+        predicted = np.stack([u[:, 0], u[:, 1], v[:, 2], v[:, 3]], axis=1)
         # Less one working pixel: a box edge moves by whole pixels of the segmentation's image.
-        quantum = graph.grid.camera.width / graph.labels.shape[1]
-        jump = np.maximum(np.abs(edges_now - predicted)[interior] - quantum, 0.0)
-        if not np.all(np.isfinite(jump)):
-            return None  # an edge went behind the camera: a turn of 90 deg between two frames
-        return float(jump.max()) / max(float(graph.radius_px[j]), s.radius_px, 1e-9)
+        jump = np.abs(edge_px[js] - predicted) - graph.quantum[js, None]
+        finite = np.isfinite(jump)
+        largest = np.where(interior & finite, np.maximum(jump, 0.0), 0.0).max(axis=1)
+        radius = np.maximum(np.maximum(np.asarray(graph.radius_px, float)[js], st["radius_px"][rows]), 1e-9)
+        # No edge away from the border, or one went behind the camera (a turn of 90 deg between two frames): none.
+        unmeasured = ~interior.any(axis=1) | (interior & ~finite).any(axis=1)
+        return np.where(unmeasured, np.nan, largest / radius)
 
     def ages(self, track_ids: np.ndarray, stamp: float) -> np.ndarray:
         """(n,) seconds since each track was first seen (0 where its first sighting had no stamp)."""
-        firsts = [getattr(self._state.get(t), "first_stamp", None) for t in track_ids.tolist()]
-        return np.array([0.0 if f is None else stamp - f for f in firsts], float)
+        rows, found = self._rows(track_ids)
+        first = np.where(found, self._s["first_stamp"][rows] if self._ids.size else np.nan, np.nan)
+        return np.where(np.isnan(first), 0.0, stamp - first)
 
     def confirmed(self, track_ids: np.ndarray) -> np.ndarray:
         """(n,) bool: which of these tracks were reported before."""
-        return np.array([s is not None and s.confirmed for s in map(self._state.get, track_ids.tolist())], bool)
+        rows, found = self._rows(track_ids)
+        return found & (self._s["confirmed"][rows] if self._ids.size else False)
 
     def confirm(self, track_ids: np.ndarray) -> None:
         """These tracks were reported: they stay steady from now on."""
-        for t in track_ids.tolist():
-            s = self._state.get(t)
-            if s is not None:
-                s.confirmed = True
+        rows, found = self._rows(track_ids)
+        self._s["confirmed"][rows[found]] = True
