@@ -8,6 +8,7 @@ import pytest
 
 from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
 from attentive_robot.discovery.tracking import (
+    NodeViews,
     SegmentTracker,
     Signatures,
     TrackSteadiness,
@@ -366,6 +367,73 @@ def test_steadiness_measures_the_far_edge_of_a_border_segment_while_the_head_tur
     static = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
     got = [static.update(ids, _entering(60.0, h, camera), border, (h, 0.0), sides=left)[0] for h in heads]
     assert got[0] and not any(got[2:])
+
+
+def _random_level(rng, n: int, quantum_cols: int, head_pan: float, camera: PinholeCamera):
+    """n random nodes of one level seen at head_pan: boxes, centroids, radii, directions of their centroids."""
+    x = rng.uniform(0, 500, n)
+    y = rng.uniform(0, 380, n)
+    w, h = rng.uniform(20, 140, n), rng.uniform(20, 100, n)
+    x[: n // 2] = 0.0  # half of them touch the left border
+    cu, cv = x + w / 2, y + h / 2
+    pan, tilt = pixels_to_directions(camera, cu, cv, head_pan, 0.0)
+    return SimpleNamespace(
+        solid_angle=rng.uniform(0.005, 0.02, n),
+        pan=pan,
+        tilt=tilt,
+        angular_radius=rng.uniform(0.05, 0.1, n),
+        bbox=np.stack([x, y, w, h], axis=1).round().astype(np.int64),
+        centroid=np.stack([cu, cv], axis=1),
+        radius_px=0.5 * np.hypot(w, h),
+        grid=SimpleNamespace(camera=camera),
+        labels=np.zeros((quantum_cols * 3 // 4, quantum_cols), np.int32),
+    )
+
+
+def test_steadiness_of_several_levels_at_once_is_that_of_each_level_alone():
+    # The pipeline measures every level's nodes in one update (ids unique across levels): the same as one
+    # TrackSteadiness per level, node for node, with edges measured while the head turns and states dropped.
+    camera = PinholeCamera.from_fov(640, 480, 58.0, 45.0)
+    rng = np.random.default_rng(3)
+    shared = TrackSteadiness(0.05, 0.1, max_edge_change=0.3)
+    alone = [TrackSteadiness(0.05, 0.1, max_edge_change=0.3) for _ in range(2)]
+    id_sets = [np.arange(0, 6), np.arange(100, 105)]
+    checked_edges = False
+    for frame in range(12):
+        head = (0.01 * min(frame, 6), 0.0)  # pans, then holds still
+        levels = [
+            _random_level(rng, ids.size, cols, head[0], camera) for ids, cols in zip(id_sets, (256, 128), strict=True)
+        ]
+        sides = [np.zeros((ids.size, 4), bool) for ids in id_sets]
+        for sd, lv in zip(sides, levels, strict=True):
+            sd[:, 0] = lv.bbox[:, 0] == 0
+        alive = {int(t) for ids in id_sets for t in ids[: 4 + frame % 3]}  # some tracks forgotten, for a while
+        ids = np.concatenate(id_sets)
+        together = shared.update(
+            ids,
+            NodeViews.concat([NodeViews.of(lv) for lv in levels]),
+            np.concatenate(sides).any(axis=1),
+            head,
+            alive,
+            np.concatenate(sides),
+            stamp=0.1 * frame,
+        )
+        apart = np.concatenate(
+            [
+                st.update(i, lv, sd.any(axis=1), head, alive, sd, stamp=0.1 * frame)
+                for st, i, lv, sd in zip(alone, id_sets, levels, sides, strict=True)
+            ]
+        )
+        assert together.tolist() == apart.tolist(), frame
+        for st, level_ids in zip(alone, id_sets, strict=True):
+            for t in level_ids.tolist():
+                assert shared.measures(t) == st.measures(t)
+                checked_edges |= st.measures(t) is not None and st.measures(t).edge_change is not None
+        assert (
+            shared.ages(ids, 2.0).tolist()
+            == np.concatenate([st.ages(i, 2.0) for st, i in zip(alone, id_sets, strict=True)]).tolist()
+        )
+    assert checked_edges  # the border nodes were measured by their edges while the head turned
 
 
 def test_border_sides():
