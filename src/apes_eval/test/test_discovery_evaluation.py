@@ -15,6 +15,7 @@ from hypothesis.extra.numpy import arrays
 from apes_common.geometry import PinholeCamera, angular_distance, directions_to_pixels, pixels_to_directions
 from apes_eval.discovery import (
     PanningWindow,
+    PrecisionBreakdown,
     SyntheticWorld,
     TrackPurity,
     dominant_objects,
@@ -22,9 +23,11 @@ from apes_eval.discovery import (
     eval_scene,
     eval_video,
     main,
+    nesting,
     panning_head,
     score_frame,
     score_labels,
+    score_result,
     serpentine_path,
     summarise,
 )
@@ -516,3 +519,58 @@ def test_dominant_objects_and_track_purity_by_hand():
     purity.update([(1, 5)])
     purity.update([(1, 7)])
     assert purity.purity == pytest.approx((3 + 2) / 6)
+
+
+def _two_level_result(level_images, chosen):
+    """A FrameResult stand-in: label images per level and the candidate labels reported on each."""
+    from types import SimpleNamespace
+
+    levels, cands = [], []
+    for lv, (img, labels) in enumerate(zip(level_images, chosen, strict=True)):
+        graph = SimpleNamespace(n=int(img.max()) + 1, label_image=lambda img=img: img, input_shape=img.shape)
+        levels.append(SimpleNamespace(graph=graph))
+        cands += [
+            SimpleNamespace(id=10 * lv + k, level=lv, label=k, area_px=int((img == k).sum()), graph=graph)
+            for k in labels
+        ]
+    return SimpleNamespace(levels=levels, candidates=cands)
+
+
+def test_nesting_and_the_precision_breakdown_by_hand():
+    # Frame 1 (10 x 10): object 1 the top half, object 2 the bottom half.
+    gt = np.zeros((10, 10), int)
+    gt[:5], gt[5:] = 1, 2
+    fine = np.zeros((10, 10), int)
+    fine[5:, :4], fine[5:, 4:] = 1, 2  # 0: object 1 exactly; 1: 20 px of object 2 (IoU 0.4); 2: 30 px (IoU 0.6)
+    coarse = np.zeros((10, 10), int)
+    coarse[6:] = 1  # 0: rows 0-5 (60 px, object 1 IoU 0.83); 1: rows 6-9 (40 px, object 2 IoU 0.8)
+    first = _two_level_result([fine, coarse], [[0, 1, 2], [0, 1]])
+    # fine 0 lies wholly in coarse 0 (larger); fine 1 and 2 lie 16/20 and 24/30 in coarse 1: the levels disagree.
+    assert nesting(first).tolist() == pytest.approx([1.0, 0.8, 0.8, 0.0, 0.0])
+    # Frame 2: object 1 the 4 left columns, nothing drawn elsewhere; a fine candidate of 32 px on it (IoU 0.8), 24 px
+    # of it inside a coarse candidate of 90 px that straddles (IoU 0.3): object 1 is hit only by a partly nested one.
+    gt2 = np.full((10, 10), -1)
+    gt2[:, :4] = 1
+    fine2 = np.ones((10, 10), int)
+    fine2[:8, :4] = 0
+    coarse2 = np.zeros((10, 10), int)
+    coarse2[:, 0] = 1
+    second = _two_level_result([fine2, coarse2], [[0], [0]])
+    assert nesting(second).tolist() == pytest.approx([0.75, 0.0])
+    breakdown = PrecisionBreakdown()
+    for result, truth in ((first, gt), (second, gt2)):
+        score = score_result(result, truth)
+        breakdown.update(result, score)
+    assert score_result(first, gt).hit == [1, -1, 2, 1, 2]
+    fig = breakdown.figures()
+    assert fig["per_level"] == {
+        "0": {"candidates": 4, "precision": 0.75},
+        "1": {"candidates": 3, "precision": pytest.approx(2 / 3)},
+    }
+    assert fig["nested_in_other_level"] == {
+        "<0.5": {"candidates": 3, "precision": pytest.approx(2 / 3)},
+        "0.5-0.95": {"candidates": 3, "precision": pytest.approx(2 / 3)},
+        ">=0.95": {"candidates": 1, "precision": 1.0},
+    }
+    assert fig["per_size"] == {">=0.2": {"candidates": 7, "precision": pytest.approx(5 / 7)}}
+    assert (fig["hit_object_frames"], fig["hit_only_by_partly_nested"]) == (3, 1)

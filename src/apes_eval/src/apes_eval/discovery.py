@@ -17,7 +17,7 @@ camera images at their head angles; both without ground truth; `eval_scene` repo
   turned in between; same segmentation level; each lost id replaced once), per minute of video (frames / fps);
 - candidates_per_frame: mean number of candidates per frame.
 On the scenes `track_purity` (TrackPurity) says whether the ids follow their objects: the share of candidate-frames
-spent on their id's main GT object.
+spent on their id's main GT object; `precision_breakdown` (PrecisionBreakdown) where the pooled precision goes.
 
 The scene runs use a fixed serpentine head sweep (`serpentine_path`): rows at tilt +30, 0 and -30 deg sweeping pan
 between +90 and -90 deg, joined by vertical moves, at 2 deg per frame (20 deg/s at 10 Hz); 300 frames cover it once.
@@ -59,6 +59,7 @@ class FrameScore:
     candidates_hit: int
     hit_objects: list[int]  # GT ids hit (visible or not)
     dominant: list[int] = field(default_factory=list)  # score_regions: per candidate, the GT id of most of its pixels
+    hit: list[int] = field(default_factory=list)  # score_regions: per candidate, the GT id it hits (best IoU), or -1
 
     @property
     def recall(self) -> float | None:
@@ -150,6 +151,7 @@ def score_regions(
     hit_any = np.zeros(gids.size, bool)
     n_cand = n_hit = 0
     dominant: list[int] = []
+    hit: list[int] = []
     for labels, chosen in levels:
         labels = np.asarray(labels)
         if labels.shape != gt.shape:
@@ -167,6 +169,8 @@ def score_regions(
         ratio = t / (t.sum(axis=1)[:, None] + gt_area[None, :] - t)
         ratio[:, gids < 0] = 0.0
         good = ratio >= iou
+        best = np.argmax(np.where(good, ratio, -1.0), axis=1)
+        hit.extend(int(g) if ok else -1 for g, ok in zip(gids[best], good.any(axis=1), strict=True))
         n_cand += chosen.size
         n_hit += int(good.any(axis=1).sum())
         hit_any |= good.any(axis=0)
@@ -177,6 +181,7 @@ def score_regions(
         candidates_hit=n_hit,
         hit_objects=[int(i) for i in gids[hit_any]],
         dominant=dominant,
+        hit=hit,
     )
 
 
@@ -221,6 +226,96 @@ class TrackPurity:
     def purity(self) -> float:
         total = sum(sum(c.values()) for c in self.per_id.values())
         return sum(max(c.values()) for c in self.per_id.values()) / total if total else 0.0
+
+
+def nesting(result: FrameResult) -> np.ndarray:
+    """Per candidate (in the order of score_result): the largest share of its pixels that lies inside one larger
+    candidate of another segmentation level (0: none). Between 0.5 and 0.95 the two levels disagree on a boundary:
+    one of the two crosses it. One contingency table per pair of levels at the input resolution."""
+    cands = _level_order(result)
+    images = {lv: result.levels[lv].graph.label_image().astype(np.int64) for lv in {c.level for c in cands}}
+    tables = {}
+    for a in images:
+        for b in images:
+            if a < b:
+                nb = int(images[b].max()) + 1
+                flat = np.bincount((images[a] * nb + images[b]).ravel(), minlength=(int(images[a].max()) + 1) * nb)
+                tables[(a, b)] = flat.reshape(-1, nb)
+    area = {lv: np.bincount(img.ravel()) for lv, img in images.items()}
+    out = np.zeros(len(cands))
+    for i, c in enumerate(cands):
+        own = area[c.level][c.label]
+        for d in cands:
+            if d.level == c.level or area[d.level][d.label] <= own:
+                continue
+            inter = tables[(c.level, d.level)][c.label, d.label] if c.level < d.level else None
+            if inter is None:
+                inter = tables[(d.level, c.level)][d.label, c.label]
+            out[i] = max(out[i], inter / own)
+    return out
+
+
+class PrecisionBreakdown:
+    """Where the precision of a scene run goes: per segmentation level, per size (share of the image) and per
+    nesting (`nesting`: below 0.5, 0.5-0.95, from 0.95), the candidates and the share of them that hit an object;
+    and the hit object-frames (an object hit in a frame) that only candidates nested 0.5-0.95 hit, which dropping
+    those would cost the recall."""
+
+    SIZE_BINS = (0.01, 0.02, 0.05, 0.2)
+    NEST_BINS = (0.5, 0.95)
+
+    def __init__(self):
+        self.tally: dict[str, dict[str, list[int]]] = {"per_level": {}, "per_size": {}, "nested_in_other_level": {}}
+        self.hit_object_frames = 0
+        self.hit_only_by_partly_nested = 0
+
+    @staticmethod
+    def _bin(edges: tuple[float, ...], value: float) -> str:
+        k = int(np.searchsorted(edges, value, side="right"))
+        if k == 0:
+            return f"<{edges[0]:g}"
+        return f">={edges[-1]:g}" if k == len(edges) else f"{edges[k - 1]:g}-{edges[k]:g}"
+
+    def update(self, result: FrameResult, score: FrameScore) -> None:
+        cands = _level_order(result)
+        if not cands:
+            return
+        if len(score.hit) != len(cands):
+            raise ValueError(f"{len(score.hit)} hits for {len(cands)} candidates: score the frame with score_result")
+        nest = nesting(result)
+        partly = []
+        for c, obj, ns in zip(cands, score.hit, nest, strict=True):
+            frac = c.area_px / float(c.graph.input_shape[0] * c.graph.input_shape[1])
+            for group, key in (
+                ("per_level", str(c.level)),
+                ("per_size", self._bin(self.SIZE_BINS, frac)),
+                ("nested_in_other_level", self._bin(self.NEST_BINS, ns)),
+            ):
+                n_hit = self.tally[group].setdefault(key, [0, 0])
+                n_hit[0] += 1
+                n_hit[1] += int(obj >= 0)
+            partly.append(self.NEST_BINS[0] <= ns < self.NEST_BINS[1])
+        hit = {obj for obj in score.hit if obj >= 0}
+        others = {obj for obj, p in zip(score.hit, partly, strict=True) if obj >= 0 and not p}
+        self.hit_object_frames += len(hit)
+        self.hit_only_by_partly_nested += len(hit - others)
+
+    def figures(self) -> dict:
+        def order(key: str) -> float:  # bins from the smallest up; "<x" before "x-y" before ">=y"
+            if key.startswith("<"):
+                return -1.0
+            return float(key[2:]) + 1.0 if key.startswith(">=") else float(key.split("-")[0])
+
+        out = {
+            group: {
+                key: {"candidates": bins[key][0], "precision": bins[key][1] / bins[key][0]}
+                for key in sorted(bins, key=order)
+            }
+            for group, bins in self.tally.items()
+        }
+        out["hit_object_frames"] = self.hit_object_frames
+        out["hit_only_by_partly_nested"] = self.hit_only_by_partly_nested
+        return out
 
 
 def summarise(scores: Sequence[FrameScore]) -> dict:
@@ -313,6 +408,7 @@ def eval_scene(
         ms: list[float] = []
         stability: VideoFigures | None = None
         purity = TrackPurity()
+        breakdown = PrecisionBreakdown()
         t_start = time.perf_counter()
         for i, (pan, tilt) in enumerate(path):
             fr = world.render(float(pan), float(tilt))
@@ -323,6 +419,7 @@ def eval_scene(
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
             purity.update(dominant_objects(res, fr.instance, scores[-1]))
+            breakdown.update(res, scores[-1])
             stability.update(res)
             if progress and (i + 1) % 25 == 0:
                 s = summarise(scores)
@@ -336,6 +433,7 @@ def eval_scene(
     out = summarise(scores)
     out.update({"scene": name, "step_deg": step_deg, "pipeline_ms": float(np.mean(ms)) if ms else 0.0})
     out["track_purity"] = purity.purity
+    out["precision_breakdown"] = breakdown.figures()
     if stability is not None:  # the video figures of the sweep, at the sim camera's 10 Hz
         fig = stability.figures(10.0)
         out.update({k: fig[k] for k in ("id_switches_per_minute", "mean_lifespan", "candidate_ids")})
