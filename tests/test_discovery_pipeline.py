@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from apes_common.geometry import PinholeCamera, pixels_to_directions
-from apes_eval.discovery_bench import run_discovery_bench
+from apes_eval.discovery_bench import run_against, run_discovery_bench
 from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery import DiscoveryParams, DiscoveryPipeline, debug_image
 from attentive_robot.discovery.pipeline import sprawling
@@ -226,3 +226,25 @@ def test_bench_reports_pipeline_against_segmentation_alone():
     assert out["overhead_pct"] == pytest.approx(100 * (1 - out["segmentation_ms"] / out["pipeline_ms"]))
     assert out["speedup_vs_thesis"] == pytest.approx(1000.0 / out["thesis_fps"] / out["pipeline_ms"])
     assert out["levels"] == ["256x192", "128x96", "128x96"]  # the configured levels were timed
+
+
+def test_bench_against_a_git_revision_runs_both_codes_alternately_and_cleans_up():
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True)
+    if head.returncode != 0:
+        pytest.skip("not a git checkout")
+    out = run_against("HEAD", runs=1, seconds=0.2)
+    assert out["against_commit"] == head.stdout.strip() and len(out["pairs"]) == 1
+    pair = out["pairs"][0]
+    assert pair["this"]["candidates_per_frame"] > 0 and pair["against"]["candidates_per_frame"] > 0
+    clean = subprocess.run(["git", "-C", str(root), "diff", "--quiet", "HEAD", "--", "src/attentive_robot"]).returncode
+    if clean == 0:  # HEAD's discovery is this checkout's: it finds the same on the same frames
+        assert pair["this"]["candidates_per_frame"] == pair["against"]["candidates_per_frame"]
+    assert out["pipeline_ms_ratio"] == pytest.approx(pair["this"]["pipeline_ms"] / pair["against"]["pipeline_ms"])
+    listed = subprocess.run(["git", "-C", str(root), "worktree", "list"], capture_output=True, text=True).stdout
+    assert "apes-bench-" not in listed  # the revision's worktree is gone
+    with pytest.raises(ValueError, match="no such git revision"):
+        run_against("no-such-revision-here", runs=1, seconds=0.2)

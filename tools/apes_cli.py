@@ -29,6 +29,8 @@ class CliError(Exception):
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    if args.against is not None and args.what != "discovery":
+        raise CliError("--against is for `bench discovery` only")
     if args.what == "head":
         from apes_arduino.bench import run_head_bench
 
@@ -38,8 +40,12 @@ def cmd_bench(args: argparse.Namespace) -> int:
 
         return emit(run_render_bench(seconds=args.seconds))
     if args.what == "discovery":
-        from apes_eval.discovery_bench import run_discovery_bench
+        from apes_eval.discovery_bench import run_against, run_discovery_bench
 
+        if args.against is not None:
+            if args.runs < 1:
+                raise CliError(f"--runs must be >= 1, got {args.runs}")
+            return emit(run_against(args.against, args.runs, args.seconds))
         return emit(run_discovery_bench(seconds=args.seconds))
     if args.what == "spm":
         from spm.bench import run_spm_bench
@@ -395,6 +401,10 @@ def parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
     bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm"])
     bench.add_argument("--seconds", type=float, default=10.0, help="measuring time per case")
+    bench.add_argument(
+        "--against", metavar="REV", help="discovery: also time the code of this git revision, run alternately"
+    )
+    bench.add_argument("--runs", type=int, default=3, help="with --against: pairs of runs (default 3)")
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")

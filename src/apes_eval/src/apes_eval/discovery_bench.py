@@ -10,6 +10,12 @@ BASELINE_EVERY of the pipeline's, so that it too sees the same machine load (tim
 frames of it gave ratios of 3.57-3.88 in three runs on one quiet machine).
 
 `python -m apes_eval.discovery_bench [--seconds S]`: progress on stderr, JSON last on stdout.
+
+`--against REV` (`./apes bench discovery --against REV`) times this bench on the code of a git revision too, each in
+its own process, alternately (`--runs` pairs), so that a change's cost is measured against the code before it on one
+machine at one time: the bench file of this checkout runs with the revision's packages first on the path (a git
+worktree, removed afterwards). The revision needs the pipeline API this file uses (DiscoveryParams.thesis,
+FrameResult.timings, the levels' segment_working: from the object discovery of 2026 on).
 """
 
 from __future__ import annotations
@@ -17,8 +23,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -140,13 +149,105 @@ def _candidates_per_frame(params, camera, imgs, angles) -> float:
     return float(np.mean([len(pipe.process(img, *a).candidates) for img, a in zip(imgs, angles, strict=True)]))
 
 
+# Runs this file as __main__ with the given source folders first on sys.path (argv: bench args, then the folders).
+_BOOT = (
+    "import runpy, sys; n = int(sys.argv[1]); sys.path[:0] = sys.argv[2 + n:]; "
+    "sys.argv = [sys.argv[0], *sys.argv[2:2 + n]]; runpy.run_path(%r, run_name='__main__')"
+)
+AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame")
+
+
+def _bench_process(source_dirs: list[str], seconds: float) -> dict:
+    """One run of this bench in a fresh process, with source_dirs first on the path; its JSON figures."""
+    args = ["--seconds", str(seconds)]
+    cmd = [sys.executable, "-c", _BOOT % str(Path(__file__).resolve()), str(len(args)), *args, *source_dirs]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    lines = done.stdout.strip().splitlines()
+    if done.returncode != 0 or not lines:
+        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise RuntimeError(f"the bench failed (rc {done.returncode}): {tail}")
+    return json.loads(lines[-1])
+
+
+def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
+    """This checkout's discovery bench against git revision rev's code, alternately, runs pairs (module docstring)."""
+    here = Path(__file__).resolve()
+    top = subprocess.run(
+        ["git", "-C", str(here.parent), "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=False
+    )
+    if top.returncode != 0:
+        raise RuntimeError("--against needs a git checkout")
+    root = Path(top.stdout.strip())
+    commit = subprocess.run(
+        ["git", "-C", str(root), "rev-parse", "--verify", "--quiet", f"{rev}^{{commit}}"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    if commit.returncode != 0:
+        raise ValueError(f"no such git revision: {rev!r}")
+    sha = commit.stdout.strip()
+    mine = sorted(str(p) for p in (root / "src").glob("*/src"))
+    with tempfile.TemporaryDirectory(prefix="apes-bench-") as tmp:
+        tree = Path(tmp) / "tree"
+        add = subprocess.run(
+            ["git", "-C", str(root), "worktree", "add", "--detach", str(tree), sha],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if add.returncode != 0:
+            raise RuntimeError(f"git worktree add failed: {add.stderr.strip().splitlines()[-1:]}")
+        try:
+            theirs = sorted(str(p) for p in (tree / "src").glob("*/src"))
+            pairs = []
+            for i in range(runs):
+                _log(f"bench --against {rev}: pair {i + 1}/{runs}")
+                old = _bench_process(theirs, seconds)
+                new = _bench_process(mine, seconds)
+                pairs.append({"against": {k: old[k] for k in AGAINST_KEYS}, "this": {k: new[k] for k in AGAINST_KEYS}})
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(tree)], check=False)
+
+    def series(side: str, key: str) -> list[float]:
+        return [p[side][key] for p in pairs]
+
+    return {
+        "against": rev,
+        "against_commit": sha,
+        "pairs": pairs,
+        "speedup_vs_thesis": series("this", "speedup_vs_thesis"),
+        "against_speedup_vs_thesis": series("against", "speedup_vs_thesis"),
+        # < 1: this checkout's pipeline takes less time a frame than the revision's, in the same pairs
+        "pipeline_ms_ratio": float(np.mean(series("this", "pipeline_ms")) / np.mean(series("against", "pipeline_ms"))),
+        # the thesis baseline runs the shared region-graph and tracking code: it may change between revisions too
+        "thesis_ms_ratio": float(
+            np.mean([1e3 / f for f in series("this", "thesis_fps")])
+            / np.mean([1e3 / f for f in series("against", "thesis_fps")])
+        ),
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="apes_eval.discovery_bench", description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=20.0, help="timing budget (default 20 s; the run stays < 60 s)")
+    ap.add_argument("--against", metavar="REV", help="also time the code of this git revision, alternately")
+    ap.add_argument("--runs", type=int, default=3, help="with --against: pairs of runs (default 3)")
     args = ap.parse_args(argv)
     if not (0 < args.seconds <= 50):
         print(f"error: --seconds must be in (0, 50], got {args.seconds}", file=sys.stderr)
         return 2
+    if args.runs < 1:
+        print(f"error: --runs must be >= 1, got {args.runs}", file=sys.stderr)
+        return 2
+    if args.against is not None:
+        try:
+            out = run_against(args.against, args.runs, args.seconds)
+        except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
+            print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+            return 1
+        print(json.dumps(out))
+        return 0
     try:
         out = run_discovery_bench(seconds=args.seconds)
     except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
