@@ -248,3 +248,18 @@ def test_bench_against_a_git_revision_runs_both_codes_alternately_and_cleans_up(
     assert "apes-bench-" not in listed  # the revision's worktree is gone
     with pytest.raises(ValueError, match="no such git revision"):
         run_against("no-such-revision-here", runs=1, seconds=0.2)
+
+
+def test_range_jumps_cut_a_segment_of_one_colour_only_with_depth_and_the_rule_on():
+    rgb = np.full((480, 640, 3), 120, np.uint8)
+    depth = np.full((480, 640), 2.0, np.float32)
+    depth[:, 320:] = 3.0  # two surfaces of one grey, 1 m apart
+    on = DiscoveryPipeline(DiscoveryParams(range_jump=0.1))
+    off = DiscoveryPipeline(DiscoveryParams())
+    assert [lv.graph.n for lv in on.process(rgb, 0.0, 0.0, 0.0, depth=depth).levels] == [2, 2, 2]
+    assert [lv.graph.n for lv in on.process(rgb, 0.0, 0.0, 0.1).levels] == [1, 1, 1]  # no depth: no rule
+    assert [lv.graph.n for lv in off.process(rgb, 0.0, 0.0, 0.0, depth=depth).levels] == [1, 1, 1]
+    with pytest.raises(ValueError, match="does not match"):
+        on.process(rgb, 0.0, 0.0, 0.2, depth=depth[:240])
+    with pytest.raises(ValueError, match="range_jump"):
+        DiscoveryParams(range_jump=-0.1)

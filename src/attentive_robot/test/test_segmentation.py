@@ -7,6 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from attentive_robot.discovery.segmentation import (
+    split_at_range_jumps,
     GraphSegmenter,
     adjusted_rand_index,
     compact_labels,
@@ -129,3 +130,35 @@ def test_invalid_parameters_are_rejected():
         GraphSegmenter(k=0)
     with pytest.raises(ValueError, match="expected a 256x192"):
         GraphSegmenter().segment_working(np.zeros((10, 10, 3), np.uint8))
+
+
+def test_range_jumps_part_touching_things_of_one_colour_and_nothing_else():
+    # One segment (label 0) over a 40 x 30 image: a chair at 2 m before a door at 3 m (left and right halves),
+    # a floor strip along the bottom whose range grows 2 % a row (a slanted surface, no jump), a pixel without a
+    # return on the chair, and a second segment (label 1) in one corner at the chair's range.
+    labels = np.zeros((30, 40), np.int32)
+    labels[:5, :5] = 1
+    depth = np.full((30, 40), 2.0)
+    depth[:, 20:] = 3.0
+    depth[20:, :] = 1.5 * 1.02 ** np.arange(10)[:, None]
+    depth[10, 8] = np.nan
+    got = split_at_range_jumps(labels, depth, 0.1)
+    assert got.min() == 0 and np.unique(got).size == got.max() + 1  # compact
+    # every new segment lies inside one old one, and the old boundary stays
+    for piece in np.unique(got):
+        assert np.unique(labels[got == piece]).size == 1
+    chair, door, floor = got[10, 5], got[10, 30], got[25, 20]
+    assert len({chair, door, floor, got[2, 2]}) == 4
+    left = np.zeros((30, 40), bool)
+    left[:20, :20] = True
+    left[:5, :5] = False  # the other segment
+    assert (got[left] == chair).all() and (got[:20, 20:] == door).all()
+    assert (got[20:, :] == floor).all()  # 2 % a row never cuts
+    # a missing return never cuts (the chair stays whole around it), and a looser limit joins chair and door
+    assert got[10, 8] == chair
+    merged = split_at_range_jumps(labels, depth, 0.6)
+    assert merged[10, 5] == merged[10, 30] and merged[2, 2] != merged[10, 5]
+    with pytest.raises(ValueError, match="does not match"):
+        split_at_range_jumps(labels, depth[:, :10], 0.1)
+    with pytest.raises(ValueError, match="max_jump"):
+        split_at_range_jumps(labels, depth, 0.0)

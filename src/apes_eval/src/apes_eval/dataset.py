@@ -431,7 +431,7 @@ def _capture_base_point(
     t0 = time.perf_counter()
     for i, (pan, tilt) in enumerate(path):
         fr = world.render(float(pan), float(tilt))
-        res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i / rate)
+        res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i / rate, depth=getattr(fr, "depth", None))
         gt_ids = fr.instance.ravel().astype(np.int64) + 1
         area = np.bincount(gt_ids, minlength=n_ids + 1)[1:]
         np.maximum(max_area, area, out=max_area)

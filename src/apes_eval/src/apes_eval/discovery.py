@@ -415,7 +415,7 @@ def eval_scene(
             if pipeline is None:
                 pipeline = DiscoveryPipeline(params, fr.camera)
                 stability = VideoFigures(pipeline.params.track_window)
-            res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1)
+            res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1, depth=getattr(fr, "depth", None))
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
             purity.update(dominant_objects(res, fr.instance, scores[-1]))

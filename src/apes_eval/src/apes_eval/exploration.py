@@ -163,7 +163,7 @@ class SimulatedRobot:
             if self.render_camera
             else self.world.render(h.pan, h.tilt)
         )
-        res = self.pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=self.t)
+        res = self.pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=self.t, depth=getattr(fr, "depth", None))
         self.frames += 1
         self.candidates_seen += len(res.candidates)
         self.next_frame += self.frame_dt

@@ -34,7 +34,7 @@ from attentive_robot.discovery.rag import (
     merge_stats,
     region_stats,
 )
-from attentive_robot.discovery.segmentation import GraphSegmenter
+from attentive_robot.discovery.segmentation import GraphSegmenter, split_at_range_jumps
 from attentive_robot.discovery.tracking import LOCK_MODES, NodeViews, SegmentTracker, TrackSteadiness
 
 
@@ -212,6 +212,14 @@ class DiscoveryParams:
         0.65): better on one place, worse on three. With track_lock_mutual "partial" too: sweeps 0.807 / 0.642,
         0.753 / 0.550, 0.770 / 0.511, 0.811 / 0.513, `eval spm` lab 0.957 / 0.0 / 0.917 / 0.79, lounge 0.913 /
         0.048 / 0.885 / 0.81.
+    range_jump: with a registered depth image (`process(..., depth=)`), every level's segments are cut where the
+        range between neighbouring pixels jumps by more than this share of the nearer one
+        (segmentation.split_at_range_jumps): colour cannot part touching things of one colour, their ranges can.
+        0: off; without depth it does nothing (real footage, a camera without depth). 0.1, chosen from the geometry
+        (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned: recall / pooled precision
+        lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.788 / 0.500, studio 0.839 / 0.487 (off: 0.820 / 0.571,
+        0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs of one brown, hit in 12 of the
+        256 frames they are visible in without it, are what it parts.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -260,6 +268,7 @@ class DiscoveryParams:
     sprawl_max_frac: float = 0.0
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
+    range_jump: float = 0.0
 
     def __post_init__(self):
         self.sig_weights = tuple(float(w) for w in self.sig_weights)
@@ -286,6 +295,8 @@ class DiscoveryParams:
         self.track_drift_min_matches = int(self.track_drift_min_matches)
         if self.track_drift_min_matches < 0:
             raise ValueError(f"track_drift_min_matches must be >= 0 (0: off), got {self.track_drift_min_matches}")
+        if not self.range_jump >= 0:
+            raise ValueError(f"range_jump must be >= 0 (0: off), got {self.range_jump}")
         if not self.sprawl_max_frac >= 0:
             raise ValueError(f"sprawl_max_frac must be >= 0 (0: any size), got {self.sprawl_max_frac}")
         if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
@@ -526,10 +537,20 @@ class DiscoveryPipeline:
         base = self.levels[0].segmenter.resize(rgb)
         return [lv.segmenter.segment_working(lv.segmenter.resize(base)) for lv in self.levels]
 
-    def process(self, rgb: np.ndarray, head_pan: float, head_tilt: float, stamp: float | None = None) -> FrameResult:
-        """Discover candidates in one RGB (H, W, 3) uint8 frame seen at the head angles (rad) of its stamp."""
+    def process(
+        self,
+        rgb: np.ndarray,
+        head_pan: float,
+        head_tilt: float,
+        stamp: float | None = None,
+        depth: np.ndarray | None = None,
+    ) -> FrameResult:
+        """Discover candidates in one RGB (H, W, 3) uint8 frame seen at the head angles (rad) of its stamp.
+        depth, optional: the registered range image (H, W) in metres (NaN, inf or 0: no return), for range_jump."""
         if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
             raise ValueError(f"expected an (H, W, 3) uint8 RGB image, got {rgb.shape} {rgb.dtype}")
+        if depth is not None and np.shape(depth) != rgb.shape[:2]:
+            raise ValueError(f"depth image {np.shape(depth)} does not match the {rgb.shape[1]}x{rgb.shape[0]} image")
         if not (math.isfinite(head_pan) and math.isfinite(head_tilt)):
             raise ValueError(f"head angles must be finite, got pan={head_pan} tilt={head_tilt}")
         p = self.params
@@ -562,6 +583,10 @@ class DiscoveryPipeline:
             base = work if base is None else base
             t1 = time.perf_counter()
             labels = lv.segmenter.segment_working(work)
+            if depth is not None and p.range_jump > 0:
+                h, w = labels.shape
+                ranges = cv2.resize(np.asarray(depth, np.float32), (w, h), interpolation=cv2.INTER_NEAREST)
+                labels = split_at_range_jumps(labels, ranges, p.range_jump)
             t2 = time.perf_counter()
             stats = region_stats(labels, work, lv.grid_for(camera))
             t3 = time.perf_counter()

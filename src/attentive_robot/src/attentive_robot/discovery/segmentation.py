@@ -16,6 +16,8 @@ import math
 
 import cv2
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
 # The resolution the thesis parameters were chosen for (the Asus Xtion).
 REFERENCE_WIDTH = 640
@@ -81,6 +83,45 @@ class GraphSegmenter:
 
     def segment(self, rgb: np.ndarray) -> np.ndarray:
         return self.segment_working(self.resize(rgb))
+
+
+def split_at_range_jumps(labels: np.ndarray, depth: np.ndarray, max_jump: float) -> np.ndarray:
+    """The segments of a label image cut where the range jumps: labels 0..n-1 of the connected pieces of each
+    segment whose 4-neighbours differ in range by at most max_jump of the nearer one (relative).
+
+    Colour alone cannot part touching things of one colour (chairs side by side, a brown chair before a brown door);
+    their ranges can. A slanted surface changes its range smoothly (a floor 5 m away by about 2 % a pixel at 256 px
+    across 58 deg), an occluding edge by much more. depth: metres, same shape; NaN, inf or <= 0 (no return) never
+    cuts, so a strip without returns along an edge (a structured-light camera's shadow) joins the two sides: the
+    simulator's range images have none on objects. Every new segment lies inside one old one.
+    """
+    labels = np.asarray(labels)
+    depth = np.asarray(depth, dtype=np.float64)
+    if depth.shape != labels.shape:
+        raise ValueError(f"depth {depth.shape} does not match the labels {labels.shape}")
+    if not max_jump > 0:
+        raise ValueError(f"max_jump must be > 0, got {max_jump}")
+    h, w = labels.shape
+    known = np.isfinite(depth) & (depth > 0)
+    index = np.arange(h * w).reshape(h, w)
+
+    def joined(a, b):  # neighbour pairs (a, b) that stay in one piece
+        same = labels[a] == labels[b]
+        both = known[a] & known[b]
+        near = np.abs(depth[a] - depth[b]) <= max_jump * np.minimum(depth[a], depth[b])
+        return same & (~both | near)
+
+    right = (slice(None), slice(None, -1)), (slice(None), slice(1, None))
+    down = (slice(None, -1), slice(None)), (slice(1, None), slice(None))
+    rows, cols = [], []
+    for a, b in (right, down):
+        keep = joined(a, b)
+        rows.append(index[a][keep])
+        cols.append(index[b][keep])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = sp.csr_matrix((np.ones(r.size, np.int8), (r, c)), shape=(h * w, h * w))
+    _, pieces = connected_components(graph, directed=False)
+    return pieces.reshape(h, w).astype(np.int32)
 
 
 def compact_labels(labels: np.ndarray) -> np.ndarray:
