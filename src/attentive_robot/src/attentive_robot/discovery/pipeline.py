@@ -319,6 +319,7 @@ class DiscoveryParams:
             steady_max_area_change=0.0,
             agreement_levels=(),
             sprawl_max_fill=0.0,
+            range_jump=0.0,
         )
 
     @classmethod
