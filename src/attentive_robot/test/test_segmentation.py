@@ -7,12 +7,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from attentive_robot.discovery.segmentation import (
-    split_at_range_jumps,
     GraphSegmenter,
     adjusted_rand_index,
     compact_labels,
     felzenszwalb_skimage,
     scaled_min_size,
+    split_at_range_jumps,
 )
 
 

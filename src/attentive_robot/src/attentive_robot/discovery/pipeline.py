@@ -219,7 +219,9 @@ class DiscoveryParams:
         (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned: recall / pooled precision
         lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.788 / 0.500, studio 0.839 / 0.487 (off: 0.820 / 0.571,
         0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs of one brown, hit in 12 of the
-        256 frames they are visible in without it, are what it parts.
+        256 frames they are visible in without it, are what it parts. `./apes eval spm` over eight missions:
+        label accuracy 0.959, match precision 0.981, coverage 0.744 (off: 0.929, 1.0, 0.698), but duplicates 0.091
+        in the lab (target 0.05): not the default yet.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
