@@ -175,3 +175,16 @@ def test_the_scorer_scores_the_explored_fixations_candidates_as_discovery_does()
     disc = scorer.figures()["discovery"]
     assert disc["frames"] == 1 and disc["candidates_per_frame"] == 2
     assert disc["recall"] == 0.5 and disc["precision"] == 0.5
+
+
+def test_place_figures_name_the_duplicated_objects():
+    spm = SceneGraph(np.zeros((4, 2)), ["red", "red", "blue", "green"], [2, 1, 2, 1], [Counter(a=1)] * 4, [1.0] * 4)
+    ledger = TruthLedger()
+    ledger.spm_nodes = [[1, 1], [1, 2, 1], [2, 2], [3]]  # objects 1 (two nodes), 2 and 3
+    objects = {1: "red", 2: "blue", 3: "green"}
+    fig = place_figures(SimpleNamespace(spm=spm), ledger, objects, {1, 2, 3}, ["red", "green", "blue"], "unknown")
+    assert fig["duplicated"] == ["red x2"]
+    assert fig["duplicate_rate"] == pytest.approx(1 / 3)
+    ledger.spm_nodes = [[1, 1], [2], [3, 3], [2, 2]]  # object 2 twice, object 3 once
+    fig = place_figures(SimpleNamespace(spm=spm), ledger, objects, {1, 2, 3}, ["red", "green", "blue"], "unknown")
+    assert fig["duplicated"] == ["blue x2"]

@@ -18,7 +18,8 @@ Ground truth (so that the figures mean one thing):
   a label outside the bundle's classes).
 Figures (on the final SPM unless said):
 - label_accuracy: nodes whose label equals their true label / nodes labelled other than `unknown`;
-- duplicate_rate: true objects with more than one node / true objects with at least one node;
+- duplicate_rate: true objects with more than one node / true objects with at least one node (`duplicated` names
+  them, with their node counts);
 - match_precision: SSM-to-SPM matches whose two nodes (the SPM node as it was before the merge) have the same true
   object, none excluded / all matches (1.0 when there are none, with `matches` 0);
 - coverage: true objects with a correctly labelled node / true objects in view of any base point, i.e. of the
@@ -140,6 +141,8 @@ def place_figures(model: PlaceModel, ledger: TruthLedger, objects: dict[int, str
             f"{spm.labels[k]} on {objects[truth[k]] if truth[k] != NONE else 'none'}"
             for k in sorted(set(labelled) - set(correct))
         ],
+        # Which true objects have more than one node, and how many ("chair x2"): what duplicate_rate counts.
+        "duplicated": sorted(f"{objects[o]} x{n}" for o, n in per_object.items() if n > 1),
         "unknown_nodes": len(spm) - len(labelled),
         "true_objects": len(countable),
         "matches": ledger.matches,
