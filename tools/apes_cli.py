@@ -43,8 +43,6 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from apes_eval.discovery_bench import run_against, run_discovery_bench
 
         if args.against is not None:
-            if args.runs < 1:
-                raise CliError(f"--runs must be >= 1, got {args.runs}")
             return emit(run_against(args.against, args.runs, args.seconds))
         return emit(run_discovery_bench(seconds=args.seconds))
     if args.what == "spm":

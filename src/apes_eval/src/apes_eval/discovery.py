@@ -248,8 +248,9 @@ def nesting(result: FrameResult) -> np.ndarray:
         for d in cands:
             if d.level == c.level or area[d.level][d.label] <= own:
                 continue
-            inter = tables[(c.level, d.level)][c.label, d.label] if c.level < d.level else None
-            if inter is None:
+            if c.level < d.level:
+                inter = tables[(c.level, d.level)][c.label, d.label]
+            else:
                 inter = tables[(d.level, c.level)][d.label, c.label]
             out[i] = max(out[i], inter / own)
     return out

@@ -171,6 +171,8 @@ def _bench_process(source_dirs: list[str], seconds: float) -> dict:
 
 def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
     """This checkout's discovery bench against git revision rev's code, alternately, runs pairs (module docstring)."""
+    if runs < 1:
+        raise ValueError(f"--runs must be >= 1, got {runs}")
     here = Path(__file__).resolve()
     top = subprocess.run(
         ["git", "-C", str(here.parent), "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=False
@@ -236,9 +238,6 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if not (0 < args.seconds <= 50):
         print(f"error: --seconds must be in (0, 50], got {args.seconds}", file=sys.stderr)
-        return 2
-    if args.runs < 1:
-        print(f"error: --runs must be >= 1, got {args.runs}", file=sys.stderr)
         return 2
     if args.against is not None:
         try:

@@ -475,6 +475,13 @@ def box_edges(nodes: NodeViews, head: tuple[float, float]) -> tuple[np.ndarray, 
     return pan, tilt, np.stack([x, x + w, y, y + h], axis=1)
 
 
+def _lookup(keys: np.ndarray, queries: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, found) of queries in the sorted array keys (rows clipped where not found)."""
+    rows = np.minimum(np.searchsorted(keys, queries), max(keys.size - 1, 0))
+    found = keys[rows] == queries if keys.size else np.zeros(queries.size, bool)
+    return rows, found
+
+
 def _running_means(mean: np.ndarray, value: np.ndarray, alpha: float) -> np.ndarray:
     """Exponential running means, elementwise; NaN stands for no value (yet): a NaN value leaves the mean as it is."""
     return np.where(np.isnan(value), mean, np.where(np.isnan(mean), value, mean + alpha * (value - mean)))
@@ -570,10 +577,7 @@ class TrackSteadiness:
 
     def _rows(self, track_ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(rows, found) of these tracks in the state arrays (rows clipped where not found)."""
-        track_ids = np.asarray(track_ids, np.int64)
-        rows = np.minimum(np.searchsorted(self._ids, track_ids), max(self._ids.size - 1, 0))
-        found = (self._ids[rows] == track_ids) if self._ids.size else np.zeros(track_ids.size, bool)
-        return rows, found
+        return _lookup(self._ids, np.asarray(track_ids, np.int64))
 
     def update(
         self,
@@ -655,10 +659,7 @@ class TrackSteadiness:
             & within("edge_change", self.max_edge_change)
         )
         if alive is not None:
-            kept = np.sort(np.fromiter(alive, np.int64))  # np.isin costs more on these small arrays
-            keep = np.zeros(self._ids.size, bool)
-            if kept.size:
-                keep = kept[np.minimum(np.searchsorted(kept, self._ids), kept.size - 1)] == self._ids
+            _, keep = _lookup(np.sort(np.fromiter(alive, np.int64)), self._ids)  # np.isin costs more here
             if not keep.all():
                 self._ids = self._ids[keep]
                 self._s = {key: v[keep] for key, v in self._s.items()}
