@@ -123,6 +123,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 params=params,
                 base_point=args.base_point,
                 progress=True,
+                depth_shadows=args.depth_shadows,
                 **({} if args.frames is None else {"frames": args.frames}),
             )
         )
@@ -442,6 +443,11 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--bag",
         help="spm, recognition, exploration, discovery: evaluate a recorded mission (./apes demo's mission.bag)",
+    )
+    ev.add_argument(
+        "--depth-shadows",
+        action="store_true",
+        help="discovery --scene: range images with the depth camera's projector shadows, as on the robot",
     )
     ev.add_argument("--video", help="real video file instead of a scene (discovery)")
     ev.add_argument("--pan-deg", type=float, default=0.0, help="fixed head pan for --video")

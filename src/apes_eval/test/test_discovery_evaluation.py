@@ -4,6 +4,7 @@ import json
 import math
 import os
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -12,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+import apes_eval.discovery as evaluation_module
 from apes_common.geometry import PinholeCamera, angular_distance, directions_to_pixels, pixels_to_directions
 from apes_eval.discovery import (
     PanningWindow,
@@ -136,6 +138,40 @@ def test_eval_scene_on_a_few_frames_of_the_simulated_lab():
     assert out["visible_per_frame"] > 2  # walls, floor and objects are in view
     assert out["recall"] >= 0.35 and out["precision"] >= 0.5 and out["precision_pooled"] >= 0.5
     assert 1 <= out["candidates_per_frame"] <= 20
+
+
+@pytest.mark.parametrize("shadows", [False, True])
+def test_eval_scene_gives_discovery_the_depth_cameras_shadows_when_asked(monkeypatch, shadows):
+    # the synthetic world with a range image: a wall 4 m away and a near box (1 m) in the middle columns
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    inner = SyntheticWorld(cam, n_objects=4, seed=2, resolution_deg=0.4)
+    depth = np.full((120, 160), 4.0, np.float32)
+    depth[:, 70:90] = 1.0
+
+    class WithDepth:
+        def render(self, pan, tilt):
+            return SimpleNamespace(**vars(inner.render(pan, tilt)), depth=depth)
+
+        def close(self):
+            inner.close()
+
+    seen = []
+    real = evaluation_module.DiscoveryPipeline.process
+
+    def process(self, rgb, pan, tilt, stamp=None, depth=None):
+        seen.append(None if depth is None else np.array(depth))
+        return real(self, rgb, pan, tilt, stamp, depth)
+
+    monkeypatch.setattr(evaluation_module.DiscoveryPipeline, "process", process)
+    params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
+    out = eval_scene("synthetic-depth", frames=3, params=params, world=WithDepth(), depth_shadows=shadows)
+    assert len(seen) == 3 and out.get("depth_shadows", False) == shadows
+    # fx 144 px, baseline 7.5 cm: disparities 2.7 and 10.8 px, a strip of 7-8 columns left of the box
+    nan_cols = np.flatnonzero(np.isnan(seen[0]).all(axis=0))
+    if shadows:
+        assert 62 <= nan_cols.min() and nan_cols.max() == 69 and 7 <= nan_cols.size <= 8
+    else:
+        assert nan_cols.size == 0
 
 
 def _write_video(path, frames, size=(160, 120), fps=10.0):

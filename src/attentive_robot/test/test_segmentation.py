@@ -7,10 +7,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from attentive_robot.discovery.segmentation import (
+    SHADOW_WIDTH_FRAC,
     GraphSegmenter,
     adjusted_rand_index,
     compact_labels,
     felzenszwalb_skimage,
+    fill_shadows,
     scaled_min_size,
     split_at_range_jumps,
 )
@@ -162,3 +164,39 @@ def test_range_jumps_part_touching_things_of_one_colour_and_nothing_else():
         split_at_range_jumps(labels, depth[:, :10], 0.1)
     with pytest.raises(ValueError, match="max_jump"):
         split_at_range_jumps(labels, depth, 0.0)
+
+
+def test_fill_shadows_gives_a_short_gap_of_a_row_its_farther_end_and_leaves_the_rest():
+    nan, inf = np.nan, np.inf
+    depth = np.array(
+        [
+            [2.0, 2.0, nan, nan, 3.0, 3.0],  # a gap of 2 between 2 m and 3 m: 3 m
+            [3.0, 0.0, inf, 2.0, 2.0, 2.0],  # 0 and inf are no return too: the farther end again
+            [nan, 2.0, 2.0, 2.0, 2.0, nan],  # runs at the image border stay
+            [2.0, nan, nan, nan, 3.0, 3.0],  # wider than the gap: stays
+        ]
+    )
+    got = fill_shadows(depth, 2)
+    want = depth.copy()
+    want[0, 2:4] = 3.0
+    want[1, 1:3] = 3.0
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(fill_shadows(depth, 0), depth)
+    assert np.isnan(depth[0, 2])  # the input is not changed
+    with pytest.raises(ValueError, match="range image"):
+        fill_shadows(depth[0], 2)
+
+
+def test_a_shadow_strip_no_longer_joins_a_chair_and_the_door_behind_it():
+    # one segment: a chair at 2 m (columns 0-27) before a door at 3 m (32-59), and between them the projector's
+    # shadow, 4 columns without a return (the widest shadow at 60 px is 5): left alone it joins the two; filled,
+    # the cut lies at the chair's edge
+    labels = np.zeros((20, 60), np.int32)
+    depth = np.full((20, 60), 3.0)
+    depth[:, :28] = 2.0
+    depth[:, 28:32] = np.nan
+    joined = split_at_range_jumps(labels, depth, 0.1)
+    assert np.unique(joined).size == 1
+    parted = split_at_range_jumps(labels, fill_shadows(depth, int(SHADOW_WIDTH_FRAC * 60)), 0.1)
+    assert np.unique(parted).size == 2
+    assert (parted[:, :28] == parted[0, 0]).all() and (parted[:, 28:] == parted[0, 59]).all()

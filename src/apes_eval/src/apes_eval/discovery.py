@@ -390,10 +390,13 @@ def eval_scene(
     step_deg: float = 2.0,
     progress: bool = False,
     world=None,
+    depth_shadows: bool = False,
 ) -> dict:
     """Run the look-around sweep in a simulated scene and score coherent candidates per frame.
 
     scene: an apes_sim scene name or path, 'synthetic', or (with world=...) just a name for the report.
+    depth_shadows: give discovery the range images with the projector shadows of the robot's depth camera
+    (apes_sim.depth_sensor), as on the robot, instead of the simulator's exact ones.
     Returns {"recall", "precision", "candidates_per_frame", "frames", "scene", ...}.
     """
     own = world is None
@@ -416,7 +419,12 @@ def eval_scene(
             if pipeline is None:
                 pipeline = DiscoveryPipeline(params, fr.camera)
                 stability = VideoFigures(pipeline.params.track_window)
-            res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1, depth=getattr(fr, "depth", None))
+            depth = getattr(fr, "depth", None)
+            if depth_shadows and depth is not None:
+                from apes_sim.depth_sensor import with_projector_shadows
+
+                depth = with_projector_shadows(depth, fr.camera.fx)
+            res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1, depth=depth)
             ms.append(res.timings["total"])
             scores.append(score_result(res, fr.instance))
             purity.update(dominant_objects(res, fr.instance, scores[-1]))
@@ -435,6 +443,8 @@ def eval_scene(
     out.update({"scene": name, "step_deg": step_deg, "pipeline_ms": float(np.mean(ms)) if ms else 0.0})
     out["track_purity"] = purity.purity
     out["precision_breakdown"] = breakdown.figures()
+    if depth_shadows:
+        out["depth_shadows"] = True
     if stability is not None:  # the video figures of the sweep, at the sim camera's 10 Hz
         fig = stability.figures(10.0)
         out.update({k: fig[k] for k in ("id_switches_per_minute", "mean_lifespan", "candidate_ids")})

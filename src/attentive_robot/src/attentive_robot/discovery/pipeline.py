@@ -34,7 +34,12 @@ from attentive_robot.discovery.rag import (
     merge_stats,
     region_stats,
 )
-from attentive_robot.discovery.segmentation import GraphSegmenter, split_at_range_jumps
+from attentive_robot.discovery.segmentation import (
+    SHADOW_WIDTH_FRAC,
+    GraphSegmenter,
+    fill_shadows,
+    split_at_range_jumps,
+)
 from attentive_robot.discovery.tracking import LOCK_MODES, NodeViews, SegmentTracker, TrackSteadiness
 
 
@@ -217,11 +222,13 @@ class DiscoveryParams:
         (segmentation.split_at_range_jumps): colour cannot part touching things of one colour, their ranges can.
         0: off; without depth it does nothing (real footage, a camera without depth). 0.1, chosen from the geometry
         (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned: recall / pooled precision
-        lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.788 / 0.500, studio 0.839 / 0.487 (off: 0.820 / 0.571,
+        lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.789 / 0.494, studio 0.839 / 0.487 (off: 0.820 / 0.571,
         0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs of one brown, hit in 12 of the
         256 frames they are visible in without it, are what it parts. `./apes eval spm` over eight missions:
         label accuracy 0.959, match precision 0.981, coverage 0.744 (off: 0.929, 1.0, 0.698), but duplicates 0.091
-        in the lab (target 0.05): not the default yet.
+        in the lab (target 0.05): not the default yet. A structured-light camera's shadows (short runs of a row
+        without returns) first take the farther end's range (segmentation.fill_shadows), so they cut at the near
+        object's edge instead of joining it to what lies behind.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -589,6 +596,7 @@ class DiscoveryPipeline:
             if depth is not None and p.range_jump > 0:
                 h, w = labels.shape
                 ranges = cv2.resize(np.asarray(depth, np.float32), (w, h), interpolation=cv2.INTER_NEAREST)
+                ranges = fill_shadows(ranges, int(SHADOW_WIDTH_FRAC * w))
                 labels = split_at_range_jumps(labels, ranges, p.range_jump)
             t2 = time.perf_counter()
             stats = region_stats(labels, work, lv.grid_for(camera))

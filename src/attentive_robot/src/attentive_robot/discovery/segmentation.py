@@ -85,6 +85,39 @@ class GraphSegmenter:
         return self.segment_working(self.resize(rgb))
 
 
+# The widest shadow of a structured-light camera, as a share of the image width: its projector sits a baseline b
+# beside the camera, so an edge at the nearest range z casts a shadow up to f b / z wide on what lies behind it. The
+# Asus Xtion: b 7.5 cm, z 0.8 m (its nearest range), f = 0.90 of the width (58 deg across): 0.085.
+SHADOW_WIDTH_FRAC = 0.085
+
+
+def fill_shadows(depth: np.ndarray, max_gap_px: int) -> np.ndarray:
+    """The range image with each short run of pixels without a return along a row (at most max_gap_px, with a
+    return at both ends) given the farther of its two ends' ranges; every other pixel as it was (float64).
+
+    A structured-light camera cannot see its projector's pattern where the occluding edge shades it: a strip without
+    returns along one side of every near object, on the background. Taking the farther range puts the jump at the
+    object's edge, where split_at_range_jumps cuts; left without returns the strip would join object and background.
+    Runs that touch the image border or are wider than max_gap_px (a window, a black surface, beyond the range)
+    stay without a return."""
+    depth = np.asarray(depth, dtype=np.float64)
+    if depth.ndim != 2:
+        raise ValueError(f"expected an (H, W) range image, got {depth.shape}")
+    known = np.isfinite(depth) & (depth > 0)
+    if known.all() or max_gap_px < 1:
+        return depth.copy()
+    h, w = depth.shape
+    cols = np.broadcast_to(np.arange(w), (h, w))
+    # the nearest pixel with a return at or before / at or after each pixel of its row (-1 / w: none)
+    left = np.maximum.accumulate(np.where(known, cols, -1), axis=1)
+    right = np.minimum.accumulate(np.where(known, cols, w)[:, ::-1], axis=1)[:, ::-1]
+    gap = ~known & (left >= 0) & (right < w) & (right - left - 1 <= max_gap_px)
+    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
+    out = depth.copy()
+    out[gap] = np.maximum(depth[rows[gap], left[gap]], depth[rows[gap], right[gap]])
+    return out
+
+
 def split_at_range_jumps(labels: np.ndarray, depth: np.ndarray, max_jump: float) -> np.ndarray:
     """The segments of a label image cut where the range jumps: labels 0..n-1 of the connected pieces of each
     segment whose 4-neighbours differ in range by at most max_jump of the nearer one (relative).
@@ -92,8 +125,8 @@ def split_at_range_jumps(labels: np.ndarray, depth: np.ndarray, max_jump: float)
     Colour alone cannot part touching things of one colour (chairs side by side, a brown chair before a brown door);
     their ranges can. A slanted surface changes its range smoothly (a floor 5 m away by about 2 % a pixel at 256 px
     across 58 deg), an occluding edge by much more. depth: metres, same shape; NaN, inf or <= 0 (no return) never
-    cuts, so a strip without returns along an edge (a structured-light camera's shadow) joins the two sides: the
-    simulator's range images have none on objects. Every new segment lies inside one old one.
+    cuts, so a strip without returns along an edge (a structured-light camera's shadow) would join the two sides:
+    give such strips a range first (fill_shadows). Every new segment lies inside one old one.
     """
     labels = np.asarray(labels)
     depth = np.asarray(depth, dtype=np.float64)
