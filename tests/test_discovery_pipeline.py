@@ -9,7 +9,7 @@ from apes_common.geometry import PinholeCamera, pixels_to_directions
 from apes_eval.discovery_bench import run_against, run_discovery_bench
 from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery import DiscoveryParams, DiscoveryPipeline, debug_image
-from attentive_robot.discovery.pipeline import sprawling
+from attentive_robot.discovery.pipeline import partly_nested, sprawling
 from attentive_robot.discovery.rag import PixelGrid, build_rag
 
 DEG = math.pi / 180.0
@@ -85,6 +85,34 @@ def test_the_sprawl_rule_holds_candidates_back(world):
     for _ in range(3):
         res = ceiling.process(fr.rgb, fr.pan, fr.tilt)
     assert res.candidates
+
+
+def test_partly_nested_candidates_by_hand():
+    # Level 0: A (100 px), B (20), G (220); level 1: C (30), D (10), E (200), F (40), H (60). Shares inside a larger
+    # region of the other level: C 20/30 in A, D 10/10 in A, E 180/200 in G, F 10/40 in A and 30/40 in G, H 60/60 in
+    # A, B 20/20 in E; A and G lie in nothing larger.
+    table = np.array(
+        [
+            [20, 10, 0, 10, 60],  # A
+            [0, 0, 20, 0, 0],  # B
+            [10, 0, 180, 30, 0],  # G
+        ]
+    )
+    every = np.ones(5, bool)
+    # G not reported: C (0.67) goes; D, H and B (wholly inside: the same region at a finer level) and F stay
+    got = partly_nested({(0, 1): table}, [np.array([True, True, False]), every], 0.5)
+    assert got[0].tolist() == [False] * 3 and got[1].tolist() == [True, False, False, False, False]
+    # G reported: E (0.9) and F (0.75) go too; from 0.7 on, C stays
+    got = partly_nested({(0, 1): table}, [np.ones(3, bool), every], 0.5)
+    assert got[1].tolist() == [True, False, True, True, False]
+    got = partly_nested({(0, 1): table}, [np.ones(3, bool), every], 0.7)
+    assert got[1].tolist() == [False, False, True, True, False]
+    # an unreported region is never dropped, and judged by the same reported sets
+    got = partly_nested({(0, 1): table}, [np.ones(3, bool), ~every], 0.5)
+    assert not got[1].any() and not got[0].any()
+    with pytest.raises(ValueError, match="nested_min_share"):
+        DiscoveryParams(nested_min_share=0.95)
+    assert DiscoveryParams().nested_min_share == 0.0 and DiscoveryParams.thesis().nested_min_share == 0.0
 
 
 def test_params_from_dict_rejects_unknown_keys():

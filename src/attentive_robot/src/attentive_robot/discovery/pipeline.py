@@ -42,6 +42,9 @@ from attentive_robot.discovery.segmentation import (
 )
 from attentive_robot.discovery.tracking import LOCK_MODES, NodeViews, SegmentTracker, TrackSteadiness
 
+# A candidate nested this much or more in another level's larger one is the same region at a finer level.
+NESTED_MAX_SHARE = 0.95
+
 
 @dataclass
 class DiscoveryParams:
@@ -229,6 +232,15 @@ class DiscoveryParams:
         in the lab (target 0.05): not the default yet. A structured-light camera's shadows (short runs of a row
         without returns) first take the farther end's range (segmentation.fill_shadows), so they cut at the near
         object's edge instead of joining it to what lies behind.
+    nested_min_share: a candidate of which at least this share, and less than NESTED_MAX_SHARE (0.95), lies inside a
+        larger candidate of another level is not reported (0: off). Where two levels disagree on a boundary the
+        smaller candidate holds a part of the larger one and part of its surroundings: such candidates hit an object
+        21-31 % of the time, against 56-65 % for candidates nested under half (`precision_breakdown`); nested 0.95
+        or more they are the same region at a finer level. 0.5 with range_jump 0.1: recall / pooled precision lab
+        0.819 / 0.640, lounge 0.805 / 0.596, office 0.770 / 0.534, studio 0.831 / 0.513 (without range_jump it costs
+        the lounge's recall: 3 % of its hit object-frames); vtest.avi 9.8 / 3.8 / 140. Off by default: `./apes eval
+        spm` on the places never tuned on loses coverage (office 0.47, studio 0.35 with duplicates 0.167; README,
+        after range_jump).
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -278,6 +290,7 @@ class DiscoveryParams:
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
     range_jump: float = 0.0
+    nested_min_share: float = 0.0
 
     def __post_init__(self):
         self.sig_weights = tuple(float(w) for w in self.sig_weights)
@@ -306,6 +319,10 @@ class DiscoveryParams:
             raise ValueError(f"track_drift_min_matches must be >= 0 (0: off), got {self.track_drift_min_matches}")
         if not self.range_jump >= 0:
             raise ValueError(f"range_jump must be >= 0 (0: off), got {self.range_jump}")
+        if not 0 <= self.nested_min_share < NESTED_MAX_SHARE:
+            raise ValueError(
+                f"nested_min_share must be in [0, {NESTED_MAX_SHARE}) (0: off), got {self.nested_min_share}"
+            )
         if not self.sprawl_max_frac >= 0:
             raise ValueError(f"sprawl_max_frac must be >= 0 (0: any size), got {self.sprawl_max_frac}")
         if not (self.steady_max_edge_change >= 0 and self.track_partial_max_turn >= 0):
@@ -468,19 +485,42 @@ def sprawling(
     return sparse & (mean > min_gradient)
 
 
-def level_overlap(a: RegionGraph, b: RegionGraph) -> np.ndarray:
-    """(n_a, n_b) IoU of the regions of two levels, measured on the smaller level's pixel grid (the larger one's
-    labels sampled at its pixel centres): approximate, and cheaper than at the larger resolution."""
+def level_intersection(a: RegionGraph, b: RegionGraph) -> np.ndarray:
+    """(n_a, n_b) pixels shared by the regions of two levels, counted on the smaller level's pixel grid (the larger
+    one's labels sampled at its pixel centres): approximate, and cheaper than at the larger resolution. Row and
+    column sums are the regions' areas on that grid."""
     if a.labels.size < b.labels.size:
-        return level_overlap(b, a).T
+        return level_intersection(b, a).T
     fh, fw = a.labels.shape
     ch, cw = b.labels.shape
     rows = ((2 * np.arange(ch) + 1) * fh) // (2 * ch)
     cols = ((2 * np.arange(cw) + 1) * fw) // (2 * cw)
     a_down = a.labels[rows[:, None], cols[None, :]].astype(np.int64)
     na, nb = a.n, b.n
-    table = np.bincount((a_down * nb + b.labels).ravel(), minlength=na * nb).reshape(na, nb)
+    return np.bincount((a_down * nb + b.labels).ravel(), minlength=na * nb).reshape(na, nb)
+
+
+def level_overlap(a: RegionGraph, b: RegionGraph) -> np.ndarray:
+    """(n_a, n_b) IoU of the regions of two levels (level_intersection's grid)."""
+    table = level_intersection(a, b)
     return table / np.maximum(table.sum(axis=1)[:, None] + table.sum(axis=0)[None, :] - table, 1)
+
+
+def partly_nested(tables: dict[tuple[int, int], np.ndarray], reported: list[np.ndarray], lo: float) -> list[np.ndarray]:
+    """For each level, which of its reported regions have at least lo and less than NESTED_MAX_SHARE of their area
+    inside a larger reported region of another level. tables[(a, b)], a < b: level_intersection of levels a and b;
+    reported: each level's bool mask over its regions. All levels are judged against the same reported sets."""
+    share = [np.zeros(r.size) for r in reported]
+    for (a, b), table in tables.items():
+        area_a, area_b = table.sum(axis=1), table.sum(axis=0)
+        # of level b's regions inside level a's larger ones, and the other way round
+        inside_b = np.where(area_a[:, None] > area_b[None, :], table, 0) / np.maximum(area_b, 1)[None, :]
+        inside_a = np.where(area_b[None, :] > area_a[:, None], table, 0) / np.maximum(area_a, 1)[:, None]
+        if reported[a].any():
+            share[b] = np.maximum(share[b], inside_b[reported[a]].max(axis=0))
+        if reported[b].any():
+            share[a] = np.maximum(share[a], inside_a[:, reported[b]].max(axis=1))
+    return [r & (s >= lo) & (s < NESTED_MAX_SHARE) for r, s in zip(reported, share, strict=True)]
 
 
 class DiscoveryPipeline:
@@ -666,6 +706,15 @@ class DiscoveryPipeline:
                 if results[a].reported.any() and results[b].reported.any():
                     iou = overlap(a, b)[results[a].reported]
                     results[b].reported &= ~(iou > p.dedup_iou).any(axis=0)
+        if p.nested_min_share > 0 and len(results) > 1:
+            tables = {
+                (a, b): level_intersection(results[a].graph, results[b].graph)
+                for a in range(len(results))
+                for b in range(a + 1, len(results))
+            }
+            nested = partly_nested(tables, [res.reported for res in results], p.nested_min_share)
+            for res, drop in zip(results, nested, strict=True):
+                res.reported &= ~drop
         if self.steadiness is not None:
             self.steadiness.confirm(np.concatenate([res.track_ids[res.reported] for res in results]))
         candidates: list[Candidate] = []
