@@ -43,10 +43,17 @@ import cv2
 import numpy as np
 
 from apes_common.geometry import PinholeCamera, directions_to_pixels, pixels_to_directions
+from apes_sim.depth_sensor import with_projector_shadows
 from apes_sim.scene import load_scene
 from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery.egomotion import ImageMotionHead
-from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult, touches_border
+from attentive_robot.discovery.pipeline import (
+    NESTED_MAX_SHARE,
+    DiscoveryParams,
+    DiscoveryPipeline,
+    FrameResult,
+    touches_border,
+)
 
 # ---------------------------------------------------------------------------------------------------------- scoring
 
@@ -263,7 +270,7 @@ class PrecisionBreakdown:
     those would cost the recall."""
 
     SIZE_BINS = (0.01, 0.02, 0.05, 0.2)
-    NEST_BINS = (0.5, 0.95)
+    NEST_BINS = (0.5, NESTED_MAX_SHARE)  # from NESTED_MAX_SHARE: the same region at a finer level
 
     def __init__(self):
         self.tally: dict[str, dict[str, list[int]]] = {"per_level": {}, "per_size": {}, "nested_in_other_level": {}}
@@ -421,8 +428,6 @@ def eval_scene(
                 stability = VideoFigures(pipeline.params.track_window)
             depth = getattr(fr, "depth", None)
             if depth_shadows and depth is not None:
-                from apes_sim.depth_sensor import with_projector_shadows
-
                 depth = with_projector_shadows(depth, fr.camera.fx)
             res = pipeline.process(fr.rgb, fr.pan, fr.tilt, stamp=i * 0.1, depth=depth)
             ms.append(res.timings["total"])

@@ -112,10 +112,8 @@ def fill_shadows(depth: np.ndarray, max_gap_px: int) -> np.ndarray:
     left = np.maximum.accumulate(np.where(known, cols, -1), axis=1)
     right = np.minimum.accumulate(np.where(known, cols, w)[:, ::-1], axis=1)[:, ::-1]
     gap = ~known & (left >= 0) & (right < w) & (right - left - 1 <= max_gap_px)
-    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
-    out = depth.copy()
-    out[gap] = np.maximum(depth[rows[gap], left[gap]], depth[rows[gap], right[gap]])
-    return out
+    ends = [np.take_along_axis(depth, np.clip(end, 0, w - 1), axis=1) for end in (left, right)]
+    return np.where(gap, np.maximum(*ends), depth)
 
 
 def split_at_range_jumps(labels: np.ndarray, depth: np.ndarray, max_jump: float) -> np.ndarray:
