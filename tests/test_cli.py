@@ -37,6 +37,9 @@ def test_help_lists_the_subcommands():
         (["eval", "recognition", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
         (["eval", "spm", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
         (["eval", "spm", "--scene", "lab", "--base-points", "7"], "lab has base points 0..1, not 7"),
+        (["eval", "spm", "--start-pans", "0,200"], "start pan 200 deg lies outside lab's pan limits"),
+        (["eval", "spm", "--start-pans", "0,left"], "--start-pans 0,left: expected comma-separated degrees"),
+        (["eval", "spm", "--start-pans", "0", "--out", "/tmp/x"], "--out: one mission's files; not with --start-pans"),
         (["dataset", "capture", "--scene", "no_such_scene", "--out", "/tmp/x"], "no_such_scene"),
     ],
 )

@@ -156,23 +156,27 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
         return emit(eval_place_model_bag(args.bag, args.bundle))
     if args.what == "spm":
-        from apes_eval.place_model import eval_place_model
+        from apes_eval.place_model import eval_place_model, eval_place_model_spread
 
         bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        bundle = args.bundle or _default_bundle()
-        return emit(
-            eval_place_model(
-                args.scene or "lab",
-                bundle,
-                bps,
-                quick=args.quick,
-                out_dir=args.out,
-                progress=True,
-                second_looks=not args.no_second_looks,
-                use_depth=not args.no_depth,
-                discovery_params=_discovery_params(args),
-            )
+        common = dict(
+            bundle=args.bundle or _default_bundle(),
+            base_points=bps,
+            quick=args.quick,
+            progress=True,
+            second_looks=not args.no_second_looks,
+            use_depth=not args.no_depth,
+            discovery_params=_discovery_params(args),
         )
+        if args.start_pans:
+            if args.out:
+                raise CliError("--out: one mission's files; not with --start-pans")
+            try:
+                pans = [float(x) for x in args.start_pans.split(",")]
+            except ValueError:
+                raise CliError(f"--start-pans {args.start_pans}: expected comma-separated degrees") from None
+            return emit(eval_place_model_spread(args.scene or "lab", pans, **common))
+        return emit(eval_place_model(args.scene or "lab", out_dir=args.out, **common))
     raise CliError(f"unknown evaluation '{args.what}'")
 
 
@@ -437,6 +441,13 @@ def parser() -> argparse.ArgumentParser:
         "base points in order (default: all)",
     )
     ev.add_argument("--no-second-looks", action="store_true", help="spm: the explorer's fixations only")
+    ev.add_argument(
+        "--start-pans",
+        metavar="DEG,DEG,...",
+        help="spm: run the mission once per start pan of the head (comma-separated degrees; write "
+        "--start-pans=-30,0,30 when the first is negative) and report the mean, min and max of the figures (one "
+        "mission's figures move by a node with any change)",
+    )
     ev.add_argument(
         "--no-depth", action="store_true", help="spm: no ranges from the depth image (directions only, as the thesis)"
     )

@@ -188,3 +188,70 @@ def test_place_figures_name_the_duplicated_objects():
     ledger.spm_nodes = [[1, 1], [2], [3, 3], [2, 2]]  # object 2 twice, object 3 once
     fig = place_figures(SimpleNamespace(spm=spm), ledger, objects, {1, 2, 3}, ["red", "green", "blue"], "unknown")
     assert fig["duplicated"] == ["blue x2"]
+
+
+def test_the_spread_over_start_pans_by_hand(monkeypatch):
+    import apes_eval.place_model as pm
+
+    # three missions' figures, as eval_place_model would give them (correct / wrong nodes, matches and their precision)
+    given = {
+        -30.0: dict(
+            label_accuracy=0.9,
+            duplicate_rate=0.0,
+            match_precision=1.0,
+            coverage=0.6,
+            correct_nodes=9,
+            wrong_nodes=1,
+            matches=4,
+        ),
+        0.0: dict(
+            label_accuracy=0.75,
+            duplicate_rate=0.1,
+            match_precision=0.5,
+            coverage=0.4,
+            correct_nodes=6,
+            wrong_nodes=2,
+            matches=2,
+        ),
+        30.0: dict(
+            label_accuracy=1.0,
+            duplicate_rate=0.0,
+            match_precision=1.0,
+            coverage=0.5,
+            correct_nodes=5,
+            wrong_nodes=0,
+            matches=0,
+        ),
+    }
+    calls = []
+
+    def fake(scene, start_pan_deg=0.0, **kwargs):
+        calls.append((scene, start_pan_deg, kwargs))
+        return {"scene": "lab", "nodes": 10, "duplicated": [], "wrong": [], "wall_s": 1.0, **given[start_pan_deg]}
+
+    monkeypatch.setattr(pm, "eval_place_model", fake)
+    out = pm.eval_place_model_spread("lab", (-30, 0, 30), quick=True)
+    assert [c[1] for c in calls] == [-30.0, 0.0, 30.0] and all(c[2] == {"quick": True} for c in calls)
+    assert [r["start_pan_deg"] for r in out["runs"]] == [-30.0, 0.0, 30.0]
+    assert out["coverage_mean"] == pytest.approx(0.5) and out["coverage_min"] == 0.4 and out["coverage_max"] == 0.6
+    assert out["duplicate_rate_mean"] == pytest.approx(0.1 / 3)
+    assert out["label_accuracy_pooled"] == pytest.approx(20 / 23)  # (9 + 6 + 5) / (10 + 8 + 5)
+    assert out["match_precision_pooled"] == pytest.approx(5 / 6)  # (4 + 1 + 0) right of 6
+    with pytest.raises(ValueError, match="no start pan"):
+        pm.eval_place_model_spread("lab", ())
+
+
+def test_the_mission_starts_where_the_head_is_told(monkeypatch, tmp_path):
+    import apes_eval.place_model as pm
+
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(with_base_points("[[0.0, 0.0, 0], [0.0, 0.3, 20]]"))
+    starts = []
+
+    def explore(world, explorer, discovery, run, b, **kwargs):
+        starts.append(run.start)
+
+    monkeypatch.setattr(pm, "explore_world", explore)
+    fig = eval_place_model(scene, recognizer=ColourRecogniser(), start_pan_deg=-30.0)
+    assert len(starts) == 2 and all(s == pytest.approx((math.radians(-30.0), 0.0)) for s in starts)
+    assert fig["start_pan_deg"] == -30.0 and fig["nodes"] == 0

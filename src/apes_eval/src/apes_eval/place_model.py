@@ -283,6 +283,7 @@ def eval_place_model(
     explorer_overrides: dict | None = None,
     discovery_params=None,
     use_depth: bool = True,
+    start_pan_deg: float = 0.0,
 ) -> dict[str, Any]:
     """The figures of the module docstring for a mission over base_points (default all) of a scene (an apes_sim
     name or a YAML path). out_dir: write there places.db (the place as `<scene>` and `<scene>-untracked`) and each
@@ -292,7 +293,8 @@ def eval_place_model(
     the exploration node); False: the explorer's fixations only. explorer_overrides, discovery_params: as
     apes_eval.exploration's (None: the shipped configuration). use_depth: give the place model each candidate's
     range from the sim camera's depth image (apes_common.depth.region_range), as the spm node does from the depth
-    camera; False: directions only."""
+    camera; False: directions only. start_pan_deg: where the head looks (pan, at tilt 0) when each base point
+    begins."""
     params = params or SpmParams()
     bundle_name = "" if recognizer is not None else str(bundle)
     recognizer = recognizer or Recognizer(bundle)
@@ -303,12 +305,13 @@ def eval_place_model(
     for b in bps:
         if not 0 <= b < len(sc.base_points):
             raise ValueError(f"{name} has base points 0..{len(sc.base_points) - 1}, not {b}")
+    check_start_pan(sc, start_pan_deg)
     out = Path(out_dir) if out_dir is not None else None
     db = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         db = PlaceDatabase(out / "places.db")
-    run = RunParams(render_width=320 if quick else 0)
+    run = RunParams(render_width=320 if quick else 0, start=(math.radians(start_pan_deg), 0.0))
     t0 = time.perf_counter()
     world = SimWorld(sc)
     try:
@@ -375,8 +378,54 @@ def eval_place_model(
         if db is not None:
             db.close()
     figures: dict[str, Any] = {"scene": name, **scorer.figures()}
-    figures.update(bundle=bundle_name, thesis_correct_nodes=[61, 81], wall_s=time.perf_counter() - t0)
+    figures.update(
+        bundle=bundle_name,
+        start_pan_deg=float(start_pan_deg),
+        thesis_correct_nodes=[61, 81],
+        wall_s=time.perf_counter() - t0,
+    )
     return figures
+
+
+def check_start_pan(sc, pan_deg: float) -> None:
+    """ValueError unless pan_deg lies within the pan limits of scene sc (an apes_sim Scene)."""
+    lo, hi = (float(a) for a in sc.head.pan_limits_deg)
+    if not lo <= pan_deg <= hi:
+        raise ValueError(f"start pan {pan_deg:g} deg lies outside {sc.name}'s pan limits [{lo:g}, {hi:g}] deg")
+
+
+SPREAD_KEYS = ("label_accuracy", "duplicate_rate", "match_precision", "coverage")
+
+
+def eval_place_model_spread(scene="lab", start_pans_deg: Sequence[float] = (-30.0, 0.0, 30.0), **kwargs) -> dict:
+    """eval_place_model once per start pan of the head (kwargs: eval_place_model's), and the spread of the figures:
+    one early fixation elsewhere reorders a whole mission, so one mission's figure moves by a node or two (0.05-0.1
+    of a place's figure) with any change; the mean over several starts says more about the method.
+
+    Returns {"scene", "runs": [per start: start_pan_deg, SPREAD_KEYS, nodes, correct_nodes, wrong_nodes, matches,
+    duplicated, wrong], per key of SPREAD_KEYS "<key>_mean", "<key>_min", "<key>_max", and the pooled
+    "label_accuracy_pooled" (correct / labelled nodes) and "match_precision_pooled" (right / all matches)}."""
+    if not start_pans_deg:
+        raise ValueError("eval_place_model_spread: no start pan given")
+    sc = load_scene(scene)
+    for pan in start_pans_deg:  # before the first mission, not after it
+        check_start_pan(sc, pan)
+    keep = (*SPREAD_KEYS, "nodes", "correct_nodes", "wrong_nodes", "matches", "duplicated", "wrong", "wall_s")
+    runs = []
+    for pan in start_pans_deg:
+        fig = eval_place_model(scene, start_pan_deg=float(pan), **kwargs)
+        runs.append({"start_pan_deg": float(pan), **{k: fig[k] for k in keep}})
+        if kwargs.get("progress"):
+            _log(f"[spm] {fig['scene']} from pan {pan:g} deg: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS))
+    out: dict[str, Any] = {"scene": fig["scene"], "runs": runs}
+    for k in SPREAD_KEYS:
+        values = [r[k] for r in runs]
+        out.update({f"{k}_mean": float(np.mean(values)), f"{k}_min": min(values), f"{k}_max": max(values)})
+    labelled = sum(r["correct_nodes"] + r["wrong_nodes"] for r in runs)
+    matches = sum(r["matches"] for r in runs)
+    out["label_accuracy_pooled"] = sum(r["correct_nodes"] for r in runs) / labelled if labelled else 0.0
+    out["match_precision_pooled"] = sum(r["match_precision"] * r["matches"] for r in runs) / matches if matches else 1.0
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
