@@ -112,7 +112,7 @@ def test_partly_nested_candidates_by_hand():
     assert not got[1].any() and not got[0].any()
     with pytest.raises(ValueError, match="nested_min_share"):
         DiscoveryParams(nested_min_share=0.95)
-    assert DiscoveryParams().nested_min_share == 0.0 and DiscoveryParams.thesis().nested_min_share == 0.0
+    assert DiscoveryParams().nested_min_share == 0.5 and DiscoveryParams.thesis().nested_min_share == 0.0
 
 
 def test_params_from_dict_rejects_unknown_keys():
@@ -282,8 +282,9 @@ def test_range_jumps_cut_a_segment_of_one_colour_only_with_depth_and_the_rule_on
     rgb = np.full((480, 640, 3), 120, np.uint8)
     depth = np.full((480, 640), 2.0, np.float32)
     depth[:, 320:] = 3.0  # two surfaces of one grey, 1 m apart
-    on = DiscoveryPipeline(DiscoveryParams(range_jump=0.1))
-    off = DiscoveryPipeline(DiscoveryParams())
+    on = DiscoveryPipeline(DiscoveryParams())  # shipped: 0.1
+    off = DiscoveryPipeline(DiscoveryParams(range_jump=0.0))
+    assert DiscoveryParams.thesis().range_jump == 0.0
     assert [lv.graph.n for lv in on.process(rgb, 0.0, 0.0, 0.0, depth=depth).levels] == [2, 2, 2]
     assert [lv.graph.n for lv in on.process(rgb, 0.0, 0.0, 0.1).levels] == [1, 1, 1]  # no depth: no rule
     assert [lv.graph.n for lv in off.process(rgb, 0.0, 0.0, 0.0, depth=depth).levels] == [1, 1, 1]

@@ -33,8 +33,8 @@ sprawl_min_gradient: 12.0   # ... with a mean grey-level gradient above this ins
 sprawl_max_frac: 0.0        # ... if they cover less than this share of the image (0.03 with 0.3 and 10 measured; 0 = any size)
 agreement_levels: [2]       # levels whose candidates must overlap a region of another level ...
 agreement_iou: 0.5          # ... by more than this IoU
-range_jump: 0.0             # with depth: cut segments where the range jumps by more than this share (0: off)
-nested_min_share: 0.0       # a candidate with this share (up to 0.95) inside another level's larger one is dropped (0: off)
+range_jump: 0.1             # with depth: cut segments where the range jumps by more than this share (0: off)
+nested_min_share: 0.5       # a candidate with this share (up to 0.95) inside another level's larger one is dropped (0: off)
 # node
 publish_debug_image: true   # discovery/debug_image: candidates green, other segments red (Fig. 2.4)
 send_masks: true            # candidate masks (bbox crops) in the ObjectCandidate messages

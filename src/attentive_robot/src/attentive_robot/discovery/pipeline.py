@@ -224,23 +224,24 @@ class DiscoveryParams:
         range between neighbouring pixels jumps by more than this share of the nearer one
         (segmentation.split_at_range_jumps): colour cannot part touching things of one colour, their ranges can.
         0: off; without depth it does nothing (real footage, a camera without depth). 0.1, chosen from the geometry
-        (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned: recall / pooled precision
-        lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.789 / 0.494, studio 0.839 / 0.487 (off: 0.820 / 0.571,
-        0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs of one brown, hit in 12 of the
-        256 frames they are visible in without it, are what it parts. `./apes eval spm` over eight missions:
-        label accuracy 0.959, match precision 0.981, coverage 0.744 (off: 0.929, 1.0, 0.698), but duplicates 0.091
-        in the lab (target 0.05): not the default yet. A structured-light camera's shadows (short runs of a row
-        without returns) first take the farther end's range (segmentation.fill_shadows), so they cut at the near
-        object's edge instead of joining it to what lies behind.
+        (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned. Alone (nested_min_share
+        0): recall / pooled precision lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.789 / 0.494, studio 0.839 /
+        0.487 (both off: 0.820 / 0.571, 0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs
+        of one brown, hit in 12 of the 256 frames they are visible in without it, are what it parts. A
+        structured-light camera's shadows (short runs of a row without returns) first take the farther end's range
+        (segmentation.fill_shadows), so they cut at the near object's edge instead of joining it to what lies
+        behind. Shipped with nested_min_share 0.5 (below); the figures of the other fields were measured before,
+        with both off.
     nested_min_share: a candidate of which at least this share, and less than NESTED_MAX_SHARE (0.95), lies inside a
         larger candidate of another level is not reported (0: off). Where two levels disagree on a boundary the
         smaller candidate holds a part of the larger one and part of its surroundings: such candidates hit an object
         21-31 % of the time, against 56-65 % for candidates nested under half (`precision_breakdown`); nested 0.95
-        or more they are the same region at a finer level. 0.5 with range_jump 0.1: recall / pooled precision lab
-        0.819 / 0.640, lounge 0.805 / 0.596, office 0.770 / 0.534, studio 0.831 / 0.513 (without range_jump it costs
-        the lounge's recall: 3 % of its hit object-frames); vtest.avi 9.8 / 3.8 / 140. Off by default: `./apes eval
-        spm` on the places never tuned on loses coverage (office 0.47, studio 0.35 with duplicates 0.167; README,
-        after range_jump).
+        or more they are the same region at a finer level. 0.5 with range_jump 0.1 (shipped): recall / pooled
+        precision lab 0.819 / 0.640, lounge 0.805 / 0.596, office 0.770 / 0.534, studio 0.831 / 0.513, every place
+        over its targets (without range_jump it costs the lounge's recall: 3 % of its hit object-frames);
+        vtest.avi 9.8 / 3.8 / 140 (both off: 11.5 / 2.3 / 142). `./apes eval spm --start-pans=-30,0,30` on the four
+        places, 12 missions each way, pooled label accuracy / match precision / mean coverage / mean duplicates:
+        0.944 / 0.956 / 0.662 / 0.018 against 0.936 / 0.947 / 0.668 / 0.011 with both off (README).
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
         level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
         the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
@@ -289,8 +290,8 @@ class DiscoveryParams:
     sprawl_max_frac: float = 0.0
     agreement_levels: tuple[int, ...] = (2,)
     agreement_iou: float = 0.5
-    range_jump: float = 0.0
-    nested_min_share: float = 0.0
+    range_jump: float = 0.1
+    nested_min_share: float = 0.5
 
     def __post_init__(self):
         self.sig_weights = tuple(float(w) for w in self.sig_weights)
@@ -346,6 +347,7 @@ class DiscoveryParams:
             agreement_levels=(),
             sprawl_max_fill=0.0,
             range_jump=0.0,
+            nested_min_share=0.0,
         )
 
     @classmethod
