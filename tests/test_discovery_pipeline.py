@@ -247,6 +247,7 @@ def test_bench_reports_pipeline_against_segmentation_alone():
     out = run_discovery_bench(seconds=0.2, frames=6, baseline_frames=1)
     assert (out["width"], out["height"]) == (640, 480) and out["threads"] == 1
     assert out["frames_timed"] >= 6 and out["source"] == "apes_sim:lab"
+    assert out["depth"] is True  # the sim's range images go with the frames, as the depth camera's on the robot
     # the baseline is timed inside the loop: one thesis frame per BASELINE_EVERY pipeline frames, at least one
     assert out["thesis_frames_timed"] >= max(1, out["frames_timed"] // 4)
     assert out["fps"] == pytest.approx(1000.0 / out["pipeline_ms"])

@@ -13,6 +13,7 @@ from attentive_robot.discovery.segmentation import (
     compact_labels,
     felzenszwalb_skimage,
     fill_shadows,
+    raster_order,
     scaled_min_size,
     split_at_range_jumps,
 )
@@ -164,6 +165,44 @@ def test_range_jumps_part_touching_things_of_one_colour_and_nothing_else():
         split_at_range_jumps(labels, depth[:, :10], 0.1)
     with pytest.raises(ValueError, match="max_jump"):
         split_at_range_jumps(labels, depth, 0.0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from([(12, 16), (30, 40), (96, 128)]), st.floats(0.0, 0.3))
+def test_range_jumps_match_scipys_connected_components_on_the_pixel_graph(seed, shape, holes):
+    # The peer: scipy's connected components of the graph whose edges are the 4-neighbour pairs of one label whose
+    # ranges differ by at most max_jump of the nearer (or either without a return), numbered by first appearance.
+    import scipy.sparse as sparse
+    from scipy.sparse.csgraph import connected_components
+
+    rng = np.random.default_rng(seed)
+    h, w = shape
+    labels = cv2.resize(rng.integers(0, 6, (4, 5)).astype(np.int32), (w, h), interpolation=cv2.INTER_NEAREST)
+    depth = cv2.resize(rng.uniform(1, 5, (6, 8)), (w, h), interpolation=cv2.INTER_NEAREST)
+    depth[rng.random((h, w)) < holes] = np.nan
+    index = np.arange(h * w).reshape(h, w)
+    known = np.isfinite(depth)
+    rows, cols = [], []
+    for a, b in (
+        ((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+        ((slice(None, -1),), (slice(1, None),)),
+    ):
+        with np.errstate(invalid="ignore"):
+            near = np.abs(depth[a] - depth[b]) <= 0.1 * np.minimum(depth[a], depth[b])
+        keep = (labels[a] == labels[b]) & (~(known[a] & known[b]) | near)
+        rows.append(index[a][keep])
+        cols.append(index[b][keep])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = sparse.csr_matrix((np.ones(r.size, np.int8), (r, c)), shape=(h * w, h * w))
+    _, expected = connected_components(graph, directed=False)
+    assert np.array_equal(split_at_range_jumps(labels, depth, 0.1), expected.reshape(h, w))
+
+
+def test_raster_order_by_hand():
+    assert raster_order(np.array([[2, 2, 0], [1, 0, 3]])).tolist() == [[0, 0, 1], [2, 1, 3]]
+    already = np.array([[0, 1, 1], [2, 0, 3]])
+    assert raster_order(already).tolist() == already.tolist()
+    assert raster_order(np.array([[1, 0]])).tolist() == [[0, 1]]
 
 
 def test_fill_shadows_gives_a_short_gap_of_a_row_its_farther_end_and_leaves_the_rest():

@@ -1,9 +1,11 @@
 """Discovery benchmark: the full per-frame pipeline against segmentation alone, on one core, in one run.
 
-Frames: 640x480 renders of the simulated lab along a pan sweep (apes_sim, rendered once before timing), or of the
-synthetic panorama room when apes_sim/pybullet are missing. Each frame is timed twice, interleaved so that both see
-the same machine load: segmentation alone (the GraphSegmentation calls of every level, on images already at their
-working resolutions) and the full pipeline (resize, segmentation, region graphs, merging, tracking, candidates).
+Frames: 640x480 renders of the simulated lab along a pan sweep (apes_sim, rendered once before timing), with their
+registered range images as the robot's depth camera gives them (the pipeline's range_jump cuts on them; the thesis
+method has no use for them), or of the synthetic panorama room, without ranges, when apes_sim/pybullet are missing.
+Each frame is timed twice, interleaved so that both see the same machine load: segmentation alone (the
+GraphSegmentation calls of every level, on images already at their working resolutions) and the full pipeline
+(resize, segmentation, range cuts, region graphs, merging, tracking, candidates).
 overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the same run is the literal thesis method
 (one segmentation at 640x480) on the same frames, in its own pass of the sweep, one of its frames timed after every
 BASELINE_EVERY of the pipeline's, so that it too sees the same machine load (timed after the pipeline's run, 6
@@ -21,6 +23,7 @@ FrameResult.timings, the levels' segment_working: from the object discovery of 2
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import subprocess
@@ -47,8 +50,9 @@ def _log(msg: str) -> None:
 
 def bench_frames(
     n: int = 24, step_deg: float = 2.0
-) -> tuple[list[np.ndarray], list[tuple[float, float]], PinholeCamera, str]:
-    """n frames at 640x480 along a pan sweep (the head moving step_deg per frame), and their head angles."""
+) -> tuple[list[np.ndarray], list[tuple[float, float]], PinholeCamera, str, list[np.ndarray | None]]:
+    """n frames at 640x480 along a pan sweep (the head moving step_deg per frame), their head angles, the camera,
+    the source's name and each frame's range image (None where the source has none)."""
     pans = np.radians(-20.0 + step_deg * np.arange(n))
     tilt = math.radians(-5.0)
     try:
@@ -59,18 +63,19 @@ def bench_frames(
         world = SyntheticWorld()
         source = "synthetic"
     try:
-        frames, angles = [], []
+        frames, angles, depths = [], [], []
         camera = None
         for pan in pans:
             fr = world.render(float(pan), tilt)
             frames.append(fr.rgb)
             angles.append((fr.pan, fr.tilt))
+            depths.append(getattr(fr, "depth", None))
             camera = fr.camera
     finally:
         world.close()
     if camera.width != 640 or camera.height != 480:
         raise RuntimeError(f"the bench needs 640x480 frames, the world renders {camera.width}x{camera.height}")
-    return frames, angles, camera, source
+    return frames, angles, camera, source, depths
 
 
 def run_discovery_bench(
@@ -79,9 +84,13 @@ def run_discovery_bench(
     """Time the pipeline and segmentation alone on the same frames for about `seconds` (one core)."""
     cv2.setNumThreads(1)
     t_setup = time.perf_counter()
-    imgs, angles, camera, source = bench_frames(frames)
+    imgs, angles, camera, source, depths = bench_frames(frames)
     _log(f"bench: {len(imgs)} frames from {source} in {time.perf_counter() - t_setup:.1f} s")
     pipe = DiscoveryPipeline(params, camera)
+    # A revision from before range images (--against) has no depth argument: its frames go without.
+    if "depth" not in inspect.signature(pipe.process).parameters:
+        depths = [None] * len(imgs)
+    ranged = [{} if d is None else {"depth": d} for d in depths]
     # Inputs of segmentation alone: each level's image at its working resolution, prepared outside the timing.
     seg_inputs = []
     for img in imgs:
@@ -89,7 +98,7 @@ def run_discovery_bench(
         seg_inputs.append([lv.segmenter.resize(base) for lv in pipe.levels])
     thesis = DiscoveryPipeline(DiscoveryParams.thesis(), camera)
     for i in range(3):  # warm-up: caches, pixel grids, lazy imports
-        pipe.process(imgs[i], *angles[i])
+        pipe.process(imgs[i], *angles[i], **ranged[i])
         thesis.process(imgs[i], *angles[i])
     pipe.reset()
     thesis.reset()
@@ -105,7 +114,7 @@ def run_discovery_bench(
         for lv, work in zip(pipe.levels, seg_inputs[i], strict=True):
             lv.segmenter.segment_working(work)
         t1 = time.perf_counter()
-        res = pipe.process(imgs[i], *angles[i], stamp=0.1 * k)
+        res = pipe.process(imgs[i], *angles[i], stamp=0.1 * k, **ranged[i])
         t2 = time.perf_counter()
         seg_ms.append((t1 - t0) * 1e3)
         pipe_ms.append((t2 - t1) * 1e3)
@@ -132,7 +141,8 @@ def run_discovery_bench(
         "segmentation_ms": seg_mean,
         "steps_ms": {key: float(np.mean([s[key] for s in steps])) for key in steps[0]},
         "levels": [f"{lv.segmenter.width}x{lv.segmenter.height}" for lv in pipe.levels],
-        "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles),
+        "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles, ranged),
+        "depth": any(ranged),
         "frames_timed": len(pipe_ms),
         "thesis_fps": 1000.0 / float(np.mean(base_ms)),
         "thesis_frames_timed": len(base_ms),
@@ -143,10 +153,12 @@ def run_discovery_bench(
     return out
 
 
-def _candidates_per_frame(params, camera, imgs, angles) -> float:
+def _candidates_per_frame(params, camera, imgs, angles, ranged) -> float:
     """Candidates per frame over one pass of the sweep from a fresh pipeline (the first 4 frames have none)."""
     pipe = DiscoveryPipeline(params, camera)
-    return float(np.mean([len(pipe.process(img, *a).candidates) for img, a in zip(imgs, angles, strict=True)]))
+    return float(
+        np.mean([len(pipe.process(img, *a, **r).candidates) for img, a, r in zip(imgs, angles, ranged, strict=True)])
+    )
 
 
 # Runs this file as __main__ with the given source folders first on sys.path (argv: bench args, then the folders).
@@ -154,7 +166,7 @@ _BOOT = (
     "import runpy, sys; n = int(sys.argv[1]); sys.path[:0] = sys.argv[2 + n:]; "
     "sys.argv = [sys.argv[0], *sys.argv[2:2 + n]]; runpy.run_path(%r, run_name='__main__')"
 )
-AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame")
+AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame", "depth")
 
 
 def _bench_process(source_dirs: list[str], seconds: float) -> dict:

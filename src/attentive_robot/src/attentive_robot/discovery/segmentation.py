@@ -16,8 +16,6 @@ import math
 
 import cv2
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
 # The resolution the thesis parameters were chosen for (the Asus Xtion).
 REFERENCE_WIDTH = 640
@@ -134,25 +132,35 @@ def split_at_range_jumps(labels: np.ndarray, depth: np.ndarray, max_jump: float)
         raise ValueError(f"max_jump must be > 0, got {max_jump}")
     h, w = labels.shape
     known = np.isfinite(depth) & (depth > 0)
-    index = np.arange(h * w).reshape(h, w)
 
     def joined(a, b):  # neighbour pairs (a, b) that stay in one piece
         same = labels[a] == labels[b]
         both = known[a] & known[b]
-        near = np.abs(depth[a] - depth[b]) <= max_jump * np.minimum(depth[a], depth[b])
+        with np.errstate(invalid="ignore"):  # NaN ranges: not both known, so never compared
+            near = np.abs(depth[a] - depth[b]) <= max_jump * np.minimum(depth[a], depth[b])
         return same & (~both | near)
 
-    right = (slice(None), slice(None, -1)), (slice(None), slice(1, None))
-    down = (slice(None, -1), slice(None)), (slice(1, None), slice(None))
-    rows, cols = [], []
-    for a, b in (right, down):
-        keep = joined(a, b)
-        rows.append(index[a][keep])
-        cols.append(index[b][keep])
-    r, c = np.concatenate(rows), np.concatenate(cols)
-    graph = sp.csr_matrix((np.ones(r.size, np.int8), (r, c)), shape=(h * w, h * w))
-    _, pieces = connected_components(graph, directed=False)
-    return pieces.reshape(h, w).astype(np.int32)
+    # OpenCV's connected components cannot cut between two pixels, so the pixels go on the even cells of a grid
+    # twice as fine and each kept neighbour link on the odd cell between them: 4-connected pieces of that grid are
+    # the pieces of the label image (8x faster at 256x192 than scipy's connected_components on the pixel graph).
+    grid = np.zeros((2 * h - 1, 2 * w - 1), np.uint8)
+    grid[::2, ::2] = 1
+    grid[::2, 1::2] = joined((slice(None), slice(None, -1)), (slice(None), slice(1, None)))
+    grid[1::2, ::2] = joined((slice(None, -1), slice(None)), (slice(1, None), slice(None)))
+    _, pieces = cv2.connectedComponents(grid, connectivity=4, ltype=cv2.CV_32S)
+    pieces = pieces[::2, ::2] - 1  # 0 is the links' background
+    return raster_order(pieces)
+
+
+def raster_order(labels: np.ndarray) -> np.ndarray:
+    """Labels 0..n-1 renumbered in the order they first appear in raster order (a no-op when they already do)."""
+    flat = labels.ravel()
+    if flat.size == 0 or (flat[0] == 0 and np.all(np.diff(np.maximum.accumulate(flat)) <= 1)):
+        return labels.astype(np.int32, copy=False)
+    _, first, inverse = np.unique(flat, return_index=True, return_inverse=True)
+    rank = np.empty(first.size, np.int32)
+    rank[np.argsort(first, kind="stable")] = np.arange(first.size, dtype=np.int32)
+    return rank[inverse].reshape(labels.shape)
 
 
 def compact_labels(labels: np.ndarray) -> np.ndarray:
