@@ -247,7 +247,10 @@ def test_bench_reports_pipeline_against_segmentation_alone():
     out = run_discovery_bench(seconds=0.2, frames=6, baseline_frames=1)
     assert (out["width"], out["height"]) == (640, 480) and out["threads"] == 1
     assert out["frames_timed"] >= 6 and out["source"] == "apes_sim:lab"
-    assert out["depth"] is True  # the sim's range images go with the frames, as the depth camera's on the robot
+    # the sim's range images, as the depth camera's on the robot, go to a second pipeline timed in the same loop
+    depth = out["with_depth"]
+    assert depth["fps"] == pytest.approx(1000.0 / depth["pipeline_ms"]) and depth["candidates_per_frame"] > 0
+    assert depth["speedup_vs_thesis"] == pytest.approx(1000.0 / out["thesis_fps"] / depth["pipeline_ms"])
     # the baseline is timed inside the loop: one thesis frame per BASELINE_EVERY pipeline frames, at least one
     assert out["thesis_frames_timed"] >= max(1, out["frames_timed"] // 4)
     assert out["fps"] == pytest.approx(1000.0 / out["pipeline_ms"])
@@ -273,6 +276,9 @@ def test_bench_against_a_git_revision_runs_both_codes_alternately_and_cleans_up(
     if clean == 0:  # HEAD's discovery is this checkout's: it finds the same on the same frames
         assert pair["this"]["candidates_per_frame"] == pair["against"]["candidates_per_frame"]
     assert out["pipeline_ms_ratio"] == pytest.approx(pair["this"]["pipeline_ms"] / pair["against"]["pipeline_ms"])
+    assert out["with_depth_pipeline_ms_ratio"] == pytest.approx(
+        pair["this"]["with_depth"]["pipeline_ms"] / pair["against"]["with_depth"]["pipeline_ms"]
+    )
     listed = subprocess.run(["git", "-C", str(root), "worktree", "list"], capture_output=True, text=True).stdout
     assert "apes-bench-" not in listed  # the revision's worktree is gone
     with pytest.raises(ValueError, match="no such git revision"):

@@ -1,11 +1,11 @@
 """Discovery benchmark: the full per-frame pipeline against segmentation alone, on one core, in one run.
 
-Frames: 640x480 renders of the simulated lab along a pan sweep (apes_sim, rendered once before timing), with their
-registered range images as the robot's depth camera gives them (the pipeline's range_jump cuts on them; the thesis
-method has no use for them), or of the synthetic panorama room, without ranges, when apes_sim/pybullet are missing.
-Each frame is timed twice, interleaved so that both see the same machine load: segmentation alone (the
-GraphSegmentation calls of every level, on images already at their working resolutions) and the full pipeline
-(resize, segmentation, range cuts, region graphs, merging, tracking, candidates).
+Frames: 640x480 renders of the simulated lab along a pan sweep (apes_sim, rendered once before timing), or of the
+synthetic panorama room when apes_sim/pybullet are missing. Each frame is timed twice, interleaved so that both see
+the same machine load: segmentation alone (the GraphSegmentation calls of every level, on images already at their
+working resolutions) and the full pipeline (resize, segmentation, region graphs, merging, tracking, candidates), on
+the images alone: what the thesis method gets. With the sim's registered range images (the robot's depth camera),
+a second pipeline is timed in the same loop on images and ranges (`with_depth`: range_jump's cuts included).
 overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the same run is the literal thesis method
 (one segmentation at 640x480) on the same frames, in its own pass of the sweep, one of its frames timed after every
 BASELINE_EVERY of the pipeline's, so that it too sees the same machine load (timed after the pipeline's run, 6
@@ -91,6 +91,7 @@ def run_discovery_bench(
     if "depth" not in inspect.signature(pipe.process).parameters:
         depths = [None] * len(imgs)
     ranged = [{} if d is None else {"depth": d} for d in depths]
+    with_depth = DiscoveryPipeline(params, camera) if any(ranged) else None
     # Inputs of segmentation alone: each level's image at its working resolution, prepared outside the timing.
     seg_inputs = []
     for img in imgs:
@@ -98,27 +99,36 @@ def run_discovery_bench(
         seg_inputs.append([lv.segmenter.resize(base) for lv in pipe.levels])
     thesis = DiscoveryPipeline(DiscoveryParams.thesis(), camera)
     for i in range(3):  # warm-up: caches, pixel grids, lazy imports
-        pipe.process(imgs[i], *angles[i], **ranged[i])
+        pipe.process(imgs[i], *angles[i])
         thesis.process(imgs[i], *angles[i])
-    pipe.reset()
-    thesis.reset()
+        if with_depth is not None:
+            with_depth.process(imgs[i], *angles[i], **ranged[i])
+    for p in (pipe, thesis, with_depth):
+        if p is not None:
+            p.reset()
 
-    seg_ms, pipe_ms, steps, base_ms = [], [], [], []
+    seg_ms, pipe_ms, steps, base_ms, depth_ms = [], [], [], [], []
     deadline = time.perf_counter() + max(1.0, seconds)
     k = 0
     while time.perf_counter() < deadline or k < len(imgs) or len(base_ms) < baseline_frames:
         i = k % len(imgs)
-        if i == 0 and k:
-            pipe.reset()  # replay the sweep as a new run (the head would not jump back)
+        if i == 0 and k:  # replay the sweep as a new run (the head would not jump back)
+            pipe.reset()
+            if with_depth is not None:
+                with_depth.reset()
         t0 = time.perf_counter()
         for lv, work in zip(pipe.levels, seg_inputs[i], strict=True):
             lv.segmenter.segment_working(work)
         t1 = time.perf_counter()
-        res = pipe.process(imgs[i], *angles[i], stamp=0.1 * k, **ranged[i])
+        res = pipe.process(imgs[i], *angles[i], stamp=0.1 * k)
         t2 = time.perf_counter()
         seg_ms.append((t1 - t0) * 1e3)
         pipe_ms.append((t2 - t1) * 1e3)
         steps.append(res.timings)
+        if with_depth is not None:
+            t0 = time.perf_counter()
+            with_depth.process(imgs[i], *angles[i], stamp=0.1 * k, **ranged[i])
+            depth_ms.append((time.perf_counter() - t0) * 1e3)
         k += 1
         if k % BASELINE_EVERY == 0 or (len(base_ms) < baseline_frames and time.perf_counter() >= deadline):
             j = len(base_ms) % len(imgs)  # the thesis method's own pass of the sweep
@@ -141,12 +151,19 @@ def run_discovery_bench(
         "segmentation_ms": seg_mean,
         "steps_ms": {key: float(np.mean([s[key] for s in steps])) for key in steps[0]},
         "levels": [f"{lv.segmenter.width}x{lv.segmenter.height}" for lv in pipe.levels],
-        "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles, ranged),
-        "depth": any(ranged),
+        "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles, [{}] * len(imgs)),
         "frames_timed": len(pipe_ms),
         "thesis_fps": 1000.0 / float(np.mean(base_ms)),
         "thesis_frames_timed": len(base_ms),
         "speedup_vs_thesis": float(np.mean(base_ms)) / pipe_mean,
+        "with_depth": None
+        if with_depth is None
+        else {
+            "fps": 1000.0 / float(np.mean(depth_ms)),
+            "pipeline_ms": float(np.mean(depth_ms)),
+            "speedup_vs_thesis": float(np.mean(base_ms)) / float(np.mean(depth_ms)),
+            "candidates_per_frame": _candidates_per_frame(params, camera, imgs, angles, ranged),
+        },
         "threads": cv2.getNumThreads(),
         "source": source,
     }
@@ -166,7 +183,7 @@ _BOOT = (
     "import runpy, sys; n = int(sys.argv[1]); sys.path[:0] = sys.argv[2 + n:]; "
     "sys.argv = [sys.argv[0], *sys.argv[2:2 + n]]; runpy.run_path(%r, run_name='__main__')"
 )
-AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame", "depth")
+AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame", "with_depth")
 
 
 def _bench_process(source_dirs: list[str], seconds: float) -> dict:
@@ -226,7 +243,7 @@ def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
     def series(side: str, key: str) -> list[float]:
         return [p[side][key] for p in pairs]
 
-    return {
+    out = {
         "against": rev,
         "against_commit": sha,
         "pairs": pairs,
@@ -240,6 +257,14 @@ def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
             / np.mean([1e3 / f for f in series("against", "thesis_fps")])
         ),
     }
+    if all(p[side]["with_depth"] for p in pairs for side in ("this", "against")):
+        depth_ms = {
+            side: np.mean([p[side]["with_depth"]["pipeline_ms"] for p in pairs]) for side in ("this", "against")
+        }
+        out["with_depth_speedup_vs_thesis"] = [p["this"]["with_depth"]["speedup_vs_thesis"] for p in pairs]
+        out["against_with_depth_speedup_vs_thesis"] = [p["against"]["with_depth"]["speedup_vs_thesis"] for p in pairs]
+        out["with_depth_pipeline_ms_ratio"] = float(depth_ms["this"] / depth_ms["against"])
+    return out
 
 
 def main(argv=None) -> int:
