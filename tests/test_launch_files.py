@@ -22,6 +22,16 @@ def test_the_simulation_demo_launch_runs_the_whole_mission():
     assert sorted(alias) == sorted(mission)
     for node in ("/sim_camera", "/discovery", "/exploration", "/recognizer", "/spm", "/demo_mission", "/record"):
         assert node in alias
+    # The bag holds the depth image the discovery node cut with, unless record_depth:=false.
+    for pkg, launch in (("apes_eval", "demo.launch"), ("spm", "explore_place.launch")):
+        recorded = roslaunch("--args", "/record", pkg, launch, "record:=true").split()
+        assert "/camera/depth_registered/image_raw" in recorded or "camera/depth_registered/image_raw" in recorded
+        assert "/camera/rgb/image_raw" in recorded or "camera/rgb/image_raw" in recorded
+        without = roslaunch("--args", "/record", pkg, launch, "record:=true", "record_depth:=false").split()
+        assert sorted(set(recorded) - set(without)) in (
+            ["/camera/depth_registered/image_raw"],
+            ["camera/depth_registered/image_raw"],
+        ), launch
     params = yaml.safe_load(roslaunch("--dump-params", "apes_sim", "demo.launch", "scene:=lounge"))
     assert params["/demo_mission/scene"] == "lounge" and params["/sim_camera/scene"] == "lounge"
     assert params["/demo_mission/base_points"] == []  # every base point of the scene

@@ -12,6 +12,8 @@
   <arg name="gui" default="false"/>
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
   <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
+  <arg name="record_depth" default="true"
+       doc="with record: the depth image too, so that ./apes eval discovery --bag cuts at range jumps as the node did"/>
   <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
@@ -29,13 +31,15 @@
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
 
-  <!-- The camera (both topics), the head, what discovery, exploration, recognition and the place model made, the
-       ground truth (for offline evaluation) and /apes/mission_info (scene, parameters, code revision). -->
+  <!-- The camera (its colour image and, with record_depth, its depth image), the head, what discovery, exploration,
+       recognition and the place model made, the ground truth (for offline evaluation) and /apes/mission_info (scene,
+       parameters, code revision). -->
+  <arg name="recorded_depth" value="$(eval '/camera/depth_registered/image_raw' if arg('record_depth') else '')"/>
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
         args="-O $(arg out_dir)/mission.bag --lz4 /apes/mission_info /camera/rgb/image_raw /camera/rgb/camera_info
               /joint_states /discovery/candidates /exploration/fixation /exploration/state /exploration/done
               /recognition/labelled_candidates /spm/graph /spm/ssm /spm/pending_looks /ground_truth/objects
-              /ground_truth/instances"/>
+              /ground_truth/instances $(arg recorded_depth)"/>
 
   <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>

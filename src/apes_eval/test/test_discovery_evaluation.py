@@ -3,6 +3,7 @@
 import json
 import math
 import os
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -332,9 +333,11 @@ def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
     assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
 
 
-def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None):
+def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None):
     """A bag as ./apes demo records one, with the topics eval_bag reads: the camera's images and CameraInfo, the
-    joint states at twice the image rate, and the exploration's state when the base point starts."""
+    joint states at twice the image rate, the exploration's state when the base point starts and, given depths,
+    the registered depth images (32FC1 metres or 16UC1 millimetres) of the images' stamps, each written after its
+    image as a camera driver's second topic arrives."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -353,6 +356,8 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
         c_info = w.add_connection("/camera/rgb/camera_info", Info.__msgtype__, typestore=ts)
         c_js = w.add_connection("/joint_states", Joints.__msgtype__, typestore=ts)
         c_state = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
+        if depths is not None:
+            c_depth = w.add_connection("/camera/depth_registered/image_raw", Image.__msgtype__, typestore=ts)
         w.write(
             c_state, int(stamp0 * 1e9), ts.serialize_ros1(String(data="exploring base_point=0"), String.__msgtype__)
         )
@@ -402,6 +407,19 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
                 data=np.ascontiguousarray(rgb).ravel(),
             )
             w.write(c_img, int(t * 1e9) + 1, ts.serialize_ros1(img, Image.__msgtype__))
+            if depths is not None:
+                d = np.ascontiguousarray(depths[i])
+                enc = "16UC1" if d.dtype == np.uint16 else "32FC1"
+                dimg = Image(
+                    header=header(t),
+                    height=d.shape[0],
+                    width=d.shape[1],
+                    encoding=enc,
+                    is_bigendian=0,
+                    step=d.shape[1] * d.itemsize,
+                    data=d.view(np.uint8).ravel(),
+                )
+                w.write(c_depth, int(t * 1e9) + 2, ts.serialize_ros1(dimg, Image.__msgtype__))
 
 
 def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
@@ -427,6 +445,51 @@ def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
     for key in ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids"):
         assert out[key] == pytest.approx(want[key]), key
     assert out["candidates_per_frame"] > 1
+
+
+def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp_path):
+    """With range_jump on, each frame is cut where its recorded depth image jumps, as the live node cuts it: the
+    bag's figures are those of the pipeline given the same depth images, and differ from those without them."""
+    from apes_eval.discovery import VideoFigures
+    from attentive_robot.discovery.pipeline import DiscoveryPipeline
+
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
+    angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(16)]
+    rendered = [world.render(p, t) for p, t in angles]
+    frames = [f.rgb for f in rendered]
+    # Objects at 1.5 m before a wall at 4 m, the image's right half twice as far: a cut down every segment there.
+    step = np.where(np.arange(160) >= 80, 2.0, 1.0)[None, :]
+    metres = [(np.where(f.instance > 0, 1.5, 4.0) * step).astype(np.float32) for f in rendered]
+    params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
+
+    def direct(depths):
+        pipe = DiscoveryPipeline(params, cam)
+        figures = VideoFigures(params.track_window)
+        for i, (rgb, (p, t)) in enumerate(zip(frames, angles, strict=True)):
+            figures.update(pipe.process(rgb, p, t, stamp=100.0 + i / 10.0, depth=None if depths is None else depths[i]))
+        return figures.figures(10.0)
+
+    with_depth, without = direct(metres), direct(None)
+    assert with_depth["candidate_ids"] != without["candidate_ids"]  # the depth images change what is found
+    keys = ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids")
+    for name, depths in (("metres", metres), ("millimetres", [np.rint(d * 1000).astype(np.uint16) for d in metres])):
+        bag = tmp_path / f"{name}.bag"
+        _write_mission_bag(bag, frames, angles, camera=cam, depths=depths)
+        out = eval_bag(str(bag), params=params)
+        assert (out["frames"], out["frames_with_depth"], out["bad_depth_images"]) == (16, 16, 0), name
+        for key in keys:
+            assert out[key] == pytest.approx(with_depth[key]), (name, key)
+    # range_jump off, as the node: the depth images are not read.
+    off = eval_bag(str(tmp_path / "metres.bag"), params=replace(params, range_jump=0.0))
+    assert off["frames_with_depth"] == 0
+    # Depth images of another size are counted and the frames go on without them.
+    bag = tmp_path / "small.bag"
+    _write_mission_bag(bag, frames, angles, camera=cam, depths=[d[::2, ::2] for d in metres])
+    out = eval_bag(str(bag), params=params)
+    assert (out["frames"], out["frames_with_depth"], out["bad_depth_images"]) == (16, 0, 16)
+    for key in keys:
+        assert out[key] == pytest.approx(without[key]), key
 
 
 def test_eval_bag_without_images_is_a_one_line_error(tmp_path):

@@ -19,6 +19,8 @@
   <arg name="recognition_machine" default="" doc="a declared machine to run the recogniser on; empty = here"/>
   <arg name="prompt" default="console" doc="console | topic (mission/next only)"/>
   <arg name="record" default="false" doc="true: record the mission to bag (rosbag, lz4)"/>
+  <arg name="record_depth" default="true"
+       doc="with record: the depth image too (./apes eval discovery --bag then cuts at range jumps as the node did)"/>
   <arg name="bag" default="$(env HOME)/apes_$(arg place).bag" doc="the bag record:=true writes"/>
 
   <include file="$(find apes_head)/launch/head.launch">
@@ -42,12 +44,14 @@
     <arg name="place" value="$(arg place)"/>
     <arg name="database" value="$(arg database)"/>
   </include>
-  <!-- The camera (as remapped), the head, and what discovery, exploration, recognition and the place model made:
-       ./apes eval and replay.launch read it. -->
+  <!-- The camera (as remapped; its depth image with record_depth), the head, and what discovery, exploration,
+       recognition and the place model made: ./apes eval and replay.launch read it. -->
+  <arg name="recorded_depth" value="$(eval arg('depth') if arg('record_depth') else '')"/>
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
         args="-O $(arg bag) --lz4 $(arg image) $(arg camera_info) /joint_states /discovery/candidates
               /exploration/fixation /exploration/state /exploration/done /recognition/labelled_candidates /spm/graph
-              /spm/ssm /spm/pending_looks /head/telemetry /diagnostics"/>
+              /spm/ssm /spm/pending_looks /head/telemetry /diagnostics
+              $(arg recorded_depth)"/>
   <node pkg="spm" type="place_mission" name="place_mission" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>

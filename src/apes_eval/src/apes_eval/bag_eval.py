@@ -31,6 +31,7 @@ INFO = "/apes/mission_info"
 STATE = "/exploration/state"
 JOINTS = "/joint_states"
 IMAGE = "/camera/rgb/image_raw"
+DEPTH = "/camera/depth_registered/image_raw"
 CAMERA_INFO = "/camera/rgb/camera_info"
 
 

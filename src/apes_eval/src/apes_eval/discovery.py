@@ -673,14 +673,18 @@ def eval_video(
 
 def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int | None = None, progress=False) -> dict:
     """The video figures of discovery rerun on a recorded mission's camera images (/camera/rgb/image_raw), each at
-    the head angles of its stamp (/joint_states, interpolated) through the recorded camera (/camera/rgb/camera_info).
+    the head angles of its stamp (/joint_states, interpolated) through the recorded camera (/camera/rgb/camera_info)
+    and, as the discovery node does when range_jump is on, with the registered depth image nearest its stamp within
+    the node's depth_match_s (/camera/depth_registered/image_raw, where recorded; frames_with_depth counts them).
     Tracks are reset when a base point's exploration starts (its first "exploring" on /exploration/state), as the
     exploration node resets the discovery node's. Frames whose head angles are not known within 0.1 s are skipped
     (counted in frames_skipped)."""
+    from apes_common.depth import DepthBuffer, depth_metres
     from apes_common.geometry import HeadAngleHistory
-    from apes_common.image_conversion import ImageEncodingError, to_rgb8
+    from apes_common.image_conversion import ImageEncodingError, image_to_numpy, to_rgb8
     from apes_eval.bag_eval import (
         CAMERA_INFO,
+        DEPTH,
         IMAGE,
         JOINTS,
         STATE,
@@ -691,7 +695,9 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
         open_bag,
         stamp_s,
     )
+    from attentive_robot.node_params import DiscoveryNodeParams
 
+    params = params or DiscoveryParams()
     reader = open_bag(path)
     history = HeadAngleHistory(max_samples=10**7)
     camera = None
@@ -699,8 +705,56 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     started: set[int | None] = set()
     pipeline = None
     figures: VideoFigures | None = None
-    skipped = 0
+    counts = {"skipped": 0, "with_depth": 0, "bad_depth": 0}
     stamps: list[float] = []
+    # The node pairs each image with the depth image nearest its stamp; in a bag the depth image of a stamp may come
+    # just after its colour image, so an image waits here until a depth image at or past its stamp is read.
+    depths = DepthBuffer(DiscoveryNodeParams().depth_match_s, max_len=10)
+    pending: list = []  # (bag time s, image message), oldest first
+    latest_depth = -math.inf
+
+    def process(bag_s: float, msg) -> None:
+        nonlocal pipeline, figures
+        t = stamp_s(msg)
+        head = history.at(t, max_extrapolation=0.1)
+        try:
+            rgb = to_rgb8(msg)
+        except ImageEncodingError:
+            head = None
+        if head is None:
+            counts["skipped"] += 1
+            return
+        if pipeline is None:
+            h, w = rgb.shape[:2]
+            cam = camera or PinholeCamera.from_fov(w, h, 58.0, 45.0)
+            pipeline = DiscoveryPipeline(params, cam)
+            figures = VideoFigures(pipeline.params.track_window)
+        while resets and resets[0] <= bag_s:
+            resets.pop(0)
+            pipeline.reset()
+        depth = None
+        depth_msg = depths.nearest(t, wait=False) if params.range_jump > 0 else None
+        if depth_msg is not None:
+            try:
+                depth = depth_metres(image_to_numpy(depth_msg))
+            except ValueError:  # a bad depth image: the frame goes on without it, as in the node
+                counts["bad_depth"] += 1
+            if depth is not None and depth.shape != rgb.shape[:2]:
+                depth = None
+                counts["bad_depth"] += 1
+        counts["with_depth"] += depth is not None
+        figures.update(pipeline.process(rgb, head[0], head[1], stamp=t, depth=depth))
+        stamps.append(t)
+        if progress and figures.frames % 50 == 0:
+            _log(f"[bag] frame {figures.frames}: candidates/frame {figures.candidates / figures.frames:.1f}")
+
+    def flush(bag_s: float, everything: bool = False) -> None:
+        while pending and (everything or stamp_s(pending[0][1]) <= latest_depth or pending[0][0] < bag_s - 1.0):
+            if max_frames is not None and figures is not None and figures.frames >= max_frames:
+                pending.clear()
+                return
+            process(*pending.pop(0))
+
     try:
         conns = {c.topic: c for c in reader.connections}
         for need in (IMAGE, JOINTS):
@@ -721,38 +775,27 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
                 if base_point not in started:  # a base point's first "exploring": its exploration starts
                     started.add(base_point)
                     resets.append(bag_ns * 1e-9)
-        for conn, bag_ns, raw in reader.messages(connections=[conns[IMAGE]]):
+        with_depth = DEPTH in conns and params.range_jump > 0
+        streams = [conns[IMAGE]] + ([conns[DEPTH]] if with_depth else [])
+        for conn, bag_ns, raw in reader.messages(connections=streams):
             if max_frames is not None and figures is not None and figures.frames >= max_frames:
                 break
             msg = reader.deserialize(raw, conn.msgtype)
-            t = stamp_s(msg)
-            head = history.at(t, max_extrapolation=0.1)
-            try:
-                rgb = to_rgb8(msg)
-            except ImageEncodingError:
-                head = None
-            if head is None:
-                skipped += 1
-                continue
-            if pipeline is None:
-                h, w = rgb.shape[:2]
-                cam = camera or PinholeCamera.from_fov(w, h, 58.0, 45.0)
-                pipeline = DiscoveryPipeline(params, cam)
-                figures = VideoFigures(pipeline.params.track_window)
-            while resets and resets[0] <= bag_ns * 1e-9:
-                resets.pop(0)
-                pipeline.reset()
-            figures.update(pipeline.process(rgb, head[0], head[1], stamp=t))
-            stamps.append(t)
-            if progress and figures.frames % 50 == 0:
-                _log(f"[bag] frame {figures.frames}: candidates/frame {figures.candidates / figures.frames:.1f}")
+            if conn.topic == DEPTH:
+                latest_depth = max(latest_depth, stamp_s(msg))
+                depths.add(stamp_s(msg), msg)
+            else:
+                pending.append((bag_ns * 1e-9, msg))
+            flush(bag_ns * 1e-9, everything=not with_depth)
+        flush(math.inf, everything=True)
     finally:
         reader.close()
     if figures is None or figures.frames == 0:
         raise BagError(path, f"no {IMAGE} frame with head angles at its stamp")
     span = stamps[-1] - stamps[0]
     fps = (len(stamps) - 1) / span if span > 0 else 10.0
-    out = {"bag": str(path), "fps_video": fps, "frames_skipped": skipped}
+    out = {"bag": str(path), "fps_video": fps, "frames_skipped": counts["skipped"]}
+    out.update(frames_with_depth=counts["with_depth"], bad_depth_images=counts["bad_depth"])
     out.update(figures.figures(fps))
     return out
 
