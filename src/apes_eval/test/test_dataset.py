@@ -168,7 +168,8 @@ def test_the_same_seed_gives_the_same_files(captured, scene_file, tmp_path):
 def test_a_recapture_replaces_its_records_and_labels_outside_classes_are_unknown(captured, scene_file, tmp_path):
     out = tmp_path / "ds"
     shutil.copytree(captured[0], out)
-    summary = capture(scene_file, out, [0], classes=["red", "blue"], **KW)
+    # No cap here: under one, which of the unknown class's crops are kept (the green object's or the walls') is chance.
+    summary = capture(scene_file, out, [0], classes=["red", "blue"], **{**KW, "per_class": 10**4})
     records = read_manifest(out)
     assert len(records) == summary["crops"]  # replaced, not added to
     assert {r["file"] for r in records} == files_on_disk(out)  # the files of the replaced records are gone
