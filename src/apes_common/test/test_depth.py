@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from apes_common.depth import MIN_VALID_FRAC, DepthBuffer, depth_metres, region_range
+from apes_common.depth import MIN_VALID_FRAC, DepthBuffer, depth_metres, depth_millimetres, region_range
 from apes_common.geometry import PinholeCamera
 
 CAMERA = PinholeCamera(width=80, height=60, fx=50.0, fy=50.0, cx=40.0, cy=30.0)
@@ -56,6 +56,16 @@ def test_uint16_millimetres_and_a_depth_image_of_another_resolution():
     x = (31.0 - 20.0) / 25.0  # the mask at half resolution covers pixels u 30, 31, v 14, 15 (centres 30.5, 31.5)
     assert r == pytest.approx(2.5 * math.sqrt(1 + x * x), rel=0.01)
     assert math.isnan(region_range(depth_mm, box(28, 32, 0, 30), CAMERA))
+
+
+def test_millimetres_round_trip_to_the_nearest_millimetre():
+    metres = np.array([[1.2344, 1.2346, np.nan, 0.0], [-1.0, np.inf, 70.0, 0.0004]], dtype=np.float32)
+    mm = depth_millimetres(metres)
+    assert mm.dtype == np.uint16
+    assert mm.tolist() == [[1234, 1235, 0, 0], [0, 0, 0, 0]]  # 70 m and 0.4 mm: no return, as on the camera
+    back = depth_metres(mm)
+    assert back[0, :2] == pytest.approx([1.234, 1.235]) and np.isnan(back[0, 2:]).all() and np.isnan(back[1]).all()
+    assert depth_millimetres(mm).tolist() == mm.tolist()  # millimetres in, the same out
 
 
 def test_bad_depth_images_are_refused():

@@ -333,11 +333,23 @@ def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
     assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
 
 
-def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None):
+def _register_candidate_types(ts):
+    """attentive_robot's ObjectCandidate(Array) in a rosbags typestore, from the package's .msg files."""
+    from rosbags.typesys import get_types_from_msg
+
+    msg_dir = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
+    types = {}
+    for name in ("ObjectCandidate", "ObjectCandidateArray"):
+        types.update(get_types_from_msg((msg_dir / f"{name}.msg").read_text(), f"attentive_robot/msg/{name}"))
+    ts.register(types)
+
+
+def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None, candidates=None):
     """A bag as ./apes demo records one, with the topics eval_bag reads: the camera's images and CameraInfo, the
     joint states at twice the image rate, the exploration's state when the base point starts and, given depths,
     the registered depth images (32FC1 metres or 16UC1 millimetres) of the images' stamps, each written after its
-    image as a camera driver's second topic arrives."""
+    image as a camera driver's second topic arrives, and, given candidates (each frame's candidate pixel areas),
+    /discovery/candidates as the live node published them."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -346,6 +358,12 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
     Image, Info = ts.types["sensor_msgs/msg/Image"], ts.types["sensor_msgs/msg/CameraInfo"]
     Joints, String = ts.types["sensor_msgs/msg/JointState"], ts.types["std_msgs/msg/String"]
     Roi = ts.types["sensor_msgs/msg/RegionOfInterest"]
+    if candidates is not None:
+        _register_candidate_types(ts)
+        Cand, CandArray = (
+            ts.types["attentive_robot/msg/ObjectCandidate"],
+            ts.types["attentive_robot/msg/ObjectCandidateArray"],
+        )
 
     def header(t):
         sec = int(t)
@@ -358,6 +376,8 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
         c_state = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
         if depths is not None:
             c_depth = w.add_connection("/camera/depth_registered/image_raw", Image.__msgtype__, typestore=ts)
+        if candidates is not None:
+            c_cand = w.add_connection("/discovery/candidates", CandArray.__msgtype__, typestore=ts)
         w.write(
             c_state, int(stamp0 * 1e9), ts.serialize_ros1(String(data="exploring base_point=0"), String.__msgtype__)
         )
@@ -420,6 +440,35 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
                     data=d.view(np.uint8).ravel(),
                 )
                 w.write(c_depth, int(t * 1e9) + 2, ts.serialize_ros1(dimg, Image.__msgtype__))
+            if candidates is not None:
+                roi = Roi(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+                empty = Image(
+                    header=header(t),
+                    height=0,
+                    width=0,
+                    encoding="mono8",
+                    is_bigendian=0,
+                    step=0,
+                    data=np.zeros(0, np.uint8),
+                )
+                cands = [
+                    Cand(
+                        id=k,
+                        pan=0.0,
+                        tilt=0.0,
+                        angular_radius=0.0,
+                        solid_angle=0.0,
+                        area_px=area,
+                        mean_rgb=np.zeros(3, np.float32),
+                        lifespan=1,
+                        range=math.nan,
+                        bbox=roi,
+                        mask=empty,
+                    )
+                    for k, area in enumerate(candidates[i])
+                ]
+                arr = CandArray(header=header(t), head_pan=pan, head_tilt=tilt, segments=len(cands), candidates=cands)
+                w.write(c_cand, int(t * 1e9) + 3, ts.serialize_ros1(arr, CandArray.__msgtype__))
 
 
 def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
@@ -465,19 +514,22 @@ def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp
 
     def direct(depths):
         pipe = DiscoveryPipeline(params, cam)
-        figures = VideoFigures(params.track_window)
+        figures, areas = VideoFigures(params.track_window), []
         for i, (rgb, (p, t)) in enumerate(zip(frames, angles, strict=True)):
-            figures.update(pipe.process(rgb, p, t, stamp=100.0 + i / 10.0, depth=None if depths is None else depths[i]))
-        return figures.figures(10.0)
+            res = pipe.process(rgb, p, t, stamp=100.0 + i / 10.0, depth=None if depths is None else depths[i])
+            figures.update(res)
+            areas.append([int(c.area_px) for c in res.candidates])
+        return figures.figures(10.0), areas
 
-    with_depth, without = direct(metres), direct(None)
+    (with_depth, live), (without, _) = direct(metres), direct(None)
     assert with_depth["candidate_ids"] != without["candidate_ids"]  # the depth images change what is found
     keys = ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids")
     for name, depths in (("metres", metres), ("millimetres", [np.rint(d * 1000).astype(np.uint16) for d in metres])):
         bag = tmp_path / f"{name}.bag"
-        _write_mission_bag(bag, frames, angles, camera=cam, depths=depths)
+        _write_mission_bag(bag, frames, angles, camera=cam, depths=depths, candidates=live)
         out = eval_bag(str(bag), params=params)
         assert (out["frames"], out["frames_with_depth"], out["bad_depth_images"]) == (16, 16, 0), name
+        assert out["as_recorded"] == {"frames": 16, "same_candidates": 16, "share": 1.0}  # the node's candidates
         for key in keys:
             assert out[key] == pytest.approx(with_depth[key]), (name, key)
     # range_jump off, as the node: the depth images are not read.
@@ -485,9 +537,10 @@ def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp
     assert off["frames_with_depth"] == 0
     # Depth images of another size are counted and the frames go on without them.
     bag = tmp_path / "small.bag"
-    _write_mission_bag(bag, frames, angles, camera=cam, depths=[d[::2, ::2] for d in metres])
+    _write_mission_bag(bag, frames, angles, camera=cam, depths=[d[::2, ::2] for d in metres], candidates=live)
     out = eval_bag(str(bag), params=params)
     assert (out["frames"], out["frames_with_depth"], out["bad_depth_images"]) == (16, 0, 16)
+    assert out["as_recorded"]["frames"] == 16 and out["as_recorded"]["same_candidates"] < 16  # not the node's
     for key in keys:
         assert out[key] == pytest.approx(without[key]), key
 

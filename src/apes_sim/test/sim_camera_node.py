@@ -65,16 +65,20 @@ class SimCamera(unittest.TestCase):
         world.close()
         diff = np.abs(after.astype(int) - expected.astype(int))
         self.assertLess(np.mean(diff > 40), 0.02)
-        # the registered depth image of that frame: same stamp and size, metres along the optical axis, NaN = nothing
+        # the registered depth image of that frame: same stamp and size, millimetres along the optical axis as the
+        # Xtion's depth_registered/image_raw, 0 = nothing
         depth_msg = next(d for d in reversed(self.depths) if d.header.stamp == msg.header.stamp)
-        self.assertEqual((depth_msg.encoding, depth_msg.width, depth_msg.height), ("32FC1", 320, 240))
-        depth = image_to_numpy(depth_msg)
+        self.assertEqual((depth_msg.encoding, depth_msg.width, depth_msg.height), ("16UC1", 320, 240))
+        raw = image_to_numpy(depth_msg)
+        self.assertEqual(raw.dtype, np.uint16)
+        depth = raw.astype(np.float64) / 1000.0
+        depth[raw == 0] = np.nan
         world = SimWorld(rospy.get_param("/sim_camera/scene"))
         truth = world.render(math.radians(30.0), math.radians(-10.0), camera=cam).depth
         world.close()
         seen = np.isfinite(truth)
         self.assertTrue(np.array_equal(np.isfinite(depth), seen))
-        np.testing.assert_allclose(depth[seen], truth[seen], rtol=1e-5)
+        np.testing.assert_allclose(depth[seen], truth[seen], atol=0.0005 + 1e-6)
 
     def test_3_move_to_base_point(self):
         poses = []

@@ -46,6 +46,14 @@ def depth_metres(depth: np.ndarray) -> np.ndarray:
     return _metres(_checked(depth))
 
 
+def depth_millimetres(depth: np.ndarray) -> np.ndarray:
+    """A depth image as uint16 millimetres, the Xtion's raw format (16UC1, 0 = no return): the inverse of
+    depth_metres to the nearest millimetre; invalid depths and those past 65.534 m are 0."""
+    metres = depth_metres(depth)
+    mm = np.rint(np.nan_to_num(metres, nan=0.0) * 1000.0)
+    return np.where((mm >= 1) & (mm <= 65534), mm, 0).astype(np.uint16)
+
+
 def region_range(depth: np.ndarray, mask: np.ndarray, camera: PinholeCamera) -> float:
     """The range (m) of a bool mask of the colour image (module docstring), NaN when fewer than MIN_VALID_FRAC of
     its pixels have a valid depth. camera: the colour camera at the mask's resolution; the depth image may have

@@ -32,6 +32,7 @@ STATE = "/exploration/state"
 JOINTS = "/joint_states"
 IMAGE = "/camera/rgb/image_raw"
 DEPTH = "/camera/depth_registered/image_raw"
+CANDIDATES = "/discovery/candidates"
 CAMERA_INFO = "/camera/rgb/camera_info"
 
 

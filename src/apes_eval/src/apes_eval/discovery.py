@@ -678,12 +678,17 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     the node's depth_match_s (/camera/depth_registered/image_raw, where recorded; frames_with_depth counts them).
     Tracks are reset when a base point's exploration starts (its first "exploring" on /exploration/state), as the
     exploration node resets the discovery node's. Frames whose head angles are not known within 0.1 s are skipped
-    (counted in frames_skipped)."""
+    (counted in frames_skipped).
+
+    Where the live node's /discovery/candidates were recorded, as_recorded counts the replayed frames that found
+    the same candidates as the node at that stamp (as many, of the same pixel areas): how faithful the replay is
+    (a frame the recorder lost, or a reset a frame earlier or later than the node's, parts them for a while)."""
     from apes_common.depth import DepthBuffer, depth_metres
     from apes_common.geometry import HeadAngleHistory
     from apes_common.image_conversion import ImageEncodingError, image_to_numpy, to_rgb8
     from apes_eval.bag_eval import (
         CAMERA_INFO,
+        CANDIDATES,
         DEPTH,
         IMAGE,
         JOINTS,
@@ -712,10 +717,13 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     depths = DepthBuffer(DiscoveryNodeParams().depth_match_s, max_len=10)
     pending: list = []  # (bag time s, image message), oldest first
     latest_depth = -math.inf
+    recorded: dict[int, list[int]] = {}  # the live node's candidate areas by stamp (us)
+    as_recorded = {"frames": 0, "same_candidates": 0}
 
     def process(bag_s: float, msg) -> None:
         nonlocal pipeline, figures
         t = stamp_s(msg)
+        live = recorded.pop(round(t * 1e6), None)
         head = history.at(t, max_extrapolation=0.1)
         try:
             rgb = to_rgb8(msg)
@@ -743,8 +751,12 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
                 depth = None
                 counts["bad_depth"] += 1
         counts["with_depth"] += depth is not None
-        figures.update(pipeline.process(rgb, head[0], head[1], stamp=t, depth=depth))
+        result = pipeline.process(rgb, head[0], head[1], stamp=t, depth=depth)
+        figures.update(result)
         stamps.append(t)
+        if live is not None:
+            as_recorded["frames"] += 1
+            as_recorded["same_candidates"] += sorted(int(c.area_px) for c in result.candidates) == live
         if progress and figures.frames % 50 == 0:
             _log(f"[bag] frame {figures.frames}: candidates/frame {figures.candidates / figures.frames:.1f}")
 
@@ -761,13 +773,15 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
             if need not in conns:
                 raise BagError(path, f"no {need} recorded")
         # First the head angles, the camera and the base points' starts; then the images at their stamps.
-        first = [conns[t] for t in (JOINTS, CAMERA_INFO, STATE) if t in conns]
+        first = [conns[t] for t in (JOINTS, CAMERA_INFO, STATE, CANDIDATES) if t in conns]
         for conn, bag_ns, raw in reader.messages(connections=first):
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == JOINTS:
                 head = head_angles(msg)
                 if head is not None:
                     history.add(stamp_s(msg), *head)
+            elif conn.topic == CANDIDATES:
+                recorded[round(stamp_s(msg) * 1e6)] = sorted(int(c.area_px) for c in msg.candidates)
             elif conn.topic == CAMERA_INFO and camera is None:
                 camera = camera_from_info(msg)
             elif conn.topic == STATE and msg.data.startswith("exploring"):
@@ -796,6 +810,9 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     fps = (len(stamps) - 1) / span if span > 0 else 10.0
     out = {"bag": str(path), "fps_video": fps, "frames_skipped": counts["skipped"]}
     out.update(frames_with_depth=counts["with_depth"], bad_depth_images=counts["bad_depth"])
+    if as_recorded["frames"]:
+        as_recorded["share"] = as_recorded["same_candidates"] / as_recorded["frames"]
+        out["as_recorded"] = as_recorded
     out.update(figures.figures(fps))
     return out
 
