@@ -194,34 +194,19 @@ def test_the_spread_over_start_pans_by_hand(monkeypatch):
     import apes_eval.place_model as pm
 
     # three missions' figures, as eval_place_model would give them (correct / wrong nodes, matches and their precision)
+    keys = (
+        "label_accuracy",
+        "duplicate_rate",
+        "match_precision",
+        "coverage",
+        "correct_nodes",
+        "wrong_nodes",
+        "matches",
+    )
     given = {
-        -30.0: dict(
-            label_accuracy=0.9,
-            duplicate_rate=0.0,
-            match_precision=1.0,
-            coverage=0.6,
-            correct_nodes=9,
-            wrong_nodes=1,
-            matches=4,
-        ),
-        0.0: dict(
-            label_accuracy=0.75,
-            duplicate_rate=0.1,
-            match_precision=0.5,
-            coverage=0.4,
-            correct_nodes=6,
-            wrong_nodes=2,
-            matches=2,
-        ),
-        30.0: dict(
-            label_accuracy=1.0,
-            duplicate_rate=0.0,
-            match_precision=1.0,
-            coverage=0.5,
-            correct_nodes=5,
-            wrong_nodes=0,
-            matches=0,
-        ),
+        -30.0: dict(zip(keys, (0.9, 0.0, 1.0, 0.6, 9, 1, 4), strict=True)),
+        0.0: dict(zip(keys, (0.75, 0.1, 0.5, 0.4, 6, 2, 2), strict=True)),
+        30.0: dict(zip(keys, (1.0, 0.0, 1.0, 0.5, 5, 0, 0), strict=True)),
     }
     calls = []
 
