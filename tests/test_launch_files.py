@@ -1,5 +1,5 @@
-"""roslaunch resolves the simulation's mission launch file (`roslaunch apes_sim demo.launch scene:=S`) to the
-evaluation harness's mission, with its arguments passed on."""
+"""roslaunch resolves the mission launch files (the demo, `roslaunch apes_eval demo.launch scene:=S`, and the robot's
+`roslaunch spm explore_place.launch`) to the nodes and parameters they promise."""
 
 import subprocess
 from pathlib import Path
@@ -16,12 +16,12 @@ def roslaunch(*args: str) -> str:
     return proc.stdout
 
 
-def test_the_simulation_demo_launch_runs_the_whole_mission():
-    alias = roslaunch("--nodes", "apes_sim", "demo.launch", "scene:=lounge").split()
-    mission = roslaunch("--nodes", "apes_eval", "demo.launch", "record:=true").split()
-    assert sorted(alias) == sorted(mission)
-    for node in ("/sim_camera", "/discovery", "/exploration", "/recognizer", "/spm", "/demo_mission", "/record"):
-        assert node in alias
+def test_the_demo_launch_runs_the_whole_mission():
+    nodes = roslaunch("--nodes", "apes_eval", "demo.launch").split()
+    for node in ("/sim_camera", "/discovery", "/exploration", "/recognizer", "/spm", "/demo_mission"):
+        assert node in nodes
+    assert "/record" not in nodes  # record:=true records (./apes demo passes it)
+    assert "/record" in roslaunch("--nodes", "apes_eval", "demo.launch", "record:=true").split()
     # The bag holds the depth image the discovery node cut with, unless record_depth:=false.
     for pkg, launch in (("apes_eval", "demo.launch"), ("spm", "explore_place.launch")):
         recorded = roslaunch("--args", "/record", pkg, launch, "record:=true").split()
@@ -32,8 +32,8 @@ def test_the_simulation_demo_launch_runs_the_whole_mission():
             ["/camera/depth_registered/image_raw"],
             ["camera/depth_registered/image_raw"],
         ), launch
-    params = yaml.safe_load(roslaunch("--dump-params", "apes_sim", "demo.launch", "scene:=lounge"))
+    params = yaml.safe_load(roslaunch("--dump-params", "apes_eval", "demo.launch", "scene:=lounge"))
     assert params["/demo_mission/scene"] == "lounge" and params["/sim_camera/scene"] == "lounge"
     assert params["/demo_mission/base_points"] == []  # every base point of the scene
-    params = yaml.safe_load(roslaunch("--dump-params", "apes_sim", "demo.launch", "base_points:=[1,0]"))
+    params = yaml.safe_load(roslaunch("--dump-params", "apes_eval", "demo.launch", "base_points:=[1,0]"))
     assert params["/demo_mission/base_points"] == [1, 0]

@@ -1,0 +1,68 @@
+"""run_node: a bad parameter at start-up is one fatal line and exit 1; a good node runs its spin and registers its
+shutdown (rospy's calls replaced by recorders: no master needed)."""
+
+import pytest
+import rospy
+
+from apes_common import ros_node
+from apes_common.params import ParameterError
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    seen = []
+    monkeypatch.setattr(rospy, "init_node", lambda name: seen.append(("init", name)))
+    monkeypatch.setattr(rospy, "logfatal", lambda fmt, *a: seen.append(("fatal", fmt % a)))
+    monkeypatch.setattr(rospy, "on_shutdown", lambda fn: seen.append(("on_shutdown", fn)))
+    monkeypatch.setattr(rospy, "spin", lambda: seen.append(("rospy.spin",)))
+    return seen
+
+
+def test_a_bad_parameter_is_one_fatal_line_and_exit_1(calls):
+    def make():
+        raise ParameterError("unknown parameter 'rate_hzz'\n(the rest of a long message)")
+
+    with pytest.raises(SystemExit) as stop:
+        ros_node.run_node("head_controller", make)
+    assert stop.value.code == 1
+    assert calls == [("init", "head_controller"), ("fatal", "head_controller: unknown parameter 'rate_hzz'")]
+
+
+def test_an_error_the_node_names_is_fatal_and_others_propagate(calls):
+    class PortError(Exception):
+        pass
+
+    with pytest.raises(SystemExit):
+        ros_node.run_node("bridge", lambda: (_ for _ in ()).throw(PortError("no such port /dev/ttyACM9")), (PortError,))
+    assert calls[-1] == ("fatal", "bridge: no such port /dev/ttyACM9")
+    with pytest.raises(KeyError):  # a bug is not a parameter error: its traceback shows
+        ros_node.run_node("bridge", lambda: {}["x"])
+
+
+def test_a_node_spins_its_own_loop_and_registers_its_shutdown(calls):
+    class Node:
+        def __init__(self):
+            self.spun = 0
+
+        def spin(self):
+            self.spun += 1
+
+        def shutdown(self):
+            pass
+
+    node = ros_node.run_node("spm", Node)
+    assert node.spun == 1
+    assert ("on_shutdown", node.shutdown) in calls and ("rospy.spin",) not in calls
+
+
+def test_a_node_without_spin_uses_rospy_spin_and_a_finished_task_just_ends(calls):
+    ros_node.run_node("recognizer", object)
+    assert calls[-1] == ("rospy.spin",)
+    calls.clear()
+    assert ros_node.run_node("place_mission", lambda: None) is None
+    assert calls == [("init", "place_mission")]
+
+
+def test_one_line():
+    assert ros_node.one_line(ValueError("first\nsecond")) == "first"
+    assert ros_node.one_line(ValueError()) == "ValueError"
