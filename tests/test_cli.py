@@ -41,11 +41,12 @@ def test_help_lists_the_subcommands():
         (["eval", "spm", "--start-pans", "0,left"], "--start-pans 0,left: expected comma-separated degrees"),
         (["eval", "spm", "--start-pans", "0", "--out", "/tmp/x"], "--out: one mission's files; not with --start-pans"),
         (["dataset", "capture", "--scene", "no_such_scene", "--out", "/tmp/x"], "no_such_scene"),
+        (["eval", "discovery", "--scene", "/nonexistent/scene.yaml", "--frames", "1"], "/nonexistent/scene.yaml"),
     ],
 )
-def test_bad_inputs_are_one_line_errors(args, message):
+def test_bad_inputs_are_one_line_errors_with_exit_2(args, message):
     proc = apes(*args)
-    assert proc.returncode != 0 and proc.stdout == ""
+    assert proc.returncode == 2 and proc.stdout == ""
     lines = proc.stderr.strip().splitlines()
     assert message in lines[-1], proc.stderr[-500:]
 
@@ -103,12 +104,12 @@ def test_place_commands_read_the_database_without_a_master(tmp_path):
     proc = apes("place", "export", "lab", "--database", str(db), "--format", "json", "--out", str(out))
     assert proc.returncode == 0 and json.loads(out.read_text())
     proc = apes("place", "show", "kitchen", "--database", str(db))
-    assert proc.returncode != 0 and proc.stdout == "" and "kitchen" in proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 2 and proc.stdout == "" and "kitchen" in proc.stderr.strip().splitlines()[-1]
     bad = tmp_path / "bad.db"
     bad.write_bytes(b"\x00not a database" * 10)
     before = bad.read_bytes()
     proc = apes("place", "list", "--database", str(bad))
-    assert proc.returncode != 0 and proc.stdout == "" and len(proc.stderr.strip().splitlines()) >= 1
+    assert proc.returncode == 2 and proc.stdout == "" and len(proc.stderr.strip().splitlines()) >= 1
     assert "bad.db" in proc.stderr.strip().splitlines()[-1] and bad.read_bytes() == before
 
 
@@ -130,6 +131,7 @@ def test_place_recognize_names_the_place_of_a_view_from_another_base_point(tmp_p
         assert proc.returncode == 0, proc.stderr
         out = json.loads(proc.stdout.strip().splitlines()[-1])
         assert out["place"] == name and out["margin"] > 0.1
+        assert f"apes place: {name} (confidence" in proc.stderr  # the progress line, logged
         assert [s["place"] for s in out["scores"]] == [name, other]
 
 
@@ -139,11 +141,11 @@ def test_place_recognize_bad_inputs_are_one_line_errors(tmp_path):
     db = tmp_path / "places.db"
     PlaceDatabase(db).close()
     proc = apes("place", "recognize", "--database", str(db))
-    assert proc.returncode == 1 and "needs --ssm" in proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 2 and "needs --ssm" in proc.stderr.strip().splitlines()[-1]
     bad = tmp_path / "ssm.json"
     bad.write_text('{"nodes": 3}')
     proc = apes("place", "recognize", "--ssm", str(bad), "--database", str(db))
-    assert proc.returncode == 1 and proc.stdout == ""
+    assert proc.returncode == 2 and proc.stdout == ""
     assert "ssm.json: not a scene graph file" in proc.stderr.strip().splitlines()[-1]
     assert bad.read_text() == '{"nodes": 3}'
 
@@ -158,7 +160,7 @@ def test_eval_discovery_runs_on_a_scene_and_on_a_video(tmp_path):
     out = json.loads(proc.stdout.strip().splitlines()[-1])
     assert out["frames"] == 3 and {"recall", "precision", "candidates_per_frame"} <= set(out)
     proc = apes("eval", "discovery", "--video", "/nonexistent.avi")
-    assert proc.returncode == 1 and "no such video file" in proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 2 and "no such video file" in proc.stderr.strip().splitlines()[-1]
     # A discovery parameter set on the command line: every region held back, so no candidate at all.
     sets = ("--set", "sprawl_max_fill=1.01", "--set", "sprawl_min_gradient=-1")
     proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3", *sets)
@@ -166,6 +168,161 @@ def test_eval_discovery_runs_on_a_scene_and_on_a_video(tmp_path):
     assert json.loads(proc.stdout.strip().splitlines()[-1])["candidates_per_frame"] == 0
     for bad, says in (("seg_kk=3", "discovery parameter"), ("steady_lifespan=0", "steady_lifespan")):
         proc = apes("eval", "discovery", "--scene", "lab", "--frames", "3", "--set", bad)
-        assert proc.returncode == 1 and says in proc.stderr.strip().splitlines()[-1], proc.stderr[-500:]
+        assert proc.returncode == 2 and says in proc.stderr.strip().splitlines()[-1], proc.stderr[-500:]
     proc = apes("eval", "recognition", "--set", "sprawl_max_fill=0.3")  # its evaluation takes no discovery parameters
-    assert proc.returncode == 1 and "--set" in proc.stderr.strip().splitlines()[-1]
+    assert proc.returncode == 2 and "--set" in proc.stderr.strip().splitlines()[-1]
+
+
+# -- the contract in process: tools/apes_cli.py's main and apes_eval.cli, without a process per command ----------
+
+
+@pytest.fixture
+def cli():
+    """tools/apes_cli.py as a module, and the logging it configures put back afterwards."""
+    import importlib.util
+    import logging
+
+    from apes_eval.cli import PROGRESS_LOGGERS
+
+    root = logging.getLogger()
+    handlers, levels = list(root.handlers), {n: logging.getLogger(n).level for n in PROGRESS_LOGGERS}
+    spec = importlib.util.spec_from_file_location("apes_cli", ROOT / "tools" / "apes_cli.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    yield module
+    root.handlers[:] = handlers
+    for name, level in levels.items():
+        logging.getLogger(name).setLevel(level)
+
+
+def run_cli(cli, capsys, *args):
+    """(exit status, stdout, stderr lines) of `./apes args` run in this process."""
+    try:
+        rc = cli.main(list(args))
+    except SystemExit as exc:  # argparse's usage errors
+        rc = exc.code
+    out = capsys.readouterr()
+    return rc, out.out, out.err.strip().splitlines()
+
+
+def test_each_kind_of_error_has_its_exit_status(capsys):
+    from apes_eval.cli import CommandFailed, UsageError, emit, run_command
+
+    def raising(exc):
+        def command():
+            raise exc
+
+        return command
+
+    cases = [
+        (UsageError("--x must be > 0"), 2),
+        (ValueError("scene.yaml: no key 'room'"), 2),
+        (FileNotFoundError("no such file: a.bag"), 2),
+        (NotADirectoryError("out is a file"), 2),
+        (CommandFailed("the mission did not finish within 10 s"), 1),
+        (RuntimeError("the bench failed (rc 1)"), 1),
+        (OSError("disk full"), 1),
+    ]
+    for exc, status in cases:
+        assert run_command(raising(exc), "apes x") == status
+        out = capsys.readouterr()
+        assert out.out == "" and out.err == f"apes x: error: {exc}\n"
+    # An error of no known kind: a failure, its traceback first for whoever debugs it, the error line last.
+    assert run_command(raising(TypeError("unsupported operand")), "apes x") == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("Traceback") and err[-1] == "apes x: error: unsupported operand"
+    assert run_command(lambda: emit({"a": 1}), "apes x") == 0
+    assert capsys.readouterr().out == '{"a": 1}\n'
+
+
+def test_progress_of_the_libraries_is_logged_on_stderr_as_plain_lines(cli, capsys):
+    import logging
+
+    from apes_eval.cli import configure_logging
+
+    configure_logging()
+    configure_logging()  # again: still one line per message
+    logging.getLogger("apes_eval.exploration").info("[lab] movement 1/49")
+    logging.getLogger("attentive_robot.discovery").debug("not shown")
+    logging.getLogger("some_library").info("not shown either")
+    logging.getLogger("some_library").warning("a warning")
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == "[lab] movement 1/49\na warning\n"
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["bench", "head", "--scene", "lab"], "--scene is for `bench sim` only"),
+        (["bench", "sim", "--rtf", "0"], "--rtf is for `bench head` only"),
+        (["bench", "discovery", "--runs", "2"], "--runs is for `bench discovery --against REV`"),
+        (["bench", "matching", "--nodes", "0"], "--nodes and --repeats must be >= 1"),
+        (["bench", "sim", "--seconds", "0"], "--seconds must be > 0"),
+        (["eval", "exploration", "--explorer", "not_a_field=1"], "not_a_field: not an exploration parameter"),
+        (["eval", "exploration", "--explorer", "max_movements=0"], "max_movements: the evaluation needs at least 1"),
+        (["eval", "exploration", "--explorer", "dwell_s=-1"], "dwell_s"),
+        (["eval", "exploration", "--explorer", "gain"], "--explorer gain: expected KEY=VALUE"),
+        (["eval", "spm", "--explorer", "gain=2"], "--explorer and --seed are for eval exploration"),
+        (["eval", "exploration", "--scene", "no_such_scene_here"], "no_such_scene_here"),
+        (["eval", "spm", "--scene", "lab", "--scene", "lounge"], "--scene: one scene for eval spm"),
+        (["eval", "recognition", "--base-points", "0,first"], "--base-points 0,first: expected comma-separated"),
+        (["dataset", "capture", "--scene", "lab", "--out", "/tmp/x", "--base-points", "a,b"], "--base-points a,b"),
+    ],
+)
+def test_usage_and_input_errors_exit_2_with_one_line(cli, capsys, args, message):
+    rc, out, err = run_cli(cli, capsys, *args)
+    assert rc == 2 and out == ""
+    assert len(err) == 1 and err[0].startswith(f"apes {args[0]}: error: ") and message in err[0], err
+
+
+@pytest.mark.parametrize("args", [["eval", "exploration", "--base-point", "first"], ["bench", "head", "--rtf", "x"]])
+def test_bad_argument_types_exit_2_with_usage(cli, capsys, args):
+    rc, out, err = run_cli(cli, capsys, *args)
+    assert rc == 2 and out == "" and err[0].startswith("usage: apes") and "error:" in err[-1]
+
+
+def test_bench_matching_takes_its_graph_size(cli, capsys):
+    import json
+
+    rc, out, _ = run_cli(cli, capsys, "bench", "matching", "--nodes", "6", "--repeats", "2")
+    figures = json.loads(out.strip().splitlines()[-1])
+    assert rc == 0 and figures["nodes"] == 6 and figures["repeats"] == 2 and figures["match_ms"] > 0
+
+
+def test_eval_exploration_passes_the_explorer_and_loop_parameters_on(cli, capsys, tmp_path):
+    """--explorer and --seed give the evaluation what the library gets from the same settings."""
+    import importlib.util
+    import json
+
+    from apes_eval.exploration import RunParams, eval_exploration
+    from attentive_robot.exploration.gaze_loop import GazeLoopParams
+
+    spec = importlib.util.spec_from_file_location("tiny_scene", ROOT / "src/apes_eval/test/tiny_scene.py")
+    tiny = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tiny)
+    scene = tmp_path / "tiny.yaml"
+    scene.write_text(tiny.TINY_SCENE)
+    args = ["--scene", str(scene), "--explorer", "max_movements=3", "--explorer", "dwell_s=0.2", "--seed", "5"]
+    rc, out, err = run_cli(cli, capsys, "eval", "exploration", *args)
+    assert rc == 0, err[-5:]
+    figures = json.loads(out.strip().splitlines()[-1])
+    assert figures["max_movements"] == 3 and any("movement 1/3" in line for line in err)
+    expected = eval_exploration(
+        scene, seed=5, run=RunParams(loop=GazeLoopParams(dwell_s=0.2)), explorer_overrides={"max_movements": 3}
+    )
+    assert {k: v for k, v in figures.items() if k != "wall_time_s"} == {
+        k: v for k, v in expected.items() if k != "wall_time_s"
+    }
+
+
+def test_bench_sim_prints_its_figures_as_the_last_stdout_line_and_progress_on_stderr():
+    import json
+
+    proc = apes("bench", "sim", "--seconds", "0.3", "--width", "64", "--height", "48")
+    assert proc.returncode == 0, proc.stderr[-500:]
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert result["width"] == 64 and result["height"] == 48 and result["fps"] > 0
+    assert "frames" in proc.stderr  # progress goes to stderr
+    bad = apes("bench", "sim", "--seconds", "0.3", "--scene", "nowhere")
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert "nowhere: no such bundled scene" in bad.stderr.strip().splitlines()[-1]

@@ -1,5 +1,5 @@
 """Every node's config YAML holds exactly the defaults of the parameter dataclasses it resolves (one source for each
-default), and the thesis values of DESIGN.md's table are those defaults where the thesis gives one."""
+default), and the thesis values of docs/design.md's parameter table are those defaults where the thesis gives one."""
 
 from pathlib import Path
 
@@ -8,7 +8,7 @@ import yaml
 
 from apes_arduino.node_params import BridgeParams, SimavrHeadParams
 from apes_common.params import dataclass_defaults
-from apes_eval.node_params import MissionParams
+from apes_eval.node_params import DemoMissionParams
 from apes_head.gaze import GazeParams
 from apes_head.node_params import HeadParams
 from apes_sim.node_params import SimCameraParams
@@ -18,7 +18,8 @@ from attentive_robot.exploration.gaze_loop import GazeLoopParams
 from attentive_robot.node_params import DiscoveryNodeParams, ExplorationNodeParams
 from object_recognition.node_params import RecognizerNodeParams
 from object_recognition.params import RecognitionParams
-from spm.node_params import MissionNodeParams, SpmNodeParams
+from spm.mission import MissionParams
+from spm.node_params import PlaceMissionParams, SpmNodeParams
 from spm.params import SpmParams
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -31,10 +32,10 @@ CONFIGS = {
     "src/attentive_robot/config/discovery.yaml": (DiscoveryParams, DiscoveryNodeParams),
     "src/attentive_robot/config/exploration.yaml": (ExplorerParams, GazeLoopParams, ExplorationNodeParams),
     "src/apes_sim/config/sim.yaml": (SimCameraParams,),
-    "src/apes_eval/config/demo_mission.yaml": (MissionParams,),
+    "src/apes_eval/config/demo_mission.yaml": (DemoMissionParams, MissionParams),
     "src/object_recognition/config/recognition.yaml": (RecognitionParams, RecognizerNodeParams),
     "src/spm/config/spm.yaml": (SpmParams, SpmNodeParams),
-    "src/spm/config/place_mission.yaml": (MissionNodeParams,),
+    "src/spm/config/place_mission.yaml": (PlaceMissionParams, MissionParams),
 }
 
 
@@ -59,8 +60,6 @@ def test_thesis_values_of_the_design_table():
     assert spm.match_weights == (1.0, 0.2, 0.2) and spm.match_threshold == 2.0 and spm.literal_label_term
     shipped = SpmParams()  # measured deviations, documented in SpmParams
     assert (shipped.label_coherence, shipped.match_threshold, shipped.literal_label_term) == (2, 1.0, False)
-    rec = RecognitionParams()
-    assert (rec.cluster_threshold, rec.cluster_min_size, rec.unknown_label) == (10.0, 150, "unknown")
     head = GazeParams()
     assert head.pan_limits_deg == (-90.0, 90.0) and head.tilt_limits_deg == (-90.0, 90.0)
     disc = DiscoveryParams()
@@ -76,13 +75,16 @@ def test_thesis_values_of_the_design_table():
     [
         (SpmParams, {"max_edges": 0}),
         (SpmParams, {"match_weights": (1.0, 2.0)}),
-        (RecognitionParams, {"cluster_min_size": 0}),
+        (RecognitionParams, {"threads": 0}),
+        (RecognitionParams, {"runtime": "tensorrt"}),
         (HeadParams, {"backend": "servo"}),
         (GazeLoopParams, {"dwell_s": -1.0}),
         (ExplorationNodeParams, {"image_buffer": 0}),
         (BridgeParams, {"retry_s": 0.0}),
-        (MissionParams, {"base_points": (0, -1)}),
-        (MissionParams, {"base_points": (0.5,)}),
+        (DemoMissionParams, {"base_points": (0, -1)}),
+        (DemoMissionParams, {"base_points": (0.5,)}),
+        (PlaceMissionParams, {"base_points": ()}),
+        (MissionParams, {"merge_wait_s": 0.0}),
         (SimCameraParams, {"width": -1}),
     ],
 )

@@ -47,8 +47,8 @@ INTENDED = {
 
 def resolved_classes(source: str) -> tuple[type, ...] | None:
     """The dataclasses a node's source resolves its ~private parameters against: the classes named in its
-    `resolve_dataclasses(rospy.get_param("~", ...), (A, B), ...)` call (or a call on a name assigned from
-    get_param("~")), imported as the node imports them; None when it has no such call."""
+    `private_params(A, B, ...)` call (apes_common.ros_node), imported as the node imports them; None when it has no
+    such call."""
     tree = ast.parse(source)
     imported = {
         alias.asname or alias.name: (node.module, alias.name)
@@ -56,33 +56,10 @@ def resolved_classes(source: str) -> tuple[type, ...] | None:
         if isinstance(node, ast.ImportFrom) and node.module
         for alias in node.names
     }
-
-    def reads_private(expr) -> bool:
-        return (
-            isinstance(expr, ast.Call)
-            and getattr(expr.func, "attr", getattr(expr.func, "id", "")) == "get_param"
-            and bool(expr.args)
-            and isinstance(expr.args[0], ast.Constant)
-            and expr.args[0].value == "~"
-        )
-
-    private = {
-        target.id
-        for node in ast.walk(tree)
-        if isinstance(node, ast.Assign) and reads_private(node.value)
-        for target in node.targets
-        if isinstance(target, ast.Name)
-    }
     for node in ast.walk(tree):
-        if (
-            isinstance(node, ast.Call)
-            and getattr(node.func, "attr", getattr(node.func, "id", "")) == "resolve_dataclasses"
-            and len(node.args) >= 2
-            and (reads_private(node.args[0]) or (isinstance(node.args[0], ast.Name) and node.args[0].id in private))
-            and isinstance(node.args[1], ast.Tuple)
-        ):
-            names = [n.id for n in node.args[1].elts if isinstance(n, ast.Name)]
-            assert len(names) == len(node.args[1].elts), f"name the dataclasses: {ast.unparse(node.args[1])}"
+        if isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) == "private_params":
+            names = [n.id for n in node.args if isinstance(n, ast.Name)]
+            assert names and len(names) == len(node.args), f"name the dataclasses: {ast.unparse(node)}"
             return tuple(getattr(importlib.import_module(imported[n][0]), imported[n][1]) for n in names)
     return None
 
@@ -278,9 +255,10 @@ def test_the_record_default_is_the_same_in_both_missions():
 
 
 def test_every_node_that_reads_private_parameters_resolves_them_against_dataclasses():
-    # A node that reads ~ parameters in another way than resolve_dataclasses would escape this check.
-    reading = {key for key, text in node_sources().items() if re.search(r"get_param\(\s*['\"]~", text)}
+    # A node that reads ~ parameters in another way than private_params would escape this check.
+    reading = {key for key, text in node_sources().items() if re.search(r"get_param\(\s*['\"]~|private_params\(", text)}
     assert reading and reading == set(NODE_PARAMS)
+    assert len(NODE_PARAMS) == len(node_sources())  # every node has settings, all of them resolved
 
 
 def test_the_dataclasses_are_found_as_the_nodes_resolve_them():
@@ -289,11 +267,10 @@ def test_the_dataclasses_are_found_as_the_nodes_resolve_them():
     assert names[("attentive_robot", "discovery")] == ["DiscoveryParams", "DiscoveryNodeParams"]
     assert names[("spm", "spm_node")] == ["SpmParams", "SpmNodeParams"]
     probe = (
-        "import rospy\nfrom apes_head.gaze import GazeParams as G\nfrom apes_common.params import resolve_dataclasses\n"
-        "given = rospy.get_param('~', {})\nhead, = resolve_dataclasses(rospy.get_param('/head', {}), (int,), 'x')\n"
-        "gaze, = resolve_dataclasses(given, (G,), 'x')\n"
+        "from apes_head.gaze import GazeParams as G\nfrom apes_head.node_params import HeadParams\n"
+        "from apes_common.ros_node import private_params\nhead, gaze = private_params(HeadParams, G)\n"
     )
-    assert [cls.__name__ for cls in resolved_classes(probe)] == ["GazeParams"]
+    assert [cls.__name__ for cls in resolved_classes(probe)] == ["HeadParams", "GazeParams"]
     assert resolved_classes("import rospy\nrospy.get_param('~rate', 1.0)\n") is None
 
 

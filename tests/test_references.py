@@ -15,7 +15,27 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-TEXT_SUFFIXES = {".py", ".md", ".yaml", ".launch", ".test", ".msg", ".srv", ".action", ".txt", ".sh", ".cfg", ".toml"}
+TEXT_SUFFIXES = {
+    ".py",
+    ".md",
+    ".yaml",
+    ".launch",
+    ".test",
+    ".msg",
+    ".srv",
+    ".action",
+    ".txt",
+    ".sh",
+    ".cfg",
+    ".toml",
+    ".urdf",
+    ".xml",
+    ".rviz",
+    ".ino",
+    ".h",
+    ".c",
+    ".cpp",
+}
 TEXT_FOLDERS = {"nodes", "tools"}  # executables without a suffix live there
 TEXT_NAMES = {"Makefile", "apes"}
 

@@ -1,50 +1,71 @@
 #!/usr/bin/env python3
-"""The `./apes` subcommands (DESIGN.md, "The ./apes CLI contract"). Each one is a thin call into a package library."""
+"""The `./apes` subcommands, the project's one command line. Each one is a thin call into a package library; the
+contract (exit 0 with one JSON object as the last stdout line, 2 for a usage or input error, 1 for a failure;
+progress on stderr) is apes_eval.cli's."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import socket
 import subprocess
 import sys
 from pathlib import Path
 
+from apes_eval.cli import CommandFailed, UsageError, configure_logging, emit, run_command
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    logging.getLogger("apes").info(msg)
 
 
-def emit(result: dict) -> int:
-    """The contract: the last stdout line is one JSON object."""
-    print(json.dumps(result), flush=True)
-    return 0
-
-
-class CliError(Exception):
-    """A bad argument or input: one line on stderr, exit 1."""
+# The options of one benchmark each (dest names); given to another one, they are a usage error.
+BENCH_OPTIONS = {
+    "head": ("rtf", "noise_mv"),
+    "sim": ("scene", "width", "height", "shadows"),
+    "discovery": ("against", "runs"),
+    "matching": ("nodes", "repeats"),
+}
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    if args.against is not None and args.what != "discovery":
-        raise CliError("--against is for `bench discovery` only")
+    given = {}  # the benchmark's own options that were given
+    for owner, keys in BENCH_OPTIONS.items():
+        for key in keys:
+            value = getattr(args, key)
+            if value is None or value is False:
+                continue
+            if owner != args.what:
+                raise UsageError(f"--{key.replace('_', '-')} is for `bench {owner}` only")
+            given[key] = value
+    if not args.seconds > 0:
+        raise UsageError(f"--seconds must be > 0, got {args.seconds}")
     if args.what == "head":
         from apes_arduino.bench import run_head_bench
 
-        return emit(run_head_bench())
+        return emit(run_head_bench(**given))
     if args.what == "sim":
         from apes_sim.bench import run_render_bench
 
-        return emit(run_render_bench(seconds=args.seconds))
+        return emit(run_render_bench(seconds=args.seconds, progress=True, **given))
     if args.what == "discovery":
         from apes_eval.discovery_bench import run_against, run_discovery_bench
 
         if args.against is not None:
-            return emit(run_against(args.against, args.runs, args.seconds))
+            return emit(run_against(given.pop("against"), seconds=args.seconds, **given))
+        if given:
+            raise UsageError("--runs is for `bench discovery --against REV`")
         return emit(run_discovery_bench(seconds=args.seconds))
+    if args.what == "matching":
+        from spm.matching import bench
+
+        if any(value < 1 for value in given.values()):
+            raise UsageError(f"--nodes and --repeats must be >= 1, got {given}")
+        return emit(bench(**{"n" if key == "nodes" else key: value for key, value in given.items()}))
     if args.what == "spm":
         from spm.bench import run_spm_bench
 
@@ -53,7 +74,67 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from apes_eval.recognition_bench import run_recognition_bench
 
         return emit(run_recognition_bench(seconds=min(args.seconds, 5.0)))
-    raise CliError(f"unknown benchmark '{args.what}'")
+    raise UsageError(f"unknown benchmark '{args.what}'")
+
+
+def _key_values(items: list[str], option: str, what: str) -> dict:
+    """KEY=VALUE arguments as a dict, the values read as YAML (as in the config files)."""
+    import yaml
+
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise UsageError(f"{option} {item}: expected KEY=VALUE with {what} as KEY")
+        try:
+            values[key] = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise UsageError(f"{option} {item}: {exc}".splitlines()[0]) from None
+    return values
+
+
+def _int_list(text: str | None, option: str) -> list[int] | None:
+    """Comma-separated integers (None: the option was not given)."""
+    if not text:
+        return None
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageError(f"{option} {text}: expected comma-separated integers") from None
+
+
+def _exploration_params(args: argparse.Namespace) -> tuple[dict | None, object | None]:
+    """--explorer KEY=VALUE as (ExplorerParams overrides, RunParams with the GazeLoopParams ones), the keys of
+    config/exploration.yaml; (None, None): the shipped settings."""
+    import dataclasses
+
+    from apes_eval.exploration import RunParams
+    from attentive_robot.exploration.explorer import ExplorerParams
+    from attentive_robot.exploration.gaze_loop import GazeLoopParams
+
+    if not args.explorer:
+        return None, None
+    parts: dict[type, dict] = {ExplorerParams: {}, GazeLoopParams: {}}
+    for key, value in _key_values(args.explorer, "--explorer", "an exploration parameter").items():
+        cls = next((c for c in parts if key in {f.name for f in dataclasses.fields(c)}), None)
+        if cls is None:
+            raise UsageError(f"--explorer {key}: not an exploration parameter (ExplorerParams, GazeLoopParams)")
+        default = getattr(cls(), key)
+        if isinstance(default, float) and isinstance(value, str | int) and not isinstance(value, bool):
+            try:
+                value = float(value)  # "inf", as the YAML reader does not
+            except ValueError:
+                pass
+        parts[cls][key] = tuple(value) if isinstance(default, tuple) and isinstance(value, list) else value
+    try:
+        dataclasses.replace(ExplorerParams(), **parts[ExplorerParams])
+        loop = dataclasses.replace(GazeLoopParams(), **parts[GazeLoopParams])
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"--explorer: {exc}") from None
+    if parts[ExplorerParams].get("max_movements", 1) < 1:
+        raise UsageError("--explorer max_movements: the evaluation needs at least 1")
+    run = RunParams(loop=loop, render_width=320 if args.quick else 0) if parts[GazeLoopParams] else None
+    return parts[ExplorerParams] or None, run
 
 
 def _discovery_params(args: argparse.Namespace, thesis: bool = False):
@@ -61,32 +142,27 @@ def _discovery_params(args: argparse.Namespace, thesis: bool = False):
     thesis's (thesis) or the shipped ones; None (the shipped ones) without either."""
     import dataclasses
 
-    import yaml
-
     from attentive_robot.discovery.pipeline import DiscoveryParams
 
     if not args.set and not thesis:
         return None
-    values = {}
-    for item in args.set or []:
-        key, sep, text = item.partition("=")
-        if not sep:
-            raise CliError(f"--set {item}: expected KEY=VALUE with a discovery parameter as KEY")
-        try:
-            values[key] = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            raise CliError(f"--set {item}: {exc}".splitlines()[0]) from None
+    values = _key_values(args.set, "--set", "a discovery parameter")
     base = DiscoveryParams.thesis() if thesis else DiscoveryParams()
     current = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
     try:
         return DiscoveryParams.from_dict({**current, **values})  # names an unknown key
     except (TypeError, ValueError) as exc:
-        raise CliError(f"--set: {exc}") from None
+        raise UsageError(f"--set: {exc}") from None
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
+    args.scenes, args.scene = args.scene or [], (args.scene or [None])[0]
+    if len(args.scenes) > 1 and args.what != "recognition":
+        raise UsageError(f"--scene: one scene for eval {args.what}; several for eval recognition only")
+    if (args.explorer or args.seed is not None) and (args.what != "exploration" or args.bag):
+        raise UsageError("--explorer and --seed are for eval exploration in the simulator")
     if args.set and (args.what == "recognition" or (args.bag and args.what != "discovery")):
-        raise CliError("--set: discovery parameters apply to discovery, and to exploration and spm in the simulator")
+        raise UsageError("--set: discovery parameters apply to discovery, and to exploration and spm in the simulator")
     if args.bag and args.what == "recognition":
         from apes_eval.bag_eval import eval_recognition_bag
 
@@ -96,16 +172,18 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
         return emit(eval_exploration_bag(args.bag))
     if args.what == "discovery":
-        from apes_eval import discovery as evaluation
-
         params = _discovery_params(args, thesis=args.thesis)
-        if args.bag:  # a BagError is a ValueError: one line, exit 1 (main)
-            return emit(evaluation.eval_bag(args.bag, params=params, max_frames=args.frames, progress=True))
+        if args.bag:  # a BagError is a ValueError: an input error (apes_eval.cli)
+            from apes_eval.discovery_bag import eval_bag
+
+            return emit(eval_bag(args.bag, params=params, max_frames=args.frames, progress=True))
         if args.video:
             if not Path(args.video).is_file():
-                raise CliError(f"no such video file: {args.video}")
+                raise UsageError(f"no such video file: {args.video}")
+            from apes_eval.discovery_video import eval_video
+
             return emit(
-                evaluation.eval_video(
+                eval_video(
                     args.video,
                     pan_deg=args.pan_deg,
                     tilt_deg=args.tilt_deg,
@@ -117,8 +195,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
                     max_frames=args.frames,
                 )
             )
+        from apes_eval.discovery_scene import eval_scene
+
         return emit(
-            evaluation.eval_scene(
+            eval_scene(
                 args.scene or "lab",
                 params=params,
                 base_point=args.base_point,
@@ -131,9 +211,13 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from apes_eval.exploration import eval_exploration, eval_exploration_all
 
         params = _discovery_params(args)
+        overrides, run = _exploration_params(args)
+        given = dict(explorer_overrides=overrides, run=run, **({} if args.seed is None else {"seed": args.seed}))
         if args.all_base_points:
             return emit(
-                eval_exploration_all(args.scene or "lab", quick=args.quick, discovery_params=params, progress=True)
+                eval_exploration_all(
+                    args.scene or "lab", quick=args.quick, discovery_params=params, progress=True, **given
+                )
             )
         return emit(
             eval_exploration(
@@ -143,14 +227,16 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 out_dir=args.out,
                 progress=True,
                 discovery_params=params,
+                **given,
             )
         )
     if args.what == "recognition":
         from apes_eval.recognition import eval_recognition
 
-        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        scenes = [args.scene] if args.scene else None
-        return emit(eval_recognition(scenes, args.bundle or _default_bundle(), bps, args.quick, progress=True))
+        bps = _int_list(args.base_points, "--base-points")
+        return emit(
+            eval_recognition(args.scenes or None, args.bundle or _default_bundle(), bps, args.quick, progress=True)
+        )
     if args.what == "spm" and args.bag:
         from apes_eval.bag_eval import eval_place_model_bag
 
@@ -158,7 +244,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.what == "spm":
         from apes_eval.place_model import eval_place_model, eval_place_model_spread
 
-        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
+        bps = _int_list(args.base_points, "--base-points")
         common = dict(
             bundle=args.bundle or _default_bundle(),
             base_points=bps,
@@ -170,14 +256,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
         )
         if args.start_pans:
             if args.out:
-                raise CliError("--out: one mission's files; not with --start-pans")
+                raise UsageError("--out: one mission's files; not with --start-pans")
             try:
                 pans = [float(x) for x in args.start_pans.split(",")]
             except ValueError:
-                raise CliError(f"--start-pans {args.start_pans}: expected comma-separated degrees") from None
+                raise UsageError(f"--start-pans {args.start_pans}: expected comma-separated degrees") from None
             return emit(eval_place_model_spread(args.scene or "lab", pans, **common))
         return emit(eval_place_model(args.scene or "lab", out_dir=args.out, **common))
-    raise CliError(f"unknown evaluation '{args.what}'")
+    raise UsageError(f"unknown evaluation '{args.what}'")
 
 
 def _default_bundle() -> str:
@@ -203,9 +289,9 @@ def cmd_train(args: argparse.Namespace) -> int:
             log(f"apes train: capturing {name} at base points {base_points} into {args.data}")
             capture(scene, args.data, base_points, progress=True, **CAPTURE)
     if not args.data or not args.out:
-        raise CliError("train needs --data DIR and --out BUNDLE (or --default)")
+        raise UsageError("train needs --data DIR and --out BUNDLE (or --default)")
     if not Path(args.data).is_dir():
-        raise CliError(f"no dataset folder {args.data}")
+        raise UsageError(f"no dataset folder {args.data}")
     from object_recognition.params import RecognitionParams
 
     given = {"epochs": args.epochs, "seed": args.seed, "unknown_threshold": args.unknown_threshold}
@@ -239,9 +325,9 @@ def cmd_place(args: argparse.Namespace) -> int:
 
     path = Path(args.database or SpmParams().database).expanduser()
     if not path.is_file():
-        raise CliError(f"no place database at {path}")
+        raise UsageError(f"no place database at {path}")
     if args.action == "recognize" and not args.ssm:
-        raise CliError("place recognize needs --ssm FILE")
+        raise UsageError("place recognize needs --ssm FILE")
     ssm = read_graph(args.ssm)[0] if args.action == "recognize" else None  # a bad file fails before the database
     db = PlaceDatabase(path)
     if args.action == "list":
@@ -252,7 +338,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         log(f"apes place: {named} (confidence {result['confidence']:.3f}, margin {result['margin']:.3f})")
         return emit({"ssm": str(args.ssm), "database": str(path), **result})
     if not args.place:
-        raise CliError(f"place {args.action} needs a place name")
+        raise UsageError(f"place {args.action} needs a place name")
     try:
         if args.action == "show":
             g = db.load(args.place)
@@ -274,7 +360,7 @@ def cmd_place(args: argparse.Namespace) -> int:
         log(f"apes place: wrote {out}")
         return emit({"place": args.place, "format": args.format, "path": str(out.resolve())})
     except KeyError as err:
-        raise CliError(str(err).strip("'\"")) from None
+        raise UsageError(str(err).strip("'\"")) from None
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -282,12 +368,12 @@ def cmd_report(args: argparse.Namespace) -> int:
     from apes_eval.report import write_html_report
 
     if sum(bool(x) for x in (args.mission, args.place, args.bag)) != 1:
-        raise CliError("report needs one of --mission DIR, --place NAME, --bag FILE")
+        raise UsageError("report needs one of --mission DIR, --place NAME, --bag FILE")
     if args.bag:
         from apes_eval.bag_report import report_from_bag
 
         if not args.out:
-            raise CliError("report --bag needs --out DIR")
+            raise UsageError("report --bag needs --out DIR")
         summary = report_from_bag(args.bag, args.out)
         page = Path(args.out) / "report.html"
         log(f"apes report: wrote {page}")
@@ -295,7 +381,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     if args.mission:
         folder = Path(args.mission)
         if not folder.is_dir():
-            raise CliError(f"no mission folder {folder}")
+            raise UsageError(f"no mission folder {folder}")
         page = write_html_report(folder)
         log(f"apes report: wrote {page}")
         return emit({"report": str(page.resolve())})
@@ -305,23 +391,35 @@ def cmd_report(args: argparse.Namespace) -> int:
 
     path = Path(args.database or SpmParams().database).expanduser()
     if not path.is_file():
-        raise CliError(f"no place database at {path}")
+        raise UsageError(f"no place database at {path}")
     if not args.out:
-        raise CliError("report --place needs --out DIR")
+        raise UsageError("report --place needs --out DIR")
     with PlaceDatabase(path) as db:
         try:
             graph = db.load(args.place)
         except KeyError as err:
-            raise CliError(str(err).strip("'\"")) from None
+            raise UsageError(str(err).strip("'\"")) from None
     page = write_place_report(args.out, args.place, graph)
     log(f"apes report: wrote {page}")
     return emit({"report": str(page.resolve()), "place": args.place, "nodes": len(graph)})
 
 
 def cmd_dataset(args: argparse.Namespace) -> int:
-    from apes_eval import dataset
+    """./apes dataset capture: crops of a scene's base points into an ImageFolder dataset (apes_eval.dataset)."""
+    from apes_eval.dataset import capture
 
-    return dataset.main(["capture", *args.rest])
+    classes = [c.strip() for c in args.classes.split(",") if c.strip()] if args.classes else None
+    given = {k: getattr(args, k) for k in ("frames", "step_deg", "every", "per_class", "seed")}
+    return emit(
+        capture(
+            args.scene,
+            args.out,
+            _int_list(args.base_points, "--base-points"),
+            classes=classes,
+            progress=True,
+            **{k: v for k, v in given.items() if v is not None},
+        )
+    )
 
 
 def _free_port() -> int:
@@ -334,7 +432,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The mission on the simulated robot, through roslaunch (a private master), outputs under --out."""
     out = Path(args.out).resolve()
     if not args.hold >= 0:
-        raise CliError(f"--hold must be >= 0 s, got {args.hold}")
+        raise UsageError(f"--hold must be >= 0 s, got {args.hold}")
     if args.base_points == "all":
         from apes_sim.scene import load_scene
 
@@ -364,13 +462,13 @@ def cmd_demo(args: argparse.Namespace) -> int:
     try:
         proc = subprocess.run(cmd, stdout=sys.stderr, stderr=sys.stderr, env=env, timeout=args.timeout)
     except subprocess.TimeoutExpired:
-        raise CliError(f"the mission did not finish within {args.timeout:.0f} s") from None
+        raise CommandFailed(f"the mission did not finish within {args.timeout:.0f} s") from None
     summary = out / "summary.json"
     if not summary.exists():
-        raise CliError(f"the mission ended (roslaunch exit {proc.returncode}) without writing {summary}")
+        raise CommandFailed(f"the mission ended (roslaunch exit {proc.returncode}) without writing {summary}")
     figures = json.loads(summary.read_text())
     if figures.get("errors"):
-        raise CliError(f"{'; '.join(figures['errors'])} (outputs of the base points before it in {out})")
+        raise CommandFailed(f"{'; '.join(figures['errors'])} (outputs of the base points before it in {out})")
     log(f"apes demo: outputs in {out}")
     return emit(figures)
 
@@ -402,17 +500,29 @@ def parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
-    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm"])
-    bench.add_argument("--seconds", type=float, default=10.0, help="measuring time per case")
+    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm", "matching"])
+    bench.add_argument("--seconds", type=float, default=10.0, help="sim, discovery, recognition: measuring time")
     bench.add_argument(
         "--against", metavar="REV", help="discovery: also time the code of this git revision, run alternately"
     )
-    bench.add_argument("--runs", type=int, default=3, help="with --against: pairs of runs (default 3)")
+    bench.add_argument("--runs", type=int, help="discovery --against: pairs of runs (default 3)")
+    bench.add_argument("--rtf", type=float, help="head: the simulator's real-time factor (0 = as fast as it runs)")
+    bench.add_argument("--noise-mv", type=float, help="head: ADC input noise sigma, mV (default none)")
+    bench.add_argument("--scene", help="sim: bundled scene name or scene file (default lab)")
+    bench.add_argument("--width", type=int, help="sim: image width, px (default 640)")
+    bench.add_argument("--height", type=int, help="sim: image height, px (default 480)")
+    bench.add_argument("--shadows", action="store_true", help="sim: render with shadows (about 3x slower)")
+    bench.add_argument("--nodes", type=int, help="matching: nodes of each of the two graphs (default 40)")
+    bench.add_argument("--repeats", type=int, help="matching: timed repeats, the median reported (default 50)")
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
     ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm"])
-    ev.add_argument("--scene", help="bundled scene name or scene file (default lab)")
+    ev.add_argument(
+        "--scene",
+        action="append",
+        help="bundled scene name or scene file (default lab); recognition: repeatable (default: the bundled scenes)",
+    )
     ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
     ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
@@ -423,6 +533,14 @@ def parser() -> argparse.ArgumentParser:
         help="discovery, exploration, spm: a discovery parameter (config/discovery.yaml's keys), e.g. --set "
         "sprawl_max_fill=0.3; repeatable",
     )
+    ev.add_argument(
+        "--explorer",
+        action="append",
+        metavar="KEY=VALUE",
+        help="exploration: an explorer or gaze-loop parameter (config/exploration.yaml's keys), e.g. --explorer "
+        "max_movements=20, --explorer candidate_memory_s=inf; repeatable",
+    )
+    ev.add_argument("--seed", type=int, help="exploration: seed of the random-saccade baseline (default 0)")
     ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
     ev.add_argument(
         "--out",
@@ -532,18 +650,25 @@ def parser() -> argparse.ArgumentParser:
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
     ds.add_argument("action", choices=["capture"])
-    ds.add_argument("rest", nargs=argparse.REMAINDER, help="--scene S --out DIR [--base-points 0,1] ...")
+    ds.add_argument("--scene", required=True, help="bundled scene name or scene file")
+    ds.add_argument("--out", required=True, help="dataset folder (created; a capture adds to it)")
+    ds.add_argument("--base-points", help="comma-separated base points, e.g. 0,1 (default: all)")
+    ds.add_argument("--frames", type=int, help="frames per base point (default: one sweep)")
+    ds.add_argument("--step-deg", type=float, help="head motion per frame, deg")
+    ds.add_argument("--every", type=int, help="take crops from every k-th frame")
+    ds.add_argument("--per-class", type=int, help="crops per class and base point at most")
+    ds.add_argument("--seed", type=int, help="seed of the crops' choice")
+    ds.add_argument(
+        "--classes", help="comma-separated classes kept (default: the scene's object labels); others -> unknown"
+    )
     ds.set_defaults(func=cmd_dataset)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)  # unknown subcommands: usage on stderr, exit 2
-    try:
-        return args.func(args)
-    except (CliError, FileNotFoundError, ValueError) as err:
-        log(f"apes {args.command}: error: {str(err).splitlines()[0] if str(err) else type(err).__name__}")
-        return 1
+    args = parser().parse_args(argv)  # a bad or unknown argument: usage and an error line on stderr, exit 2
+    configure_logging()
+    return run_command(lambda: args.func(args), f"apes {args.command}")
 
 
 if __name__ == "__main__":

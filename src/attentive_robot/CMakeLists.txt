@@ -5,7 +5,15 @@ find_package(catkin REQUIRED COMPONENTS actionlib diagnostic_msgs rospy sensor_m
 
 catkin_python_setup()
 
-add_message_files(DIRECTORY msg)
+# Each file named: a new one changes this file, so an existing build space configures again and generates it.
+add_message_files(FILES
+  ExplorationCommand.msg
+  ExplorationState.msg
+  Fixation.msg
+  LookTargets.msg
+  ObjectCandidate.msg
+  ObjectCandidateArray.msg
+)
 generate_messages(DEPENDENCIES sensor_msgs std_msgs)
 
 catkin_package(CATKIN_DEPENDS actionlib diagnostic_msgs rospy sensor_msgs std_msgs visualization_msgs message_runtime)

@@ -6,6 +6,7 @@ import pytest
 
 from apes_arduino import protocol
 from apes_arduino.bridge import HeadBridge
+from apes_arduino.node_params import BridgeParams
 
 
 class FakeLink:
@@ -45,7 +46,7 @@ class Clock:
 @pytest.fixture
 def rig():
     link, clock = FakeLink(), Clock()
-    return link, clock, HeadBridge(link, ping_period_s=0.2, clock=clock)
+    return link, clock, HeadBridge(link, BridgeParams(ping_period_s=0.2), clock=clock)
 
 
 def test_telemetry_is_decoded_and_kept(rig):
@@ -70,6 +71,17 @@ def test_a_ping_every_period_and_its_round_trip(rig):
     link.inbox += protocol.encode_frame(protocol.Ack("PING", 0, 410))
     bridge.poll()
     assert bridge.stats.rtt_ms == pytest.approx(15.0)
+
+
+def test_the_ping_period_is_the_node_parameter():
+    link, clock = FakeLink(), Clock()
+    bridge = HeadBridge(link, BridgeParams(ping_period_s=0.5), clock=clock)
+    for t in (0.0, 0.2, 0.45, 0.5, 0.9, 1.0):
+        clock.t = t
+        bridge.tick()
+    assert link.sent == [protocol.encode_ping()] * 3  # at 0.0, 0.5 and 1.0
+    shipped = HeadBridge(FakeLink(), clock=clock)
+    assert shipped.ping_period_s == BridgeParams().ping_period_s
 
 
 def test_muted_host_writes_nothing_and_remembers_where_it_fell_silent(rig):

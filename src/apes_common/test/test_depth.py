@@ -87,21 +87,60 @@ def test_depth_buffer_pairs_by_nearest_stamp_within_the_tolerance():
     assert buf.nearest(10.0, wait=False) is None
 
 
-def test_depth_buffer_waits_for_a_live_stream_that_is_behind_but_not_for_a_dead_one():
-    import threading
-    import time
+class FakeTime:
+    """A DepthBuffer's clock and wait: each wait is logged, runs what the test scheduled for it (an arrival) or
+    else lets its whole timeout pass."""
 
-    buf = DepthBuffer(match_s=0.5)
+    def __init__(self):
+        self.now = 0.0
+        self.waits: list[float] = []
+        self.arrivals: list = []  # what each wait brings in turn, e.g. a depth image added meanwhile
+
+    def clock(self) -> float:
+        return self.now
+
+    def wait(self, timeout: float) -> None:
+        self.waits.append(timeout)
+        if self.arrivals:
+            self.now += 0.1
+            self.arrivals.pop(0)()
+        else:
+            self.now += timeout
+
+
+def test_depth_buffer_waits_for_a_live_stream_that_is_behind_but_not_for_a_dead_one():
+    fake = FakeTime()
+    buf = DepthBuffer(match_s=0.5, clock=fake.clock, wait=fake.wait)
     buf.add(100.0, "old")
-    threading.Timer(0.1, buf.add, args=(100.8, "late")).start()
-    t0 = time.monotonic()
+    fake.arrivals.append(lambda: buf.add(100.8, "late"))
     assert buf.nearest(100.8) == "late"  # the stream (latest 100.0, within a second) was behind: waited for it
-    assert time.monotonic() - t0 > 0.05
-    t0 = time.monotonic()
+    assert fake.waits == [0.5]
     assert buf.nearest(200.0) is None  # the stream stopped long before that stamp: no wait
-    assert time.monotonic() - t0 < 0.25
-    t0 = time.monotonic()
+    assert fake.waits == [0.5]
+    fake.waits.clear()
     assert buf.nearest(101.5) is None  # live and behind, but nothing comes: gives up after match_s
-    assert time.monotonic() - t0 >= 0.45
+    assert sum(fake.waits) == pytest.approx(0.5)
+    fake.waits.clear()
+    fake.arrivals.append(lambda: buf.add(100.9, "not yet"))  # still behind: it waits on for the rest of match_s
+    assert buf.nearest(101.5) is None
+    assert fake.waits == pytest.approx([0.5, 0.4])
+    assert buf.nearest(101.5, wait=False) is None and len(fake.waits) == 2
     with pytest.raises(ValueError):
         DepthBuffer(match_s=-1.0)
+
+
+def test_depth_buffer_wakes_a_waiting_reader_when_the_depth_image_comes():
+    # Real threads and the buffer's own condition; the clock stands still, so the reader waits until the item
+    # comes, however slow the machine: the order of events is what is asserted.
+    import threading
+
+    buf = DepthBuffer(match_s=0.5, clock=lambda: 0.0)
+    buf.add(100.0, "old")
+    got = []
+    reader = threading.Thread(target=lambda: got.append(buf.nearest(100.8)))
+    reader.start()
+    reader.join(0.05)
+    assert reader.is_alive() and got == []  # nothing at 100.8 yet: it waits
+    buf.add(100.8, "late")
+    reader.join()
+    assert got == ["late"]

@@ -1,4 +1,4 @@
-"""Viewing-direction geometry against hand-computed cases (DESIGN.md conventions)."""
+"""Viewing-direction geometry against hand-computed cases (docs/design.md, "Frames and units")."""
 
 import math
 

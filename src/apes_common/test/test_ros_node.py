@@ -1,5 +1,5 @@
-"""run_node: a bad parameter at start-up is one fatal line and exit 1; a good node runs its spin and registers its
-shutdown (rospy's calls replaced by recorders: no master needed)."""
+"""run_node: a bad parameter at start-up is one fatal line and exit 1; a good node runs its spin and its
+shutdown after it (rospy's calls replaced by recorders: no master needed)."""
 
 import pytest
 import rospy
@@ -39,20 +39,29 @@ def test_an_error_the_node_names_is_fatal_and_others_propagate(calls):
         ros_node.run_node("bridge", lambda: {}["x"])
 
 
-def test_a_node_spins_its_own_loop_and_registers_its_shutdown(calls):
+def test_a_node_spins_its_own_loop_and_shuts_down_after_it(calls):
     class Node:
-        def __init__(self):
-            self.spun = 0
-
         def spin(self):
-            self.spun += 1
+            calls.append(("spin",))
 
         def shutdown(self):
-            pass
+            calls.append(("shutdown",))
 
-    node = ros_node.run_node("spm", Node)
-    assert node.spun == 1
-    assert ("on_shutdown", node.shutdown) in calls and ("rospy.spin",) not in calls
+    ros_node.run_node("spm", Node)
+    assert calls == [("init", "spm"), ("spin",), ("shutdown",)]
+
+
+def test_a_loop_that_dies_still_shuts_the_node_down(calls):
+    class Node:
+        def spin(self):
+            raise SystemExit(1)  # as simavr_head does when its simulator exits
+
+        def shutdown(self):
+            calls.append(("shutdown",))
+
+    with pytest.raises(SystemExit):
+        ros_node.run_node("simavr_head", Node)
+    assert calls[-1] == ("shutdown",)
 
 
 def test_a_node_without_spin_uses_rospy_spin_and_a_finished_task_just_ends(calls):
@@ -66,3 +75,31 @@ def test_a_node_without_spin_uses_rospy_spin_and_a_finished_task_just_ends(calls
 def test_one_line():
     assert ros_node.one_line(ValueError("first\nsecond")) == "first"
     assert ros_node.one_line(ValueError()) == "ValueError"
+
+
+def test_kind_warnings_log_each_kind_once(monkeypatch):
+    logged = []
+    monkeypatch.setattr(rospy, "logwarn", lambda fmt, *a: logged.append(fmt % a))
+    warn = ros_node.KindWarnings("discovery")
+    assert warn("bad image", "skipped: %s", "8UC3")
+    assert not warn("bad image", "skipped: %s", "16UC1")  # the same kind, another detail
+    assert warn("bad depth", "depth ignored")
+    assert logged == [
+        "discovery: skipped: 8UC3 (logged once per kind)",
+        "discovery: depth ignored (logged once per kind)",
+    ]
+
+
+def test_private_params_resolve_the_node_namespace(monkeypatch):
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Params:
+        rate_hz: float = 10.0
+
+    given = {"rate_hz": 5.0, "state": {"pid": 1}}
+    monkeypatch.setattr(rospy, "get_param", lambda key, default=None: dict(given))
+    monkeypatch.setattr(rospy, "get_name", lambda: "/simavr_head")
+    assert ros_node.private_params(Params, ignore=("state",)) == (Params(5.0),)
+    with pytest.raises(ParameterError, match="state"):  # not ignored: an unknown key
+        ros_node.private_params(Params)

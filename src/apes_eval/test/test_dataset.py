@@ -1,6 +1,5 @@
 """Dataset capture in simulation (apes_eval.dataset) on a tiny scene of plain objects."""
 
-import json
 import math
 import shutil
 from collections import Counter
@@ -17,7 +16,6 @@ from apes_eval.dataset import (
     UNKNOWN,
     _candidate_objects,
     capture,
-    main,
     read_manifest,
     sweep_path,
     sweep_rows_deg,
@@ -191,60 +189,35 @@ def test_another_base_point_adds_to_the_dataset(captured, scene_file, tmp_path):
     assert all(r["file"].split("/")[1].startswith("tiny_bp1_") for r in records if r["base_point"] == 1)
 
 
-def test_main_prints_the_summary_last(scene_file, tmp_path, capsys):
-    out = tmp_path / "cli"
-    rc = main(
-        [
-            "capture",
-            "--scene",
-            str(scene_file),
-            "--out",
-            str(out),
-            "--base-points",
-            "1",
-            "--frames",
-            "24",
-            "--every",
-            "6",
-            "--per-class",
-            "4",
-            "--seed",
-            "1",
-        ]
-    )
-    captured = capsys.readouterr()
-    assert rc == 0, captured.err
-    summary = json.loads(captured.out.strip().splitlines()[-1])
+def test_the_summary_counts_what_was_written(scene_file, tmp_path):
+    out = tmp_path / "summary"
+    summary = capture(scene_file, out, [1], frames=24, every=6, per_class=4, seed=1)
     assert summary["frames"] == 24 and summary["base_points"] == [1] and summary["crops"] > 0
     assert summary["crops"] == len(read_manifest(out)) and all(n <= 4 for n in summary["per_class"].values())
 
 
 @pytest.mark.parametrize(
-    "args",
+    "scene, kwargs",
     [
-        ["--scene", "no_such_scene"],
-        ["--scene", "{scene}", "--base-points", "5"],
-        ["--scene", "{scene}", "--per-class", "0"],
-        ["--scene", "{scene}", "--base-points", "a,b"],
+        ("no_such_scene", {}),
+        ("{scene}", {"base_points": [5]}),
+        ("{scene}", {"per_class": 0}),
     ],
 )
-def test_main_bad_inputs_one_line_error_nothing_written(args, scene_file, tmp_path, capsys):
+def test_bad_inputs_raise_before_anything_is_written(scene, kwargs, scene_file, tmp_path):
     out = tmp_path / "never"
-    rc = main(["capture", "--out", str(out)] + [a.format(scene=scene_file) for a in args])
-    captured = capsys.readouterr()
-    assert rc != 0
-    assert captured.out == ""
-    assert len(captured.err.strip().splitlines()) == 1 and captured.err.startswith("error")
+    with pytest.raises(ValueError) as err:
+        capture(scene.format(scene=scene_file), out, **kwargs)
+    assert len(str(err.value).strip().splitlines()) == 1
     assert not out.exists()
 
 
-def test_main_unwritable_out_is_an_error(scene_file, tmp_path, capsys):
+def test_an_unwritable_out_is_an_error(scene_file, tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     for out in (blocker, blocker / "below"):
-        rc = main(["capture", "--scene", str(scene_file), "--out", str(out), "--frames", "2"])
-        err = capsys.readouterr().err
-        assert rc != 0 and len(err.strip().splitlines()) == 1
+        with pytest.raises((ValueError, OSError)):  # input errors of the CLI contract
+            capture(scene_file, out, frames=2)
     assert blocker.read_text() == "not a folder"
 
 

@@ -1,8 +1,6 @@
-"""Discovery scoring (DESIGN.md "Discovery") on hand-made label images, and the evaluation runners."""
+"""Discovery scoring (thesis Table 2.1) on hand-made label images, and the evaluation runners: scene, video, bag."""
 
-import json
 import math
-import os
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -14,27 +12,24 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-import apes_eval.discovery as evaluation_module
 from apes_common.geometry import PinholeCamera, angular_distance, directions_to_pixels, pixels_to_directions
-from apes_eval.discovery import (
-    PanningWindow,
+from apes_eval.discovery_bag import eval_bag
+from apes_eval.discovery_scene import eval_scene, serpentine_path
+from apes_eval.discovery_scoring import (
     PrecisionBreakdown,
-    SyntheticWorld,
     TrackPurity,
     dominant_objects,
-    eval_bag,
-    eval_scene,
-    eval_video,
-    main,
     nesting,
-    panning_head,
     score_frame,
     score_labels,
     score_result,
-    serpentine_path,
     summarise,
 )
+from apes_eval.discovery_stability import VideoFigures, _Seen, warp_mask
+from apes_eval.discovery_video import PanningWindow, eval_video, panning_head
+from apes_sim.synthetic import SyntheticWorld
 from attentive_robot.discovery import DiscoveryParams
+from attentive_robot.discovery.pipeline import DiscoveryPipeline
 
 
 def _gt():
@@ -158,13 +153,13 @@ def test_eval_scene_gives_discovery_the_depth_cameras_shadows_when_asked(monkeyp
             inner.close()
 
     seen = []
-    real = evaluation_module.DiscoveryPipeline.process
+    real = DiscoveryPipeline.process
 
     def process(self, rgb, pan, tilt, stamp=None, depth=None):
         seen.append(None if depth is None else np.array(depth))
         return real(self, rgb, pan, tilt, stamp, depth)
 
-    monkeypatch.setattr(evaluation_module.DiscoveryPipeline, "process", process)
+    monkeypatch.setattr(DiscoveryPipeline, "process", process)
     params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
     out = eval_scene("synthetic-depth", frames=3, params=params, world=WithDepth(), depth_shadows=shadows)
     assert len(seen) == 3 and out.get("depth_shadows", False) == shadows
@@ -305,16 +300,6 @@ def test_head_motion_estimated_from_the_images_of_real_footage():
         eval_video(str(VTEST), max_frames=2, pan_speed_deg=5.0, estimate_motion=True)
 
 
-def test_cli_prints_json_last_and_fails_cleanly(capsys):
-    assert main(["--scene", "synthetic", "--frames", "6"]) == 0
-    out = capsys.readouterr()
-    result = json.loads(out.out.strip().splitlines()[-1])
-    assert result["frames"] == 6 and result["scene"] == "synthetic"
-    assert main(["--video", os.devnull + "/missing.avi"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "missing.avi" in err[0]
-
-
 def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
     # The head sweeps back and forth between -90 and +90 deg at the given speed.
     assert panning_head(0.0, 20.0, 0.0) == pytest.approx(0.0)
@@ -334,12 +319,13 @@ def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
 
 
 def _register_candidate_types(ts):
-    """attentive_robot's ObjectCandidate(Array) in a rosbags typestore, from the package's .msg files."""
+    """attentive_robot's ObjectCandidate(Array) and ExplorationState in a rosbags typestore, from the package's .msg
+    files."""
     from rosbags.typesys import get_types_from_msg
 
     msg_dir = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
     types = {}
-    for name in ("ObjectCandidate", "ObjectCandidateArray"):
+    for name in ("ObjectCandidate", "ObjectCandidateArray", "ExplorationState"):
         types.update(get_types_from_msg((msg_dir / f"{name}.msg").read_text(), f"attentive_robot/msg/{name}"))
     ts.register(types)
 
@@ -356,10 +342,11 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
     ts = get_typestore(Stores.ROS1_NOETIC)
     Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
     Image, Info = ts.types["sensor_msgs/msg/Image"], ts.types["sensor_msgs/msg/CameraInfo"]
-    Joints, String = ts.types["sensor_msgs/msg/JointState"], ts.types["std_msgs/msg/String"]
+    Joints = ts.types["sensor_msgs/msg/JointState"]
     Roi = ts.types["sensor_msgs/msg/RegionOfInterest"]
+    _register_candidate_types(ts)
+    State = ts.types["attentive_robot/msg/ExplorationState"]
     if candidates is not None:
-        _register_candidate_types(ts)
         Cand, CandArray = (
             ts.types["attentive_robot/msg/ObjectCandidate"],
             ts.types["attentive_robot/msg/ObjectCandidateArray"],
@@ -373,22 +360,21 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
         c_img = w.add_connection("/camera/rgb/image_raw", Image.__msgtype__, typestore=ts)
         c_info = w.add_connection("/camera/rgb/camera_info", Info.__msgtype__, typestore=ts)
         c_js = w.add_connection("/joint_states", Joints.__msgtype__, typestore=ts)
-        c_state = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
+        c_state = w.add_connection("/exploration/state", State.__msgtype__, typestore=ts)
+
+        def exploring(t, fixations):
+            msg = State(header=header(t), state=State.EXPLORING, base_point=0, fixations=fixations, reason="")
+            w.write(c_state, int(t * 1e9), ts.serialize_ros1(msg, State.__msgtype__))
+
         if depths is not None:
             c_depth = w.add_connection("/camera/depth_registered/image_raw", Image.__msgtype__, typestore=ts)
         if candidates is not None:
             c_cand = w.add_connection("/discovery/candidates", CandArray.__msgtype__, typestore=ts)
-        w.write(
-            c_state, int(stamp0 * 1e9), ts.serialize_ros1(String(data="exploring base_point=0"), String.__msgtype__)
-        )
+        exploring(stamp0, 0)
         for i, (rgb, (pan, tilt)) in enumerate(zip(frames, angles, strict=True)):
             t = stamp0 + i / rate
             if i == len(frames) // 2:  # a fixation of the same base point: tracks go on
-                w.write(
-                    c_state,
-                    int(t * 1e9),
-                    ts.serialize_ros1(String(data="exploring base_point=0 fixations=1"), String.__msgtype__),
-                )
+                exploring(t, 1)
             for dt in (0.0, 0.5 / rate):  # joint states at twice the image rate; the head moves linearly
                 nxt = angles[min(i + 1, len(angles) - 1)]
                 p = pan + (nxt[0] - pan) * dt * rate
@@ -483,9 +469,6 @@ def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
     assert out["frames"] == 24 and out["frames_skipped"] == 0
     assert out["fps_video"] == pytest.approx(10.0)
     # The same figures as discovery run directly on those frames at those head angles.
-    from apes_eval.discovery import VideoFigures
-    from attentive_robot.discovery.pipeline import DiscoveryPipeline
-
     pipe = DiscoveryPipeline(params, cam)
     direct = VideoFigures(params.track_window)
     for i, (rgb, (p, t)) in enumerate(zip(frames, angles, strict=True)):
@@ -499,9 +482,6 @@ def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
 def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp_path):
     """With range_jump on, each frame is cut where its recorded depth image jumps, as the live node cuts it: the
     bag's figures are those of the pipeline given the same depth images, and differ from those without them."""
-    from apes_eval.discovery import VideoFigures
-    from attentive_robot.discovery.pipeline import DiscoveryPipeline
-
     cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
     world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
     angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(16)]
@@ -555,8 +535,8 @@ def test_eval_bag_without_images_is_a_one_line_error(tmp_path):
     ts = get_typestore(Stores.ROS1_NOETIC)
     String = ts.types["std_msgs/msg/String"]
     with Writer(bag) as w:
-        c = w.add_connection("/exploration/state", String.__msgtype__, typestore=ts)
-        w.write(c, 1, ts.serialize_ros1(String(data="idle"), String.__msgtype__))
+        c = w.add_connection("/apes/mission_info", String.__msgtype__, typestore=ts)
+        w.write(c, 1, ts.serialize_ros1(String(data="{}"), String.__msgtype__))
     with pytest.raises(BagError, match="no /camera/rgb/image_raw recorded"):
         eval_bag(str(bag))
     with pytest.raises(BagError, match="no such bag"):
@@ -564,7 +544,6 @@ def test_eval_bag_without_images_is_a_one_line_error(tmp_path):
 
 
 def test_a_lost_mask_is_compared_where_its_directions_lie_after_a_head_turn():
-    from apes_eval.discovery import _Seen, warp_mask
     from attentive_robot.discovery.rag import PixelGrid
 
     cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
@@ -729,3 +708,16 @@ def test_nesting_and_the_precision_breakdown_by_hand():
     }
     assert fig["per_size"] == {">=0.2": {"candidates": 7, "precision": pytest.approx(5 / 7)}}
     assert (fig["hit_object_frames"], fig["hit_only_by_partly_nested"]) == (3, 1)
+
+
+def test_the_replay_takes_the_discovery_nodes_parameters_that_the_bag_recorded():
+    from apes_common.params import ParameterError
+    from apes_eval.discovery_bag import recorded_node_params
+    from attentive_robot.node_params import DiscoveryNodeParams
+
+    # mission_info's "discovery" holds the node's ~private parameters: DiscoveryParams' and the node's own.
+    info = {"parameters": {"discovery": {"max_extrapolation_s": 0.3, "depth_buffer": 4, "range_jump": 0.2}}}
+    assert recorded_node_params(info) == DiscoveryNodeParams(max_extrapolation_s=0.3, depth_buffer=4)
+    assert recorded_node_params({}) == DiscoveryNodeParams()  # a bag without mission_info: the defaults
+    with pytest.raises(ParameterError, match="depth_match_s"):
+        recorded_node_params({"parameters": {"discovery": {"depth_match_s": "soon"}}})

@@ -15,7 +15,6 @@ from apes_common.geometry import angular_distance, direction_to_vector
 from apes_eval.exploration import (
     SPREAD_KEYS,
     eval_exploration_all,
-    main,
     run_exploration,
 )
 from attentive_robot.discovery.pipeline import DiscoveryParams
@@ -143,16 +142,6 @@ def test_every_base_point_and_the_spread_of_the_figures(tmp_path):
         values = [r[k] for r in out["runs"]]
         assert out[f"{k}_mean"] == pytest.approx(sum(values) / 2)
         assert (out[f"{k}_min"], out[f"{k}_max"]) == (min(values), max(values))
-
-
-def test_cli_rejects_bad_arguments_with_one_line(capsys):
-    assert main(["--scene", "no_such_scene_here"]) == 2
-    err = capsys.readouterr()
-    assert err.out == "" and err.err.count("\n") == 1 and "no_such_scene_here" in err.err
-    assert main(["--max-movements", "0"]) == 2
-    assert main(["--set", "not_a_field=1"]) == 2
-    assert main(["--base-point", "first"]) == 2
-    assert "not_a_field" in capsys.readouterr().err
 
 
 def test_the_evaluation_runs_the_shipped_configuration(tiny_run):

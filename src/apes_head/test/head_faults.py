@@ -46,7 +46,7 @@ class HeadFaults(unittest.TestCase):
     @classmethod
     def on_diag(cls, msg):
         for st in msg.status:
-            if st.name.startswith("apes_arduino"):
+            if st.name.startswith("arduino_bridge:"):  # diagnostic_updater: "<node>: <task>"
                 cls.diag = {kv.key: kv.value for kv in st.values}
 
     def look(self, pan_deg, tilt_deg, timeout=30.0):

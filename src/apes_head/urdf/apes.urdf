@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- The APES robot: a kobuki base carrying a pan-tilt head (two DC gear motors driven by an Arduino Uno with a Motor
      Shield) with an Asus Xtion. The optical centre lies on both head axes, so every pixel is a direction on one
-     viewing sphere (DESIGN.md). Pan: yaw about base z, positive left. Tilt: elevation, positive up. -->
+     viewing sphere (docs/design.md, "Frames and units"). Pan: yaw about base z, positive left. Tilt: elevation, positive up. -->
 <robot name="apes">
   <material name="dark"><color rgba="0.15 0.15 0.15 1"/></material>
   <material name="grey"><color rgba="0.6 0.6 0.6 1"/></material>

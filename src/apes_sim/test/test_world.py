@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -117,7 +112,8 @@ def test_ground_truth_directions_agree_with_rendered_instances(lab):
 
 @pytest.mark.parametrize("name", ["lab", "lounge"])
 def test_every_bundled_object_is_big_enough_to_discover_from_some_base_point(name, lab):
-    # DESIGN.md: discovery only counts objects covering >= 0.5% of the image; look straight at each one.
+    # Discovery only counts objects covering >= 0.5% of the image (docs/design.md, "Evaluation definitions"):
+    # look straight at each one.
     world = lab if name == "lab" else SimWorld(name)
     try:
         camera = world.camera.scaled(160, 120)
@@ -283,16 +279,3 @@ def test_render_bench_reports_fps_against_the_bare_room():
     assert result["fps"] > 0 and result["frames"] >= 1 and result["room_only_fps"] > 0
     assert result["fps_ratio_vs_room_only"] == pytest.approx(result["fps"] / result["room_only_fps"], rel=0.01)
     assert result["objects"] == len(load_scene("lab").objects) + 6
-
-
-def test_bench_cli_prints_json_as_the_last_stdout_line():
-    root = Path(__file__).resolve().parents[3]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(str(p) for p in sorted(root.glob("src/*/src"))))
-    args = [sys.executable, "-m", "apes_sim.bench", "--seconds", "0.3", "--width", "64", "--height", "48"]
-    out = subprocess.run(args, capture_output=True, text=True, env=env, timeout=60, check=True)
-    result = json.loads(out.stdout.strip().splitlines()[-1])
-    assert result["width"] == 64 and result["fps"] > 0
-    assert "frames" in out.stderr  # progress goes to stderr
-    bad = subprocess.run([*args[:3], "--scene", "nowhere"], capture_output=True, text=True, env=env, timeout=60)
-    assert bad.returncode != 0 and bad.stdout == ""
-    assert bad.stderr.strip().splitlines()[-1].startswith("error: nowhere: no such bundled scene")

@@ -1,4 +1,4 @@
-# attentive_robot/discovery parameters. Thesis values (DESIGN.md table) where the thesis gives one; the additions
+# attentive_robot/discovery parameters. Thesis values (docs/design.md, "Parameters") where the thesis gives one; the additions
 # beyond the thesis are documented, with their measured effect, in attentive_robot.discovery.pipeline.DiscoveryParams.
 seg_sigma: 0.7              # Felzenszwalb sigma
 seg_k: 150.0                # Felzenszwalb k at 640x480 (thesis)
@@ -41,3 +41,4 @@ send_masks: true            # candidate masks (bbox crops) in the ObjectCandidat
 max_extrapolation_s: 0.1    # joint states may be this far from an image stamp
 head_from_images: false     # head angles estimated from the image motion instead of joint_states (no head, no joint states)
 depth_match_s: 0.05         # the depth image within this of an image's stamp gives its candidates' ranges
+depth_buffer: 10            # depth images kept for that match

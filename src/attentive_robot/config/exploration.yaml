@@ -1,5 +1,5 @@
 # attentive_robot/exploration parameters (angles in degrees): the defaults of ExplorerParams, GazeLoopParams and
-# ExplorationNodeParams (a test keeps them equal). Thesis values (DESIGN.md table) where it gives one; the choices
+# ExplorationNodeParams (a test keeps them equal). Thesis values (docs/design.md, "Parameters") where it gives one; the choices
 # beyond it are measured in ExplorerParams' docstring, and ExplorerParams.thesis() is the literal method.
 # Explorer (attentive_robot.exploration.explorer.ExplorerParams)
 inhibition_radius_deg: 25.0   # epsilon: candidates this close to a past fixation are inhibited (eq. 2.2)
@@ -15,7 +15,7 @@ max_iterations: 500           # ascent iteration bound
 min_move_deg: 1.0             # an ascent ending closer than this to its start means "already there"
 coverage_cell_deg: 40.0       # coverage grid cell, about one image: a coverage movement reveals a whole cell,
                               # so a base point needs fewer (thesis(): 5)
-coverage_order: tour          # with nothing uninhibited: "nearest" unseen cell (DESIGN.md) or "tour": the first of
+coverage_order: tour          # with nothing uninhibited: "nearest" unseen cell (docs/design.md, gap 3) or "tour": the first of
                               # the shortest open path through the unseen cells and the remembered candidates
 scaled_ascent: true           # false: plain gradient steps of eq. 2.1
 memory_radius_deg: 60.0       # beyond the thesis (0 = thesis): with nothing uninhibited in view, first climb the APF

@@ -1,5 +1,5 @@
 # One object candidate: a segment that stayed spatio-temporally coherent for at least coherence_lifespan frames
-# (thesis ch. 2.1). Directions are viewing directions of the head (DESIGN.md, "Frames, units, names").
+# (thesis ch. 2.1). Directions are viewing directions of the head (docs/design.md, "Frames and units").
 uint32 id                           # track id, stable across frames while the segment is tracked
 float64 pan                         # viewing direction of the centroid: yaw about base z, rad, positive left
 float64 tilt                        # viewing direction of the centroid: elevation, rad, positive up, 0 = horizon

@@ -3,8 +3,8 @@
 
 A fixed set of candidates (pairwise further apart than the inhibition radius) is published at 10 Hz with a matching
 image; the node must send LookAt goals, publish fixations 0, 1, 2, ... at the candidates' directions without
-fixating one twice while others are uninhibited, end after ~max_movements with exploration/done, and obey
-start/pause/resume.
+fixating one twice while others are uninhibited, end after ~max_movements with exploration/done and a DONE state,
+and obey the START, PAUSE, RESUME and STOP commands (attentive_robot/ExplorationCommand), refusing any other.
 """
 
 import math
@@ -17,12 +17,18 @@ import numpy as np
 import rospy
 import rostest
 from sensor_msgs.msg import CameraInfo, Image, JointState
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_common.geometry import PinholeCamera, angular_distance
 from apes_head.msg import LookAtActionGoal
-from attentive_robot.msg import Fixation, ObjectCandidate, ObjectCandidateArray
+from attentive_robot.msg import (
+    ExplorationCommand,
+    ExplorationState,
+    Fixation,
+    ObjectCandidate,
+    ObjectCandidateArray,
+)
 from attentive_robot.ros_msgs import image_msg
 
 # (id, pan_deg, tilt_deg): > 25 deg from each other and from the start (0, 0)
@@ -44,13 +50,13 @@ class ExplorationNode(unittest.TestCase):
         counted = [
             rospy.Subscriber("exploration/fixation", Fixation, cls.keep(cls.fixations)),
             rospy.Subscriber("look_at/goal", LookAtActionGoal, cls.keep(cls.goals)),
-            rospy.Subscriber("exploration/state", String, cls.keep(cls.states)),
+            rospy.Subscriber("exploration/state", ExplorationState, cls.keep(cls.states)),
             rospy.Subscriber("exploration/done", UInt32, cls.keep(cls.done)),
         ]
         rospy.Subscriber("exploration/markers", MarkerArray, cls.keep(cls.markers))
         rospy.Subscriber("exploration/apf_image", rospy.AnyMsg, cls.keep(cls.apf))
         rospy.Subscriber("joint_states", JointState, cls.on_joints)
-        cls.cmd = rospy.Publisher("exploration/command", String, queue_size=5)
+        cls.cmd = rospy.Publisher("exploration/command", ExplorationCommand, queue_size=5)
         cls.cand_pub = rospy.Publisher("discovery/candidates", ObjectCandidateArray, queue_size=5)
         cls.img_pub = rospy.Publisher("camera/rgb/image_raw", Image, queue_size=5)
         cls.info_pub = rospy.Publisher("camera/rgb/camera_info", CameraInfo, queue_size=5)
@@ -105,8 +111,13 @@ class ExplorationNode(unittest.TestCase):
                 cls.stamps.append(stamp)
             time.sleep(0.1)
 
-    def command(self, text):
-        self.cmd.publish(String(text))
+    def command(self, command, base_point=0):
+        self.cmd.publish(ExplorationCommand(command=command, base_point=base_point))
+
+    def last_state(self):
+        with self.lock:
+            s = self.states[-1] if self.states else None
+        return (None, None, None, None) if s is None else (s.state, s.base_point, s.fixations, s.reason)
 
     def wait_for(self, what, timeout):
         deadline = time.time() + timeout
@@ -125,11 +136,11 @@ class ExplorationNode(unittest.TestCase):
         n_max = rospy.get_param("/exploration/max_movements")
         with self.lock:
             since, goals0, done0 = len(self.fixations), len(self.goals), len(self.done)
-        self.command("start 2")
+        self.command(ExplorationCommand.START, 2)
         self.assertTrue(self.wait_for(lambda: len(self.done) > done0, 60.0), "no exploration/done")
-        # The state topic is another connection: its "done" may arrive a moment after exploration/done.
-        final = f"done base_point=2 fixations={n_max}"
-        self.assertTrue(self.wait_for(lambda: self.states and self.states[-1].data == final, 5.0), self.states[-1:])
+        # The state topic is another connection: its DONE may arrive a moment after exploration/done.
+        final = (ExplorationState.DONE, 2, n_max, "max_movements")
+        self.assertTrue(self.wait_for(lambda: self.last_state() == final, 5.0), self.last_state())
         fx = self.run_of(2, since)
         self.assertEqual([f.index for f in fx], list(range(n_max)))
         with self.lock:
@@ -193,20 +204,43 @@ class ExplorationNode(unittest.TestCase):
     def test_pause_resume_and_restart_reset_the_base_point(self):
         with self.lock:
             since, done0 = len(self.fixations), len(self.done)
-        self.command("start 3")
+        self.command(ExplorationCommand.START, 3)
         self.assertTrue(self.wait_for(lambda: len(self.run_of(3, since)) >= 1, 20.0), "no first fixation")
-        self.command("pause")
-        self.assertTrue(self.wait_for(lambda: self.states[-1].data.startswith("paused"), 5.0))
+        self.command(ExplorationCommand.PAUSE)
+        self.assertTrue(self.wait_for(lambda: self.last_state()[:2] == (ExplorationState.PAUSED, 3), 5.0))
         time.sleep(0.3)  # a fixation already past its movement may still be published
         n_paused = len(self.run_of(3, since))
         time.sleep(2.0)
         self.assertEqual(len(self.run_of(3, since)), n_paused, "fixations while paused")
-        self.command("resume")
+        self.command(ExplorationCommand.RESUME)
         self.assertTrue(self.wait_for(lambda: len(self.done) > done0, 60.0), "no exploration/done after resume")
         fx = self.run_of(3, since)
         # A fresh base point: indices from 0 again, no index lost or repeated across the pause.
         self.assertEqual([f.index for f in fx], list(range(rospy.get_param("/exploration/max_movements"))))
         self.assertEqual(self.done[-1].data, 3)
+
+    def test_stop_ends_the_base_point_and_an_unknown_command_is_refused(self):
+        with self.lock:
+            since, done0 = len(self.fixations), len(self.done)
+        self.command(ExplorationCommand.START, 4)
+        self.assertTrue(self.wait_for(lambda: len(self.run_of(4, since)) >= 1, 20.0), "no first fixation")
+        self.command(0)  # no such command: the exploration goes on
+        self.command(ExplorationCommand.STOP)
+        self.assertTrue(self.wait_for(lambda: self.last_state()[0] == ExplorationState.IDLE, 5.0), self.last_state())
+        state, base_point, _, reason = self.last_state()
+        self.assertEqual((base_point, reason), (4, "stopped"))
+        with self.lock:  # the refused command changed nothing: EXPLORING until STOP's IDLE
+            states = [s.state for s in self.states if s.base_point == 4]
+        stopped = states.index(ExplorationState.IDLE)
+        self.assertEqual(set(states[:stopped]), {ExplorationState.EXPLORING})
+        self.assertEqual(set(states[stopped:]), {ExplorationState.IDLE})
+        time.sleep(0.3)  # a fixation already past its movement may still be published
+        n_stopped = len(self.run_of(4, since))
+        time.sleep(2.0)
+        self.assertEqual(len(self.run_of(4, since)), n_stopped, "fixations after STOP")
+        self.assertLess(n_stopped, rospy.get_param("/exploration/max_movements"))
+        with self.lock:
+            self.assertEqual(len(self.done), done0, "exploration/done after STOP")
 
 
 if __name__ == "__main__":

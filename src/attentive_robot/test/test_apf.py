@@ -1,4 +1,4 @@
-"""The APF of eq. 2.3 (DESIGN.md item 3): value, weights, exact gradient, the ascent and inhibition of return."""
+"""The APF of eq. 2.3 (docs/design.md, gap 3): value, weights, exact gradient, the ascent and inhibition of return."""
 
 import math
 
@@ -188,6 +188,25 @@ def test_ascent_without_candidates_returns_the_clipped_start_without_nan():
     assert r.reason == "empty" and r.iterations == 0
     assert (r.pan, r.tilt) == pytest.approx((math.pi / 2, -math.pi / 2))
     assert r.value == 0.0
+
+
+def test_the_ascent_takes_its_settings_from_the_explorer_params():
+    from attentive_robot.exploration.explorer import ExplorerParams
+
+    f = field([[110.0, 20.0]], 15.0, 0.05)
+    narrow = ExplorerParams(pan_limits_deg=(-30.0, 30.0), tilt_limits_deg=(-10.0, 10.0))
+    r = f.ascend((0.0, 0.0), narrow)
+    assert (r.pan, r.tilt) == pytest.approx((R(30), R(10)))
+    # A keyword replaces its setting: the pan limit is 90 deg again, the tilt limit still the params'.
+    wide = f.ascend((0.0, 0.0), narrow, pan_limits=(-math.pi / 2, math.pi / 2))
+    assert wide.pan == pytest.approx(math.pi / 2) and wide.tilt == pytest.approx(R(10))
+    r = field([[80.0, 0.0]], 20.0, 0.05).ascend((R(-80), 0.0), ExplorerParams(max_step_deg=2.0))
+    steps = angular_distance(r.path[:-1, 0], r.path[:-1, 1], r.path[1:, 0], r.path[1:, 1])
+    assert np.all(steps <= R(2.0) + 1e-12) and r.iterations >= 80
+    assert f.ascend((0.0, 0.0), ExplorerParams(max_iterations=3)).iterations == 3
+    # Without params: the shipped explorer's settings.
+    shipped, default = f.ascend((0.1, 0.2), ExplorerParams()), f.ascend((0.1, 0.2))
+    assert np.array_equal(shipped.path, default.path)
 
 
 def test_ascent_is_deterministic():

@@ -363,7 +363,7 @@ def line_of_cells(order: str, unseen_deg, memory_radius_deg=0.0) -> Explorer:
 
 
 def test_coverage_order_is_validated():
-    assert ExplorerParams.thesis().coverage_order == "nearest"  # DESIGN.md's rule in the literal variant
+    assert ExplorerParams.thesis().coverage_order == "nearest"  # the thesis's rule (docs/design.md, gap 3)
     with pytest.raises(ValueError, match="coverage_order"):
         ExplorerParams.thesis(coverage_order="spiral")
 

@@ -6,6 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from attentive_robot.discovery.pipeline import DiscoveryParams, level_segmenters
 from attentive_robot.discovery.segmentation import (
     SHADOW_WIDTH_FRAC,
     GraphSegmenter,
@@ -73,13 +74,22 @@ def _real_images():
 
 
 def test_segments_are_compact_and_at_least_min_size():
-    seg = GraphSegmenter(0.7, 150, 1000, 256, 192)
+    # Every level of the shipped setting: level 0 (256x192, k 600) and the two 128x96 levels (k 600 and 200).
     img = cv2.resize(_real_images()["astronaut"], (640, 480))
-    labels = seg.segment(img)
-    assert labels.shape == (192, 256) and labels.dtype == np.int32
-    counts = np.bincount(labels.ravel())
-    assert (counts > 0).all()
-    assert counts.min() >= seg.min_size == 160
+    segmenters = level_segmenters(DiscoveryParams())
+    assert [(s.width, s.height, s.k, s.min_size) for s in segmenters] == [
+        (256, 192, 600.0, 160),  # 1000 px at 640x480, scaled by area
+        (128, 96, 600.0, 80),
+        (128, 96, 200.0, 40),
+    ]
+    for seg in segmenters:
+        labels = seg.segment(img)
+        assert labels.shape == (seg.height, seg.width) and labels.dtype == np.int32
+        counts = np.bincount(labels.ravel())
+        assert (counts > 0).all()
+        assert counts.min() >= seg.min_size
+    thesis = level_segmenters(DiscoveryParams.thesis())
+    assert [(s.width, s.height, s.sigma, s.k, s.min_size) for s in thesis] == [(640, 480, 0.7, 150.0, 1000)]
 
 
 def test_parity_with_scikit_image():
@@ -107,7 +117,7 @@ def test_parity_with_scikit_image():
 
 
 def test_resize_to_working_resolution_keeps_content():
-    seg = GraphSegmenter(width=256, height=192)
+    seg = level_segmenters(DiscoveryParams())[0]  # 256x192
     img = np.zeros((480, 640, 3), np.uint8)
     img[:, 320:] = (200, 10, 10)
     small = seg.resize(img)
@@ -127,12 +137,12 @@ def test_two_flat_regions_give_two_segments():
 
 
 def test_invalid_parameters_are_rejected():
-    with pytest.raises(ValueError):
-        GraphSegmenter(width=0)
-    with pytest.raises(ValueError):
-        GraphSegmenter(k=0)
+    with pytest.raises(ValueError, match="working resolution"):
+        GraphSegmenter(0.7, 600, 1000, 0, 192)
+    with pytest.raises(ValueError, match="k=0"):
+        GraphSegmenter(0.7, 0, 1000, 256, 192)
     with pytest.raises(ValueError, match="expected a 256x192"):
-        GraphSegmenter().segment_working(np.zeros((10, 10, 3), np.uint8))
+        GraphSegmenter(0.7, 600, 1000, 256, 192).segment_working(np.zeros((10, 10, 3), np.uint8))
 
 
 def test_range_jumps_part_touching_things_of_one_colour_and_nothing_else():

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Eager-torch reference for the ONNX parity test, run in its own process (torch's and onnxruntime's thread pools
-in one process slow each other down and can skew results; TOOLCHAIN.md).
+in one process slow each other down and can skew results).
 
 Usage: backbone_reference.py IN.npz OUT.npz NAME INPUT_SIZE [WEIGHTS]
 IN.npz holds crop_0, crop_1, ... (uint8 RGB); OUT.npz gets x (the preprocessed batch), features and logits."""

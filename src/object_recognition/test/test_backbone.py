@@ -16,6 +16,8 @@ import torch
 
 from object_recognition import backbone as bbm
 from object_recognition.backbone import BACKBONES, imagenet_classes, load_backbone
+from object_recognition.networks import build_module
+from object_recognition.weights import packaged_weights
 
 HERE = Path(__file__).resolve().parent
 CUP_CLASSES = {"cup", "espresso", "coffee mug", "espresso maker"}
@@ -59,7 +61,7 @@ def mixed_crops(photos) -> list[np.ndarray]:
 
 @pytest.fixture(scope="session")
 def packaged_state_dict():
-    return torch.load(bbm.packaged_weights("mobilenet_v2"), map_location="cpu", weights_only=True)
+    return torch.load(packaged_weights(BACKBONES["mobilenet_v2"]), map_location="cpu", weights_only=True)
 
 
 def test_registry_and_classes():
@@ -106,6 +108,19 @@ def test_onnx_cache_is_reused_and_keyed_by_weights(mobilenet, onnx_cache):
     assert not list(onnx_cache.glob(".*.tmp"))  # atomic write left no temporary behind
 
 
+def test_a_load_from_the_cached_export_runs_without_torch(mobilenet, onnx_cache):
+    # The networks and the weights reader import torch on first use only: the recogniser node starts without it.
+    code = (
+        "import sys, numpy as np; from object_recognition.backbone import load_backbone; "
+        f"bb = load_backbone('mobilenet_v2', cache_dir={str(onnx_cache)!r}); "
+        "f, _ = bb.forward([np.zeros((50, 60, 3), np.uint8)]); "
+        "print(bb.onnx_path, f.shape, 'torch' in sys.modules)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.split() == [str(mobilenet.onnx_path), "(1,", "1280)", "False"]
+
+
 def test_onnx_matches_eager_torch_in_a_separate_process(mobilenet, mixed_crops, tmp_path):
     src, dst = tmp_path / "crops.npz", tmp_path / "ref.npz"
     np.savez(src, **{f"crop_{i}": c for i, c in enumerate(mixed_crops)})
@@ -139,7 +154,7 @@ def one_line_error(exc_info, path: Path, *words: str):
 
 
 def test_truncated_and_corrupt_files(tmp_path):
-    real = bbm.packaged_weights("mobilenet_v2").read_bytes()
+    real = packaged_weights(BACKBONES["mobilenet_v2"]).read_bytes()
     truncated, garbage, empty = tmp_path / "truncated.pth", tmp_path / "garbage.pth", tmp_path / "empty.pth"
     truncated.write_bytes(real[: len(real) // 2])
     garbage.write_bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8).tobytes())
@@ -167,7 +182,7 @@ def test_state_dict_with_wrong_key_or_shape(tmp_path, packaged_state_dict):
     one_line_error(e, tmp_path / "reshaped.pth", "features.18.0.weight", "shape")
 
     # another network's weights
-    lite0 = bbm.packaged_weights("efficientnet_lite0")
+    lite0 = packaged_weights(BACKBONES["efficientnet_lite0"])
     with pytest.raises(ValueError) as e:
         load_backbone("mobilenet_v2", runtime="torch", weights=lite0)
     one_line_error(e, lite0, "missing")
@@ -203,7 +218,7 @@ def test_non_tensor_pickles_are_refused_without_running_code(tmp_path):
 
 def test_googlenet_from_a_user_file(tmp_path, onnx_cache, mixed_crops):
     torch.manual_seed(0)
-    sd = bbm.build_module("googlenet").state_dict()
+    sd = build_module("googlenet").state_dict()
     sd["aux1.fc2.weight"] = torch.zeros(1000, 1024)  # torchvision's aux classifiers: ignored
     path = tmp_path / "googlenet.pth"
     torch.save(sd, path)

@@ -196,6 +196,7 @@ def test_crops_are_square_with_the_context_margin():
 
 
 def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_path):
+    from object_recognition.params import RecognitionParams
     from object_recognition.recognizer import Recognizer
 
     # No context margin: the stand-in backbone's features are the crop's colour statistics, which context would
@@ -203,7 +204,7 @@ def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_p
     train(dataset, tmp_path / "m", ColourBackbone(), TrainParams(seed=2), crop_margin=0.0)
     backbone = ColourBackbone()
     rec = Recognizer(tmp_path / "m", backbone=backbone)
-    assert rec.margin == 0.0
+    assert rec.margin == 0.0 and rec.min_fill == RecognitionParams().min_fill == 0.25
     rng = np.random.default_rng(4)
     img = np.clip(rng.normal(128, 12, (120, 200, 3)), 0, 255).astype(np.uint8)
     img[10:50, 10:50] = np.clip(np.array(COLOURS["red"]) + rng.normal(0, 12, (40, 40, 3)), 0, 255)
@@ -226,12 +227,12 @@ def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_p
     np.testing.assert_allclose(thin[0].feature, out[0].feature)  # the feature is the crop's, for the place model
     assert [r.label for r in rec.recognize(img, [red], areas=[400])] == ["red"]
     assert [r.label for r in rec.recognize(img, [red, blue], areas=[0, None])] == ["red", "blue"]  # not known
-    off = Recognizer(tmp_path / "m", backbone=ColourBackbone(), min_fill=0.0)
+    off = Recognizer(tmp_path / "m", RecognitionParams(min_fill=0.0), backbone=ColourBackbone())
     assert [r.label for r in off.recognize(img, [red], areas=[1])] == ["red"]
     with pytest.raises(ValueError, match="1 areas for 2 boxes"):
         rec.recognize(img, [red, blue], areas=[400])
     with pytest.raises(ValueError, match="min_fill"):
-        Recognizer(tmp_path / "m", backbone=ColourBackbone(), min_fill=1.0)
+        RecognitionParams(min_fill=1.0)
 
     class Other(ColourBackbone):
         feature_size = 8

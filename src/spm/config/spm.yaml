@@ -8,7 +8,7 @@ match_radius_deg: 25.0         # registered SSM-SPM pairs farther apart are not 
 use_ranges: true               # nodes' ranges (depth camera): planar registration of base points, distance gate
 match_distance_m: 0.5          # with ranges: registered nodes farther apart are not one object, m
 track_range_ratio: 1.25        # with ranges: a candidate continues no track at this range ratio or more (0: off)
-literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (DESIGN.md item 4)
+literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (docs/design.md, gap 4)
 database: ~/.ros/apes/places.db
 place: default                 # the place merged into at start-up (loaded when stored)
 frame_id: base_link            # frame of the published directions and markers

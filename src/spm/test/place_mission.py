@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """rostest: place_mission waits for the recogniser (recognize_image served), then drives a scripted exploration over
-base points 0 and 1: "start 0", the base point's labelled fixations and done, its merge by the spm node, the
-operator's "1" on mission/next, then "start 1"; both base points are merged and stored."""
+base points 0 and 1: START 0, the base point's labelled fixations and DONE, its merge by the spm node, the
+operator's "1" on mission/next, then START 1; both base points are merged and stored."""
 
 import math
 import sys
@@ -12,9 +12,9 @@ from pathlib import Path
 
 import rospy
 import rostest
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import UInt32
 
-from attentive_robot.msg import ObjectCandidate
+from attentive_robot.msg import ExplorationCommand, ExplorationState, ObjectCandidate
 from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
 from object_recognition.srv import RecognizeImage, RecognizeImageResponse
 from spm.msg import SceneGraph
@@ -24,24 +24,24 @@ FIXATIONS = 3
 
 
 class ScriptedExploration:
-    """Answers "start b" as the exploration and recogniser would: state exploring, FIXATIONS labelled fixations,
-    then state done and done."""
+    """Answers START b as the exploration and recogniser would: state EXPLORING, FIXATIONS labelled fixations,
+    then state DONE and done. commands: (command, base point) as received."""
 
     def __init__(self):
         self.commands = []
-        self.state_pub = rospy.Publisher("exploration/state", String, queue_size=5, latch=True)
+        self.state_pub = rospy.Publisher("exploration/state", ExplorationState, queue_size=5, latch=True)
         self.done_pub = rospy.Publisher("exploration/done", UInt32, queue_size=1, latch=True)
         self.labelled_pub = rospy.Publisher("recognition/labelled_candidates", LabelledCandidateArray, queue_size=20)
-        rospy.Subscriber("exploration/command", String, self.on_command, queue_size=5)
-        self.state_pub.publish(String("idle base_point=0 fixations=0"))
+        rospy.Subscriber("exploration/command", ExplorationCommand, self.on_command, queue_size=5)
+        self.state_pub.publish(ExplorationState(state=ExplorationState.IDLE))
 
     def on_command(self, msg):
-        self.commands.append(msg.data)
-        if msg.data.startswith("start"):
-            threading.Thread(target=self.explore, args=(int(msg.data.split()[1]),), daemon=True).start()
+        self.commands.append((msg.command, msg.base_point))
+        if msg.command == ExplorationCommand.START:
+            threading.Thread(target=self.explore, args=(msg.base_point,), daemon=True).start()
 
     def explore(self, b):
-        self.state_pub.publish(String(f"exploring base_point={b} fixations=0"))
+        self.state_pub.publish(ExplorationState(state=ExplorationState.EXPLORING, base_point=b))
         for k in range(FIXATIONS):
             time.sleep(0.1)
             msg = LabelledCandidateArray(fixation_index=k, base_point=b, backbone="scripted")
@@ -50,7 +50,8 @@ class ScriptedExploration:
                 c = ObjectCandidate(id=i, pan=math.radians(pan - 10.0 * b), tilt=math.radians(tilt))
                 msg.candidates.append(LabelledCandidate(candidate=c, label=label, probability=0.9, feature=[1.0, i]))
             self.labelled_pub.publish(msg)
-        self.state_pub.publish(String(f"done base_point={b} fixations={FIXATIONS}"))
+        done = ExplorationState(state=ExplorationState.DONE, base_point=b, fixations=FIXATIONS, reason="max_movements")
+        self.state_pub.publish(done)
         self.done_pub.publish(UInt32(b))
 
 
@@ -66,13 +67,14 @@ class PlaceMissionTest(unittest.TestCase):
         deadline = time.time() + 60
         while time.time() < deadline and not any(g.base_point == 1 for g in graphs):
             time.sleep(0.1)
-        self.assertEqual(robot.commands[:1], ["start 0"])
+        start = ExplorationCommand.START
+        self.assertEqual(robot.commands[:1], [(start, 0)])
         time.sleep(1.0)
-        self.assertEqual(robot.commands, ["start 0"], "the mission waits for the operator before base point 1")
+        self.assertEqual(robot.commands, [(start, 0)], "the mission waits for the operator before base point 1")
         next_pub.publish(UInt32(1))
         while time.time() < deadline and not any(g.base_point == 2 for g in graphs):
             time.sleep(0.1)
-        self.assertEqual(robot.commands, ["start 0", "start 1"])
+        self.assertEqual(robot.commands, [(start, 0), (start, 1)])
         last = [g for g in graphs if g.base_point == 2][-1]
         self.assertEqual(sorted(n.label for n in last.nodes), sorted(OBJECTS))  # the 10 deg turn registered
         self.assertTrue(all(n.observations == 2 * FIXATIONS for n in last.nodes))

@@ -16,10 +16,10 @@ import networkx as nx
 import numpy as np
 import rospy
 import rostest
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
-from attentive_robot.msg import LookTargets, ObjectCandidate
+from attentive_robot.msg import ExplorationState, LookTargets, ObjectCandidate
 from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
 from spm.msg import SceneGraph
 from spm.srv import ExportPlace, ListPlaces, RecognizePlace, ResetPlace, WhereIs
@@ -59,7 +59,7 @@ class SpmNodeTest(unittest.TestCase):
         rospy.Subscriber("spm/markers", MarkerArray, cls.collect(cls.markers))
         cls.labelled_pub = rospy.Publisher("recognition/labelled_candidates", LabelledCandidateArray, queue_size=50)
         cls.done_pub = rospy.Publisher("exploration/done", UInt32, queue_size=1, latch=True)
-        cls.state_pub = rospy.Publisher("exploration/state", String, queue_size=1, latch=True)
+        cls.state_pub = rospy.Publisher("exploration/state", ExplorationState, queue_size=1, latch=True)
         cls.database = Path(rospy.get_param("/spm/database"))
         for name in ("list_places", "where_is", "export_place", "reset_place", "recognize_place"):
             rospy.wait_for_service("spm/" + name, timeout=60.0)
@@ -101,7 +101,8 @@ class SpmNodeTest(unittest.TestCase):
     def run_base_point(self, base_point, pan_shift_deg):
         rng = np.random.default_rng(base_point)
         # The exploration's state and done can come before the recogniser's last labels: publish them first
-        self.state_pub.publish(String(f"done base_point={base_point} fixations={FIXATIONS}"))
+        done = ExplorationState(state=ExplorationState.DONE, base_point=base_point, fixations=FIXATIONS)
+        self.state_pub.publish(done)
         self.done_pub.publish(UInt32(base_point))
         time.sleep(0.3)
         for k in range(FIXATIONS):

@@ -1,14 +1,43 @@
 """The robot's mission over base points with a scripted exploration and place model (spm.mission)."""
 
-from spm.mission import MissionIO, run_mission
+import dataclasses
+from pathlib import Path
+
+import pytest
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from spm.mission import MissionIO, MissionParams, run_mission
+
+
+def _state_type():
+    """attentive_robot/ExplorationState as its .msg file defines it (fields and constants), without the catkin
+    workspace: the mission reads the fields and constants of whatever message it is given."""
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    name = "attentive_robot/msg/ExplorationState"
+    msg = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg" / "ExplorationState.msg"
+    ts.register(get_types_from_msg(msg.read_text(), name))
+    return ts.types[name], ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+
+
+ExplorationState, Header, Time = _state_type()
+
+
+def state(kind, b, fixations=0, reason=""):
+    header = Header(seq=0, stamp=Time(sec=0, nanosec=0), frame_id="")
+    return ExplorationState(header=header, state=kind, base_point=b, fixations=fixations, reason=reason)
+
+
+IDLE = state(ExplorationState.IDLE, 0)
 
 
 class FakeRobot:
-    """An exploration that is done 3 ticks after "start b", and a place model that merges 2 ticks after that."""
+    """An exploration that is done 3 ticks after START b, and a place model that merges 2 ticks after that.
+    commands: ("start", b) and ("stop",) as the mission gave them."""
 
-    def __init__(self, skip_merge=(), never_done=()):
+    def __init__(self, skip_merge=(), never_done=(), start_after=0.0):
         self.t = 0.0
-        self.text = "idle base_point=0 fixations=0"
+        self.state = IDLE
+        self.start_after = start_after
         self.count = 0
         self.commands, self.logs, self.arrivals = [], [], []
         self.skip_merge, self.never_done = set(skip_merge), set(never_done)
@@ -18,27 +47,33 @@ class FakeRobot:
         self.t += dt
         if self.started is not None:
             b, t0 = self.started
-            if b not in self.never_done and self.t - t0 >= 0.15 and not self.text.startswith("done"):
-                self.text = f"done base_point={b} fixations=7"
-            if self.text.startswith("done") and self.t - t0 >= 0.25 and b not in self.skip_merge:
+            if self.t - t0 >= self.start_after and self.state.state == ExplorationState.IDLE:
+                self.state = state(ExplorationState.EXPLORING, b)
+            done = self.state.state == ExplorationState.DONE
+            if b not in self.never_done and self.t - t0 >= self.start_after + 0.15 and not done:
+                self.state = state(ExplorationState.DONE, b, 7, "max_movements")
+            if done and self.t - t0 >= self.start_after + 0.25 and b not in self.skip_merge:
                 self.count += 1
                 self.started = None
 
     def io(self, operator=lambda b: True):
-        def command(text):
-            self.commands.append(text)
-            if text.startswith("start"):
-                b = int(text.split()[1])
-                self.started = (b, self.t)
-                self.text = f"exploring base_point={b} fixations=0"
+        def start(b):
+            self.commands.append(("start", b))
+            self.started = (b, self.t)
+            self.state = IDLE if self.start_after > 0 else state(ExplorationState.EXPLORING, b)
+
+        def stop():
+            self.commands.append(("stop",))
+            self.started, self.state = None, IDLE
 
         def arrived(b, first):
             self.arrivals.append((b, first))
             return first or operator(b)
 
         return MissionIO(
-            command=command,
-            state=lambda: self.text,
+            start=start,
+            stop=stop,
+            state=lambda: self.state,
             merged=lambda: self.count,
             arrived=arrived,
             log=self.logs.append,
@@ -49,25 +84,40 @@ class FakeRobot:
 
 def test_every_base_point_is_explored_and_merged_in_order_and_the_operator_asked_between():
     robot = FakeRobot()
-    result = run_mission(robot.io(), [0, 2, 1])
+    result = run_mission(robot.io(), [0, 2, 1], MissionParams())
     assert result.done == [0, 2, 1] and result.errors == []
-    assert robot.commands == ["start 0", "start 2", "start 1"]
+    assert robot.commands == [("start", 0), ("start", 2), ("start", 1)]
     assert robot.arrivals == [(0, True), (2, False), (1, False)]
     assert robot.count == 3
+    assert "base point 2: explored (7 fixations, max_movements); merging it into the place model" in robot.logs
+
+
+def test_the_done_state_of_another_base_point_does_not_end_this_one():
+    robot = FakeRobot(never_done={1})
+    io = robot.io()
+    state_of = io.state
+
+    def stale_done():  # base point 0's DONE stays latched while base point 1 explores
+        s = state_of()
+        return state(ExplorationState.DONE, 0, 7) if s.state == ExplorationState.EXPLORING else s
+
+    io.state = stale_done
+    result = run_mission(io, [0, 1], MissionParams(timeout_s=1.0))
+    assert result.done == [0] and result.errors == ["base point 1: the exploration did not start"]
 
 
 def test_a_base_point_not_merged_is_reported_and_the_mission_goes_on():
     robot = FakeRobot(skip_merge={2})
-    result = run_mission(robot.io(), [0, 2, 1], merge_wait_s=1.0)
+    result = run_mission(robot.io(), [0, 2, 1], MissionParams(merge_wait_s=1.0))
     assert result.done == [0, 1]
     assert result.errors == ["base point 2: not merged into the place model within 1 s"]
 
 
 def test_a_base_point_not_done_is_stopped_and_the_operator_can_end_the_mission():
     robot = FakeRobot(never_done={0})
-    result = run_mission(robot.io(operator=lambda b: False), [0, 1], timeout_s=2.0)
+    result = run_mission(robot.io(operator=lambda b: False), [0, 1], MissionParams(timeout_s=2.0))
     assert result.done == [] and result.errors == ["base point 0: not done within 2 s"]
-    assert robot.commands == ["start 0", "stop"]
+    assert robot.commands == [("start", 0), ("stop",)]
     assert robot.logs[-1] == "mission ended before base point 1"
 
 
@@ -82,11 +132,26 @@ def test_an_exploration_that_respawns_mid_base_point_is_started_again():
         started = robot.started
         if started and started[0] == 1 and robot.t - started[1] >= 0.1 and not crashed:
             crashed.append(robot.t)
-            robot.text, robot.started = "idle base_point=0 fixations=0", None
+            robot.state, robot.started = IDLE, None
         return state()
 
     io.state = state_after_crash
-    result = run_mission(io, [0, 1])
+    result = run_mission(io, [0, 1], MissionParams())
     assert result.done == [0, 1] and result.errors == []
-    assert robot.commands == ["start 0", "start 1", "start 1"]
+    assert robot.commands == [("start", 0), ("start", 1), ("start", 1)]
     assert any("starting the base point again" in line for line in robot.logs)
+
+
+def test_an_exploration_that_does_not_start_within_start_wait_s_is_reported():
+    slow = FakeRobot(start_after=2.0)  # the exploration reports EXPLORING 2 s after the command
+    result = run_mission(slow.io(), [0, 1], MissionParams(start_wait_s=1.0))
+    assert result.done == []
+    assert result.errors == [f"base point {b}: the exploration did not start" for b in (0, 1)]
+    patient = FakeRobot(start_after=2.0)
+    assert run_mission(patient.io(), [0, 1], MissionParams(start_wait_s=3.0)).done == [0, 1]
+
+
+@pytest.mark.parametrize("name", [f.name for f in dataclasses.fields(MissionParams)])
+def test_a_negative_wait_is_refused(name):
+    with pytest.raises(ValueError, match=name):
+        MissionParams(**{name: -1.0})

@@ -1,4 +1,5 @@
-"""Signed robust registration (DESIGN.md item 5): known offsets under noise and 20% outlier pairs, the +-180 seam."""
+"""Signed robust registration (docs/design.md, gap 5): known offsets under noise and 20% outlier pairs, the +-180
+seam."""
 
 import math
 

@@ -1,8 +1,8 @@
 """Pan-tilt head benchmark against the real firmware in the simavr harness.
 
-    PYTHONPATH=src/apes_arduino/src python -m apes_arduino.bench [--rtf 1.0]
+    ./apes bench head [--rtf 1.0] [--noise-mv 3]
 
-Progress goes to stderr; the last stdout line is the JSON result. All motion
+Progress is logged (`logging`, on stderr under ./apes); the result is one JSON object. All motion
 metrics are computed in simulated time from the firmware's own telemetry
 (t_ms = 1 ms Timer1 ticks), so they do not depend on how fast the host runs.
 
@@ -20,12 +20,10 @@ The figures come with same-run baselines, so they read as ratios:
 
 from __future__ import annotations
 
-import argparse
-import json
+import logging
 import math
 import os
 import statistics
-import sys
 import tempfile
 import time
 
@@ -55,8 +53,7 @@ MOTOR_TAU_PAN_S = 0.0245  # mechanical time constant J / (Kt*Ke/R + b)
 LINK_RETRY_S = BridgeParams.retry_s
 
 
-def _log(msg: str) -> None:
-    print(f"bench: {msg}", file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 class _Run:
@@ -243,19 +240,22 @@ def measure_reconnect(retry_s: float = LINK_RETRY_S, trials: int = 5, timeout_s:
     }
 
 
-def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, extra_args: tuple = ()) -> dict:
-    """30 deg pan step on the simulated head, with the default gains and then with a literal PD;
-    extra_args go to pantilt_sim (e.g. ("--noise-mv", "3") for ADC noise)."""
+def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, noise_mv: float = 0.0) -> dict:
+    """30 deg pan step on the simulated head, with the default gains and then with a literal PD. noise_mv > 0:
+    Gaussian noise of that sigma (mV) on the firmware's ADC inputs (pantilt_sim --noise-mv), reported as noise_mv."""
+    if not (rtf >= 0 and noise_mv >= 0):
+        raise ValueError(f"rtf and noise_mv must be >= 0, got {rtf} and {noise_mv}")
+    extra_args = ("--noise-mv", str(noise_mv)) if noise_mv > 0 else ()
     wall0 = time.monotonic()
     with start_harness(rtf=rtf, extra_args=extra_args) as h:
         flash = h.build_info["flash_bytes"]
-        _log(f"firmware flash {flash} B ({100.0 * flash / FLASH_TOTAL:.1f} %), harness on {h.pty}")
+        log.info(f"bench: firmware flash {flash} B ({100.0 * flash / FLASH_TOTAL:.1f} %), harness on {h.pty}")
         link = P.HeadClient.open(h.pty)
         try:
             run = _Run(link)
             run.run_until(50)  # booted, telemetry flowing
             ver, _ = link.request(P.encode_version_query())
-            _log(f"version {ver}")
+            log.info(f"bench: version {ver}")
 
             # command -> ACK round trip (wall clock, at this rtf). The protocol
             # has no sequence numbers, so make sure no keepalive ACK is still
@@ -270,12 +270,15 @@ def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, extra_args: tuple = ()) ->
                 assert isinstance(fr, P.Ack), fr
                 rtts.append(rtt * 1000.0)
             run.last_keep_ms = link.telemetry.t_ms
-            _log(f"rtt min/median/max {min(rtts):.2f}/{statistics.median(rtts):.2f}/{max(rtts):.2f} ms over {n_rtt}")
+            log.info(
+                f"bench: rtt min/median/max {min(rtts):.2f}/{statistics.median(rtts):.2f}/{max(rtts):.2f} ms "
+                f"over {n_rtt}"
+            )
 
             # park at 0, then the 30 deg pan step with the firmware's default gains
             run.park(600)
             t0, tels, wall_step, sim_step = run.step(STEP_DEG)
-            _log(f"step to {STEP_DEG} deg commanded at t={t0} ms")
+            log.info(f"bench: step to {STEP_DEG} deg commanded at t={t0} ms")
             sta = run.request(P.encode_status_query(), P.Status)
 
             # the same step with a literal PD, then the gains as they were
@@ -284,7 +287,7 @@ def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, extra_args: tuple = ()) ->
             lp = LITERAL_PD
             run.request(P.encode_gains("P", lp["kp"], lp["kd"], lp["kff"], lp["deadband"], lp["vmax_dps"]), P.Ack)
             t0_lp, tels_lp, _, _ = run.step(STEP_DEG)
-            _log(f"literal PD step to {STEP_DEG} deg commanded at t={t0_lp} ms")
+            log.info(f"bench: literal PD step to {STEP_DEG} deg commanded at t={t0_lp} ms")
             d = defaults
             run.request(P.encode_gains_raw("P", d.kp, d.kd, d.kff, d.deadband, d.vmax), P.Ack)
             restored = run.request(P.encode_gain_query("P"), P.Gains)
@@ -296,7 +299,7 @@ def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, extra_args: tuple = ()) ->
 
     m = step_metrics([(t.t_ms, t.pan_deg) for t in tels], t0, STEP_DEG)
     m_lp = step_metrics([(t.t_ms, t.pan_deg) for t in tels_lp], t0_lp, STEP_DEG)
-    _log("serial link reconnect")
+    log.info("bench: serial link reconnect")
     rec = measure_reconnect()
     result = {
         **{k: round(v, 4) for k, v in m.items()},
@@ -315,21 +318,7 @@ def run_head_bench(rtf: float = 1.0, n_rtt: int = 20, extra_args: tuple = ()) ->
         "ram_bytes": h.build_info.get("ram_bytes"),
         "wall_s": round(time.monotonic() - wall0, 1),
     }
-    _log("done")
+    if noise_mv > 0:
+        result["noise_mv"] = noise_mv
+    log.info("bench: done")
     return result
-
-
-def main(argv: list | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--rtf", type=float, default=1.0, help="real-time factor (0 = max speed)")
-    ap.add_argument("--noise-mv", type=float, default=0.0, help="ADC input noise sigma, mV")
-    args = ap.parse_args(argv)
-    extra = ("--noise-mv", str(args.noise_mv)) if args.noise_mv > 0 else ()
-    res = run_head_bench(rtf=args.rtf, extra_args=extra)
-    res["noise_mv"] = args.noise_mv
-    print(json.dumps(res))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

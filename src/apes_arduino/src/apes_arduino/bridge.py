@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from apes_arduino import protocol
+from apes_arduino.node_params import BridgeParams
 
 
 @dataclass
@@ -29,9 +30,12 @@ class BridgeStats:
 
 
 class HeadBridge:
-    def __init__(self, link, ping_period_s: float = 0.2, clock: Callable[[], float] = time.monotonic):
+    """The bridge over one link. params: the arduino_bridge node's (its ping_period_s; None: the shipped ones);
+    clock: monotonic seconds (a test's clock)."""
+
+    def __init__(self, link, params: BridgeParams | None = None, clock: Callable[[], float] = time.monotonic):
         self.link = link
-        self.ping_period_s = ping_period_s
+        self.ping_period_s = (params or BridgeParams()).ping_period_s
         self.clock = clock
         self.decoder = protocol.FrameDecoder()
         self.stats = BridgeStats()

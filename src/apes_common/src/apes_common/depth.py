@@ -12,6 +12,7 @@ import collections
 import math
 import threading
 import time
+from collections.abc import Callable
 
 import cv2
 import numpy as np
@@ -81,15 +82,27 @@ class DepthBuffer:
     A camera driver publishes depth and colour on two topics, so the depth image of a colour image's stamp may
     arrive just after it. :meth:`nearest` returns the buffered item whose stamp is nearest within match_s; while a
     live stream (its latest item within live_s of the stamp asked for) has not reached that stamp yet, it waits for
-    it up to match_s of wall time. Thread-safe: add from a subscriber callback, nearest from a processing thread.
+    it up to match_s of clock time. Thread-safe: add from a subscriber callback, nearest from a processing thread.
+    clock (seconds) and wait (block up to a timeout in seconds, with the buffer's lock held: a
+    threading.Condition's wait, woken by add) are time.monotonic and the buffer's condition by default; a test
+    gives its own to run the waiting without the wall clock.
     """
 
-    def __init__(self, match_s: float, max_len: int = 10, live_s: float = 1.0):
+    def __init__(
+        self,
+        match_s: float,
+        max_len: int = 10,
+        live_s: float = 1.0,
+        clock: Callable[[], float] = time.monotonic,
+        wait: Callable[[float], object] | None = None,
+    ):
         if match_s < 0 or max_len < 1:
             raise ValueError(f"invalid depth buffer: match_s {match_s}, max_len {max_len}")
         self.match_s, self.live_s = float(match_s), float(live_s)
         self._items: collections.deque = collections.deque(maxlen=max_len)
         self._cond = threading.Condition()
+        self._clock = clock
+        self._wait = wait or self._cond.wait
 
     def add(self, stamp: float, item) -> None:
         with self._cond:
@@ -97,15 +110,15 @@ class DepthBuffer:
             self._cond.notify_all()
 
     def nearest(self, stamp: float, wait: bool = True):
-        """The item nearest stamp within match_s, or None (module docstring: it may wait up to match_s)."""
-        deadline = time.monotonic() + (self.match_s if wait else 0.0)
+        """The item nearest stamp within match_s, or None (class docstring: it may wait up to match_s)."""
+        deadline = self._clock() + (self.match_s if wait else 0.0)
         with self._cond:
             while True:
                 near = min(self._items, key=lambda d: abs(d[0] - stamp), default=None)
                 if near is not None and abs(near[0] - stamp) <= self.match_s:
                     return near[1]
                 latest = self._items[-1][0] if self._items else -math.inf
-                left = deadline - time.monotonic()
+                left = deadline - self._clock()
                 if not (stamp - self.live_s < latest < stamp) or left <= 0:
                     return None
-                self._cond.wait(left)
+                self._wait(left)

@@ -1,6 +1,6 @@
 """Viewing-direction geometry and the pinhole camera model of the APES head.
 
-Conventions (DESIGN.md, "Frames, units, names"):
+Conventions (docs/design.md, "Frames and units"):
 - A viewing direction is f = (pan, tilt) in radians. Pan is yaw about the base z axis, positive to the left
   (REP 103); tilt is elevation, positive up, 0 at the horizon.
 - The optical centre of the camera lies on the pan and tilt axes, so every pixel of every frame is a direction on

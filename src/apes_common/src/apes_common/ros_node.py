@@ -12,7 +12,7 @@ from typing import Any
 import diagnostic_updater
 import rospy
 
-from apes_common.params import ParameterError
+from apes_common.params import ParameterError, resolve_dataclasses
 
 
 def one_line(err: BaseException) -> str:
@@ -25,9 +25,9 @@ def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseExceptio
     """Start the node `name`, build it with make(), then run it until shutdown.
 
     A bad parameter or input at start-up (ParameterError, ValueError or one of `errors`) is one fatal log line and
-    exit status 1, which roslaunch's respawn retries. The node's `shutdown()` runs once at shutdown, when it has one;
-    its `spin()` runs, when it has one (else rospy.spin(); a node whose make() runs a whole task and returns None
-    just ends)."""
+    exit status 1, which roslaunch's respawn retries. Then the node's `spin()` runs, when it has one (else
+    rospy.spin(); a node whose make() runs a whole task and returns None just ends), and its `shutdown()` after it,
+    when it has one: in this thread, once the spin is over, so it never races the node's own loop."""
     rospy.init_node(name)
     try:
         node = make()
@@ -36,12 +36,39 @@ def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseExceptio
         raise SystemExit(1) from None
     if node is None:
         return None
-    shutdown = getattr(node, "shutdown", None)
-    if callable(shutdown):
-        rospy.on_shutdown(shutdown)
     spin = getattr(node, "spin", None)
-    (spin if callable(spin) else rospy.spin)()
+    try:
+        (spin if callable(spin) else rospy.spin)()
+    finally:
+        shutdown = getattr(node, "shutdown", None)
+        if callable(shutdown):
+            shutdown()
     return node
+
+
+def private_params(*classes: type, ignore: tuple[str, ...] = (), **kw) -> tuple:
+    """One instance of each params dataclass from the node's ~private parameters (apes_common.params
+    .resolve_dataclasses: an unknown key or a value of the wrong kind is a ParameterError); `ignore`: keys of the
+    node's private namespace that are not settings (what the node itself publishes there)."""
+    given = {k: v for k, v in rospy.get_param("~", {}).items() if k not in ignore}
+    return tuple(resolve_dataclasses(given, classes, rospy.get_name(), **kw))
+
+
+class KindWarnings:
+    """A warning logged once per kind of problem; rospy.logwarn_once keys on the calling line, and one line of a
+    node may meet several kinds (a bad image, a bad depth image, ...)."""
+
+    def __init__(self, node: str):
+        self.node = node
+        self.seen: set = set()
+
+    def __call__(self, kind, text: str, *args) -> bool:
+        """Log `node: text % args` unless `kind` was logged before; True when it was logged now."""
+        if kind in self.seen:
+            return False
+        self.seen.add(kind)
+        rospy.logwarn(f"{self.node}: {text} (logged once per kind)", *args)
+        return True
 
 
 def diagnostics(

@@ -29,6 +29,7 @@ OBJECTS = "/ground_truth/objects"
 FIXATIONS = "/exploration/fixation"
 INFO = "/apes/mission_info"
 STATE = "/exploration/state"
+STATE_TYPE = "attentive_robot/msg/ExplorationState"
 JOINTS = "/joint_states"
 IMAGE = "/camera/rgb/image_raw"
 DEPTH = "/camera/depth_registered/image_raw"
@@ -77,19 +78,16 @@ def camera_from_info(msg):
         return None
 
 
-def exploring_base_point(text: str) -> int | None:
-    """The base point of an /exploration/state "exploring base_point=b ..." line, None for any other state."""
-    if not text.startswith("exploring"):
-        return None
-    words = dict(w.split("=", 1) for w in text.split()[1:] if "=" in w)
-    try:
-        return int(words["base_point"])
-    except (KeyError, ValueError):
-        return None
+def exploring_base_point(msg) -> int | None:
+    """The base point of an /exploration/state message (attentive_robot/ExplorationState) whose state is EXPLORING,
+    None for any other state; compared with the message's own constants, as the reader builds its class from the
+    bag's definition."""
+    return int(msg.base_point) if msg.state == msg.EXPLORING else None
 
 
 def open_bag(path: str | Path):
-    """An opened rosbags reader of a bag (close it); BagError (one line) when it is missing or not a bag."""
+    """An opened rosbags reader of a bag (close it); BagError (one line) when it is missing, not a bag, or its
+    exploration state is not the typed message."""
     path = Path(path)
     if not path.is_file():
         raise BagError(path, "no such bag")
@@ -99,6 +97,10 @@ def open_bag(path: str | Path):
     except Exception as err:  # rosbags raises its own errors for a file that is not a bag
         why = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise BagError(path, f"not a readable bag ({why})") from None
+    state = [c.msgtype for c in reader.connections if c.topic == STATE and c.msgtype != STATE_TYPE]
+    if state:
+        reader.close()
+        raise BagError(path, f"{STATE} is {state[0]}, not {STATE_TYPE}: recorded by an older release; record it again")
     return reader
 
 
@@ -256,9 +258,9 @@ def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
     eps = float(params.get("inhibition_radius_deg", 25.0))
     starts, joints = {}, got[JOINTS]
     for t, msg in got[STATE]:
-        b = exploring_base_point(msg.data)
+        b = exploring_base_point(msg)
         before = [m for tj, m in joints if tj <= t]
-        if b is not None and b >= 0 and b not in starts and before:
+        if b is not None and b not in starts and before:
             starts[b] = head_angles(before[-1]) or (0.0, 0.0)
     objects_at = {}
     for _, msg in got[OBJECTS]:

@@ -3,7 +3,7 @@ outputs and page as the live mission (apes_eval.mission_report.write_report), re
 
 The camera frames are stitched at the head angles of their stamps (joint states interpolated, every stitch_every-th
 frame, as the demo mission does) into one panorama per base point (a base point begins at the exploration's first
-"exploring base_point=b" state); the fixations (with their sources), the labelled candidates, the ground-truth
+EXPLORING state on /exploration/state); the fixations (with their sources), the labelled candidates, the ground-truth
 objects in the field and the last place model (/spm/graph) come from their topics; the place model's figures from
 apes_eval.bag_eval (the live mission's MissionScorer).
 """
@@ -84,9 +84,9 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
                 objects_at[int(msg.base_point)] = [
                     (int(o.id), str(o.label), (float(o.pan), float(o.tilt))) for o in msg.objects
                 ]
-            elif topic == STATE and exploring_base_point(msg.data) is not None:
-                b = exploring_base_point(msg.data)
-                if b >= 0 and b not in records:
+            elif topic == STATE and exploring_base_point(msg) is not None:
+                b = exploring_base_point(msg)
+                if b not in records:
                     rng = ranges or ((-119.0, 119.0), (-82.5, 82.5), [-math.pi / 2, math.pi / 2], [-1.05, 1.05])
                     start = history.at(bag_ns * 1e-9, max_extrapolation=1.0) or (0.0, 0.0)
                     current = records[b] = BasePointRecord(b, EquirectMosaic(rng[0], rng[1], deg_per_px), start=start)

@@ -20,7 +20,7 @@ A label outside `classes` (default: every non-surface label of the scene) goes t
 crops per class and base point are kept, chosen with numpy's default_rng((seed, base point)), so big or always
 visible classes do not swamp small ones; the same scene, arguments and seed give the same files.
 
-Layout (DESIGN.md "Data that must survive"): ImageFolder `<out>/<label>/<scene>_bp<b>_f<frame>_<source>_<n>.png`
+Layout (docs/design.md, "Storage"): ImageFolder `<out>/<label>/<scene>_bp<b>_f<frame>_<source>_<n>.png`
 (n: the crop's index among those of its source in that frame) and `<out>/manifest.json`, a list of records
 {file (relative to out), scene, base_point, frame, pan, tilt (rad), source, label, object_id (-1: none),
 object_label (the GT label before mapping, "" for none), bbox [x, y, w, h] px}, sorted by file. A capture adds to
@@ -29,19 +29,17 @@ the manifest, written atomically, then the files of the records it replaced that
 folders left empty), so a recapture of a scene's base point replaces it and a failure keeps the base points before
 it. Scenes are told apart by their `name`.
 
-Run: `python -m apes_eval.dataset capture --scene S --out DIR [--base-points 0,1] [--frames N] [--per-class N]
-[--seed S] [--every K] [--classes a,b]`: progress on stderr, the summary as one JSON object on the last stdout line;
-bad arguments or inputs give a one-line error on stderr, a non-zero exit and nothing written.
+Run: `./apes dataset capture --scene S --out DIR [--base-points 0,1] [--frames N] [--per-class N] [--seed S]
+[--every K] [--classes a,b]`: progress is logged, the summary is one JSON object; bad arguments or inputs are an
+error before anything is written.
 """
 
 from __future__ import annotations
 
-import argparse
-import inspect
 import json
+import logging
 import math
 import re
-import sys
 import tempfile
 import time
 from collections import Counter, defaultdict
@@ -53,8 +51,7 @@ import cv2
 import numpy as np
 
 from apes_common.files import write_atomic
-from apes_eval.cli import emit_figures
-from apes_eval.discovery import serpentine_path
+from apes_eval.discovery_scene import serpentine_path
 from apes_sim.scene import Scene, load_scene
 from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline, FrameResult
@@ -84,8 +81,8 @@ def sweep_rows_deg(tilt_limits_deg: Sequence[float], vfov_deg: float, overlap: f
 
 
 def sweep_path(scene: Scene, frames: int | None = None, step_deg: float = 2.0) -> np.ndarray:
-    """(frames, 2) head angles (pan, tilt) in rad: the serpentine (apes_eval.discovery.serpentine_path) over the
-    scene's pan limits at the rows of `sweep_rows_deg`, step_deg per frame. frames None: one pass of the path."""
+    """(frames, 2) head angles (pan, tilt) in rad: the serpentine (apes_eval.discovery_scene.serpentine_path) over
+    the scene's pan limits at the rows of `sweep_rows_deg`, step_deg per frame. frames None: one pass of the path."""
     if step_deg <= 0 or not math.isfinite(step_deg):
         raise ValueError(f"step_deg must be a positive number, got {step_deg}")
     rows = sweep_rows_deg(scene.head.tilt_limits_deg, scene.camera.vfov_deg)
@@ -241,8 +238,7 @@ def _commit(out: Path, scene: str, bp: int, files: list[tuple[str, bytes]], reco
 # ------------------------------------------------------------------------------------------------------- capture
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 def _prepare_out(out: Path) -> bool:
@@ -374,7 +370,7 @@ def capture(
                 committed = True
                 per_class_total.update(r["label"] for r in records)
                 if progress:
-                    _log(f"[{name} bp{bp}] wrote {len(records)} crops ({time.perf_counter() - t_start:.0f} s)")
+                    log.info(f"[{name} bp{bp}] wrote {len(records)} crops ({time.perf_counter() - t_start:.0f} s)")
     except BaseException:
         if created and not committed:
             _remove_if_empty(out)
@@ -436,7 +432,7 @@ def _capture_base_point(
         area = np.bincount(gt_ids, minlength=n_ids + 1)[1:]
         np.maximum(max_area, area, out=max_area)
         if progress and (i + 1) % 50 == 0:
-            _log(f"[{name} bp{bp}] frame {i + 1}/{len(path)} ({time.perf_counter() - t0:.0f} s)")
+            log.info(f"[{name} bp{bp}] frame {i + 1}/{len(path)} ({time.perf_counter() - t0:.0f} s)")
         if i % every:
             continue
         new: list[_Item] = []
@@ -519,70 +515,3 @@ def _capture_base_point(
             }
         )
     return files, records
-
-
-# ------------------------------------------------------------------------------------------------------ CLI
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (DESIGN: CLI contract)."""
-
-    def error(self, message: str):
-        self.exit(2, f"error: {self.prog}: {' '.join(message.split())}\n")
-
-
-def _int_list(text: str) -> list[int]:
-    try:
-        return [int(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
-
-
-def _name_list(text: str) -> list[str]:
-    return [v.strip() for v in text.split(",") if v.strip()]
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = _Parser(prog="apes_eval.dataset", description=__doc__.split("\n")[0])
-    sub = ap.add_subparsers(dest="command", required=True)
-    cp = sub.add_parser("capture", help="capture crops of a scene's base points into an ImageFolder dataset")
-    cp.add_argument("--scene", required=True, help="apes_sim scene name or YAML path")
-    cp.add_argument("--out", required=True, help="dataset folder (created; a capture adds to it)")
-    cp.add_argument("--base-points", type=_int_list, default=None, help="e.g. 0,1 (default: all)")
-    cp.add_argument("--frames", type=int, default=None, help="frames per base point (default: one sweep)")
-    given = inspect.signature(capture).parameters  # the defaults are capture()'s
-    cp.add_argument("--step-deg", type=float, default=given["step_deg"].default, help="head motion per frame")
-    cp.add_argument("--every", type=int, default=given["every"].default, help="take crops from every k-th frame")
-    cp.add_argument(
-        "--per-class", type=int, default=given["per_class"].default, help="crops per class and base point at most"
-    )
-    cp.add_argument("--seed", type=int, default=given["seed"].default)
-    cp.add_argument(
-        "--classes",
-        type=_name_list,
-        default=None,
-        help="comma-separated classes kept (default: the scene's object labels); others -> unknown",
-    )
-    try:
-        args = ap.parse_args(argv)
-    except SystemExit as exc:  # --help (0) or a bad argument (2, one line already printed)
-        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
-    return emit_figures(
-        lambda: capture(
-            args.scene,
-            args.out,
-            args.base_points,
-            classes=args.classes,
-            frames=args.frames,
-            step_deg=args.step_deg,
-            every=args.every,
-            per_class=args.per_class,
-            seed=args.seed,
-            progress=True,
-        ),
-        error_rc=1,
-    )
-
-
-if __name__ == "__main__":
-    sys.exit(main())

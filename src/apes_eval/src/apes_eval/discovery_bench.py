@@ -11,9 +11,9 @@ overhead_pct = (pipeline - segmentation) / pipeline * 100. The baseline of the s
 BASELINE_EVERY of the pipeline's, so that it too sees the same machine load (timed after the pipeline's run, 6
 frames of it gave ratios of 3.57-3.88 in three runs on one quiet machine).
 
-`python -m apes_eval.discovery_bench [--seconds S]`: progress on stderr, JSON last on stdout.
+`./apes bench discovery [--seconds S]`: progress is logged, the figures are one JSON object.
 
-`--against REV` (`./apes bench discovery --against REV`) times this bench on the code of a git revision too, each in
+`./apes bench discovery --against REV` times this bench on the code of a git revision too, each in
 its own process, alternately (`--runs` pairs), so that a change's cost is measured against the code before it on one
 machine at one time: the bench file of this checkout runs with the revision's packages first on the path (a git
 worktree, removed afterwards). The revision needs the pipeline API this file uses (DiscoveryParams.thesis,
@@ -22,9 +22,9 @@ FrameResult.timings, the levels' segment_working: from the object discovery of 2
 
 from __future__ import annotations
 
-import argparse
 import inspect
 import json
+import logging
 import math
 import subprocess
 import sys
@@ -42,10 +42,15 @@ from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipeline
 
 BASELINE_EVERY = 4  # pipeline frames per thesis-method frame in the timing loop
+MAX_SECONDS = 50.0  # timing budget at most, so that a run stays under a minute
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+def _check_seconds(seconds: float) -> None:
+    if not (0 < seconds <= MAX_SECONDS):
+        raise ValueError(f"--seconds must be in (0, {MAX_SECONDS:g}], got {seconds}")
+
+
+log = logging.getLogger(__name__)
 
 
 def bench_frames(
@@ -59,7 +64,7 @@ def bench_frames(
         world = SimWorld(load_scene("lab"))
         source = "apes_sim:lab"
     except Exception as exc:  # pybullet cannot render here: the synthetic room is the stand-in
-        _log(f"apes_sim unavailable ({type(exc).__name__}: {exc}); using the synthetic room")
+        log.info(f"apes_sim unavailable ({type(exc).__name__}: {exc}); using the synthetic room")
         world = SyntheticWorld()
         source = "synthetic"
     try:
@@ -81,11 +86,13 @@ def bench_frames(
 def run_discovery_bench(
     seconds: float = 20.0, params: DiscoveryParams | None = None, frames: int = 24, baseline_frames: int = 6
 ) -> dict:
-    """Time the pipeline and segmentation alone on the same frames for about `seconds` (one core)."""
+    """Time the pipeline and segmentation alone on the same frames for about `seconds` (one core; at most
+    MAX_SECONDS)."""
+    _check_seconds(seconds)
     cv2.setNumThreads(1)
     t_setup = time.perf_counter()
     imgs, angles, camera, source, depths = bench_frames(frames)
-    _log(f"bench: {len(imgs)} frames from {source} in {time.perf_counter() - t_setup:.1f} s")
+    log.info(f"bench: {len(imgs)} frames from {source} in {time.perf_counter() - t_setup:.1f} s")
     pipe = DiscoveryPipeline(params, camera)
     # A revision from before range images (--against) has no depth argument: its frames go without.
     if "depth" not in inspect.signature(pipe.process).parameters:
@@ -178,18 +185,19 @@ def _candidates_per_frame(params, camera, imgs, angles, ranged) -> float:
     )
 
 
-# Runs this file as __main__ with the given source folders first on sys.path (argv: bench args, then the folders).
+# Runs run_discovery_bench of this file with the given source folders first on sys.path (argv: the seconds, then
+# the folders), progress logged on stderr and the figures as one JSON line on stdout.
 _BOOT = (
-    "import runpy, sys; n = int(sys.argv[1]); sys.path[:0] = sys.argv[2 + n:]; "
-    "sys.argv = [sys.argv[0], *sys.argv[2:2 + n]]; runpy.run_path(%r, run_name='__main__')"
+    "import json, logging, runpy, sys; logging.basicConfig(level=logging.INFO, format='%%(message)s'); "
+    "sys.path[:0] = sys.argv[2:]; bench = runpy.run_path(%r)['run_discovery_bench']; "
+    "print(json.dumps(bench(seconds=float(sys.argv[1]))))"
 )
 AGAINST_KEYS = ("fps", "thesis_fps", "speedup_vs_thesis", "pipeline_ms", "candidates_per_frame", "with_depth")
 
 
 def _bench_process(source_dirs: list[str], seconds: float) -> dict:
     """One run of this bench in a fresh process, with source_dirs first on the path; its JSON figures."""
-    args = ["--seconds", str(seconds)]
-    cmd = [sys.executable, "-c", _BOOT % str(Path(__file__).resolve()), str(len(args)), *args, *source_dirs]
+    cmd = [sys.executable, "-c", _BOOT % str(Path(__file__).resolve()), repr(float(seconds)), *source_dirs]
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     lines = done.stdout.strip().splitlines()
     if done.returncode != 0 or not lines:
@@ -202,6 +210,7 @@ def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
     """This checkout's discovery bench against git revision rev's code, alternately, runs pairs (module docstring)."""
     if runs < 1:
         raise ValueError(f"--runs must be >= 1, got {runs}")
+    _check_seconds(seconds)
     here = Path(__file__).resolve()
     top = subprocess.run(
         ["git", "-C", str(here.parent), "rev-parse", "--show-toplevel"], capture_output=True, text=True, check=False
@@ -233,7 +242,7 @@ def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
             theirs = sorted(str(p) for p in (tree / "src").glob("*/src"))
             pairs = []
             for i in range(runs):
-                _log(f"bench --against {rev}: pair {i + 1}/{runs}")
+                log.info(f"bench --against {rev}: pair {i + 1}/{runs}")
                 old = _bench_process(theirs, seconds)
                 new = _bench_process(mine, seconds)
                 pairs.append({"against": {k: old[k] for k in AGAINST_KEYS}, "this": {k: new[k] for k in AGAINST_KEYS}})
@@ -265,37 +274,3 @@ def run_against(rev: str, runs: int = 3, seconds: float = 20.0) -> dict:
         out["against_with_depth_speedup_vs_thesis"] = [p["against"]["with_depth"]["speedup_vs_thesis"] for p in pairs]
         out["with_depth_pipeline_ms_ratio"] = float(depth_ms["this"] / depth_ms["against"])
     return out
-
-
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="apes_eval.discovery_bench", description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=20.0, help="timing budget (default 20 s; the run stays < 60 s)")
-    ap.add_argument("--against", metavar="REV", help="also time the code of this git revision, alternately")
-    ap.add_argument("--runs", type=int, default=3, help="with --against: pairs of runs (default 3)")
-    args = ap.parse_args(argv)
-    if not (0 < args.seconds <= 50):
-        print(f"error: --seconds must be in (0, 50], got {args.seconds}", file=sys.stderr)
-        return 2
-    if args.against is not None:
-        try:
-            out = run_against(args.against, args.runs, args.seconds)
-        except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
-            print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-            return 1
-        print(json.dumps(out))
-        return 0
-    try:
-        out = run_discovery_bench(seconds=args.seconds)
-    except Exception as exc:  # one-line error, non-zero exit (DESIGN: CLI contract)
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
-    _log(
-        f"pipeline {out['fps']:.1f} fps, segmentation alone {out['segmentation_fps']:.1f} fps, overhead "
-        f"{out['overhead_pct']:.1f} %, thesis method {out['thesis_fps']:.1f} fps"
-    )
-    print(json.dumps(out))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Closed-loop evaluation of the visual exploration (DESIGN.md, "Exploration"; thesis Fig. 2.5-2.7), without ROS.
+"""Closed-loop evaluation of the visual exploration (docs/exploration.md; thesis Fig. 2.5-2.7), without ROS.
 
 Every piece is real except the transport: apes_sim renders the camera at the head's angles, the discovery pipeline
 runs on every rendered frame, the Explorer picks each fixation from the candidates of the latest frame, and the head
@@ -22,19 +22,18 @@ Measures (all on the fixations, the start direction excluded except as the scanp
 - raster_ratio: movements the APF needs until 80% of those objects are fixated / movements the raster scan needs
   (a method that never gets there counts max_movements + 1).
 
-Run: `python -m apes_eval.exploration --scene lab [--quick] [--out DIR]`; progress on stderr, the
-JSON figures as the last stdout line.
+Run: `./apes eval exploration --scene lab [--quick] [--out DIR] [--all-base-points]`; progress is logged, the
+figures are one JSON object.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
+import logging
 import math
-import sys
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -44,8 +43,7 @@ import numpy as np
 
 from apes_common.files import write_atomic
 from apes_common.geometry import PinholeCamera, angular_distance
-from apes_eval.cli import emit_figures
-from apes_eval.stitching import EquirectMosaic, scanpath_figure
+from apes_eval.stitching import DEG_PER_PX, EquirectMosaic, scanpath_figure
 from apes_head.gaze import GazeParams, IdealHead, LookAtTracker
 from apes_head.node_params import HeadParams
 from apes_sim.scene import load_scene
@@ -113,8 +111,7 @@ class ExplorationRun:
         return np.concatenate([np.asarray(self.start, dtype=float)[None, :], self.fixations.reshape(-1, 2)])
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 def reachable_objects(world, pan_limits, tilt_limits) -> list[tuple[int, str, tuple[float, float]]]:
@@ -279,7 +276,7 @@ def explore_world(
         keep_view(m.candidates)
         if progress:
             n = len(m.candidates.candidates) if m.candidates is not None else 0
-            _log(
+            log.info(
                 f"[{name}] movement {m.index + 1}/{explorer_params.max_movements}: "
                 f"({math.degrees(m.direction[0]):6.1f}, {math.degrees(m.direction[1]):6.1f}) deg via "
                 f"{m.target.source}, {n} candidates, {robot.frames} frames ({time.perf_counter() - wall0:.0f} s)"
@@ -377,7 +374,7 @@ def _near(direction, fixations, eps: float) -> bool:
 # --------------------------------------------------------------------------------------------------- panorama
 
 
-def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = 0.25) -> np.ndarray:
+def scanpath_mosaic(run: ExplorationRun, shortest_order, deg_per_px: float = DEG_PER_PX) -> np.ndarray:
     """An RGB image of the run's views stitched (apes_eval.stitching.EquirectMosaic, over the field plus half a
     field of view), with the shortest open path through the fixations in red and the scanpath in blue over it
     (Fig. 2.6), both along great circles; fixations numbered from 0, the start as a white ring."""
@@ -486,19 +483,24 @@ def eval_exploration_all(
     explorer_overrides: dict | None = None,
     discovery_params=None,
     progress: bool = False,
+    run: RunParams | None = None,
+    seed: int = 0,
 ) -> dict[str, Any]:
     """eval_exploration at every base point of a scene, and the spread of the figures over them: how much one
-    base point's figure says about the method (one early fixation elsewhere reorders a whole scanpath).
+    base point's figure says about the method (one early fixation elsewhere reorders a whole scanpath). run, seed:
+    as eval_exploration's (run None: the shipped loop, at 320 px with quick).
 
     Returns {"scene", "runs": [per base point: base_point and SPREAD_KEYS], and per key of SPREAD_KEYS its
     "<key>_mean", "<key>_min" and "<key>_max"}."""
     sc = load_scene(scene)
-    run = RunParams(render_width=320 if quick else 0)
+    if run is None:
+        run = RunParams(render_width=320 if quick else 0)
     runs = []
     for b in range(len(sc.base_points)):
         _, fig = run_exploration(
             scene,
             base_point=b,
+            seed=seed,
             run=run,
             explorer_overrides=explorer_overrides,
             discovery_params=discovery_params,
@@ -506,74 +508,9 @@ def eval_exploration_all(
         )
         runs.append({"base_point": b, **{k: fig[k] for k in SPREAD_KEYS}})
         if progress:
-            _log(f"[{fig['scene']}] base point {b}: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS))
+            log.info(f"[{fig['scene']}] base point {b}: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS))
     out: dict[str, Any] = {"scene": str(sc.name), "quick": quick, "runs": runs}
     for k in SPREAD_KEYS:
         values = [r[k] for r in runs]
         out.update({f"{k}_mean": float(np.mean(values)), f"{k}_min": min(values), f"{k}_max": max(values)})
     return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="apes_eval.exploration", description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", default="lab", help="apes_sim scene name or YAML path (default lab)")
-    ap.add_argument("--max-movements", type=int, default=ExplorerParams.max_movements)
-    ap.add_argument("--inhibition-radius-deg", type=float, default=ExplorerParams.inhibition_radius_deg)
-    ap.add_argument("--base-point", default="0", help="base point index, or 'all' for each and their spread")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the random-saccade baseline")
-    ap.add_argument("--quick", action="store_true", help="render at 320 px width")
-    ap.add_argument("--dwell-s", type=float, default=GazeLoopParams.dwell_s)
-    ap.add_argument(
-        "--memory-s",
-        type=float,
-        default=GazeLoopParams.candidate_memory_s,
-        help="candidates of the last N s feed the APF (0: the latest frame's, as the thesis; inf: all)",
-    )
-    ap.add_argument("--out", default=None, help="folder for panorama_scanpath.png and fixations.json")
-    ap.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="an ExplorerParams override, e.g. --set min_move_deg=2 (repeatable)",
-    )
-    args = ap.parse_args(argv)
-    cv2.setNumThreads(1)
-
-    def compute():
-        if args.max_movements < 1:
-            raise ValueError(f"--max-movements must be >= 1, got {args.max_movements}")
-        if args.dwell_s < 0 or args.memory_s < 0:
-            raise ValueError(f"--dwell-s and --memory-s must be >= 0, got {args.dwell_s} and {args.memory_s}")
-        overrides = {"max_movements": args.max_movements, "inhibition_radius_deg": args.inhibition_radius_deg}
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ValueError(f"--set expects NAME=VALUE, got {item!r}")
-            if key not in ExplorerParams.__dataclass_fields__:
-                raise ValueError(f"--set {key}: not an ExplorerParams field")
-            overrides[key] = json.loads(value)
-        if args.base_point == "all":
-            return eval_exploration_all(args.scene, args.quick, overrides, progress=True)
-        if not args.base_point.isdigit():
-            raise ValueError(f"--base-point must be an index or 'all', got {args.base_point!r}")
-        loop = GazeLoopParams(dwell_s=args.dwell_s, candidate_memory_s=args.memory_s)
-        run = RunParams(loop=loop, render_width=320 if args.quick else 0)
-        return eval_exploration(
-            args.scene, int(args.base_point), args.seed, args.quick, args.out, run, overrides, progress=True
-        )
-
-    def summary(out):
-        if "runs" in out:
-            return f"[{out['scene']}] " + ", ".join(f"{k}_mean {out[k + '_mean']:.3f}" for k in SPREAD_KEYS)
-        return (
-            f"[{out['scene']}] path_ratio {out['path_ratio']:.3f}, objects_found {out['objects_found']:.3f} "
-            f"(raster {out['raster_objects_found']:.3f}, random {out['random_objects_found']:.3f}), "
-            f"raster_ratio {out['raster_ratio']:.3f} ({out['movements_to_80']} vs {out['raster_movements_to_80']})"
-        )
-
-    return emit_figures(compute, summary)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

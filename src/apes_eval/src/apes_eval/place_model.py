@@ -30,22 +30,19 @@ Figures (on the final SPM unless said):
 
 from __future__ import annotations
 
-import argparse
+import logging
 import math
-import sys
 import time
 from collections import Counter, defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from apes_common.depth import region_range
-from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS
-from apes_eval.discovery import score_frame, summarise
+from apes_eval.discovery_scoring import score_frame, summarise
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
 from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, true_object
 from apes_eval.recognition import figures as recognition_figures
@@ -62,8 +59,7 @@ NONE = -1  # the true object of a candidate that overlaps no object with IoU >= 
 VARIANTS = {"": False, "untracked_": True}  # figure prefix -> label_coherence_disabled
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 def majority(observations: Sequence[int]) -> int:
@@ -167,7 +163,7 @@ class MissionScorer:
         self.rows: list[dict[str, Any]] = []
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
         self.labelled: list[tuple[str, str]] = []  # (true class, label) of every labelled candidate
-        self.discovery_frames = []  # apes_eval.discovery.FrameScore of each explored fixation's candidates
+        self.discovery_frames = []  # discovery_scoring.FrameScore of each explored fixation's candidates
 
     def view(self, instance: np.ndarray) -> None:
         """An instance image of a fixation (id per pixel, -1 none): the objects covering >= 0.5 % are in view."""
@@ -178,8 +174,8 @@ class MissionScorer:
 
     def candidates_at_fixation(self, masks, instance: np.ndarray, second_look: bool = False) -> None:
         """The candidates of a fixation (full-image bool masks) against its instance image, scored as object
-        discovery is (apes_eval.discovery.score_frame: thesis Table 2.1 at the fixations). Second looks are not the
-        exploration's: they are left out."""
+        discovery is (apes_eval.discovery_scoring.score_frame: thesis Table 2.1 at the fixations). Second looks are
+        not the exploration's: they are left out."""
         if not second_look:
             self.discovery_frames.append(score_frame(masks, instance))
 
@@ -368,7 +364,7 @@ def eval_place_model(
                     write_graph(out / f"ssm_{b}.json", result.ssm, scene=name, base_point=b)
             if progress:
                 row = scorer.rows[-1]
-                _log(
+                log.info(
                     f"[spm] {name} base point {b}: {row['fixations']} fixations, SSM {row.get('ssm_nodes', 0)} "
                     f"nodes, {row.get('matches', 0)} matches, SPM {len(scorer.models[''].spm)} nodes "
                     f"({time.perf_counter() - t0:.0f} s)"
@@ -416,7 +412,9 @@ def eval_place_model_spread(scene="lab", start_pans_deg: Sequence[float] = (-30.
         fig = eval_place_model(scene, start_pan_deg=float(pan), **kwargs)
         runs.append({"start_pan_deg": float(pan), **{k: fig[k] for k in keep}})
         if kwargs.get("progress"):
-            _log(f"[spm] {fig['scene']} from pan {pan:g} deg: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS))
+            log.info(
+                f"[spm] {fig['scene']} from pan {pan:g} deg: " + ", ".join(f"{k} {fig[k]:.3f}" for k in SPREAD_KEYS)
+            )
     out: dict[str, Any] = {"scene": fig["scene"], "runs": runs}
     for k in SPREAD_KEYS:
         values = [r[k] for r in runs]
@@ -426,46 +424,3 @@ def eval_place_model_spread(scene="lab", start_pans_deg: Sequence[float] = (-30.
     out["label_accuracy_pooled"] = sum(r["correct_nodes"] for r in runs) / labelled if labelled else 0.0
     out["match_precision_pooled"] = sum(r["match_precision"] * r["matches"] for r in runs) / matches if matches else 1.0
     return out
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="apes_eval.place_model", description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", default="lab", help="scene name or YAML file (default lab)")
-    ap.add_argument("--bundle", default=str(DEFAULT_BUNDLE), help="model bundle folder (default: the shipped one)")
-    ap.add_argument("--base-points", help="comma-separated base points, in mission order (default: all)")
-    ap.add_argument("--quick", action="store_true", help="render at 320 px width")
-    ap.add_argument("--out", help="folder for places.db and each base point's ssm_<b>.json")
-    ap.add_argument("--no-second-looks", action="store_true", help="the explorer's fixations only")
-    ap.add_argument(
-        "--no-depth", action="store_true", help="no ranges from the depth image: directions only, as in the thesis"
-    )
-    args = ap.parse_args(argv)
-    cv2.setNumThreads(1)
-
-    def compute():
-        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        return eval_place_model(
-            args.scene,
-            args.bundle,
-            bps,
-            quick=args.quick,
-            out_dir=args.out,
-            progress=True,
-            second_looks=not args.no_second_looks,
-            use_depth=not args.no_depth,
-        )
-
-    return emit_figures(
-        compute,
-        lambda o: (
-            f"[spm] {o['scene']}: label_accuracy {o['label_accuracy']:.3f}, duplicate_rate {o['duplicate_rate']:.3f}, "
-            f"match_precision {o['match_precision']:.3f}, coverage {o['coverage']:.3f} ({o['nodes']} nodes, "
-            f"{o['true_objects']} objects); untracked {o['untracked_label_accuracy']:.3f} / "
-            f"{o['untracked_duplicate_rate']:.3f} / {o['untracked_match_precision']:.3f} / "
-            f"{o['untracked_coverage']:.3f}"
-        ),
-    )
-
-
-if __name__ == "__main__":
-    sys.exit(main())

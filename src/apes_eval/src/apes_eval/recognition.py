@@ -1,4 +1,4 @@
-"""Recognition against ground truth (thesis Table 3.2, DESIGN.md "Recognition"), and its benchmark.
+"""Recognition against ground truth (thesis Table 3.2, docs/recognition.md), and its benchmark.
 
 The robot explores a base point with its own gaze loop (apes_eval.exploration.explore_world); at each fixation the
 candidates discovery produced are cropped and labelled in one batch by the recogniser, as the recogniser node does.
@@ -18,18 +18,15 @@ a scene file the model has never seen is evaluated on all its base points.
 
 from __future__ import annotations
 
-import argparse
+import logging
 import math
-import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
-from apes_eval.cli import emit_figures
 from apes_eval.dataset import SURFACE_LABELS as ROOM_SURFACES
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
 from apes_sim.scene import load_scene
@@ -53,8 +50,7 @@ IOU = 0.5
 MIN_VISIBLE_FRAC = 0.005
 
 
-def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 def training_scene(name: str, extra: int = EXTRA_VIEWPOINTS, seed: int = 0):
@@ -190,7 +186,7 @@ def eval_recognition(
                 )
                 runs.append({"scene": str(sc.name), "base_point": int(b), "candidates": len(truth) - n0})
                 if progress:
-                    _log(
+                    log.info(
                         f"[recognition] {sc.name} base point {b}: {len(truth) - n0} candidates at fixations "
                         f"({time.perf_counter() - t0:.0f} s)"
                     )
@@ -217,30 +213,3 @@ def eval_recognition(
         "thesis_mean_precision": 0.56,
         "wall_s": time.perf_counter() - t0,
     }
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="apes_eval.recognition", description=__doc__.split("\n")[0])
-    ap.add_argument("--scene", action="append", help="scene name or file (repeatable; default: the bundled scenes)")
-    ap.add_argument("--bundle", default=str(DEFAULT_BUNDLE), help="model bundle folder (default: the shipped one)")
-    ap.add_argument("--base-points", help="comma-separated base points (default: those kept out of training)")
-    ap.add_argument("--quick", action="store_true", help="render at 320 px width")
-    args = ap.parse_args(argv)
-    cv2.setNumThreads(1)
-
-    def compute():
-        bps = [int(b) for b in args.base_points.split(",")] if args.base_points else None
-        return eval_recognition(args.scene, args.bundle, bps, args.quick, progress=True)
-
-    return emit_figures(
-        compute,
-        lambda out: (
-            f"[recognition] mean precision {out['mean_precision']:.3f} on {out['object_candidates']} object "
-            f"candidates, GT crops {out['gt_crop_precision']:.3f}, unknown {out['unknown_precision']:.3f} "
-            "(thesis: 0.56)"
-        ),
-    )
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -7,13 +7,13 @@ baseline (eager torch, one crop at a time, the same model), and the time to trai
   included, from a cold feature cache.
 The thesis reported about 3 s per query (0.3 crops/s) and about 3 days of training on a GPU.
 
-Run: `./apes bench recognition [--seconds S]`; progress on stderr, the JSON figures as the last stdout line.
+Run: `./apes bench recognition [--seconds S]`; progress is logged, the figures are one JSON object.
 """
 
 from __future__ import annotations
 
+import logging
 import math
-import sys
 import tempfile
 import time
 from collections import Counter
@@ -28,6 +28,7 @@ from apes_sim.world import SimWorld
 from attentive_robot.discovery.pipeline import DiscoveryPipeline
 from object_recognition.backbone import load_backbone
 from object_recognition.crops import crop, mask_bbox
+from object_recognition.params import RecognitionParams
 from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
 from object_recognition.training import TrainParams, train
 
@@ -36,8 +37,7 @@ TRAIN_CLASSES = 10
 CROPS_PER_CLASS = 150
 
 
-def _log(msg: str) -> None:
-    print(f"bench: {msg}", file=sys.stderr, flush=True)
+log = logging.getLogger(__name__)
 
 
 def fixation_boxes(world: SimWorld, frames: int = 8) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
@@ -99,21 +99,21 @@ def run_recognition_bench(seconds: float = 5.0, bundle=DEFAULT_BUNDLE) -> dict:
     world = SimWorld(load_scene("lab"))
     try:
         rgb, boxes = fixation_boxes(world)
-        fast = Recognizer(bundle, runtime="onnx")
+        fast = Recognizer(bundle, RecognitionParams(runtime="onnx"))
         crops_per_s = _rate(lambda: fast.recognize(rgb, boxes), len(boxes), seconds)
-        _log(f"{crops_per_s:.0f} crops/s: {len(boxes)} crops of one fixation in one ONNX Runtime batch")
+        log.info(f"bench: {crops_per_s:.0f} crops/s: {len(boxes)} crops of one fixation in one ONNX Runtime batch")
         eager = Recognizer(fast.bundle, backbone=load_backbone(fast.bundle.backbone, fast.backbone.input_size, "torch"))
         crops = [crop(rgb, b, fast.margin) for b in boxes]
         naive = _rate(lambda: [eager.recognize_crops([c]) for c in crops], len(crops), seconds)
-        _log(f"{naive:.0f} crops/s: eager torch, one crop at a time")
+        log.info(f"bench: {naive:.0f} crops/s: eager torch, one crop at a time")
         with tempfile.TemporaryDirectory(prefix="apes_bench_train_") as tmp:
             data = Path(tmp) / "data"
             counts = training_set(world, data)
             t0 = time.perf_counter()
             report = train(data, Path(tmp) / "bundle", fast.backbone, TrainParams())
             train_s = time.perf_counter() - t0
-        _log(
-            f"training {sum(counts.values())} crops of {len(counts)} classes: {train_s:.1f} s "
+        log.info(
+            f"bench: training {sum(counts.values())} crops of {len(counts)} classes: {train_s:.1f} s "
             f"(features {report['feature_s']:.1f} s)"
         )
     finally:

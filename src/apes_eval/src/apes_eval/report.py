@@ -254,9 +254,10 @@ def write_html_report(folder: str | Path, summary: dict | None = None) -> Path:
     return write_atomic(folder / "report.html", html_report(folder, summary))
 
 
-def write_place_report(folder: str | Path, place: str, graph, deg_per_px: float = 0.25) -> Path:
+def write_place_report(folder: str | Path, place: str, graph) -> Path:
     """Write folder/spm.png (the place model on the viewing sphere, pan and tilt over +-180 x +-90 deg, no camera
-    views) and folder/report.html with its nodes, for a place read from the database."""
+    views, at the panoramas' resolution) and folder/report.html with its nodes, for a place read from the
+    database."""
     import math
 
     from apes_eval.mission_report import spm_figure
@@ -269,7 +270,7 @@ def write_place_report(folder: str | Path, place: str, graph, deg_per_px: float 
     margin = 20.0
     pan_range = (max(-180.0, min(pans) - margin), min(180.0, max(pans) + margin))
     tilt_range = (max(-90.0, min(tilts) - margin), min(90.0, max(tilts) + margin))
-    save_rgb(folder / "spm.png", spm_figure(EquirectMosaic(pan_range, tilt_range, deg_per_px), graph))
+    save_rgb(folder / "spm.png", spm_figure(EquirectMosaic(pan_range, tilt_range), graph))
     rows = [
         (
             k,

@@ -27,6 +27,7 @@ from apes_common.geometry import (
 )
 
 _BORDER_SAMPLES = 33  # points per frame edge used to bound a frame's footprint in the mosaic
+DEG_PER_PX = 0.25  # the panoramas' resolution (the demo mission's deg_per_px, the reports, the exploration figure)
 
 
 class EquirectMosaic:
@@ -36,7 +37,7 @@ class EquirectMosaic:
         self,
         pan_range_deg: tuple[float, float] = (-120.0, 120.0),
         tilt_range_deg: tuple[float, float] = (-60.0, 60.0),
-        deg_per_px: float = 0.25,
+        deg_per_px: float = DEG_PER_PX,
         background=(0, 0, 0),
     ):
         values = (*pan_range_deg, *tilt_range_deg, deg_per_px)

@@ -1,23 +1,21 @@
 """Render benchmark: frames per second of the simulated camera on a bundled scene.
 
-`python -m apes_sim.bench [--seconds 10]` prints progress to stderr and one JSON object as the last stdout line.
+`./apes bench sim [--seconds 10] [--scene lab] [--width 640 --height 480] [--shadows]`: progress is logged, the figures
+are one JSON object.
 The same sweep over the bare room (no objects) runs in the same process as the baseline, so the clutter's cost
 is reported as a ratio that holds across machines.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
+import logging
 import math
-import sys
 import time
-from collections.abc import Callable
 
 import numpy as np
 
-from apes_sim.scene import SceneError, load_scene
+from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
 
 TARGET_FPS = 5.0
@@ -52,11 +50,14 @@ def run_render_bench(
     width: int = 640,
     height: int = 480,
     shadows: bool = False,
-    progress: Callable[[str], None] | None = None,
+    progress: bool = False,
 ) -> dict:
     """Render `scene` at width x height over a head sweep for about `seconds` (one thread); returns the figures:
-    fps, frame-time statistics, scene size, and fps_ratio_vs_room_only against the bare room rendered alike."""
-    say = progress or (lambda _msg: None)
+    fps, frame-time statistics, scene size, and fps_ratio_vs_room_only against the bare room rendered alike.
+    progress: log each stage (INFO)."""
+    if not (seconds > 0 and width > 0 and height > 0):
+        raise ValueError(f"seconds, width and height must be > 0, got {seconds}, {width} and {height}")
+    say = logging.getLogger(__name__).info if progress else (lambda _msg: None)
     loaded = load_scene(scene)
     t0 = time.perf_counter()
     with SimWorld(loaded, shadows=shadows) as world:
@@ -94,27 +95,3 @@ def run_render_bench(
         "target_fps": TARGET_FPS,
         "meets_target": bool(fps >= TARGET_FPS),
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m apes_sim.bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=10.0, help="time budget (default 10)")
-    parser.add_argument("--scene", default="lab", help="bundled scene name or scene file (default lab)")
-    parser.add_argument("--width", type=int, default=640)
-    parser.add_argument("--height", type=int, default=480)
-    parser.add_argument("--shadows", action="store_true", help="render with shadows (about 3x slower)")
-    args = parser.parse_args(argv)
-    if not (args.seconds > 0 and args.width > 0 and args.height > 0):
-        parser.error("--seconds, --width and --height must be positive")
-    try:
-        say = lambda msg: print(msg, file=sys.stderr)  # noqa: E731
-        result = run_render_bench(args.seconds, args.scene, args.width, args.height, args.shadows, progress=say)
-    except SceneError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(json.dumps(result))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Simulated scenes: loading and strict validation of scene YAML files (DESIGN.md, "Simulated scenes").
+"""Simulated scenes: loading and strict validation of scene YAML files (docs/design.md, "The scene format").
 
 The room is centred on the world origin: the floor spans x in [-sx/2, sx/2], y in [-sy/2, sy/2] at z = 0 and the
 ceiling is at z = sz. An object's xyz places its model origin at (x, y) and its lowest point at height z (so a mug

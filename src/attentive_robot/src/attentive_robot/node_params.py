@@ -16,6 +16,7 @@ class DiscoveryNodeParams:
     candidate masks (bbox crops) in the ObjectCandidate messages. max_extrapolation_s: joint states may be this far
     from an image stamp. depth_match_s: the registered depth image (camera/depth_registered/image_raw) whose stamp is
     nearest an image's, within this, gives the image's candidates their ranges (none within it: NaN ranges).
+    depth_buffer: depth images kept for that match (10: a third of a second of the camera's 30 Hz).
     head_from_images: the head angles of each image are estimated from the image motion
     (attentive_robot.discovery.ImageMotionHead) instead of read from joint_states: a camera without the pan-tilt
     head, or a recording without joint states. The first image looks at pan 0, tilt 0; discovery/reset starts
@@ -25,10 +26,12 @@ class DiscoveryNodeParams:
     send_masks: bool = True
     max_extrapolation_s: float = 0.1
     depth_match_s: float = 0.05
+    depth_buffer: int = 10
     head_from_images: bool = False
 
     def __post_init__(self):
         require_at_least(self, ("max_extrapolation_s", "depth_match_s"))
+        require_at_least(self, ("depth_buffer",), minimum=1)
 
 
 @dataclass(frozen=True)

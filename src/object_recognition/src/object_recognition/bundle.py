@@ -1,4 +1,4 @@
-"""Model bundles (DESIGN.md, "Data that must survive"): a folder with the classifier's tensors (classifier.pt),
+"""Model bundles (docs/design.md, "Storage"): a folder with the classifier's tensors (classifier.pt),
 labels.txt (one class per line, `unknown` among them) and meta.json (backbone, input size, normalisation, feature
 size, crop, unknown threshold, training command, seed, dataset hash, validation figures).
 

@@ -15,11 +15,8 @@ CONTEXT_MARGIN = 0.15
 MAX_SIDE = 256  # crops are stored and passed on at most this size (the network input is smaller)
 MASK_FILL = (124, 116, 104)  # ImageNet mean RGB: "nothing" to a network normalised with it
 # A candidate whose segment fills less than this share of its box is unknown: its crop shows mostly something else
-# (a wall around a picture, the floor around a chair, a strip of a table). Chosen on the missions of lab and lounge
-# (./apes eval spm; README "Recognition"), checked on office and studio: of the views named after a class,
-# those named right fill 0.39-0.48 of their box or more in 95 % of cases, the named views of no object (a part, or
-# an object and mostly something else) 0.23-0.25 or less in a quarter of them. Below 0.25, lab and lounge: 5 of 475
-# right names lost, 74 of 254 wrong ones caught; office and studio: 1 of 192 lost, 29 of 102 caught.
+# (a wall around a picture, the floor around a chair, a strip of a table). Right names fill their box far more often
+# than that; chosen on lab and lounge, checked on office and studio (docs/recognition.md, docs/results.md R4).
 MIN_FILL = 0.25
 
 

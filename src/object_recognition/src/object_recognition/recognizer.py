@@ -1,5 +1,5 @@
-"""The recogniser (thesis ch. 3.1, DESIGN.md item 6): the backbone loaded once, every candidate of a fixation cropped
-and classified in one batch, label, probability, the full class distribution and the feature vector from one
+"""The recogniser (thesis ch. 3.1): the backbone loaded once, every candidate of a fixation cropped and classified in
+one batch, label, probability, the full class distribution and the feature vector from one
 forward pass. `unknown` is the trained unknown class, or any label whose probability is below the bundle's
 threshold. Plain Python, no ROS.
 """
@@ -14,7 +14,8 @@ import numpy as np
 
 from object_recognition.backbone import load_backbone
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle
-from object_recognition.crops import MIN_FILL, crop
+from object_recognition.crops import crop
+from object_recognition.params import RecognitionParams
 
 # The bundle that ships with the package: the bundled class set, trained on the bundled scenes' capture.
 DEFAULT_BUNDLE = Path(__file__).resolve().parents[2] / "models" / "default"
@@ -32,25 +33,26 @@ class Recognition:
 
 
 class Recognizer:
-    """A bundle with its backbone. threshold: the unknown threshold (None = the bundle's); min_fill: candidates whose
-    segment fills less of their box are unknown (MIN_FILL; 0 off; recognize's areas)."""
+    """A bundle with its backbone, run as params say (RecognitionParams: runtime, threads, min_fill; the bundle
+    decides the network). backbone: an already loaded one (or a stand-in with name, feature_size and features())
+    instead of the bundle's; threshold: the unknown threshold (None = the bundle's)."""
 
     def __init__(
         self,
         bundle: ModelBundle | str | Path = DEFAULT_BUNDLE,
-        runtime: str = "onnx",
-        threshold: float | None = None,
+        params: RecognitionParams | None = None,
+        *,
         backbone=None,
-        threads: int | None = None,
-        min_fill: float = MIN_FILL,
+        threshold: float | None = None,
     ):
-        if not 0.0 <= min_fill < 1.0:
-            raise ValueError(f"min_fill must be in [0, 1), got {min_fill}")
-        self.min_fill = float(min_fill)
+        self.params = params or RecognitionParams()
+        self.min_fill = float(self.params.min_fill)
         self.bundle = bundle if isinstance(bundle, ModelBundle) else load_bundle(bundle)
         b = self.bundle
         if backbone is None:
-            backbone = load_backbone(b.backbone, input_size=int(b.meta["input_size"]), runtime=runtime, threads=threads)
+            backbone = load_backbone(
+                b.backbone, int(b.meta["input_size"]), runtime=self.params.runtime, threads=self.params.threads
+            )
         if backbone.name != b.backbone or backbone.feature_size != b.feature_size:
             raise BundleError(
                 f"the bundle was trained on {b.backbone} features of size {b.feature_size}, the backbone is "

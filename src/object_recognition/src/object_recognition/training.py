@@ -5,7 +5,7 @@ recall, a confusion matrix, and a model bundle. Deterministic for a seed. Plain 
 The classifier is multinomial logistic regression on standardised features (full-batch L-BFGS, L2 penalty, classes
 weighted by inverse frequency so that a class with few crops counts as much as a big one). The backbone stays
 frozen: fine-tuning its last block would need the images in every epoch instead of the cached features, and on the
-simulated scenes the linear classifier already separates the classes (see the README's recognition figures).
+simulated scenes the linear classifier already separates the classes (docs/recognition.md).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The place database (DESIGN.md "Data that must survive"): semantic place models in SQLite, WAL mode.
+"""The place database (docs/design.md, "Storage"): semantic place models in SQLite, WAL mode.
 
 One file holds every place: its SPM (nodes, edges, label votes = observations) and a log of the scene models merged
 into it. The schema version is ``PRAGMA user_version``; :data:`MIGRATIONS` lists the functions that bring a file from

@@ -1,6 +1,6 @@
-"""SSM -> SPM matching: the cost of eq. 3.1 (with DESIGN.md item 4's resolutions) and the gated optimal assignment.
+"""SSM -> SPM matching: the cost of eq. 3.1 (repaired as docs/design.md, gap 4 says) and the gated optimal assignment.
 
-The cost of matching SSM node i with SPM node j (DESIGN.md item 4)::
+The cost of matching SSM node i with SPM node j (docs/design.md, gap 4)::
 
     c_ij = a1 * [label_i != label_j]
          + a2 * |tilt_i - tilt_j| / tau_d
@@ -24,10 +24,7 @@ admissible pairs and, among those, minimises their total cost; gated pairs are t
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from collections import Counter
 
@@ -169,20 +166,3 @@ def bench(n: int = 40, repeats: int = 50, seed: int = 0, params: SpmParams | Non
         "match_registered_loops_ms": timed(match_registered, True),
         "repeats": repeats,
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--bench", action="store_true", help="time cost matrix + assignment for two n-node graphs")
-    parser.add_argument("--nodes", type=int, default=40)
-    parser.add_argument("--repeats", type=int, default=50)
-    args = parser.parse_args(argv)
-    if not args.bench:
-        parser.print_help()
-        return 2
-    print(json.dumps(bench(args.nodes, args.repeats)))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""Merging a (registered) SSM into an SPM (thesis 3.3, DESIGN.md item 5). Pure: returns a new graph.
+"""Merging a (registered) SSM into an SPM (thesis 3.3, docs/design.md, gap 5). Pure: returns a new graph.
 
 Node indices of the result: the SPM's nodes keep their indices 0..m-1; the unmatched SSM nodes follow in SSM order.
 A matched pair (i in SSM, j in SPM) becomes node j with

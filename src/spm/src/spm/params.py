@@ -1,4 +1,4 @@
-"""Parameters of the semantic scene and place models (thesis ch. 3; DESIGN.md parameter table and items 4-5)."""
+"""Parameters of the semantic scene and place models (thesis ch. 3; docs/design.md, "Parameters" and gaps 4-5)."""
 
 from __future__ import annotations
 
@@ -10,29 +10,9 @@ class SpmParams:
     """The shipped values; SpmParams.thesis() is the thesis's (Table A.2). Angles in degrees as in the thesis;
     code converts to radians at use.
 
-    Where the shipped values differ, measured on full simulated missions (./apes eval spm, lab and lounge; the
-    office scene checked, never tuned on; README "Semantic place models"):
-    - label_coherence 2, not 4. The thesis sets tau_j from "the average number of temporary SSMs in which object
-      candidates appear" on its robot (4). The same rule here gives 2: this explorer's fixations are about one image
-      apart (coverage cells of 40 deg), so an object is in view of 2-5 fixations, and at 4 almost no object
-      becomes coherent (lab: 0 nodes).
-    - match_threshold 1.0, not 2.0. With a1 = 1 a threshold of 2 admits pairs whose labels differ, which were wrong
-      matches in most cases (lounge match precision 0.60 against 0.83); at 1.0 only same-label pairs, or a
-      different-label pair that agrees perfectly in direction and neighbours, can match.
-    - match_radius_deg 25 (the inhibition radius epsilon; the thesis has no such gate, its cost has no pan term):
-      after registration a pair farther apart on the sphere is not one object. The base moves between base
-      points and the registration turns the SSM by one offset only, so near objects keep a parallax of 10-25 deg:
-      15 deg left them unmatched, as duplicates (lab 0.115 against 0.077, lounge 0.17 against 0.09), and no
-      wrong match came with 25 then (the wrong matches since are same-label neighbours within a few degrees).
-    - use_ranges, match_distance_m 0.5 (beyond the thesis, which had no depth): with the depth camera's ranges the
-      base points are registered by a planar motion and registered nodes farther apart than match_distance_m are
-      not one object (spm.registration). Directions only: lab / lounge match precision 0.765 / 0.913. With ranges
-      (same-label rule by a fixed radius then): 0.35 m gave 0.82 (11 matches, lab duplicates 0.04) / 1.0 (16
-      matches: correct pairs of large objects refused), 0.5 m 0.80 (15) / 0.952 (21), 0.75 m 0.80 (15) / 0.955
-      (22): the median depth of a large object's visible part moves by up to ~0.45 m between base points.
-    - track_range_ratio 1.25 (beyond the thesis): with ranges, a view continues no track of its base point whose
-      range is 1.25 times its own or more, or 0.8 times or less: two objects in one direction at different depths
-      are two tracks (spm.scene_model rule 1, where it is measured).
+    Where the shipped values differ (label_coherence 2, match_threshold 1.0) and what the thesis lacks
+    (match_radius_deg, use_ranges, match_distance_m, track_range_ratio), the reasons are in docs/place_models.md,
+    "The values that differ from the thesis", and the measurements in docs/results.md (P15, P10).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
@@ -45,7 +25,7 @@ class SpmParams:
     match_distance_m: float = 0.5  # with ranges: nodes whose points are farther apart are not one object
     track_range_ratio: float = 1.25  # with ranges: a candidate continues no track whose range is this many times
     # its own or more, or a fraction 1 / this or less (spm.scene_model rule 1); 0 switches the gate off
-    literal_label_term: bool = False  # eq. 3.1's third term as printed (DESIGN.md item 4) instead of the corrected one
+    literal_label_term: bool = False  # eq. 3.1's third term as printed (docs/design.md, gap 4), not the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 
     def __post_init__(self):

@@ -1,4 +1,4 @@
-"""SSM -> SPM registration by the signed robust offset of the matched pairs (DESIGN.md item 5, replacing eq. 3.5).
+"""SSM -> SPM registration by the signed robust offset of the matched pairs (docs/design.md, gap 5, replacing eq. 3.5).
 
 The offset (dpan, dtilt) is what must be ADDED to an SSM direction to express it in the SPM frame:
 
@@ -221,7 +221,7 @@ def gate_distance(cost: np.ndarray, ssm: SceneGraph, spm: SceneGraph, limit_m: f
 
 
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
-    """Register the SSM on the SPM and match them (DESIGN.md item 5):
+    """Register the SSM on the SPM and match them (docs/design.md, gap 5):
     1. eq. 3.1 costs (no pan term) and the consensus pan offset of the same-label pairs (consensus_pan);
     2. the gated assignment on the costs with that pan (registered_cost): the initial matches;
     3. the signed robust offset (register: medians in pan and tilt) over the initial matches, the SSM shifted by it;

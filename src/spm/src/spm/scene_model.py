@@ -16,19 +16,16 @@ Rules
    unless another node needs the track more. The radius is inclusive. Tracks are numbered in order of creation
    (new tracks of one fixation in the temporary SSM's node order). A track not observed in a fixation stays alive
    for the whole base point.
-   Why ``track_radius_deg`` defaults to half the inhibition radius (12.5 deg): measured on the bundled scenes' own
-   missions, a candidate lies within 10 deg of another view of the same object across fixations 87-93 % of the time
-   (median 2-3.5 deg) and within 10 deg of another object's only 3 % (17 % within 25 deg); at the full 25 deg
-   tracks of neighbouring objects (a mug beside a monitor) swap and mix their labels.
+   Why ``track_radius_deg`` defaults to half the inhibition radius (12.5 deg): views of one object across
+   fixations lie far closer together than views of two objects, and at the full 25 deg the tracks of neighbouring
+   objects (a mug beside a monitor) swap and mix their labels (docs/place_models.md).
    Range gate (with ranges, ``params.use_ranges``; ``params.track_range_ratio``, 0 off): where the node and the
    track both have a range (the track's: rule 4's count-weighted mean), the node may not continue the track when
    the larger range is ``track_range_ratio`` times the smaller or more. One direction can hold two objects, one
    behind the other (a robot parked 0.75 m behind another, a box before a wall); their views then mixed in one
-   track, whose node took the label of both and was matched to either at the next base point. Why 1.25: measured
-   on the bundled scenes' missions without the gate, a view continuing a track of its own object differs from the
-   track's range by less than 19-22 % in 95 % of cases, a view of another object by more than 11-13 % in half of
-   them. ./apes eval spm match precision lab / lounge: 1.15 gave 1.0 / 0.926, 1.25 1.0 / 0.964, 1.4 0.923 / 0.893,
-   none 0.909 / 0.955 (README "Semantic place models").
+   track, whose node took the label of both and was matched to either at the next base point. Why 1.25: views of
+   one object stay well within that ratio of their track's range, views of another object mostly outside it
+   (docs/results.md, P10).
 2. Label coherence (tau_j = ``params.label_coherence``). A track's observations are the temporary nodes assigned to
    it, in fixation order (a fixation that does not observe the track neither extends nor breaks its run). A label
    becomes coherent on a track when it is the label of ``label_coherence`` CONSECUTIVE observations of that track.
@@ -58,12 +55,9 @@ Rules
    Why boxes: a part of an object (a strip of a whiteboard, a second candidate of one object in one fixation, which
    one-to-one tracking must separate) lies within the object's extent, so its centre lies in the box of the larger
    segment however large the object; two objects of one class side by side (two monitors, two chairs, two
-   bookshelves) each have their centre outside the other's box. A fixed radius cannot do both: 12.5 deg (half the
-   inhibition radius) merged the lab's two monitors 11.7 deg apart at 3 m into one node (a mixture that then matched
-   either), and kept a whiteboard seen from 2 m as two nodes 20 deg apart, one of them made of strips of it only.
-   The enclosing disks (angular_radius) were tried first: a tall object's disk holds its neighbour's centre (two
-   bookshelves side by side in the lounge became one node). Measured with ranges (./apes eval spm; README
-   "Semantic place models").
+   bookshelves) each have their centre outside the other's box. A fixed radius cannot do both (it merged two
+   monitors side by side, and kept a whiteboard seen from near as two nodes); the enclosing disks (angular_radius)
+   merge tall neighbours (two bookshelves side by side). docs/place_models.md has the measurements' summary.
    Without boxes, 12.5 deg: the tracking radius; a chair about 0.5 m wide seen from 2 m subtends about 14 deg, so
    two touching chairs have centres at least ~14 deg apart.
    Ranges (metres, from the depth camera; NaN where a candidate has none): a track's range is the count-weighted
@@ -95,7 +89,7 @@ from spm.merge import majority_label
 from spm.params import SpmParams
 
 UNKNOWN = "unknown"
-INHIBITION_RADIUS_DEG = 25.0  # epsilon of DESIGN.md's parameter table (exploration's inhibition_radius_deg)
+INHIBITION_RADIUS_DEG = 25.0  # epsilon of docs/design.md's parameter table (exploration's inhibition_radius_deg)
 
 
 @dataclass

@@ -40,7 +40,8 @@ from attentive_robot.discovery.segmentation import (
     fill_shadows,
     split_at_range_jumps,
 )
-from attentive_robot.discovery.tracking import LOCK_MODES, NodeViews, SegmentTracker, TrackSteadiness
+from attentive_robot.discovery.steadiness import NodeViews, TrackSteadiness
+from attentive_robot.discovery.tracking import LOCK_MODES, SegmentTracker
 
 # A candidate nested this much or more in another level's larger one is the same region at a finer level.
 NESTED_MAX_SHARE = 0.95
@@ -48,213 +49,91 @@ NESTED_MAX_SHARE = 0.95
 
 @dataclass
 class DiscoveryParams:
-    """Object-discovery parameters. Thesis values are the defaults where the thesis gives one (DESIGN.md table).
+    """Object-discovery parameters: the shipped setting, thesis values where the thesis gives one (`thesis()`: the
+    literal thesis method). The other values were chosen on the simulated scenes' sweeps (`./apes eval discovery`)
+    and on real footage.
 
-    seg_sigma, seg_k, seg_min_size: Felzenszwalb sigma, k and minimum segment size (px) at the 640x480 reference; the
-        minimum size is scaled by area to the working resolution.
-    working_width, working_height: the segmentation resolution. At 256x192 Felzenszwalb costs ~18 ms a frame on one
-        core (640x480: ~130-160 ms) and still resolves objects of 1000 px at 640x480.
-    seg_k_working: k used at the working resolution; None keeps seg_k. Tuned on the simulated lab: 600 at 256x192
-        (fewer, object-sized segments; 400 and 1000 lose recall, as TOOLCHAIN's single-frame numbers suggest).
-    sig_weights: position, area, colour, edge weights of the signature distance (eq. B.1) on normalised attributes
-        (tracking.py defines the normalisation).
-    seg_match_threshold: largest signature distance of a valid match (the thesis's tau_s as a match cost). Tuned:
-        0.5 (lab, one level: 0.25 -> recall 0.62, 0.35 -> 0.65, 0.5 -> 0.68, 0.7 -> 0.68 with precision falling).
-        It lets a segment that enters the view grow by half its solid angle between frames, and keeps two different
-        neighbours apart unless they are alike in place, size and colour at once.
+    The thesis's method (App. B):
+    seg_sigma, seg_k, seg_min_size: Felzenszwalb's sigma, k and minimum segment size (px) at the 640x480 reference;
+        the minimum size is scaled by area to each level's resolution.
+    working_width, working_height: the resolution level 0 is segmented at. Segmentation is the costliest step, and
+        256x192 still resolves an object of seg_min_size px at 640x480.
+    seg_k_working: k at the working resolution (None: seg_k). A smaller image merges otherwise (see segmentation.py);
+        600 gives object-sized segments at 256x192.
+    sig_weights: position, area, colour and edge weights of the signature distance (eq. B.1) on normalised
+        attributes (tracking.py defines the normalisation).
+    seg_match_threshold: the largest signature distance of a valid match (tau_s as a match cost). 0.5 lets a segment
+        entering the view grow by half its solid angle between frames and keeps unlike neighbours apart.
     track_window: how many previous region graphs an unmatched segment is tried against (tau_w).
-    coherence_lifespan: lifespan (frames observed) at which a segment becomes an object candidate (tau_s).
-    position_scale_deg: position normalisation of the signature; None means the camera's horizontal FOV.
+    coherence_lifespan: the lifespan (frames observed) at which a segment becomes an object candidate (tau_s), with
+        the steadiness rule off.
+    position_scale_deg: position normalisation of the signature; None: the camera's horizontal field of view.
 
-    Beyond the thesis (measured on the simulated lab and lounge with evaluation.py's sweep):
-    extra_levels: further segmentation levels, each (width, height, k, min_size) with min_size at the 640x480
-        reference like seg_min_size, segmented from the working image and tracked on its own. Their coherent regions
-        are candidates too unless they duplicate a candidate of an earlier level. One Felzenszwalb setting cannot
-        fit small objects, large textured or shaded surfaces and objects next to similar colours at once: the
-        coarse level (k 600, min 2000) keeps shaded walls, sofas and shelves whole; the fine one (k 200, min 1000)
-        separates wooden furniture from a wooden floor. Each 128x96 level costs ~4 ms of segmentation and ~2 ms
-        more. Recall / per-frame precision, lab and lounge: one level 0.75 / 0.67 and 0.67 / 0.63; with the
-        coarse level 0.80 / 0.62 and 0.74 / 0.59; with both 0.83 / 0.59 and 0.77 / 0.55. () disables them.
+    Beyond the thesis:
+    extra_levels: further segmentation levels, each (width, height, k, min_size at the 640x480 reference), segmented
+        from the working image and tracked on its own; their candidates count unless they duplicate one of an earlier
+        level. One Felzenszwalb setting cannot keep shaded walls and sofas whole (the coarse level, k 600) and part
+        wooden furniture from a wooden floor (the fine one, k 200) at once. () disables them.
     dedup_iou: a candidate of a later level whose IoU with a candidate of an earlier level exceeds this is dropped.
     merge_sliver_ratio: segments with fewer pixels per boundary pixel than this (one-pixel rims along strong edges,
         left by smoothing and resizing) are merged into their most similar neighbour; 0 disables.
     merge_delta_e, merge_max_edge: adjacent segments whose mean CIELAB colours differ by less than merge_delta_e
         (CIE76) and whose shared boundary is weaker than merge_max_edge (mean grey-level gradient per pixel) are
-        merged. Off by default: on the lab every threshold tried (4 to 12) merged more distinct objects than it
-        reunited, lowering recall.
-    min_candidate_frac: segments covering less than this fraction of the image are not reported as candidates (they
-        are still tracked). 0.005 is DESIGN's visibility threshold (on the lab only 16% of smaller candidates hit an
-        object). 0.0075 since issue 14: with the rules below, 0.005 gives vtest.avi 17.7 candidates per frame
-        instead of 12.8 and lowers pooled precision on the lab from 0.572 to 0.539 (recall 0.828 against 0.815).
-        0 disables.
-
-    For real footage (issue 14; the README's "Object discovery on real footage" has the diagnosis). Figures below are
-    vtest.avi candidates per frame / id switches per minute / mean lifespan, and lab recall / pooled precision, with
-    everything else as shipped (`./apes eval discovery`):
+        merged. Off (0): it merged more distinct objects than it reunited.
+    min_candidate_frac: segments covering less than this share of the image are tracked but not reported (few such
+        small ones are objects); 0 disables.
     reid_distance, reid_colour: a node left unmatched by both assignments takes over a track lost within the window
-        (one-to-one, cheapest first) when the centroids are at most reid_distance equivalent-disk radii of the larger
-        of the two apart and the mean colours differ by at most reid_colour (mean normalised CIELAB), whatever the
-        sizes: on vtest.avi three in four new tracks at a lost track's place are the same surface split or merged
-        with a neighbour (area changed by more than half). 0 disables. Off: 12.8 / 23 / 110 (on: 12.8 / 14 / 126);
-        lab 0.814 / 0.570 (on: 0.815 / 0.572).
-    steady_max_area_change, steady_max_position_change, steady_alpha: the steadiness rule (TrackSteadiness): running
-        means (weight steady_alpha for the newest) of a track's relative size change and of its centroid jump on the
-        sphere in angular radii must stay within these limits for it to become a candidate; border segments are not
-        measured while the head turns; once reported it stays a candidate while tracked. steady_max_area_change 0
-        disables the rule (candidates by coherence_lifespan alone, as in the thesis): 26.0 / 193 / 81 and lab
-        0.802 / 0.555. Without the hysteresis 4.4 / 14 / 84 and lab recall 0.657: candidates blink.
-    steady_max_edge_change: while the head turns, a border segment is measured by the box edges opposite the
-        borders it touches (TrackSteadiness, `sides`): the running mean of their jump on the sphere, in radii less
-        one working pixel, must stay within this limit. 0: not measured (border segments excused while the head
-        turns). Measured (without track_partial_max_turn) on vtest.avi seen by a head panning at 5 deg/s
-        (`--pan-window-speed-deg 5`), candidates / switches per minute / lifespan, and on the lab and lounge sweeps,
-        recall / pooled precision: off 18.2 / 103 / 55, lab 0.815 / 0.572, lounge 0.768 / 0.518; 0.15: 14.1 / 45 /
-        61, lab 0.755 / 0.598, lounge 0.725 / 0.570; 0.3: 15.5 / 66 / 58, 0.787 / 0.591, 0.745 / 0.558; 0.45: 16.3
-        / 79 / 56, 0.795 / 0.583, 0.751 / 0.550; 0.6: 16.8 / 84 / 56, 0.801 / 0.578, 0.759 / 0.536. 0.6 is the
-        tightest limit that keeps the sweeps' recall targets (0.8, 0.75): the simulated surfaces' far edges move
-        too, as their hidden parts come into view. With the tracking rule (track_partial_max_turn) as well, 0.3 and
-        0.45 still cost the lab its recall (0.770, 0.783).
-    track_partial_max_turn: the trackers do not compare the size of a segment cut by the image border while the
-        head pans, i.e. turns between two frames by less than this share of the horizontal field of view (5.8 deg
-        for the Xtion; 0: sizes always compared) (Signatures.partial): a surface that leaves the view and comes
-        back, seen in part, keeps its track instead of starting a new one (at 20 deg/s 47 in 51 of the switches
-        were such border segments). Over a saccade the view changes too much for position and colour alone: with
-        no limit on the turn the lab exploration needed 9 movements to 80 % of the objects instead of 7.
-        Shipped (with the edge limit 0.6): 5 deg/s 14.4 / 48 / 100, 20 deg/s 15.2 / 46 / 92, lab 0.820 / 0.571,
-        lounge 0.758 / 0.513. Off: 16.8 / 84 / 56, 15.1 / 69 / 61, lab 0.801 / 0.578, lounge 0.759 / 0.536. On
-        with the edge limit off: 16.6 / 56 / 101, 17.3 / 73 / 93, lab 0.827 / 0.562, lounge 0.767 / 0.505. A still
-        head changes nothing: vtest.avi 12.8 / 14 / 126 either way.
-    track_lock_mutual: "all", "partial" or "off": each tracking assignment first fixes the pairs of a segment and a
-        track that are each other's cheapest match ("partial": only where one of the two is cut by the border while
-        the head pans, i.e. where sizes are not compared), then assigns the rest for the most matches
-        (tracking.gated_assignment). "off" (shipped, the thesis): the most matches first. With a gate as loose as
-        0.5, and no size term for border segments while the head pans, the most matches can take a large surface's
-        track away to make up one more match: through the window panning at 20 deg/s vtest.avi's floor changed its id
-        13 times in 100 frames, handing its track to a piece near its centroid. Measured with `track_purity`
-        (apes_eval.discovery.TrackPurity: the share of candidate-frames spent on their id's main object), off /
-        partial / all: lab 0.562 / 0.685 / 0.731, lounge 0.554 / 0.683 / 0.743, office (never tuned on)
-        0.596 / 0.729 / 0.746, studio (never tuned on) 0.568 / 0.713 / 0.759. Candidates per frame / switches per
-        minute / lifespan:
-        vtest.avi 12.8 / 14 / 126, 12.8 / 14 / 126 and 14.0 / 11 / 143; at 5 deg/s 14.4 / 48 / 100, 13.8 / 27 / 95
-        and 13.4 / 28 / 91; at 20 deg/s 15.2 / 46 / 92, 11.6 / 22 / 86 and 12.7 / 34 / 91. Recall / pooled
-        precision: lab 0.820 / 0.571, 0.818 / 0.581 and 0.812 / 0.584; lounge 0.758 / 0.513, 0.759 / 0.532 and
-        0.759 / 0.532; office 0.761 / 0.467, 0.771 / 0.477 and 0.771 / 0.477; studio 0.814 / 0.492, 0.817 / 0.500
-        and 0.813 / 0.493. A still camera changes nothing with "partial" (carphone, tree, Megamind: the same figures
-        as off). The ids follow their objects, there are fewer candidates and fewer switches; the lifespans
-        fall where the old assignment kept an id alive by handing it from one surface to the next. Not the default:
-        the place model's figures, tuned with "off", move by a node or a match of each mission and fall below their
-        targets (`./apes eval spm`, label accuracy / duplicates / match precision / coverage): "all" lab 0.870 /
-        0.0 / 1.0 / 0.71, lounge 0.909 / 0.0 / 0.926 / 0.77; "partial" lab 0.96 / 0.043 / 1.0 / 0.82, lounge 1.0 /
-        0.0 / 0.931 / 0.77 (off: 0.917 / 0.0 / 1.0 / 0.79 and 1.0 / 0.0 / 1.0 / 0.81); on the office and the studio
-        "partial" gives the figures of off, "all" 1.0 / 0.1 / 1.0 / 0.53 and 0.917 / 0.0 / 0.833 / 0.65.
-    track_drift_min_matches: the trackers move the previous frames' segments by the common motion of the view before
-        matching (SegmentTracker.drift: the median shift on the sphere of the last frame's matches, those cut by the
-        border while the head pans left out, with at least this many, where it stands out of their spread and the
-        frame before agrees; 0: off). A static room keeps its directions, so on the robot it is 0 but where the
-        whole view moves on the sphere: the head's angles late or early against the images while it turns, a head
-        that reports wrong angles, footage read with `--pan-speed-deg`. There a neighbour of like size and colour
-        lies nearer a segment's old place than the segment itself, and the assignment hands the tracks on. 5: the
-        fewest shifts whose median means something. vtest.avi read with the head panning (`--pan-speed-deg`),
-        candidates per frame / switches per minute / lifespan, off / 5: 20 deg/s 14.7 / 47 / 87, 13.3 / 32 / 109;
-        5 deg/s 18.1 / 54 / 132, 18.7 / 56 / 146. Where the directions are right it changes nothing: vtest.avi
-        still and the other still clips give the figures of off to the last digit, the window panning at 5 and 20
-        deg/s 14.3 / 48 / 100 and 15.2 / 46 / 93 (off: the same), the sweeps the same recall, pooled precision and
-        track purity, `./apes eval spm` lab 0.917 / 0.0 / 1.0 / 0.79 and lounge 1.0 / 0.0 / 1.0 / 0.81 (off: the
-        same). The angles estimated from the images (`--estimate-motion`) through the window: 14.8 / 53 / 103 and
-        13.7 / 43 / 94 (off: 14.8 / 53 / 103, 13.7 / 42 / 94). Tried first, the median whenever it stood out by 3
-        standard errors, border segments included: 14.6 / 30 / 128 at 20 deg/s, but 59 switches a minute through
-        the window panning at 20 deg/s (46 off).
+        when the centroids are at most reid_distance equivalent-disk radii (of the larger) apart and the mean colours
+        differ by at most reid_colour (mean normalised CIELAB), whatever the sizes: on real footage most new tracks
+        at a lost track's place are the same surface split or merged with a neighbour. 0 disables.
+    steady_max_area_change, steady_max_position_change, steady_alpha: the steadiness rule (steadiness.TrackSteadiness):
+        running means (weight steady_alpha for the newest) of a track's relative size change and of its centroid
+        jump on the sphere in angular radii must stay within these limits for it to become a candidate, which holds
+        back the flickering segments of real footage; once reported it stays one while tracked, so candidates do not
+        blink. steady_max_area_change 0 disables the rule (coherence_lifespan alone, as in the thesis).
+    steady_max_edge_change: while the head turns, a border segment is measured by the box edges away from the borders
+        it touches: the running mean of their jump on the sphere, in radii less one working pixel, must stay within
+        this limit (0: border segments are excused while the head turns). 0.6 is the tightest limit that keeps the
+        sweeps' recall: a simulated surface's far edge moves too, as its hidden part comes into view.
     steady_lifespan: with the rule on, the lifespan at which a steady track becomes a candidate (in place of
-        coherence_lifespan, which stays the thesis's 5 and applies with the rule off). 2: a track measured steady once
-        is as good as one counted five times, and objects entering the view at 2 deg a frame are found sooner. 5 with
-        the rule: 11.2 / 4 / 147 but lab recall 0.752.
+        coherence_lifespan): a track measured steady once is as good as one counted five times, and objects
+        entering the view are found sooner.
+    track_partial_max_turn: while the head pans (turns between two frames by less than this share of the horizontal
+        field of view; 0: sizes always compared), the trackers do not compare the size of a segment cut by the image
+        border (Signatures.partial), so a surface that leaves the view and comes back in part keeps its track. Over a
+        saccade the view changes too much for position and colour alone.
+    track_lock_mutual: "off", "partial" or "all": each tracking assignment first fixes the pairs of a segment and a
+        track that are each other's cheapest match ("partial": only where one of them is cut by the border while the
+        head pans), then assigns the rest for the most matches (tracking.gated_assignment). "off" (the thesis): the
+        most matches first. The others keep ids on their objects better, but the place model, tuned with "off",
+        falls below its targets with them.
+    track_drift_min_matches: the trackers move the previous frames' segments by the common motion of the view before
+        matching (SegmentTracker.drift: the median shift on the sphere of the last frame's matches, at least this
+        many, where it stands out of their spread and the frame before agrees; 0: off). A static room keeps its
+        directions, so on the robot it is about 0; it keeps like neighbours on their tracks where the whole view
+        moves on the sphere (head angles late or wrong while the head turns). 5: the fewest shifts whose median means
+        something.
     still_min_age_s: while the head is still (turned by less than one working pixel since the last frame), a steady
-        track becomes a candidate only once it was first seen at least this long ago (s, by the frames' stamps;
-        without a stamp the rule does not apply); a track already reported stays a candidate. 0 disables. A still head
-        gives every object in view as much time as it needs, so there is no reason to report a track on its second
-        frame. 0.4 s: the thesis's tau_s of 5 frames at 10 Hz, within the gaze loop's dwell (0.5 s) at any frame rate;
-        a rule in seconds rather than frames keeps it so on a 30 Hz camera and in the simulator's slower one. The
-        sweeps turn the head every frame, so their figures do not move (lab 0.820 / 0.571, lounge 0.758 / 0.513,
-        office 0.761 / 0.467, studio 0.814 / 0.492; `./apes eval spm` and `eval exploration` unchanged). Off / 0.4 s
-        / 5 frames instead of 0.4 s (tried first: still_lifespan), candidates per frame / switches per minute /
-        lifespan: vtest.avi (10 fps) 12.8 / 14 / 126, 11.5 / 2.3 / 142, 11.2 / 3.8 / 147; clips never tuned on, cut
-        short by their length or shots: Megamind.avi (24 fps, 270 frames) 8.5 / 32 / 62, 5.1 / 5.3 / 92, 6.5 / 16 /
-        81; carphone (120 frames) 9.8 / 15 / 66, 5.7 / 15 / 88, 7.1 / 15 / 78; bikes 5.1 / 24 / 67, 2.5 / 6 / 87, 3.9
-        / 12 / 82; bigbuckbunny (132 frames) 5.7 / 11 / 56, 3.1 / 0 / 84, 4.7 / 11 / 72. A panning head changes
-        nothing (5 and 20 deg/s through the window: 14.3 / 48 / 100 and 15.2 / 46 / 93). A live `./apes demo` (the
-        simulator's camera at about 8 Hz, saccades and dwells): 0.958 / 0.0 / 1.0 / 0.82 with it and without,
-        discovery at the fixations recall 0.77 and 0.80, pooled precision 0.52 and 0.50 (a run's fixations vary);
-        rerun on that mission's bag 12.5 / 38 / 16 against 12.8 / 39 / 16.
-    sprawl_max_fill, sprawl_min_gradient: a region that fills less than sprawl_max_fill of its bounding box and whose
-        mean grey-level gradient over its working pixels exceeds sprawl_min_gradient (grey levels per pixel) is not
-        reported (`sprawling`; it is still tracked, and not spared once reported: most were compact then). 0 disables.
-        Such a region snakes around other things and is busy inside: a union of pieces of several things, or the
-        gaps of a textured surface. A sparse region that is smooth inside is kept: a table, a chair, a plant or a
-        floor seen around the furniture on it. On the lab sweep, candidates filling under 0.2 of their box hit an
-        object 12 % of the time, 0.2-0.35 16 %, over 0.7 80 %. Fill alone costs the lounge its recall (under 0.3:
-        0.736; its tables and plants); texture alone (a grey-level spread over 30) costs the lab (0.71). Tuned on
-        the lab and the lounge (recall / pooled precision, off: 0.820 / 0.571 and 0.758 / 0.513), checked on the
-        office and the studio (0.761 / 0.467 and 0.814 / 0.492): fill 0.2 and gradient 8: 0.815 / 0.612, 0.754 /
-        0.530, 0.761 / 0.496, 0.813 / 0.510; 0.3 and 12: 0.813 / 0.660, 0.753 / 0.534, 0.761 / 0.507, 0.810 / 0.511
-        (every scene over 0.5 pooled), track purity 0.629 / 0.572 / 0.613 / 0.579 (off: 0.562 / 0.554 / 0.596 /
-        0.568). Spared once reported (hysteresis) it keeps little: lab 0.819 / 0.600, office 0.761 / 0.476.
-        vtest.avi 10.9 / 2.3 / 141 (off: 11.5 / 2.3 / 142); at 5 and 20 deg/s through the window 12.4 / 51 / 99 and
-        13.3 / 54 / 94 (off: 14.3 / 48 / 100 and 15.2 / 46 / 93): fewer candidates, a few more switches where a
-        sprawling candidate was one before. It costs under 1 ms a frame (a Sobel and a weighted bincount per level).
-        Not the default (0 shipped; 0.3 and 12 are the values to try): the place model falls below its targets
-        (`./apes eval spm` lab 0.870 / 0.05 / 1.0 / 0.71, lounge 0.909 / 0.05 / 0.889 / 0.77) and loses coverage on
-        every place, the unseen ones too (office 0.58 to 0.53, studio 0.65 to 0.47: eight objects lose their named
-        node, two gain one), though `./apes eval exploration` (lab: objects found 0.90, 6 movements to 80 % against
-        7) and `eval recognition` (mean precision 0.988, unknown 0.891) hold.
-    sprawl_max_frac: the sprawl rule holds back only regions under this share of the image (0: any size). The
-        small ones are the least precise (under 1 % of the image 0.13-0.30 of them hit an object, 2-3 % 0.33-0.42,
-        over 20 % 0.92-0.99) and a small crop that is mostly other things' pixels is what recognition can name
-        least, while large sparse regions (tables, floors around furniture) were what the place model lost with
-        the rule at any size. 0.03 with fill 0.3 and gradient 10 (tuned offline on the lab and the lounge,
-        checked on the office and the studio): recall / pooled precision lab 0.820 / 0.630, lounge 0.754 / 0.531,
-        office 0.760 / 0.503, studio 0.811 / 0.507 (every scene over 0.5 pooled; gradient 8: lounge recall 0.751,
-        office 0.507; 12: office 0.498); vtest.avi 11.0 / 2.3 / 141, window at 20 deg/s 13.6 / 51 / 93. Not the
-        default either: `./apes eval spm` lab 0.955 / 0.0 / 0.917 (12 matches) / 0.75 (match precision under its
-        target), lounge 0.952 / 0.0 / 1.0 / 0.77, office 1.0 / 0.0 / 1.0 / 0.58, studio 0.786 / 0.0 / 0.833 / 0.61
-        (off: 0.917 / 0.0 / 1.0 / 0.79, 1.0 / 0.0 / 1.0 / 0.81, 0.917 / 0.0 / 1.0 / 0.58, 0.917 / 0.0 / 1.0 /
-        0.65): better on one place, worse on three. With track_lock_mutual "partial" too: sweeps 0.807 / 0.642,
-        0.753 / 0.550, 0.770 / 0.511, 0.811 / 0.513, `eval spm` lab 0.957 / 0.0 / 0.917 / 0.79, lounge 0.913 /
-        0.048 / 0.885 / 0.81.
+        track becomes a candidate only once it was first seen at least this long ago (s, by the frames' stamps; no
+        stamp: no rule); a reported track stays one. 0 disables. A still head gives every object in view the time it
+        needs; 0.4 s is the thesis's tau_s of 5 frames at 10 Hz, within the gaze loop's 0.5 s dwell, at any frame
+        rate.
+    sprawl_max_fill, sprawl_min_gradient, sprawl_max_frac: a region under sprawl_max_frac of the image (0: any size)
+        that fills less than sprawl_max_fill of its bounding box and whose mean grey-level gradient exceeds
+        sprawl_min_gradient (grey levels per pixel) is tracked but not reported (`sprawling`): a union of pieces of
+        several things, or the gaps of a textured surface. Off (sprawl_max_fill 0): with it the place model falls
+        below its targets.
     range_jump: with a registered depth image (`process(..., depth=)`), every level's segments are cut where the
         range between neighbouring pixels jumps by more than this share of the nearer one
-        (segmentation.split_at_range_jumps): colour cannot part touching things of one colour, their ranges can.
-        0: off; without depth it does nothing (real footage, a camera without depth). 0.1, chosen from the geometry
-        (a floor 5 m away changes its range by about 2 % a working pixel) and not tuned. Alone (nested_min_share
-        0): recall / pooled precision lab 0.827 / 0.606, lounge 0.823 / 0.556, office 0.789 / 0.494, studio 0.839 /
-        0.487 (both off: 0.820 / 0.571, 0.758 / 0.513, 0.761 / 0.467, 0.814 / 0.492). The lounge's table and chairs
-        of one brown, hit in 12 of the 256 frames they are visible in without it, are what it parts. A
-        structured-light camera's shadows (short runs of a row without returns) first take the farther end's range
-        (segmentation.fill_shadows), so they cut at the near object's edge instead of joining it to what lies
-        behind. Shipped with nested_min_share 0.5 (below); the figures of the other fields were measured before,
-        with both off.
-    nested_min_share: a candidate of which at least this share, and less than NESTED_MAX_SHARE (0.95), lies inside a
-        larger candidate of another level is not reported (0: off). Where two levels disagree on a boundary the
-        smaller candidate holds a part of the larger one and part of its surroundings: such candidates hit an object
-        21-31 % of the time, against 56-65 % for candidates nested under half (`precision_breakdown`); nested 0.95
-        or more they are the same region at a finer level. 0.5 with range_jump 0.1 (shipped): recall / pooled
-        precision lab 0.819 / 0.640, lounge 0.805 / 0.596, office 0.770 / 0.534, studio 0.831 / 0.513, every place
-        over its targets (without range_jump it costs the lounge's recall: 3 % of its hit object-frames);
-        vtest.avi 9.8 / 3.8 / 140 (both off: 11.5 / 2.3 / 142). `./apes eval spm --start-pans=-30,0,30` on the four
-        places, 12 missions each way, pooled label accuracy / match precision / mean coverage / mean duplicates:
-        0.944 / 0.956 / 0.662 / 0.018 against 0.936 / 0.947 / 0.668 / 0.011 with both off (README).
+        (segmentation.split_at_range_jumps): colour cannot part touching things of one colour, their ranges can. 0:
+        off; without depth it does nothing. 0.1 from the geometry, not tuned: a floor 5 m away changes its range by
+        about 2 % a working pixel.
+    nested_min_share: a candidate of which at least this share, and less than NESTED_MAX_SHARE, lies inside a larger
+        candidate of another level is not reported (0: off). Where two levels disagree on a boundary, the smaller
+        candidate holds a part of the larger one and part of its surroundings, and seldom an object.
     agreement_levels, agreement_iou: candidates of these levels must overlap a region (candidate or not) of another
-        level by IoU > agreement_iou. (2,), the fine level (k 200): its candidates hit an object 19-34 % of the time on
-        the simulated scenes, against 61-64 % for level 0. Off: 16.2 / 17 / 123, lab 0.831 / 0.534, lounge pooled
-        precision 0.465 (on: 0.518). Indices of missing levels are ignored. (1, 2), the coarse level as well: lab
-        0.806 / 0.600, lounge 0.739 / 0.533 (recall under its target), office 0.732 / 0.476, studio 0.805 / 0.510.
-    Tried and not shipped (same figures): working resolutions at the video's own aspect ratio, same pixel count (the
-    levels are 4:3 whatever the input): carphone_pristine.mp4 (11:9) 11.8 / 60 / 53 against 9.8 / 15 / 66, bikes.mp4
-    (2.35:1) 5.0 / 12 / 61 against 5.1 / 24 / 67; dropping every candidate that touches the image border (more than half
-    of vtest.avi's candidates): 0.9 / 4 / 98 but lab recall 0.181, walls and floor always touch it; dedup_iou 0.5: 10.3
-    / 14 / 123 but lab recall 0.792 (lounge 0.749); merge_delta_e 4 (merging similar neighbours): 13.0 / 11 / 131 but
-    lab recall 0.775; seg_sigma 1.0 (more smoothing against sensor noise): 12.2 / 12 / 127 but lab recall 0.758; limits
-    on texture (mean gradient): vtest.avi is textured almost everywhere (37.8 of its 43.6 candidates per frame have a
-    mean gradient above 8 grey levels per pixel).
+        level by IoU > agreement_iou. (2,): the fine level's candidates alone are seldom objects. Missing levels are
+        ignored.
     """
 
     seg_sigma: float = 0.7
@@ -295,8 +174,18 @@ class DiscoveryParams:
 
     def __post_init__(self):
         self.sig_weights = tuple(float(w) for w in self.sig_weights)
-        if len(self.sig_weights) != 4:
-            raise ValueError(f"sig_weights must have 4 entries, got {self.sig_weights}")
+        if len(self.sig_weights) != 4 or any(not w >= 0 for w in self.sig_weights):
+            raise ValueError(f"sig_weights must be 4 non-negative numbers, got {self.sig_weights}")
+        if self.track_window < 1 or self.coherence_lifespan < 1:
+            raise ValueError(
+                f"track_window ({self.track_window}) and coherence_lifespan ({self.coherence_lifespan}) must be >= 1"
+            )
+        if not self.seg_match_threshold > 0 or not (self.position_scale_deg is None or self.position_scale_deg > 0):
+            raise ValueError("seg_match_threshold and position_scale_deg (when set) must be positive")
+        if not (self.reid_distance >= 0 and self.reid_colour >= 0):
+            raise ValueError("reid_distance (0: off) and reid_colour must be >= 0")
+        if not (self.steady_max_position_change > 0 and 0 < self.steady_alpha <= 1):
+            raise ValueError("steady_max_position_change must be > 0 and steady_alpha in (0, 1]")
         levels = []
         for lv in self.extra_levels:  # ROS parameters arrive as lists
             if len(lv) != 4:
@@ -525,6 +414,13 @@ def partly_nested(tables: dict[tuple[int, int], np.ndarray], reported: list[np.n
     return [r & (s >= lo) & (s < NESTED_MAX_SHARE) for r, s in zip(reported, share, strict=True)]
 
 
+def level_segmenters(p: DiscoveryParams) -> list[GraphSegmenter]:
+    """The segmenter of each level: level 0 at the working resolution, then those of p.extra_levels."""
+    k0 = p.seg_k if p.seg_k_working is None else p.seg_k_working
+    level0 = GraphSegmenter(p.seg_sigma, k0, p.seg_min_size, p.working_width, p.working_height)
+    return [level0, *(GraphSegmenter(p.seg_sigma, k, min_size, w, h) for w, h, k, min_size in p.extra_levels)]
+
+
 class DiscoveryPipeline:
     """Stateful per-frame discovery. Not thread-safe: one instance per camera stream."""
 
@@ -532,40 +428,12 @@ class DiscoveryPipeline:
         self.params = params or DiscoveryParams()
         self.camera = camera or PinholeCamera.xtion()
         p = self.params
-        scale = self.camera.hfov if p.position_scale_deg is None else math.radians(p.position_scale_deg)
-        ids = itertools.count()
-
-        def tracker() -> SegmentTracker:
-            return SegmentTracker(
-                p.sig_weights,
-                p.seg_match_threshold,
-                p.track_window,
-                p.coherence_lifespan,
-                scale,
-                ids,
-                p.reid_distance,
-                p.reid_colour,
-                p.track_lock_mutual,
-                p.track_drift_min_matches,
-            )
-
-        # One steadiness for every level: track ids are unique across levels.
-        self.steadiness: TrackSteadiness | None = None
-        if p.steady_max_area_change > 0:
-            self.steadiness = TrackSteadiness(
-                p.steady_max_area_change, p.steady_max_position_change, p.steady_alpha, p.steady_max_edge_change
-            )
+        ids = itertools.count()  # one source for every level's tracker: track ids are unique across levels
+        # One steadiness for every level, for the same reason.
+        self.steadiness = TrackSteadiness(p) if p.steady_max_area_change > 0 else None
         self.levels = [
-            _Level(
-                0,
-                GraphSegmenter(
-                    p.seg_sigma, p.seg_k, p.seg_min_size, p.working_width, p.working_height, p.seg_k_working
-                ),
-                tracker(),
-            )
+            _Level(i, segmenter, SegmentTracker(p, self.camera, ids)) for i, segmenter in enumerate(level_segmenters(p))
         ]
-        for i, (w, h, k, min_size) in enumerate(p.extra_levels, start=1):
-            self.levels.append(_Level(i, GraphSegmenter(p.seg_sigma, p.seg_k, min_size, w, h, k), tracker()))
         self._last_head: tuple[float, float] | None = None  # head angles of the previous frame
 
     @property

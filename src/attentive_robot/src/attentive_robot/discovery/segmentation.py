@@ -6,8 +6,8 @@ image area so that it keeps covering the same solid angle.
 
 k and resolution: the merge criterion is w(e) <= Int(C) + k/|C|. At a smaller resolution the same physical region has
 fewer pixels, so an unchanged k merges more (k/|C| grows by the area ratio), while the area-averaging resize lowers
-the internal differences Int(C) (which merges less). `working_k` keeps the thesis k unless told otherwise; the
-pipeline's tuned value is documented in `DiscoveryParams`.
+the internal differences Int(C) (which merges less). So the k a segmenter runs with is given for its working
+resolution (DiscoveryParams.seg_k_working, the extra levels' own k), the minimum size at the reference.
 """
 
 from __future__ import annotations
@@ -28,21 +28,15 @@ def scaled_min_size(min_size: int, width: int, height: int) -> int:
 
 
 class GraphSegmenter:
-    """OpenCV ximgproc GraphSegmentation with parameters given at the 640x480 reference resolution.
+    """OpenCV ximgproc GraphSegmentation at a working resolution of width x height: sigma, k at that resolution,
+    and min_size (px) at the 640x480 reference, scaled by area (pipeline.level_segmenters builds a level's from
+    DiscoveryParams).
 
     `segment(rgb)` takes an image at any resolution, resizes it to the working resolution (INTER_AREA) and returns a
     label image there with labels 0..n-1.
     """
 
-    def __init__(
-        self,
-        sigma: float = 0.7,
-        k: float = 150.0,
-        min_size: int = 1000,
-        width: int = 256,
-        height: int = 192,
-        working_k: float | None = None,
-    ):
+    def __init__(self, sigma: float, k: float, min_size: int, width: int, height: int):
         if width <= 0 or height <= 0:
             raise ValueError(f"working resolution must be positive, got {width}x{height}")
         if sigma < 0 or k <= 0 or min_size < 1:
@@ -50,7 +44,7 @@ class GraphSegmenter:
         self.width = int(width)
         self.height = int(height)
         self.sigma = float(sigma)
-        self.k = float(k if working_k is None else working_k)
+        self.k = float(k)
         self.min_size = scaled_min_size(min_size, self.width, self.height)
         self._seg = cv2.ximgproc.segmentation.createGraphSegmentation(self.sigma, self.k, self.min_size)
 

@@ -1,4 +1,4 @@
-"""The artificial potential function (APF) of the visual exploration (thesis eq. 2.1-2.3, DESIGN.md item 3).
+"""The artificial potential function (APF) of the visual exploration (thesis eq. 2.1-2.3, docs/design.md, gap 3).
 
 phi(f) = sum_l w~_l * exp(-d(f, mu_l)^2 / (2 rho_l^2)),  w~_l = w_l / sum_k w_k,  w_l = 1 / (exp(|tilt_l|) * a_l)
 
@@ -18,10 +18,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from apes_common.geometry import angular_distance
+
+if TYPE_CHECKING:
+    from attentive_robot.exploration.explorer import ExplorerParams
 
 # cos^2(tilt) floor of the metric correction: keeps pan steps finite at the poles (|tilt| > ~84 deg).
 _MIN_COS2 = 1e-2
@@ -197,17 +201,22 @@ class PotentialField:
     def ascend(
         self,
         start,
+        params: ExplorerParams | None = None,
         *,
-        gain: float = 1.0,
-        max_step: float = math.radians(10.0),
-        tol: float = math.radians(0.05),
-        max_iterations: int = 500,
+        gain: float | None = None,
+        max_step: float | None = None,
+        tol: float | None = None,
+        max_iterations: int | None = None,
         grad_tol: float = 0.0,
-        pan_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2),
-        tilt_limits: tuple[float, float] = (-math.pi / 2, math.pi / 2),
-        scaled: bool = True,
+        pan_limits: tuple[float, float] | None = None,
+        tilt_limits: tuple[float, float] | None = None,
+        scaled: bool | None = None,
     ) -> AscentResult:
         """Gradient ascent from start = (pan, tilt) (rad) to a critical point of phi within the limits.
+
+        The settings are the explorer's (params: ExplorerParams' gain, max_step_deg, tol_deg, max_iterations,
+        pan_limits_deg, tilt_limits_deg and scaled_ascent; None: the shipped ones); a keyword given here replaces
+        its setting, angles in rad.
 
         Each iteration: step = gain * direction, where direction is the mean-shift-scaled gradient
         (scaled=True, gain dimensionless, 1 = full mean-shift step) or the plain gradient of eq. 2.1
@@ -216,6 +225,17 @@ class PotentialField:
         stops against it). Stops when the clipped step is shorter than tol (rad), when the direction's norm is
         below grad_tol, or after max_iterations. Deterministic; never NaN for finite inputs.
         """
+        if params is None:
+            from attentive_robot.exploration.explorer import ExplorerParams  # explorer.py imports this module
+
+            params = ExplorerParams()
+        gain = params.gain if gain is None else gain
+        max_step = math.radians(params.max_step_deg) if max_step is None else max_step
+        tol = math.radians(params.tol_deg) if tol is None else tol
+        max_iterations = params.max_iterations if max_iterations is None else max_iterations
+        pan_limits = params.pan_limits if pan_limits is None else pan_limits
+        tilt_limits = params.tilt_limits if tilt_limits is None else tilt_limits
+        scaled = params.scaled_ascent if scaled is None else scaled
         if gain <= 0 or max_step <= 0 or tol <= 0 or max_iterations < 0:
             raise ValueError("gain, max_step and tol must be > 0 and max_iterations >= 0")
         p = float(np.clip(start[0], *pan_limits))

@@ -1,4 +1,4 @@
-"""The visual-exploration state machine of one base point (thesis ch. 2.2, DESIGN.md item 3).
+"""The visual-exploration state machine of one base point (thesis ch. 2.2, docs/design.md, gap 3).
 
 Per movement k: the candidates within inhibition_radius of any past fixation are inhibited (eq. 2.2); the APF of
 the rest (eq. 2.3) is climbed from the current gaze direction (eq. 2.1) and the critical point reached is the next
@@ -6,7 +6,7 @@ fixation. When no candidate is left uninhibited, the head looks at the nearest p
 view has covered yet. The base point is done after max_movements fixations, or when the field is covered and
 nothing uninhibited remains.
 
-Beyond DESIGN.md's "nearest" (ExplorerParams.coverage_order 'tour', the configured choice): the unseen cell that
+Beyond the thesis's "nearest" (ExplorerParams.coverage_order 'tour', the configured choice): the unseen cell that
 begins the shortest open path from the gaze through every unseen cell, so that the coverage phase sweeps the field
 instead of leaving isolated cells for long jumps at the end of the base point.
 
@@ -47,7 +47,7 @@ COVERAGE_ORDERS = ("nearest", "tour")
 
 @dataclass(frozen=True)
 class ExplorerParams:
-    """Exploration parameters; the thesis's values where it gives one (DESIGN.md parameter table: epsilon,
+    """Exploration parameters; the thesis's values where it gives one (docs/design.md, "Parameters": epsilon,
     max_movements). Angles in degrees.
 
     memory_radius_deg (beyond the thesis; 0 = off, as in thesis()): the thesis climbs the APF of the
@@ -61,9 +61,9 @@ class ExplorerParams:
     finds objects sooner still but jumps across the field and back (longer scanpath; the measurements below).
     Inhibition of return, the ascent and the end condition are the thesis's.
 
-    coverage_order: how the fallback picks among the unseen cells. 'nearest' (DESIGN.md item 3): the unseen cell
+    coverage_order: how the fallback picks among the unseen cells. 'nearest' (docs/design.md, gap 3): the unseen cell
     nearest the gaze; greedy, it leaves single cells behind that cost a long jump back at the end of the base
-    point. 'tour' (beyond DESIGN.md): plan the shortest open path from the gaze through every unseen cell and
+    point. 'tour' (beyond the thesis): plan the shortest open path from the gaze through every unseen cell and
     every remembered uninhibited candidate within memory_radius_deg (scanpath.shortest_open_path: exact for few
     points, LKH beyond) and go to its first point; replanned at every fallback, since the APF takes over again
     whenever a view brings uninhibited candidates.
@@ -99,7 +99,7 @@ class ExplorerParams:
     coverage_cell_deg: float = 40.0  # cell size of the coverage grid over the pan/tilt limits (see above)
     scaled_ascent: bool = True  # False: plain gradient steps of eq. 2.1 (gain then in rad per unit gradient)
     memory_radius_deg: float = 60.0  # beyond the thesis (see above): remembered candidates this near; 0 = off
-    coverage_order: str = "tour"  # 'tour' (see above) or 'nearest' unseen cell (DESIGN.md)
+    coverage_order: str = "tour"  # 'tour' (see above) or 'nearest' unseen cell (docs/design.md, gap 3)
 
     def __post_init__(self):
         for name in (
@@ -129,7 +129,7 @@ class ExplorerParams:
 
     @classmethod
     def thesis(cls, **overrides) -> ExplorerParams:
-        """The literal thesis method (DESIGN.md item 3): the APF of the current candidates only (no memory), then
+        """The literal thesis method (docs/design.md, gap 3): the APF of the current candidates only (no memory), then
         the nearest unseen part of the field on a fine grid; overrides are other fields."""
         return replace(cls(memory_radius_deg=0.0, coverage_order="nearest", coverage_cell_deg=5.0), **overrides)
 

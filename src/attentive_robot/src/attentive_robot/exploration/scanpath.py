@@ -1,4 +1,4 @@
-"""Scanpath measures on S^2 (DESIGN.md, "Evaluation definitions": path ratio of Fig. 2.6).
+"""Scanpath measures on S^2 (docs/design.md, "Evaluation definitions": path ratio of Fig. 2.6).
 
 path ratio = length of the scanpath as driven / length of the shortest open path through the same fixations,
 starting where the robot started (the first fixation). The shortest path is exact (Held-Karp dynamic programming)
