@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import logging
 import math
-import sys
 
 from apes_common.geometry import HeadAngleHistory
 from apes_common.image_conversion import ImageEncodingError, image_to_numpy, to_rgb8
@@ -38,7 +38,7 @@ from attentive_robot.node_params import DiscoveryNodeParams
 
 
 def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    logging.getLogger(__name__).info(msg)
 
 
 def recorded_node_params(info: dict) -> DiscoveryNodeParams:

@@ -8,7 +8,7 @@ stdout line; --thesis runs the literal thesis method (one 640x480 segmentation, 
 
 from __future__ import annotations
 
-import sys
+import logging
 import time
 from collections.abc import Sequence
 
@@ -59,7 +59,7 @@ def serpentine_path(
 
 
 def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    logging.getLogger(__name__).info(msg)
 
 
 def open_world(scene: str):

@@ -7,8 +7,8 @@ Run: `./apes eval discovery --video FILE [--pan-deg P --tilt-deg T] [--pan-speed
 
 from __future__ import annotations
 
+import logging
 import math
-import sys
 
 import cv2
 import numpy as np
@@ -20,7 +20,7 @@ from attentive_robot.discovery.pipeline import DiscoveryParams, DiscoveryPipelin
 
 
 def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    logging.getLogger(__name__).info(msg)
 
 
 def panning_head(start_deg: float, speed_deg_s: float, t: float, limits_deg=(-90.0, 90.0)) -> float:

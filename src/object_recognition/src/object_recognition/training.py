@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
+import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -65,7 +65,7 @@ class TrainParams:
 
 
 def _log(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)
+    logging.getLogger(__name__).info(msg)
 
 
 def scan_imagefolder(root: str | Path) -> tuple[list[Path], np.ndarray, list[str]]:
@@ -269,8 +269,7 @@ def _progress_bar(what: str) -> Callable[[int, int], None]:
         shown[0] = step
         bar = "#" * int(30 * done / max(1, total))
         rate = done / max(1e-9, time.perf_counter() - t0)
-        end = "\n" if done >= total else "\r"
-        print(f"[train] {what} [{bar:<30}] {done}/{total} ({rate:.0f}/s)", end=end, file=sys.stderr, flush=True)
+        _log(f"[train] {what} [{bar:<30}] {done}/{total} ({rate:.0f}/s)")
 
     return show
 
