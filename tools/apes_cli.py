@@ -29,6 +29,7 @@ BENCH_OPTIONS = {
     "sim": ("scene", "width", "height", "shadows"),
     "discovery": ("against", "runs"),
     "matching": ("nodes", "repeats"),
+    "backbones": ("rounds",),
 }
 
 
@@ -74,6 +75,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from apes_eval.recognition_bench import run_recognition_bench
 
         return emit(run_recognition_bench(seconds=min(args.seconds, 5.0)))
+    if args.what == "backbones":
+        from object_recognition.backbone_bench import run_backbone_bench
+
+        return emit(run_backbone_bench(progress=True, **given))
     raise UsageError(f"unknown benchmark '{args.what}'")
 
 
@@ -500,7 +505,7 @@ def parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=cmd_demo)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
-    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm", "matching"])
+    bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm", "matching", "backbones"])
     bench.add_argument("--seconds", type=float, default=10.0, help="sim, discovery, recognition: measuring time")
     bench.add_argument(
         "--against", metavar="REV", help="discovery: also time the code of this git revision, run alternately"
@@ -514,6 +519,7 @@ def parser() -> argparse.ArgumentParser:
     bench.add_argument("--shadows", action="store_true", help="sim: render with shadows (about 3x slower)")
     bench.add_argument("--nodes", type=int, help="matching: nodes of each of the two graphs (default 40)")
     bench.add_argument("--repeats", type=int, help="matching: timed repeats, the median reported (default 50)")
+    bench.add_argument("--rounds", type=int, help="backbones: each configuration is measured this often, best kept (2)")
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")

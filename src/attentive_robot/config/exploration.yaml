@@ -31,14 +31,14 @@ second_look_rounds: 2         # beyond the thesis (0 = thesis): once the explore
                               # place model saw but has not named coherently (spm/pending_looks)
 second_look_radius_deg: 20.0  # one second look serves every reported direction within this radius
 # node (attentive_robot.node_params.ExplorationNodeParams)
-autostart: false              # start exploring base_point at launch (else wait for "start [b]" on exploration/command)
-base_point: 0                 # base point of "start" without a number
+autostart: false              # start exploring base_point at launch (else wait for a START on exploration/command)
+base_point: 0                 # the base point autostart explores (and the state's before any START)
 look_at_timeout_s: 6.0        # LookAt goal timeout (0 = the head's default)
 look_at_tolerance_deg: 0.0    # LookAt tolerance (0 = the head's default)
 result_slack_s: 2.0           # a LookAt without a result this long after its timeout is cancelled
 image_match_s: 0.02           # the fixation's image: the buffered image within this of the candidates' stamp
 image_buffer: 30              # camera images kept for that match (3 s at 10 Hz)
-reset_discovery: true         # "start" also resets discovery's tracks (discovery/reset)
+reset_discovery: true         # START also resets discovery's tracks (discovery/reset)
 frame_id: base_link           # frame of the fixations and markers
 head_height_m: 0.59           # head (pan and tilt axes) above base_link, the markers' sphere centre (apes.urdf)
 marker_radius_m: 1.0          # radius of the sphere the markers are drawn on

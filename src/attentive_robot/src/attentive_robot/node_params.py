@@ -36,16 +36,16 @@ class DiscoveryNodeParams:
 
 @dataclass(frozen=True)
 class ExplorationNodeParams:
-    """autostart: start exploring base_point at launch (else wait for "start [b]" on exploration/command).
-    base_point: the base point of "start" without a number. look_at_timeout_s, look_at_tolerance_deg: the LookAt
-    goal's (0 = the head's defaults); result_slack_s: a LookAt without a result this long after its timeout is
-    cancelled. image_match_s: the fixation's image is the buffered image within this of the candidates' stamp;
-    image_buffer: images kept for that match. reset_discovery: "start" also resets discovery's tracks. frame_id: frame
-    of the fixations and markers. head_height_m: the pan and tilt axes above base_link (apes.urdf), the centre of the
-    markers' sphere of marker_radius_m. apf_image_width/height: size of exploration/apf_image (pan by tilt).
-    second_look_wait_s: before a round of second looks, wait this long for the report (LookTargets on
-    spm/pending_looks) that takes every fixation so far into account; without a publisher there is no wait and no
-    second look."""
+    """autostart: start exploring base_point at launch (else wait for a START on exploration/command).
+    base_point: the base point autostart explores, and the state's before any START. look_at_timeout_s,
+    look_at_tolerance_deg: the LookAt goal's (0 = the head's defaults); result_slack_s: a LookAt without a result
+    this long after its timeout is cancelled. image_match_s: the fixation's image is the buffered image within this
+    of the candidates' stamp; image_buffer: images kept for that match. reset_discovery: START also resets
+    discovery's tracks. frame_id: frame of the fixations and markers. head_height_m: the pan and tilt axes above
+    base_link (apes.urdf), the centre of the markers' sphere of marker_radius_m. apf_image_width/height: size of
+    exploration/apf_image (pan by tilt). second_look_wait_s: before a round of second looks, wait this long for the
+    report (LookTargets on spm/pending_looks) that takes every fixation so far into account; without a publisher
+    there is no wait and no second look."""
 
     autostart: bool = False
     base_point: int = 0
