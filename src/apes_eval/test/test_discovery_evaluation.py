@@ -330,12 +330,15 @@ def _register_candidate_types(ts):
     ts.register(types)
 
 
-def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None, candidates=None):
+def _write_mission_bag(
+    path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None, candidates=None, live_ranges=None
+):
     """A bag as ./apes demo records one, with the topics eval_bag reads: the camera's images and CameraInfo, the
     joint states at twice the image rate, the exploration's state when the base point starts and, given depths,
     the registered depth images (32FC1 metres or 16UC1 millimetres) of the images' stamps, each written after its
-    image as a camera driver's second topic arrives, and, given candidates (each frame's candidate pixel areas),
-    /discovery/candidates as the live node published them."""
+    image as a camera driver's second topic arrives, and, given candidates (each frame's candidate pixel areas;
+    None: a frame the node dropped), /discovery/candidates as the live node published them, their ranges
+    live_ranges[i] (default: 1.5 m with depth images, NaN without)."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -426,7 +429,8 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
                     data=d.view(np.uint8).ravel(),
                 )
                 w.write(c_depth, int(t * 1e9) + 2, ts.serialize_ros1(dimg, Image.__msgtype__))
-            if candidates is not None:
+            if candidates is not None and candidates[i] is not None:
+                live_range = (1.5 if depths is not None else math.nan) if live_ranges is None else live_ranges[i]
                 roi = Roi(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
                 empty = Image(
                     header=header(t),
@@ -447,7 +451,7 @@ def _write_mission_bag(path, frames, angles, stamp0=100.0, rate=10.0, camera=Non
                         area_px=area,
                         mean_rgb=np.zeros(3, np.float32),
                         lifespan=1,
-                        range=math.nan,
+                        range=live_range,
                         bbox=roi,
                         mask=empty,
                     )
@@ -523,6 +527,41 @@ def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp
     assert out["as_recorded"]["frames"] == 16 and out["as_recorded"]["same_candidates"] < 16  # not the node's
     for key in keys:
         assert out[key] == pytest.approx(without[key]), key
+
+
+def test_eval_bag_follows_the_frames_the_node_dropped_and_those_it_had_no_depth_for(tmp_path):
+    """Where the live node's candidates are recorded, the replay leaves out the frames the node dropped (no
+    candidates message at their stamp) and runs without the depth image a frame's candidates have no range from
+    (it came too late for the node): the figures are those of the pipeline given what the node had."""
+    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
+    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
+    angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(16)]
+    rendered = [world.render(p, t) for p, t in angles]
+    frames = [f.rgb for f in rendered]
+    step = np.where(np.arange(160) >= 80, 2.0, 1.0)[None, :]
+    metres = [(np.where(f.instance > 0, 1.5, 4.0) * step).astype(np.float32) for f in rendered]
+    params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
+    dropped, late = {5, 6}, {9, 10}
+    pipe = DiscoveryPipeline(params, cam)
+    figures, live = VideoFigures(params.track_window), []
+    for i, (rgb, (p, t)) in enumerate(zip(frames, angles, strict=True)):
+        if i in dropped:
+            live.append(None)
+            continue
+        res = pipe.process(rgb, p, t, stamp=100.0 + i / 10.0, depth=None if i in late else metres[i])
+        figures.update(res)
+        live.append([int(c.area_px) for c in res.candidates])
+    assert all(live[i] for i in late)  # each late frame has candidates, whose missing ranges tell the replay
+    ranges = [math.nan if i in late else 1.5 for i in range(16)]
+    bag = tmp_path / "mission.bag"
+    _write_mission_bag(bag, frames, angles, camera=cam, depths=metres, candidates=live, live_ranges=ranges)
+    out = eval_bag(str(bag), params=params)
+    assert (out["frames"], out["frames_not_processed_live"], out["frames_depth_late_live"]) == (14, 2, 2)
+    assert out["frames_with_depth"] == 12
+    assert out["as_recorded"] == {"frames": 14, "same_candidates": 14, "share": 1.0}
+    want = figures.figures(10.0)
+    for key in ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids"):
+        assert out[key] == pytest.approx(want[key]), key
 
 
 def test_eval_bag_without_images_is_a_one_line_error(tmp_path):

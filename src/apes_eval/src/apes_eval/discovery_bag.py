@@ -59,9 +59,13 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     /exploration/state), as the exploration node resets the discovery node's. Frames the node would skip (no head
     angles at the stamp, a bad image) are counted in frames_skipped.
 
-    Where the live node's /discovery/candidates were recorded, as_recorded counts the replayed frames that found
-    the same candidates as the node at that stamp (as many, of the same pixel areas): how faithful the replay is
-    (a frame the recorder lost, or a reset a frame earlier or later than the node's, parts them for a while)."""
+    Where the live node's /discovery/candidates were recorded, the replay also follows what the node had: a frame
+    without a candidates message at its stamp was dropped by the node (it takes the latest image while it is busy)
+    and is left out (frames_not_processed_live), and a frame none of whose candidates has a range was processed
+    without its depth image, which came too late, and is replayed without it (frames_depth_late_live). as_recorded
+    counts the replayed frames that found the same candidates as the node at that stamp (as many, of the same
+    pixel areas): how faithful the replay is (a depth image that came only while the node ran, or a reset a frame
+    earlier or later than the node's, parts them for a while)."""
     params = params or DiscoveryParams()
     reader = open_bag(path)
     history = HeadAngleHistory(max_samples=10**7)
@@ -72,13 +76,14 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     pipeline = None
     inputs: FrameInputAssembler | None = None
     figures: VideoFigures | None = None
-    counts = {"skipped": 0, "with_depth": 0, "bad_depth": 0}
+    counts = {"skipped": 0, "with_depth": 0, "bad_depth": 0, "not_processed": 0, "depth_late_live": 0}
     stamps: list[float] = []
     # The node pairs each image with the depth image nearest its stamp; in a bag the depth image of a stamp may come
     # just after its colour image, so an image waits here until a depth image at or past its stamp is read.
     pending: list = []  # (bag time s, image message), oldest first
     latest_depth = -math.inf
     recorded: dict[int, list[int]] = {}  # the live node's candidate areas by stamp (us)
+    live_without_depth: set[int] = set()  # stamps (us) the live node processed without a depth image
     as_recorded = {"frames": 0, "same_candidates": 0}
 
     def bad_depth(_cause: str, _detail: str) -> None:  # the frame goes on without its depth image, as in the node
@@ -87,7 +92,11 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     def process(bag_s: float, msg) -> None:
         nonlocal pipeline, figures
         t = stamp_s(msg)
-        live = recorded.pop(round(t * 1e6), None)
+        key = round(t * 1e6)
+        live = recorded.pop(key, None)
+        if live is None and recorded_any:
+            counts["not_processed"] += 1  # the live node dropped it (it takes the latest image): so does the replay
+            return
         try:
             frame = inputs.assemble(to_rgb8(msg), t)
         except ImageEncodingError as err:
@@ -102,6 +111,9 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
             resets.pop(0)
             pipeline.reset()
             inputs.reset()
+        if frame.depth is not None and key in live_without_depth:
+            frame = dataclasses.replace(frame, depth=None)  # its depth image came too late for the node
+            counts["depth_late_live"] += 1
         counts["with_depth"] += frame.depth is not None
         pipeline.camera = frame.camera
         result = pipeline.process(frame.rgb, frame.pan, frame.tilt, stamp=t, depth=frame.depth)
@@ -134,7 +146,10 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
                 if head is not None:
                     history.add(stamp_s(msg), *head)
             elif conn.topic == CANDIDATES:
-                recorded[round(stamp_s(msg) * 1e6)] = sorted(int(c.area_px) for c in msg.candidates)
+                key = round(stamp_s(msg) * 1e6)
+                recorded[key] = sorted(int(c.area_px) for c in msg.candidates)
+                if msg.candidates and not any(math.isfinite(c.range) and c.range > 0 for c in msg.candidates):
+                    live_without_depth.add(key)  # no candidate has a range: the node had no depth image for it
             elif conn.topic == CAMERA_INFO and camera is None:
                 camera = camera_from_info(msg)
             elif conn.topic == INFO:
@@ -144,6 +159,7 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
                 if base_point not in started:  # a base point's first EXPLORING: its exploration starts
                     started.add(base_point)
                     resets.append(bag_ns * 1e-9)
+        recorded_any = bool(recorded)
         try:
             node = recorded_node_params(info)
         except ValueError as err:
@@ -176,6 +192,7 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
     span = stamps[-1] - stamps[0]
     fps = (len(stamps) - 1) / span if span > 0 else 10.0
     out = {"bag": str(path), "fps_video": fps, "frames_skipped": counts["skipped"]}
+    out.update(frames_not_processed_live=counts["not_processed"], frames_depth_late_live=counts["depth_late_live"])
     out.update(frames_with_depth=counts["with_depth"], bad_depth_images=counts["bad_depth"])
     if as_recorded["frames"]:
         as_recorded["share"] = as_recorded["same_candidates"] / as_recorded["frames"]
