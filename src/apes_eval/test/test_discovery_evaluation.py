@@ -483,18 +483,23 @@ def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
     assert out["candidates_per_frame"] > 1
 
 
-def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp_path):
-    """With range_jump on, each frame is cut where its recorded depth image jumps, as the live node cuts it: the
-    bag's figures are those of the pipeline given the same depth images, and differ from those without them."""
+def _panning_sweep_with_depth():
+    """16 frames of a synthetic room panned at 10 deg/s, with depth images: objects at 1.5 m before a wall at 4 m,
+    the image's right half twice as far (a cut down every segment there), and discovery cutting at range jumps."""
     cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
     world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
     angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(16)]
     rendered = [world.render(p, t) for p, t in angles]
-    frames = [f.rgb for f in rendered]
-    # Objects at 1.5 m before a wall at 4 m, the image's right half twice as far: a cut down every segment there.
     step = np.where(np.arange(160) >= 80, 2.0, 1.0)[None, :]
     metres = [(np.where(f.instance > 0, 1.5, 4.0) * step).astype(np.float32) for f in rendered]
     params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
+    return cam, angles, [f.rgb for f in rendered], metres, params
+
+
+def test_eval_bag_gives_discovery_the_recorded_depth_images_as_the_node_does(tmp_path):
+    """With range_jump on, each frame is cut where its recorded depth image jumps, as the live node cuts it: the
+    bag's figures are those of the pipeline given the same depth images, and differ from those without them."""
+    cam, angles, frames, metres, params = _panning_sweep_with_depth()
 
     def direct(depths):
         pipe = DiscoveryPipeline(params, cam)
@@ -533,14 +538,7 @@ def test_eval_bag_follows_the_frames_the_node_dropped_and_those_it_had_no_depth_
     """Where the live node's candidates are recorded, the replay leaves out the frames the node dropped (no
     candidates message at their stamp) and runs without the depth image a frame's candidates have no range from
     (it came too late for the node): the figures are those of the pipeline given what the node had."""
-    cam = PinholeCamera.from_fov(160, 120, 58.0, 45.0)
-    world = SyntheticWorld(cam, n_objects=6, seed=4, resolution_deg=0.4, noise=1.0)
-    angles = [(math.radians(-10.0 + 1.0 * i), 0.0) for i in range(16)]
-    rendered = [world.render(p, t) for p, t in angles]
-    frames = [f.rgb for f in rendered]
-    step = np.where(np.arange(160) >= 80, 2.0, 1.0)[None, :]
-    metres = [(np.where(f.instance > 0, 1.5, 4.0) * step).astype(np.float32) for f in rendered]
-    params = DiscoveryParams(working_width=160, working_height=120, range_jump=0.1)
+    cam, angles, frames, metres, params = _panning_sweep_with_depth()
     dropped, late = {5, 6}, {9, 10}
     pipe = DiscoveryPipeline(params, cam)
     figures, live = VideoFigures(params.track_window), []
