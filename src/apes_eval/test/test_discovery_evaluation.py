@@ -241,10 +241,8 @@ VTEST = Path("/usr/share/doc/opencv-doc/examples/data/vtest.avi")  # Debian open
 
 def test_real_footage_regression_on_a_clip_of_vtest():
     # The first 10 s (100 frames, 768x576) of a real indoor video: sensor noise, compression, people walking.
-    # Measured with the shipped parameters: 8.2 candidates per frame, 0 id switches, mean lifespan 64 frames (before
-    # nested_min_share: 9.1, 6 per minute (one), 66; with still_min_age_s 0 as well: 10.5, 0, 58.9);
-    # before the steadiness rule, re-identification and level agreement (issue 14): 39.9, 294 per minute, 38.5.
-    # The ceilings sit well above the measured figures and well below the old ones.
+    # The ceilings sit well above the shipped method's figures (docs/results.md, D12) and well below those of the
+    # literal thesis method on the same clip.
     assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
     out = eval_video(str(VTEST), max_frames=100)
     assert out["frames"] == 100 and out["fps_video"] == pytest.approx(10.0)
@@ -255,9 +253,8 @@ def test_real_footage_regression_on_a_clip_of_vtest():
 
 def test_real_footage_regression_with_the_head_panning():
     # The same 10 s seen by a head panning at 5 deg/s (a window warped across the frame, the robot's case on real
-    # pixels). Measured with the shipped parameters: 13.0 candidates per frame, 60 switches per minute, lifespan
-    # 57.3 (before nested_min_share 16.5, 60, 58.5); with border segments excused from the steadiness rule and
-    # their size compared in tracking (before): 18.5, 138, 31.8. The ceilings sit between.
+    # pixels). The ceilings sit between the shipped figures (D12) and those with border segments excused from the
+    # steadiness rule and their size compared in tracking.
     assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
     out = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0)
     assert out["frames"] == 100 and out["window"] == [640, 480]
@@ -282,10 +279,9 @@ def test_real_footage_read_as_if_the_head_panned_keeps_its_ids_with_the_views_co
 
 def test_head_motion_estimated_from_the_images_of_real_footage():
     # A moving camera that reports nothing: through the window panning at 5 deg/s, discovery given the estimated
-    # angles must find about as many candidates as with the true ones (measured on these 100 frames: 12.1 against
-    # 13.0, before nested_min_share 15.7 against 16.5; the angles withheld, 3.6) and the estimate must follow the
-    # true pan (measured: mean error 0.45 deg, largest 1.1). On the still clip the estimate must see no motion: the
-    # same figures as without it.
+    # angles must find about as many candidates as with the true ones (far more than with the angles withheld) and
+    # the estimate must follow the true pan (D12). On the still clip the estimate must see no motion: the same
+    # figures as without it.
     assert VTEST.is_file(), f"{VTEST} missing: install opencv-doc (tools/apt-packages.txt)"
     known = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0)
     est = eval_video(str(VTEST), max_frames=100, pan_window_speed_deg=5.0, estimate_motion=True)
