@@ -37,15 +37,10 @@ class TrainParams:
     best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
     crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
     unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
-    weighted by inverse frequency). Tuned on the lab's held-out base point (the evaluation harness's HELD_OUT), on
-    the candidates at the fixations of an exploration, with the shipped training set, checked on the lounge's:
-    unknown_weight 8 and unknown_threshold 0.6 are the pair that labels 80 % of the candidates that are no object
-    `unknown` on both (lab / lounge unknown precision at threshold 0.6: weight 4: 0.75 / 0.73, 6: 0.79 / 0.78, 8:
-    0.81 / 0.80; at threshold 0.5 the same weights give 0.69-0.76). The threshold changes no weight, only the
-    decision; over both base points at weight 8: 0.5 gives unknown precision 0.76 at mean recall 0.69, 0.6 gives
-    0.80 at 0.63, 0.7 gives 0.86 at 0.51 (mean precision 0.94, 0.94, 0.93); checked on tests/scenes/office.yaml,
-    never trained on (0.6: unknown 0.96, mean precision 0.97). weight_decay 1e-2 instead of 1e-3: on the same
-    crops +0.04 of unknown precision at the same mean precision."""
+    weighted by inverse frequency). unknown_weight 8 and unknown_threshold 0.6 label most candidates that are no
+    object `unknown` on the lab's held-out base point and on the lounge's, at the same mean precision; weight_decay
+    1e-2 adds to that. Tuned on the lab, checked on the lounge and on a scene never trained on (docs/results.md, R6
+    and R7)."""
 
     epochs: int = 200
     seed: int = 0
