@@ -8,7 +8,7 @@ catkin_python_setup()
 
 catkin_package(CATKIN_DEPENDS rospy)
 
-file(GLOB NODES ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
+file(GLOB NODES LIST_DIRECTORIES false ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)  # not a __pycache__ folder
 if(NODES)
   catkin_install_python(PROGRAMS ${NODES} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()

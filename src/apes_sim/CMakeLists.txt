@@ -11,7 +11,7 @@ generate_messages(DEPENDENCIES geometry_msgs sensor_msgs std_msgs)
 
 catkin_package(CATKIN_DEPENDS geometry_msgs rospy sensor_msgs std_msgs message_runtime)
 
-file(GLOB NODES ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)
+file(GLOB NODES LIST_DIRECTORIES false ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)  # not a __pycache__ folder
 if(NODES)
   catkin_install_python(PROGRAMS ${NODES} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
