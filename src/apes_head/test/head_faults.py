@@ -136,8 +136,12 @@ class HeadFaults(unittest.TestCase):
         print(f"head_faults: the target reached the goal {done_at - at_goal:.3f} s before the result", flush=True)
         self.assertAlmostEqual(during[-1].target_pan, math.radians(30.0), delta=0.01)
         self.assertAlmostEqual(during[-1].target_tilt, math.radians(-10.0), delta=0.01)
-        time.sleep(1.5)
-        self.assertGreater(int(self.diag.get("mcu_rx_cksum", 0)) + int(self.diag.get("mcu_rx_trunc", 0)), 0)
+        # The firmware counted the bad frames: its next status reply (the bridge pings every ping_period_s) brings
+        # the counts to the diagnostics; waited for, not timed, as a loaded machine may be slow.
+        def bad_frames_counted():
+            return int(self.diag.get("mcu_rx_cksum", 0)) + int(self.diag.get("mcu_rx_trunc", 0)) > 0
+
+        self.wait_for(bad_frames_counted, 15.0, "the firmware's count of bad frames in the diagnostics")
 
     def test_3_watchdog_acts_within_500_ms_of_host_silence(self):
         res = self.look(10.0, 0.0)
