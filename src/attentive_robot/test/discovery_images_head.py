@@ -47,7 +47,9 @@ class DiscoveryFromImages(unittest.TestCase):
             msg.header.stamp = rospy.Time.now()
             pub.publish(msg)
             time.sleep(0.25)
-        time.sleep(1.0)
+        deadline = time.time() + 10  # the answers are waited for, not timed: a loaded machine may be slow
+        while len(received) < frames - 3 and time.time() < deadline:
+            time.sleep(0.1)
         self.assertGreaterEqual(len(received), frames - 3, "the node must answer without joint states")
         camera = PinholeCamera.xtion().scaled(W, H)
         # Content moving left by STEP px: the axis turns towards the pixel STEP px right of the centre.
