@@ -54,6 +54,26 @@ def test_figures_by_hand():
     assert (f["objects"], f["non_objects"]) == (4, 3)
 
 
+def test_every_label_given_counts_by_hand():
+    labels = ["chair", "sofa", "table", "unknown"]
+    # A place without sofas: a chair named sofa, a wall (unknown) named table, the rest right or unknown.
+    truth = ["chair", "chair", "chair", "table", "unknown", "unknown"]
+    pred = ["chair", "sofa", "chair", "table", "table", "unknown"]
+    f = figures(truth, pred, labels, "unknown")
+    # Over the object candidates only, sofa does not occur and table is right once: both look perfect.
+    assert f["mean_precision"] == pytest.approx((1.0 + 1.0) / 2)
+    # Every label given: chair 2 of 2, sofa 0 of 1 (named where it does not occur), table 1 of 2 (one on a wall).
+    assert f["per_class_all_labels"] == {
+        "chair": {"precision": 1.0, "given": 2},
+        "sofa": {"precision": 0.0, "given": 1},
+        "table": {"precision": 0.5, "given": 2},
+    }
+    assert f["precision_all_labels"] == pytest.approx((1.0 + 0.0 + 0.5) / 3)
+    # Nothing named but unknown: no class has a precision.
+    g = figures(["chair"], ["unknown"], labels, "unknown")
+    assert g["per_class_all_labels"] == {} and g["precision_all_labels"] == 0.0
+
+
 @pytest.mark.parametrize("name", sorted(TRAINING))
 def test_training_viewpoints_keep_away_from_the_held_out_base_points(name):
     scene, bps = training_scene(name)

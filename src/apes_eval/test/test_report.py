@@ -119,6 +119,26 @@ def test_table_2_1_sets_the_missions_discovery_beside_the_theses(tmp_path):
     assert "explored fixations" in page and "0.375" in page and "Table 4.1" in page
 
 
+def test_table_3_2_counts_every_label_given(tmp_path):
+    from apes_eval.recognition import figures
+
+    # A place without sofas: one chair named sofa, a wall named table.
+    truth = ["chair", "chair", "chair", "table", "unknown", "unknown"]
+    pred = ["chair", "sofa", "chair", "table", "table", "unknown"]
+    rec = figures(truth, pred, ["chair", "sofa", "table", "unknown"], "unknown")
+    page = html_report(tmp_path, SUMMARY | {"spm_figures": {"nodes": 2, "recognition": rec}})
+    parser = Images()
+    parser.feed(page)
+    cells = parser.cells[parser.cells.index("precision (every label)") :]  # Table 3.2 on
+    row = cells.index("sofa")  # a class named where it does not occur has its row, precision 0
+    assert cells[row : row + 5] == ["sofa", "0.000", "0.000", "0", "1"]
+    row = cells.index("table")
+    assert cells[row : row + 5] == ["table", "0.500", "1.000", "1", "2"]
+    row = cells.index("mean")
+    assert cells[row : row + 2] == ["mean", "0.500"]
+    assert "objects' candidates only (the thesis's measure): 1.000" in page
+
+
 def test_the_wrong_nodes_are_named_on_what_they_are_escaped(tmp_path):
     fig = {"nodes": 3, "correct_nodes": 1, "wrong_nodes": 2, "wrong": ["table on none", "mug on <cup>"]}
     page = html_report(tmp_path, SUMMARY | {"spm_figures": fig})

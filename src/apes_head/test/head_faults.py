@@ -136,6 +136,7 @@ class HeadFaults(unittest.TestCase):
         print(f"head_faults: the target reached the goal {done_at - at_goal:.3f} s before the result", flush=True)
         self.assertAlmostEqual(during[-1].target_pan, math.radians(30.0), delta=0.01)
         self.assertAlmostEqual(during[-1].target_tilt, math.radians(-10.0), delta=0.01)
+
         # The firmware counted the bad frames: its next status reply (the bridge pings every ping_period_s) brings
         # the counts to the diagnostics; waited for, not timed, as a loaded machine may be slow.
         def bad_frames_counted():

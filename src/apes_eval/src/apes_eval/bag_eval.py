@@ -228,6 +228,8 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
         "bag": str(path),
         "scene": info.get("scene", ""),
         "mean_precision": fig["mean_precision"],
+        "precision_all_labels": fig["precision_all_labels"],
+        "per_class_all_labels": fig["per_class_all_labels"],
         "unknown_precision": fig["unknown_precision"],
         "mean_recall": fig["mean_recall"],
         "unnamed": fig["unnamed"],

@@ -236,7 +236,8 @@ class MissionScorer:
             return {}
         labels = sorted(set(self.classes) | {t for t, _ in self.labelled} | {p for _, p in self.labelled})
         fig = recognition_figures([t for t, _ in self.labelled], [p for _, p in self.labelled], labels, self.unknown)
-        keep = ("mean_precision", "mean_recall", "unknown_precision", "per_class", "objects", "non_objects")
+        keep = ("mean_precision", "precision_all_labels", "per_class_all_labels", "mean_recall", "unknown_precision")
+        keep += ("per_class", "objects", "non_objects")
         return {k: fig[k] for k in keep}
 
 

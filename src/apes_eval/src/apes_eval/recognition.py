@@ -9,6 +9,10 @@ of a place.
   over the object classes that occur and that the recogniser named at least once (Table 3.2's measure; a class
   never named has no precision: `unnamed` lists those, and mean_recall, averaged over every class that occurs,
   counts them as 0); per_class holds each class's precision, recall, support and predictions.
+- precision_all_labels: every label given counts, on every candidate: a class's precision is the share of its
+  labels, on candidates of objects or of nothing, that name the candidate's true class, averaged over the classes
+  named at least once (unknown excluded). A class named where it does not occur, or on a wall, counts against that
+  class, which mean_precision cannot see; per_class_all_labels holds each class's precision and labels given.
 - gt_crop_precision: the same on crops of the ground-truth objects visible at the fixations (mask >= 0.5 % of the
   image), cut by the same crop function: what the classifier does when discovery is perfect.
 - unknown_precision: of the candidates with no true object (none, or a room surface), the fraction labelled unknown.
@@ -124,7 +128,8 @@ def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int
 
 def figures(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str], unknown: str) -> dict[str, Any]:
     """Mean precision over the object classes that occur in truth and were named, mean recall over those that occur
-    (unknown excluded from both), per class, and the fraction of the truly unknown labelled unknown."""
+    (unknown excluded from both), per class, the precision of every label given (precision_all_labels), and the
+    fraction of the truly unknown labelled unknown."""
     index = {name: i for i, name in enumerate(labels)}
     t = np.array([index[x] for x in truth], dtype=np.int64)
     p = np.array([index[x] for x in pred], dtype=np.int64)
@@ -133,8 +138,15 @@ def figures(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str], un
     per_class = {k: v for k, v in fig["per_class"].items() if v["support"] and k != unknown}
     named = [v["precision"] for v in per_class.values() if v["precision"] is not None]
     unknown_ok = float(np.mean(p[~obj] == index[unknown])) if (~obj).any() else math.nan
+    all_labels = {}  # every label given, on every candidate (module docstring: precision_all_labels)
+    for name, i in index.items():
+        given = p == i
+        if name != unknown and given.any():
+            all_labels[name] = {"precision": float(np.mean(t[given] == i)), "given": int(given.sum())}
     return {
         "mean_precision": float(np.mean(named)) if named else 0.0,
+        "precision_all_labels": float(np.mean([v["precision"] for v in all_labels.values()])) if all_labels else 0.0,
+        "per_class_all_labels": all_labels,
         "mean_recall": float(np.mean([v["recall"] for v in per_class.values()])) if per_class else 0.0,
         "unnamed": sorted(k for k, v in per_class.items() if v["precision"] is None),
         "per_class": per_class,
@@ -197,6 +209,8 @@ def eval_recognition(
     gt = figures(gt_truth, gt_pred, labels, unk)
     return {
         "mean_precision": cand["mean_precision"],
+        "precision_all_labels": cand["precision_all_labels"],
+        "per_class_all_labels": cand["per_class_all_labels"],
         "gt_crop_precision": gt["mean_precision"],
         "unknown_precision": cand["unknown_precision"],
         "mean_recall": cand["mean_recall"],

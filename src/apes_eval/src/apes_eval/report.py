@@ -215,15 +215,24 @@ def html_report(folder: str | Path, summary: dict) -> str:
         rec = fig.get("recognition") or {}
         if rec:
             parts.append("<h3>Recognition of the candidates at the fixations (Table 3.2)</h3>")
-            rows = [
-                (k, v["precision"] if v["precision"] is not None else "-", v["recall"], v["support"])
-                for k, v in sorted(rec["per_class"].items())
-            ]
-            rows.append(("mean", rec["mean_precision"], rec["mean_recall"], rec["objects"]))
-            parts.append(_table(rows, ("class", "precision", "recall", "candidates")))
+            # Every label given counts (precision_all_labels): a class named where it does not occur, or on a
+            # wall, has a row of its own and counts against its precision.
+            every = rec.get("per_class_all_labels") or {}
+            names = sorted(set(rec["per_class"]) | set(every))
+            rows = []
+            for k in names:
+                v = rec["per_class"].get(k, {"recall": 0.0, "support": 0})
+                given = every.get(k)
+                rows.append(
+                    (k, given["precision"] if given else "-", v["recall"], v["support"], given["given"] if given else 0)
+                )
+            rows.append(("mean", rec.get("precision_all_labels", "-"), rec["mean_recall"], rec["objects"], "-"))
+            parts.append(_table(rows, ("class", "precision (every label)", "recall", "candidates", "labels given")))
             parts.append(
                 f'<p class="note">Thesis: mean precision {THESIS["recognition_mean_precision"]} over 957 candidates '
-                f"of 8 classes. Candidates on no object labelled unknown: {_fmt(rec['unknown_precision'])}.</p>"
+                f"of 8 classes. Precision over the objects' candidates only (the thesis's measure): "
+                f"{_fmt(rec['mean_precision'])}. Candidates on no object labelled unknown: "
+                f"{_fmt(rec['unknown_precision'])}.</p>"
             )
     parts.append("<h2>Learning new classes (Table 4.1)</h2>")
     rows = [(k, *v) for k, v in THESIS["learning"].items()]
