@@ -326,3 +326,23 @@ def test_bench_sim_prints_its_figures_as_the_last_stdout_line_and_progress_on_st
     bad = apes("bench", "sim", "--seconds", "0.3", "--scene", "nowhere")
     assert bad.returncode == 2 and bad.stdout == ""
     assert "nowhere: no such bundled scene" in bad.stderr.strip().splitlines()[-1]
+
+
+def test_scene_random_writes_a_scene_that_loads_and_refuses_a_bad_seed(tmp_path):
+    import json
+
+    from apes_sim.scene import load_scene
+
+    out = tmp_path / "place.yaml"
+    proc = apes("scene", "random", "--seed", "11", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr[-500:]
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    scene = load_scene(out)
+    assert summary["scene"] == str(out) and summary["objects"] == len(scene.objects) == sum(summary["classes"].values())
+    assert scene.name == "random_11"
+    again = tmp_path / "again.yaml"
+    assert apes("scene", "random", "--seed", "11", "--out", str(again)).returncode == 0
+    assert again.read_text() == out.read_text()  # the same seed, the same file
+    bad = apes("scene", "random", "--out", str(tmp_path / "x.yaml"))
+    assert bad.returncode == 2 and bad.stdout == "" and "--seed" in bad.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "x.yaml").exists()

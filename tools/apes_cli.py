@@ -409,6 +409,18 @@ def cmd_report(args: argparse.Namespace) -> int:
     return emit({"report": str(page.resolve()), "place": args.place, "nodes": len(graph)})
 
 
+def cmd_scene(args: argparse.Namespace) -> int:
+    """./apes scene random --seed N [--out FILE]: a random place as a scene file (apes_sim.random_scene)."""
+    from apes_sim.random_scene import write_random_scene
+
+    if args.seed is None or args.seed < 0:
+        raise UsageError(f"scene random needs --seed N >= 0, got {args.seed}")
+    out = Path(args.out) if args.out else ROOT / "out" / "scenes" / f"random_{args.seed}.yaml"
+    summary = write_random_scene(args.seed, out)
+    log(f"apes scene: {summary['objects']} objects of {len(summary['classes'])} classes in {summary['scene']}")
+    return emit(summary)
+
+
 def cmd_dataset(args: argparse.Namespace) -> int:
     """./apes dataset capture: crops of a scene's base points into an ImageFolder dataset (apes_eval.dataset)."""
     from apes_eval.dataset import capture
@@ -653,6 +665,12 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--database", help="place database file (default: SpmParams' ~/.ros/apes/places.db)")
     rp.add_argument("--out", help="--place, --bag: the folder to write the report to")
     rp.set_defaults(func=cmd_report)
+
+    sc = sub.add_parser("scene", help="a random place as a scene file: scene random --seed N [--out FILE]")
+    sc.add_argument("action", choices=["random"])
+    sc.add_argument("--seed", type=int, help="the place's seed (the same seed gives the same place)")
+    sc.add_argument("--out", help="the scene file to write (default out/scenes/random_<seed>.yaml)")
+    sc.set_defaults(func=cmd_scene)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
     ds.add_argument("action", choices=["capture"])
