@@ -267,6 +267,11 @@ def test_progress_of_the_libraries_is_logged_on_stderr_as_plain_lines(cli, capsy
         (["eval", "spm", "--scene", "lab", "--scene", "lounge"], "--scene: one scene for eval spm"),
         (["eval", "recognition", "--base-points", "0,first"], "--base-points 0,first: expected comma-separated"),
         (["dataset", "capture", "--scene", "lab", "--out", "/tmp/x", "--base-points", "a,b"], "--base-points a,b"),
+        (["eval", "recognition", "--random-places", "2", "--seed", "5"], "seeds below 1000 are the training's"),
+        (["eval", "exploration", "--random-places", "1", "--seed", "1000"], "--random-places is for eval recognition"),
+        (["eval", "spm", "--random-places", "1"], "--random-places needs --seed S"),
+        (["eval", "spm", "--random-places", "1", "--seed", "1000", "--scene", "lab"], "--scene: not with --random"),
+        (["eval", "recognition", "--random-places", "0", "--seed", "1000"], "--random-places must be >= 1"),
     ],
 )
 def test_usage_and_input_errors_exit_2_with_one_line(cli, capsys, args, message):

@@ -164,6 +164,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     args.scenes, args.scene = args.scene or [], (args.scene or [None])[0]
     if len(args.scenes) > 1 and args.what != "recognition":
         raise UsageError(f"--scene: one scene for eval {args.what}; several for eval recognition only")
+    if args.random_places is not None:
+        return _eval_random_places(args)
     if (args.explorer or args.seed is not None) and (args.what != "exploration" or args.bag):
         raise UsageError("--explorer and --seed are for eval exploration in the simulator")
     if args.set and (args.what == "recognition" or (args.bag and args.what != "discovery")):
@@ -269,6 +271,44 @@ def cmd_eval(args: argparse.Namespace) -> int:
             return emit(eval_place_model_spread(args.scene or "lab", pans, **common))
         return emit(eval_place_model(args.scene or "lab", out_dir=args.out, **common))
     raise UsageError(f"unknown evaluation '{args.what}'")
+
+
+def _eval_random_places(args: argparse.Namespace) -> int:
+    """eval recognition|spm --random-places K --seed S: the evaluation on K random places never trained on."""
+    from apes_eval.random_places import RECOGNITION_KEYS, SPM_KEYS, eval_random_places, evaluation_seeds
+
+    if args.what not in ("recognition", "spm"):
+        raise UsageError("--random-places is for eval recognition and eval spm")
+    for name, given in (("--scene", args.scene), ("--bag", args.bag), ("--base-points", args.base_points)):
+        if given:
+            raise UsageError(f"{name}: not with --random-places (each place is evaluated on all its base points)")
+    if args.seed is None:
+        raise UsageError("--random-places needs --seed S (the first evaluation place's)")
+    evaluation_seeds(args.random_places, args.seed)  # a bad count or a training seed: exit 2 before any work
+    bundle = args.bundle or _default_bundle()
+    if args.what == "recognition":
+        from apes_eval.recognition import eval_recognition
+
+        def evaluate(scene):
+            return eval_recognition([scene], bundle, None, args.quick)
+
+        keys = RECOGNITION_KEYS
+    else:
+        from apes_eval.place_model import eval_place_model
+
+        def evaluate(scene):
+            return eval_place_model(
+                scene,
+                bundle=bundle,
+                quick=args.quick,
+                second_looks=not args.no_second_looks,
+                use_depth=not args.no_depth,
+                discovery_params=_discovery_params(args),
+            )
+
+        keys = SPM_KEYS
+    result = eval_random_places(args.random_places, args.seed, evaluate, keys, progress=True)
+    return emit({"evaluation": args.what, "places": args.random_places, "bundle": bundle, **result})
 
 
 def _default_bundle() -> str:
@@ -558,7 +598,14 @@ def parser() -> argparse.ArgumentParser:
         help="exploration: an explorer or gaze-loop parameter (config/exploration.yaml's keys), e.g. --explorer "
         "max_movements=20, --explorer candidate_memory_s=inf; repeatable",
     )
-    ev.add_argument("--seed", type=int, help="exploration: seed of the random-saccade baseline (default 0)")
+    ev.add_argument(
+        "--seed",
+        type=int,
+        help="exploration: seed of the random-saccade baseline (default 0); --random-places: the first place's",
+    )
+    ev.add_argument(
+        "--random-places", type=int, help="recognition, spm: evaluate on K random places from --seed on (>= 1000)"
+    )
     ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
     ev.add_argument(
         "--out",
