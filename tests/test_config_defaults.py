@@ -8,7 +8,7 @@ import yaml
 
 from apes_arduino.node_params import BridgeParams, SimavrHeadParams
 from apes_common.params import dataclass_defaults
-from apes_eval.node_params import DemoMissionParams
+from apes_eval.node_params import DemoMissionParams, ReplayStartParams
 from apes_head.gaze import GazeParams
 from apes_head.node_params import HeadParams
 from apes_sim.node_params import SimCameraParams
@@ -33,6 +33,7 @@ CONFIGS = {
     "src/attentive_robot/config/exploration.yaml": (ExplorerParams, GazeLoopParams, ExplorationNodeParams),
     "src/apes_sim/config/sim.yaml": (SimCameraParams,),
     "src/apes_eval/config/demo_mission.yaml": (DemoMissionParams, MissionParams),
+    "src/apes_eval/config/replay_start.yaml": (ReplayStartParams,),
     "src/object_recognition/config/recognition.yaml": (RecognitionParams, RecognizerNodeParams),
     "src/spm/config/spm.yaml": (SpmParams, SpmNodeParams),
     "src/spm/config/place_mission.yaml": (PlaceMissionParams, MissionParams),

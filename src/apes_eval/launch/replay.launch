@@ -12,13 +12,18 @@
   <arg name="place" default="replay" doc="the place the replayed mission builds"/>
   <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
   <arg name="rate" default="1.0" doc="playback speed"/>
-  <arg name="delay" default="10" doc="seconds before the play starts: the recogniser loads its network first"/>
+  <arg name="delay" default="0.5" doc="seconds after each advertise of the player, for subscribers to connect"/>
   <param name="use_sim_time" value="true"/>
 
   <node pkg="rosbag" type="play" name="play" output="log"
-        args="--clock --delay $(arg delay) --rate $(arg rate) $(arg bag) --topics /exploration/fixation /exploration/state
+        args="--clock --pause --delay $(arg delay) --rate $(arg rate) $(arg bag) --topics /exploration/fixation /exploration/state
               /exploration/done /camera/rgb/image_raw /camera/rgb/camera_info /joint_states /discovery/candidates
               /ground_truth/objects /ground_truth/instances /apes/mission_info"/>
+  <!-- The bag starts paused: replay_start un-pauses it once the recogniser has loaded its model and the place
+       model serves, however long that takes on this machine (a fixation played before would be lost). -->
+  <node pkg="apes_eval" type="replay_start" name="replay_start" output="screen">
+    <rosparam command="load" file="$(find apes_eval)/config/replay_start.yaml"/>
+  </node>
   <include file="$(find object_recognition)/launch/recognition.launch">
     <arg name="bundle" value="$(arg bundle)"/>
   </include>

@@ -32,3 +32,17 @@ class DemoMissionParams:
         require_at_least(self, ("stitch_every",), minimum=1)
         require_at_least(self, ("deg_per_px",), strict=True)
         require_at_least(self, ("label_wait_s", "hold_s"))
+
+
+@dataclass(frozen=True)
+class ReplayStartParams:
+    """replay_start. ready_wait_s: how long to wait for the replay's recogniser (its model loaded) and place model
+    (their services up) before the bag plays; past it the node fails and the bag stays paused. settle_s: then, the
+    time their subscribers get to connect to the player's topics before the first message."""
+
+    ready_wait_s: float = 300.0
+    settle_s: float = 2.0
+
+    def __post_init__(self):
+        require_at_least(self, ("ready_wait_s",), strict=True)
+        require_at_least(self, ("settle_s",))
