@@ -248,6 +248,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from apes_eval.bag_eval import eval_place_model_bag
 
         return emit(eval_place_model_bag(args.bag, args.bundle))
+    if args.what == "places":
+        raise UsageError("eval places needs --random-places K --seed S")
     if args.what == "spm":
         from apes_eval.place_model import eval_place_model, eval_place_model_spread
 
@@ -277,8 +279,8 @@ def _eval_random_places(args: argparse.Namespace) -> int:
     """eval recognition|spm --random-places K --seed S: the evaluation on K random places never trained on."""
     from apes_eval.random_places import RECOGNITION_KEYS, SPM_KEYS, eval_random_places, evaluation_seeds
 
-    if args.what not in ("recognition", "spm"):
-        raise UsageError("--random-places is for eval recognition and eval spm")
+    if args.what not in ("recognition", "spm", "places"):
+        raise UsageError("--random-places is for eval recognition, spm and places")
     for name, given in (("--scene", args.scene), ("--bag", args.bag), ("--base-points", args.base_points)):
         if given:
             raise UsageError(f"{name}: not with --random-places (each place is evaluated on all its base points)")
@@ -286,6 +288,8 @@ def _eval_random_places(args: argparse.Namespace) -> int:
         raise UsageError("--random-places needs --seed S (the first evaluation place's)")
     evaluation_seeds(args.random_places, args.seed)  # a bad count or a training seed: exit 2 before any work
     bundle = args.bundle or _default_bundle()
+    if args.what == "places":
+        return emit({"evaluation": "places", "places": args.random_places, "bundle": bundle, **_places(args, bundle)})
     if args.what == "recognition":
         from apes_eval.recognition import eval_recognition
 
@@ -309,6 +313,31 @@ def _eval_random_places(args: argparse.Namespace) -> int:
         keys = SPM_KEYS
     result = eval_random_places(args.random_places, args.seed, evaluate, keys, progress=True)
     return emit({"evaluation": args.what, "places": args.random_places, "bundle": bundle, **result})
+
+
+def _places(args: argparse.Namespace, bundle: str) -> dict:
+    """eval places --random-places K --seed S: each place stored from all its base points but the last, the last
+    recognised among them (apes_eval.random_places.eval_place_recognition through spm.place_recognition)."""
+    import tempfile
+
+    from apes_eval.place_model import eval_place_model
+    from apes_eval.random_places import eval_place_recognition
+    from spm.database import PlaceDatabase
+    from spm.graph_file import read_graph
+    from spm.place_recognition import recognize_place
+
+    def mission(scene, base_points):
+        with tempfile.TemporaryDirectory(prefix="apes_mission_") as tmp:
+            out = Path(tmp)
+            fig = eval_place_model(scene, bundle=bundle, base_points=base_points, quick=args.quick, out_dir=out)
+            with PlaceDatabase(out / "places.db") as db:
+                spm = db.load(fig["scene"])
+            return spm, {b: read_graph(out / f"ssm_{b}.json")[0] for b in base_points}
+
+    def recognize(ssm, places):
+        return [(s.place, s.score) for s in recognize_place(ssm, places).ranking]
+
+    return eval_place_recognition(args.random_places, args.seed, mission, recognize, progress=True)
 
 
 def _default_bundle() -> str:
@@ -575,7 +604,7 @@ def parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
-    ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm"])
+    ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm", "places"])
     ev.add_argument(
         "--scene",
         action="append",
@@ -604,7 +633,10 @@ def parser() -> argparse.ArgumentParser:
         help="exploration: seed of the random-saccade baseline (default 0); --random-places: the first place's",
     )
     ev.add_argument(
-        "--random-places", type=int, help="recognition, spm: evaluate on K random places from --seed on (>= 1000)"
+        "--random-places",
+        type=int,
+        help="recognition, spm, places: evaluate on K random places from --seed on (>= 1000); places: recognise each"
+        " one's last base point among the others stored from the rest",
     )
     ev.add_argument("--quick", action="store_true", help="exploration, recognition, spm: render at 320 px (faster)")
     ev.add_argument(

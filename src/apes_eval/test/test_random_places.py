@@ -40,3 +40,29 @@ def test_each_place_is_a_scene_file_of_its_seed_and_the_means_are_the_places():
     assert out["coverage"] == pytest.approx(sum(covs) / 2) and out["label_accuracy"] == 1.0
     assert out["spread"]["coverage"]["max"] == max(covs) and out["seeds"] == [1500, 1501]
     assert out["training_seeds"] == [0, TRAINING_SEEDS_END - 1]
+
+
+def test_place_recognition_names_each_left_out_base_point_among_the_stored_places():
+    from apes_eval.random_places import eval_place_recognition
+
+    missions = []
+
+    def mission(path, base_points):  # stands for a mission: a place model and its base points' scene models
+        name = load_scene(path).name
+        missions.append((name, list(base_points)))
+        return f"spm of {name}", {b: f"ssm of {name} at {b}" for b in base_points}
+
+    def recognize(ssm, stored):  # random_2001's left-out base point is taken for random_2000's place
+        assert set(stored) == {"random_2000", "random_2001"}
+        own = ssm.split()[2]
+        if own == "random_2001":
+            return [("random_2000", 0.6), ("random_2001", 0.5)]
+        return [(own, 0.8), ("random_2001", 0.3)]
+
+    out = eval_place_recognition(2, 2000, mission, recognize)
+    assert [m[0] for m in missions] == ["random_2000", "random_2000", "random_2001", "random_2001"]
+    for (_, first), (_, last) in zip(missions[::2], missions[1::2], strict=True):
+        assert last == [len(first)] and first == list(range(len(first)))  # all but the last, then the last alone
+    assert out["top1_accuracy"] == 0.5
+    assert [p["margin"] for p in out["per_place"]] == pytest.approx([0.5, -0.1])
+    assert out["margin_min"] == pytest.approx(-0.1) and out["per_place"][1]["named"] == "random_2000"

@@ -69,3 +69,49 @@ def eval_random_places(
         "seeds": [seeds[0], seeds[-1]],
         "training_seeds": [0, TRAINING_SEEDS_END - 1],
     }
+
+
+def eval_place_recognition(
+    places: int,
+    seed: int,
+    mission: Callable[[str, Sequence[int]], tuple[Any, dict[int, Any]]],
+    recognize: Callable[[Any, dict[str, Any]], list[tuple[str, float]]],
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Place recognition among K random places: mission(scene_file, base_points) -> (the place model, {base point:
+    its scene model}) stores each place from all its base points but the last; the last one's scene model, from a
+    mission of its own, is recognised among all the stored places (recognize(ssm, {name: place model}) -> [(name,
+    score)], best first). top1_accuracy: the share of places named right; margin: the right place's score less the
+    best wrong one's (negative where a wrong place wins)."""
+    seeds = evaluation_seeds(places, seed)
+    stored: dict[str, Any] = {}
+    left_out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory(prefix="apes_places_") as tmp:
+        for s in seeds:
+            summary = write_random_scene(s, Path(tmp) / f"random_{s}.yaml")
+            name, n = f"random_{s}", summary["base_points"]
+            stored[name], _ = mission(summary["scene"], list(range(n - 1)))
+            _, ssms = mission(summary["scene"], [n - 1])
+            left_out[name] = ssms[n - 1]
+            if progress:
+                log.info(f"[places] {name}: stored from base points 0..{n - 2}, base point {n - 1} left out")
+    per_place = []
+    for name, ssm in left_out.items():
+        ranking = recognize(ssm, stored)
+        scores = dict(ranking)
+        wrong = max((v for k, v in scores.items() if k != name), default=0.0)
+        best = ranking[0][0] if ranking else ""
+        per_place.append({"place": name, "named": best, "right": best == name, "margin": scores.get(name, 0.0) - wrong})
+        if progress:
+            log.info(
+                f"[places] {name}'s left-out base point: {best or 'no place'} (margin {per_place[-1]['margin']:.3f})"
+            )
+    margins = [p["margin"] for p in per_place]
+    return {
+        "top1_accuracy": sum(p["right"] for p in per_place) / len(per_place),
+        "margin_mean": sum(margins) / len(margins),
+        "margin_min": min(margins),
+        "per_place": per_place,
+        "seeds": [seeds[0], seeds[-1]],
+        "training_seeds": [0, TRAINING_SEEDS_END - 1],
+    }
