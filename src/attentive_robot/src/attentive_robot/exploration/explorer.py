@@ -72,17 +72,9 @@ class ExplorerParams:
     needs fewer of them (a fine grid, the thesis variant's 5 deg, approximates "the nearest unexplored part").
 
     The defaults are the configured robot (config/exploration.yaml equals them); thesis() is the literal method.
-    Measured with `./apes eval exploration --all-base-points [--quick]` on 10 runs (lab base points 0/1 and
-    lounge 0/1/2, each at full width and --quick), mean [range]:
-      cell 20, nearest:           path ratio 1.13 [1.03, 1.22], movements to 80 % of the objects 8.2, to finish 16.8
-      cell 40, nearest:           path ratio 1.18 [1.02, 1.34], movements to 80 % 7.7, to finish 13.6
-      cell 40, tour (default):    path ratio 1.12 [1.03, 1.25], movements to 80 % 8.3, to finish 14.2
-    (raster scan: 14 movements to 80 % in every run; cells of 5 deg cost 7-14 movements to 80 %). With 'nearest'
-    the last unseen cells are left behind for a long jump back (without the last fixation the path ratio averages
-    1.11, not 1.18); 'tour' plans the sweep and removes those jumps. memory_radius_deg 60 against 0: with cell 20
-    and nearest, over 12 runs the movements to 80 % average 8.3 against 9.5 (lab bp 1: 5 against 12); 90 pulls the
-    head across the field to objects glimpsed at the start and back again (path ratio 1.23); an unbounded memory
-    (180) gives the same path ratio as 60 (1.118 against 1.121).
+    With 'nearest' the last unseen cells are left behind for a long jump back; 'tour' plans the sweep and removes
+    those jumps; a memory of 60 deg reaches objects in fewer movements than none, and a wider one pulls the head
+    across the field and back. The measurements are docs/results.md E4 and E5.
     """
 
     inhibition_radius_deg: float = 25.0  # epsilon, S^2 proximity threshold of inhibition of return
