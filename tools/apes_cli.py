@@ -316,28 +316,11 @@ def _eval_random_places(args: argparse.Namespace) -> int:
 
 
 def _places(args: argparse.Namespace, bundle: str) -> dict:
-    """eval places --random-places K --seed S: each place stored from all its base points but the last, the last
-    recognised among them (apes_eval.random_places.eval_place_recognition through spm.place_recognition)."""
-    import tempfile
+    """eval places --random-places K --seed S (apes_eval.random_places.eval_place_recognition)."""
+    from apes_eval.random_places import eval_place_recognition, place_model_mission, rank_places
 
-    from apes_eval.place_model import eval_place_model
-    from apes_eval.random_places import eval_place_recognition
-    from spm.database import PlaceDatabase
-    from spm.graph_file import read_graph
-    from spm.place_recognition import recognize_place
-
-    def mission(scene, base_points):
-        with tempfile.TemporaryDirectory(prefix="apes_mission_") as tmp:
-            out = Path(tmp)
-            fig = eval_place_model(scene, bundle=bundle, base_points=base_points, quick=args.quick, out_dir=out)
-            with PlaceDatabase(out / "places.db") as db:
-                spm = db.load(fig["scene"])
-            return spm, {b: read_graph(out / f"ssm_{b}.json")[0] for b in base_points}
-
-    def recognize(ssm, places):
-        return [(s.place, s.score) for s in recognize_place(ssm, places).ranking]
-
-    return eval_place_recognition(args.random_places, args.seed, mission, recognize, progress=True)
+    mission = place_model_mission(bundle, args.quick)
+    return eval_place_recognition(args.random_places, args.seed, mission, rank_places, progress=True)
 
 
 def _default_bundle() -> str:

@@ -12,13 +12,10 @@ from typing import Any
 import diagnostic_updater
 import rospy
 
+from apes_common.errors import one_line
 from apes_common.params import ParameterError, resolve_dataclasses
 
-
-def one_line(err: BaseException) -> str:
-    """The first line of an error's message (its type's name when it has none)."""
-    text = str(err).strip()
-    return text.splitlines()[0] if text else type(err).__name__
+__all__ = ["KindWarnings", "diagnostics", "one_line", "private_params", "run_node"]
 
 
 def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseException], ...] = ()) -> Any:

@@ -17,6 +17,8 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from apes_common.errors import one_line
+
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_USAGE = 2
@@ -55,12 +57,6 @@ INPUT_ERRORS: tuple[type[BaseException], ...] = (
     PermissionError,
 )
 FAILURES: tuple[type[BaseException], ...] = (CommandFailed, RuntimeError, OSError)
-
-
-def one_line(exc: BaseException) -> str:
-    """The first line of an error's message (its type's name when it has none)."""
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def exit_code(exc: BaseException) -> int:

@@ -115,3 +115,30 @@ def eval_place_recognition(
         "seeds": [seeds[0], seeds[-1]],
         "training_seeds": [0, TRAINING_SEEDS_END - 1],
     }
+
+
+def place_model_mission(bundle: str | Path, quick: bool = False) -> Callable[[str, Sequence[int]], tuple[Any, dict]]:
+    """The mission eval_place_recognition takes: apes_eval.place_model's simulated mission over the base points,
+    its place model read back from the place database it wrote, each base point's scene model from its file."""
+
+    def mission(scene: str, base_points: Sequence[int]) -> tuple[Any, dict[int, Any]]:
+        from apes_eval.place_model import eval_place_model
+        from spm.database import PlaceDatabase
+        from spm.graph_file import read_graph
+
+        with tempfile.TemporaryDirectory(prefix="apes_mission_") as tmp:
+            out = Path(tmp)
+            fig = eval_place_model(scene, bundle=bundle, base_points=base_points, quick=quick, out_dir=out)
+            with PlaceDatabase(out / "places.db") as db:
+                spm = db.load(fig["scene"])
+            return spm, {b: read_graph(out / f"ssm_{b}.json")[0] for b in base_points}
+
+    return mission
+
+
+def rank_places(ssm, places: dict[str, Any]) -> list[tuple[str, float]]:
+    """The recognition eval_place_recognition takes: spm.place_recognition's ranking as (place, score), best
+    first."""
+    from spm.place_recognition import recognize_place
+
+    return [(s.place, s.score) for s in recognize_place(ssm, places).ranking]
