@@ -11,6 +11,8 @@ from apes_eval.recognition import (
     VIEWPOINT_CLEARANCE_M,
     class_of,
     figures,
+    object_under,
+    part_class,
     training_scene,
     true_object,
 )
@@ -72,6 +74,44 @@ def test_every_label_given_counts_by_hand():
     # Nothing named but unknown: no class has a precision.
     g = figures(["chair"], ["unknown"], labels, "unknown")
     assert g["per_class_all_labels"] == {} and g["precision_all_labels"] == 0.0
+
+
+def test_a_candidate_lying_on_an_object_is_a_part_of_it():
+    inst = np.full((10, 10), -1)
+    inst[0:10, 0:6] = 4  # 60 px: a table
+    inst[0:10, 6:10] = 9  # a wall
+    m = np.zeros((10, 10), bool)
+    m[0:2, 0:6] = True  # 12 of the table's 60 px: IoU 0.2, every pixel on it
+    assert true_object(m, inst) == -1 and object_under(m, inst) == 4
+    assert part_class(m, inst, -1, {4: "table", 9: "wall"}, ["table", "unknown"]) == "table"
+    m[0:2, 6:8] = True  # 12 px on the table, 4 on the wall: 0.75 of its pixels on the table
+    assert object_under(m, inst) == 4
+    m[2, 6:8] = True  # 12 of 18: no longer a part, a mixture
+    assert object_under(m, inst) == -1
+    m = np.zeros((10, 10), bool)
+    m[0:3, 7:10] = True  # on the wall: a room surface is nothing, not a part
+    assert object_under(m, inst) == 9 and part_class(m, inst, -1, {4: "table", 9: "wall"}, ["table", "unknown"]) is None
+    m[:, :] = True  # IoU 0.6 with the table: shown whole
+    assert part_class(m, inst, true_object(m, inst), {4: "table", 9: "wall"}, ["table", "unknown"]) is None
+
+
+def test_a_part_named_after_its_object_is_right_and_any_other_name_wrong():
+    labels = ["chair", "table", "unknown"]
+    # Two table tops (parts), one named table, one named chair; a wall named table; a table shown whole, right.
+    truth = ["unknown", "unknown", "unknown", "table"]
+    parts = ["table", "table", None, None]
+    pred = ["table", "chair", "table", "table"]
+    f = figures(truth, pred, labels, "unknown", parts)
+    # table: 3 labels, right on the part and on the whole table, wrong on the wall; chair: its one label wrong.
+    assert f["per_class_all_labels"]["table"] == {"precision": pytest.approx(2 / 3), "given": 3}
+    assert f["per_class_all_labels"]["chair"] == {"precision": 0.0, "given": 1}
+    assert f["precision_all_labels"] == pytest.approx((2 / 3 + 0.0) / 2)
+    # Strict: the part named table is wrong too (table 1 of 3).
+    assert f["precision_all_labels_strict"] == pytest.approx((1 / 3 + 0.0) / 2)
+    # Parts are neither objects (recall) nor nothing (unknown_precision: the wall only, named table: 0).
+    assert f["objects"] == 1 and f["mean_recall"] == 1.0 and f["unknown_precision"] == 0.0
+    with pytest.raises(ValueError, match="parts"):
+        figures(truth, pred, labels, "unknown", parts[:2])
 
 
 @pytest.mark.parametrize("name", sorted(TRAINING))

@@ -202,7 +202,7 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
     the labelled fixations of a recorded mission, each candidate's true object from the instance image of its frame.
     (The ground-truth crops' figures need the simulator's renders: ./apes eval recognition.)"""
     from apes_eval.place_model import mask_of, true_object
-    from apes_eval.recognition import class_of, figures
+    from apes_eval.recognition import class_of, figures, part_class
 
     info, got = _read(Path(path), [LABELLED, INSTANCES, OBJECTS])
     for need in (LABELLED, INSTANCES, OBJECTS):
@@ -212,7 +212,7 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
     labels = list(load_bundle(bundle_path).labels)
     objects = {int(o.id): str(o.label) for _, m in got[OBJECTS] for o in m.objects}
     instances = {_stamp(m.header): m for _, m in got[INSTANCES]}
-    truth, pred, missing = [], [], 0
+    truth, pred, parts, missing = [], [], [], 0
     for _, msg in got[LABELLED]:
         inst = instances.get(_stamp(msg.header))
         if inst is None:
@@ -220,15 +220,18 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
             continue
         instance = image_to_numpy(inst).astype(np.int64) - 1
         for c in msg.candidates:
-            oid = true_object(mask_of(c.candidate, instance.shape), instance)
+            mask = mask_of(c.candidate, instance.shape)
+            oid = true_object(mask, instance)
             truth.append(class_of(objects[oid], labels) if oid >= 0 else "unknown")
+            parts.append(part_class(mask, instance, oid, objects, labels))
             pred.append(str(c.label))
-    fig = figures(truth, pred, labels, "unknown")
+    fig = figures(truth, pred, labels, "unknown", parts)
     return {
         "bag": str(path),
         "scene": info.get("scene", ""),
         "mean_precision": fig["mean_precision"],
         "precision_all_labels": fig["precision_all_labels"],
+        "precision_all_labels_strict": fig["precision_all_labels_strict"],
         "per_class_all_labels": fig["per_class_all_labels"],
         "unknown_precision": fig["unknown_precision"],
         "mean_recall": fig["mean_recall"],

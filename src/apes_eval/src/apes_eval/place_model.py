@@ -44,7 +44,7 @@ from apes_common.depth import region_range
 from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.discovery_scoring import score_frame, summarise
 from apes_eval.exploration import RunParams, explore_world, explorer_params_for
-from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, true_object
+from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, object_under, true_object
 from apes_eval.recognition import figures as recognition_figures
 from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
@@ -162,7 +162,8 @@ class MissionScorer:
         self.in_view: set[int] = set()
         self.rows: list[dict[str, Any]] = []
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
-        self.labelled: list[tuple[str, str]] = []  # (true class, label) of every labelled candidate
+        # (true class, label, class of the object it is a part of or None) of every labelled candidate
+        self.labelled: list[tuple[str, str, str | None]] = []
         self.discovery_frames = []  # discovery_scoring.FrameScore of each explored fixation's candidates
 
     def view(self, instance: np.ndarray) -> None:
@@ -190,17 +191,21 @@ class MissionScorer:
         second_look=False,
         ranges=None,
         extents=None,
+        under=None,
     ):
         """One fixation's labelled candidates and their true objects (NONE where none); ranges: metres (the depth
-        image's, NaN or None where unknown); extents: their angular half-extents (PlaceModel.add_fixation)."""
+        image's, NaN or None where unknown); extents: their angular half-extents (PlaceModel.add_fixation); under:
+        the object each candidate shows whole or is a part of (apes_eval.recognition.object_under; None: truth),
+        for the recognition figures."""
         if not len(labels):
             return
         count = self._fixations.setdefault(base_point, [0, 0])
         count[0] += 1
         count[1] += bool(second_look)
-        for oid, label in zip(truth, labels, strict=True):
+        for oid, on, label in zip(truth, truth if under is None else under, labels, strict=True):
             true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
-            self.labelled.append((true_class, str(label)))
+            part = class_of(self.objects[on], self.classes, self.unknown) if oid == NONE and on != NONE else None
+            self.labelled.append((true_class, str(label), None if part == self.unknown else part))
         for v, model in self.models.items():
             tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, extents)
             self.ledgers[v].observe(base_point, tracks, truth)
@@ -234,9 +239,11 @@ class MissionScorer:
         """The recognition figures of the labelled candidates (apes_eval.recognition.figures: thesis Table 3.2)."""
         if not self.labelled:
             return {}
-        labels = sorted(set(self.classes) | {t for t, _ in self.labelled} | {p for _, p in self.labelled})
-        fig = recognition_figures([t for t, _ in self.labelled], [p for _, p in self.labelled], labels, self.unknown)
-        keep = ("mean_precision", "precision_all_labels", "per_class_all_labels", "mean_recall", "unknown_precision")
+        truth, pred, parts = zip(*self.labelled, strict=True)
+        labels = sorted(set(self.classes) | set(truth) | set(pred))
+        fig = recognition_figures(truth, pred, labels, self.unknown, parts)
+        keep = ("mean_precision", "precision_all_labels", "precision_all_labels_strict", "per_class_all_labels")
+        keep += ("mean_recall", "unknown_precision")
         keep += ("per_class", "objects", "non_objects")
         return {k: fig[k] for k in keep}
 
@@ -263,8 +270,9 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
     if not cands:
         return
     truth = [true_object(m, instance, IOU) for m in masks]
+    under = [object_under(m, instance, IOU) for m in masks]
     f = fixation_inputs(msg)
-    scorer.fixation(int(msg.base_point), *f[:4], truth, second_look, f.ranges, f.extents)
+    scorer.fixation(int(msg.base_point), *f[:4], truth, second_look, f.ranges, f.extents, under)
 
 
 def eval_place_model(
@@ -326,6 +334,7 @@ def eval_place_model(
                 if not cands:
                     return
                 truth = [true_object(mk, frame.instance, IOU) for mk in masks]
+                under = [object_under(mk, frame.instance, IOU) for mk in masks]
                 ranges = [region_range(frame.depth, mk, frame.camera) if use_depth else math.nan for mk in masks]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands], areas=[c.area_px for c in cands])
                 scorer.fixation(
@@ -343,6 +352,7 @@ def eval_place_model(
                         [c.area_px for c in cands],
                         [c.solid_angle for c in cands],
                     ),
+                    under,
                 )
 
             explore_world(

@@ -10,12 +10,16 @@ of a place.
   never named has no precision: `unnamed` lists those, and mean_recall, averaged over every class that occurs,
   counts them as 0); per_class holds each class's precision, recall, support and predictions.
 - precision_all_labels: every label given counts, on every candidate: a class's precision is the share of its
-  labels, on candidates of objects or of nothing, that name the candidate's true class, averaged over the classes
-  named at least once (unknown excluded). A class named where it does not occur, or on a wall, counts against that
-  class, which mean_precision cannot see; per_class_all_labels holds each class's precision and labels given.
+  labels, on candidates of objects, of parts of objects or of nothing, that name the candidate's true class,
+  averaged over the classes named at least once (unknown excluded). A class named where it does not occur, or on a
+  wall, counts against that class, which mean_precision cannot see; per_class_all_labels holds each class's
+  precision and labels given. A candidate that shows no object whole but lies on one (PART_SHARE of its pixels: a
+  table's top, a sofa's seat) is a part of it: the object's class is the right name for it, any other class is
+  wrong; precision_all_labels_strict counts such names wrong too.
 - gt_crop_precision: the same on crops of the ground-truth objects visible at the fixations (mask >= 0.5 % of the
   image), cut by the same crop function: what the classifier does when discovery is perfect.
-- unknown_precision: of the candidates with no true object (none, or a room surface), the fraction labelled unknown.
+- unknown_precision: of the candidates of nothing (neither an object nor a part of one; a room surface is nothing),
+  the fraction labelled unknown.
 By default every bundled scene is evaluated on the base points kept out of the default model's training (HELD_OUT);
 a scene file the model has never seen is evaluated on all its base points.
 """
@@ -51,6 +55,9 @@ CAPTURE = {"every": 2, "per_class": 300}
 VIEWPOINT_CLEARANCE_M = 1.0  # from any object's position and from the held-out base points
 WALL_CLEARANCE_M = 1.5
 IOU = 0.5
+# A candidate with no whole object lies on one when this share of its pixels is that object's: discovery's segment
+# of a table top or a sofa's seat. Three quarters keeps mixtures (a chair and the floor around it) out.
+PART_SHARE = 0.75
 MIN_VISIBLE_FRAC = 0.005
 
 
@@ -99,6 +106,20 @@ def true_object(mask: np.ndarray, instance: np.ndarray, iou: float = IOU) -> int
     return -1
 
 
+def object_under(mask: np.ndarray, instance: np.ndarray, iou: float = IOU, part_share: float = PART_SHARE) -> int:
+    """The object a candidate shows: the one it overlaps with IoU >= iou (true_object), else the one holding at
+    least part_share of its pixels (the candidate is a part of it), else -1."""
+    whole = true_object(mask, instance, iou)
+    if whole >= 0:
+        return whole
+    m = np.asarray(mask, dtype=bool)
+    ids, counts = np.unique(instance[m], return_counts=True)
+    if not len(ids):
+        return -1
+    k = int(np.argmax(counts))
+    return int(ids[k]) if ids[k] >= 0 and counts[k] >= part_share * int(m.sum()) else -1
+
+
 def class_of(label: str, classes: Sequence[str], unknown: str = "unknown") -> str:
     """The recogniser's class of a ground-truth label: room surfaces and labels outside classes are unknown."""
     return label if label in classes and label not in ROOM_SURFACES else unknown
@@ -107,12 +128,14 @@ def class_of(label: str, classes: Sequence[str], unknown: str = "unknown") -> st
 def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int, str]) -> dict[str, list]:
     """Truth and prediction, as class names, for the candidates and the visible GT objects of one fixation's frame."""
     classes, unk = recognizer.labels, recognizer.bundle.unknown_label
-    boxes, areas, truth = [], [], []
+    boxes, areas, truth, parts = [], [], [], []
     for c in result.candidates:
-        oid = true_object(c.mask(), frame.instance)
+        mask = c.mask()
+        oid = true_object(mask, frame.instance)
         boxes.append(c.bbox)
         areas.append(c.area_px)
         truth.append(class_of(labels_by_id[oid], classes, unk) if oid >= 0 else unk)
+        parts.append(part_class(mask, frame.instance, oid, labels_by_id, classes, unk))
     got = [r.label for r in recognizer.recognize(frame.rgb, boxes, areas=areas)] if boxes else []
     gt_boxes, gt_truth = [], []
     ids, counts = np.unique(frame.instance, return_counts=True)
@@ -123,29 +146,54 @@ def score_fixation(recognizer: Recognizer, frame, result, labels_by_id: dict[int
         gt_boxes.append(mask_bbox(frame.instance == oid))
         gt_truth.append(class_of(label, classes, unk))
     gt_got = [r.label for r in recognizer.recognize_crops([crop(frame.rgb, b, recognizer.margin) for b in gt_boxes])]
-    return {"truth": truth, "pred": got, "gt_truth": gt_truth, "gt_pred": gt_got}
+    return {"truth": truth, "pred": got, "parts": parts, "gt_truth": gt_truth, "gt_pred": gt_got}
 
 
-def figures(truth: Sequence[str], pred: Sequence[str], labels: Sequence[str], unknown: str) -> dict[str, Any]:
+def part_class(mask, instance, whole: int, labels_by_id: dict[int, str], classes, unk: str = "unknown") -> str | None:
+    """The class of the object a candidate with no whole object (whole < 0) is a part of (object_under), or None
+    (a whole object, or nothing, or a room surface)."""
+    if whole >= 0:
+        return None
+    on = object_under(mask, instance)
+    name = class_of(labels_by_id.get(on, ""), classes, unk) if on >= 0 else unk
+    return None if name == unk else name
+
+
+def figures(
+    truth: Sequence[str],
+    pred: Sequence[str],
+    labels: Sequence[str],
+    unknown: str,
+    parts: Sequence[str | None] | None = None,
+) -> dict[str, Any]:
     """Mean precision over the object classes that occur in truth and were named, mean recall over those that occur
-    (unknown excluded from both), per class, the precision of every label given (precision_all_labels), and the
-    fraction of the truly unknown labelled unknown."""
+    (unknown excluded from both), per class, the precision of every label given (precision_all_labels, and _strict),
+    and the fraction of the candidates of nothing labelled unknown. parts: per candidate of no object (truth
+    unknown), the class of the object it is a part of, or None (module docstring; None everywhere when not given)."""
     index = {name: i for i, name in enumerate(labels)}
     t = np.array([index[x] for x in truth], dtype=np.int64)
     p = np.array([index[x] for x in pred], dtype=np.int64)
     obj = t != index[unknown]
+    parts = list(parts) if parts is not None else [None] * len(t)
+    if len(parts) != len(t):
+        raise ValueError(f"{len(parts)} parts for {len(t)} candidates")
+    part = np.array([index[x] if x is not None and not o else -1 for x, o in zip(parts, obj, strict=True)], np.int64)
     fig = per_class_figures(t[obj], p[obj], labels) if obj.any() else {"per_class": {}}
     per_class = {k: v for k, v in fig["per_class"].items() if v["support"] and k != unknown}
     named = [v["precision"] for v in per_class.values() if v["precision"] is not None]
-    unknown_ok = float(np.mean(p[~obj] == index[unknown])) if (~obj).any() else math.nan
-    all_labels = {}  # every label given, on every candidate (module docstring: precision_all_labels)
+    nothing = ~obj & (part < 0)
+    unknown_ok = float(np.mean(p[nothing] == index[unknown])) if nothing.any() else math.nan
+    all_labels, strict = {}, []  # every label given, on every candidate (module docstring: precision_all_labels)
     for name, i in index.items():
         given = p == i
         if name != unknown and given.any():
-            all_labels[name] = {"precision": float(np.mean(t[given] == i)), "given": int(given.sum())}
+            right = (t[given] == i) | (part[given] == i)
+            all_labels[name] = {"precision": float(np.mean(right)), "given": int(given.sum())}
+            strict.append(float(np.mean(t[given] == i)))
     return {
         "mean_precision": float(np.mean(named)) if named else 0.0,
         "precision_all_labels": float(np.mean([v["precision"] for v in all_labels.values()])) if all_labels else 0.0,
+        "precision_all_labels_strict": float(np.mean(strict)) if strict else 0.0,
         "per_class_all_labels": all_labels,
         "mean_recall": float(np.mean([v["recall"] for v in per_class.values()])) if per_class else 0.0,
         "unnamed": sorted(k for k, v in per_class.items() if v["precision"] is None),
@@ -169,7 +217,7 @@ def eval_recognition(
     unk = recognizer.bundle.unknown_label
     scenes = list(scenes or HELD_OUT)
     run = RunParams(render_width=320 if quick else 0)
-    truth, pred, gt_truth, gt_pred = [], [], [], []
+    truth, pred, parts, gt_truth, gt_pred = [], [], [], [], []
     runs = []
     t0 = time.perf_counter()
     for scene in scenes:
@@ -190,6 +238,7 @@ def eval_recognition(
                     s = score_fixation(recognizer, frame, result, labels_by_id)
                     truth.extend(s["truth"])
                     pred.extend(s["pred"])
+                    parts.extend(s["parts"])
                     gt_truth.extend(s["gt_truth"])
                     gt_pred.extend(s["gt_pred"])
 
@@ -205,11 +254,12 @@ def eval_recognition(
         finally:
             world.close()
     labels = recognizer.labels
-    cand = figures(truth, pred, labels, unk)
+    cand = figures(truth, pred, labels, unk, parts)
     gt = figures(gt_truth, gt_pred, labels, unk)
     return {
         "mean_precision": cand["mean_precision"],
         "precision_all_labels": cand["precision_all_labels"],
+        "precision_all_labels_strict": cand["precision_all_labels_strict"],
         "per_class_all_labels": cand["per_class_all_labels"],
         "gt_crop_precision": gt["mean_precision"],
         "unknown_precision": cand["unknown_precision"],
