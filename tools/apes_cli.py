@@ -336,8 +336,11 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     if args.default:
         # The shipped model, from scratch: the bundled scenes' training base points captured, then trained.
+        import tempfile
+
         from apes_eval.dataset import capture
-        from apes_eval.recognition import CAPTURE, TRAINING, training_scene
+        from apes_eval.recognition import CAPTURE, RANDOM_PLACES, TRAINING, training_scene
+        from apes_sim.random_scene import write_random_scene
 
         args.data = args.data or str(ROOT / "out" / "dataset")
         args.out = args.out or _default_bundle()
@@ -345,6 +348,11 @@ def cmd_train(args: argparse.Namespace) -> int:
             scene, base_points = training_scene(name)
             log(f"apes train: capturing {name} at base points {base_points} into {args.data}")
             capture(scene, args.data, base_points, progress=True, **CAPTURE)
+        with tempfile.TemporaryDirectory(prefix="apes_train_") as tmp:
+            for seed in range(RANDOM_PLACES):
+                scene = write_random_scene(seed, Path(tmp) / f"random_{seed}.yaml")["scene"]
+                log(f"apes train: capturing random place {seed} ({seed + 1}/{RANDOM_PLACES}) into {args.data}")
+                capture(scene, args.data, progress=True)
     if not args.data or not args.out:
         raise UsageError("train needs --data DIR and --out BUNDLE (or --default)")
     if not Path(args.data).is_dir():

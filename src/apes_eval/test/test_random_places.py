@@ -15,6 +15,10 @@ def test_evaluation_seeds_stay_out_of_the_training_range():
         evaluation_seeds(2, TRAINING_SEEDS_END - 1)
     with pytest.raises(ValueError, match=">= 1"):
         evaluation_seeds(0, 2000)
+    # The shipped model's random places are training seeds, and the figures are taken from the first seed beyond.
+    from apes_eval.recognition import RANDOM_PLACES
+
+    assert 0 < RANDOM_PLACES <= TRAINING_SEEDS_END
 
 
 def test_spread_by_hand():

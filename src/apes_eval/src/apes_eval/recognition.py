@@ -52,6 +52,10 @@ EXTRA_VIEWPOINTS = 8
 # How densely the shipped model's training set is captured (apes_eval.dataset.capture): crops from every 2nd frame,
 # at most 300 per class and place.
 CAPTURE = {"every": 2, "per_class": 300}
+# The shipped model also learns from this many random places (apes_sim.random_scene, seeds 0 to RANDOM_PLACES - 1,
+# every base point, the capture's defaults): two rooms teach each class by one to four instances, which is not
+# enough for a place never seen (docs/recognition.md). Evaluation seeds lie beyond (apes_eval.random_places).
+RANDOM_PLACES = 27
 VIEWPOINT_CLEARANCE_M = 1.0  # from any object's position and from the held-out base points
 WALL_CLEARANCE_M = 1.5
 IOU = 0.5
