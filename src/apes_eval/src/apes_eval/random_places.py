@@ -18,7 +18,13 @@ from typing import Any
 from apes_sim.random_scene import write_random_scene
 
 TRAINING_SEEDS_END = 1000
-RECOGNITION_KEYS = ("precision_all_labels", "mean_precision", "mean_recall", "unknown_precision")
+RECOGNITION_KEYS = (
+    "precision_all_labels",
+    "precision_all_labels_strict",
+    "mean_precision",
+    "mean_recall",
+    "unknown_precision",
+)
 SPM_KEYS = ("label_accuracy", "duplicate_rate", "match_precision", "coverage")
 
 log = logging.getLogger(__name__)
