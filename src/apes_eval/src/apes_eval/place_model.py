@@ -270,7 +270,7 @@ def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, sec
     if not cands:
         return
     truth = [true_object(m, instance, IOU) for m in masks]
-    under = [object_under(m, instance, IOU) for m in masks]
+    under = [object_under(m, instance, IOU, whole=t) for m, t in zip(masks, truth, strict=True)]
     f = fixation_inputs(msg)
     scorer.fixation(int(msg.base_point), *f[:4], truth, second_look, f.ranges, f.extents, under)
 
@@ -334,7 +334,7 @@ def eval_place_model(
                 if not cands:
                     return
                 truth = [true_object(mk, frame.instance, IOU) for mk in masks]
-                under = [object_under(mk, frame.instance, IOU) for mk in masks]
+                under = [object_under(mk, frame.instance, IOU, whole=t) for mk, t in zip(masks, truth, strict=True)]
                 ranges = [region_range(frame.depth, mk, frame.camera) if use_depth else math.nan for mk in masks]
                 recs = recognizer.recognize(frame.rgb, [c.bbox for c in cands], areas=[c.area_px for c in cands])
                 scorer.fixation(

@@ -110,10 +110,16 @@ def true_object(mask: np.ndarray, instance: np.ndarray, iou: float = IOU) -> int
     return -1
 
 
-def object_under(mask: np.ndarray, instance: np.ndarray, iou: float = IOU, part_share: float = PART_SHARE) -> int:
-    """The object a candidate shows: the one it overlaps with IoU >= iou (true_object), else the one holding at
-    least part_share of its pixels (the candidate is a part of it), else -1."""
-    whole = true_object(mask, instance, iou)
+def object_under(
+    mask: np.ndarray,
+    instance: np.ndarray,
+    iou: float = IOU,
+    part_share: float = PART_SHARE,
+    whole: int | None = None,
+) -> int:
+    """The object a candidate shows: the one it overlaps with IoU >= iou (true_object; whole: its result when the
+    caller has it already), else the one holding at least part_share of its pixels (a part of it), else -1."""
+    whole = true_object(mask, instance, iou) if whole is None else whole
     if whole >= 0:
         return whole
     m = np.asarray(mask, dtype=bool)
@@ -158,7 +164,7 @@ def part_class(mask, instance, whole: int, labels_by_id: dict[int, str], classes
     (a whole object, or nothing, or a room surface)."""
     if whole >= 0:
         return None
-    on = object_under(mask, instance)
+    on = object_under(mask, instance, whole=whole)
     name = class_of(labels_by_id.get(on, ""), classes, unk) if on >= 0 else unk
     return None if name == unk else name
 
