@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from tiny_scene import with_base_points
 
-from apes_eval.place_model import NONE, TruthLedger, eval_place_model, majority, place_figures
+from apes_eval.place_model import NONE, MissionScorer, TruthLedger, eval_place_model, majority, place_figures
 from object_recognition.recognizer import Recognition
 from spm.graph import SceneGraph
+from spm.params import SpmParams
 from spm.graph_file import read_graph
 from spm.place_model import BasePointMerge
 from spm.registration import Registration
@@ -240,3 +241,23 @@ def test_the_mission_starts_where_the_head_is_told(monkeypatch, tmp_path):
     fig = eval_place_model(scene, recognizer=ColourRecogniser(), start_pan_deg=-30.0)
     assert len(starts) == 2 and all(s == pytest.approx((math.radians(-30.0), 0.0)) for s in starts)
     assert fig["start_pan_deg"] == -30.0 and fig["nodes"] == 0
+
+
+def test_parts_count_as_their_object_and_no_match_on_a_wall_is_right():
+    # Two base points each see a table only by its top (a part: no IoU >= 0.5, 3/4 of its pixels on the table) and
+    # a picture whose segment takes in the wall. By IoU alone the table's nodes are of no object (the match wrong,
+    # the node's "table" wrong); by the part rule they are the table. The picture's views are of the wall (object 9,
+    # a surface): the match between them is wrong either way.
+    objects = {1: "table", 9: "wall"}
+    scorer = MissionScorer(objects, ["table", "picture"], "unknown", SpmParams(use_ranges=False))
+    for b, pan in ((0, 0.0), (1, 0.0)):
+        for _ in range(3):  # label coherence: a label must persist
+            scorer.fixation(b, [(pan, -0.3), (pan + 0.6, 0.2)], ["table", "picture"], [0.9, 0.9], None,
+                            [NONE, 9], False, None, None, [1, 9])
+        scorer.end_base_point(b)
+    fig = scorer.figures()
+    assert fig["matches"] == 2
+    assert fig["match_precision"] == pytest.approx(0.5)  # the table's right, the wall's wrong
+    assert fig["match_precision_strict"] == 0.0  # no true object at all by IoU alone
+    assert fig["label_accuracy"] == pytest.approx(0.5)  # table right, picture (on the wall) wrong
+    assert fig["label_accuracy_strict"] == 0.0

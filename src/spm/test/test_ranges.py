@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from apes_common.geometry import vector_to_direction
-from spm.graph import SceneGraph, combine_ranges, temporary_ssm
+from spm.graph import SceneGraph, closest_upright_pair, combine_ranges, temporary_ssm
 from spm.graph_file import read_graph, write_graph
-from spm.merge import merge
+from spm.merge import join_same_label, merge
 from spm.params import SpmParams
-from spm.registration import match_registered, move_planar, register_planar
+from spm.registration import match_registered, move_planar, register_by_labels, register_planar
 from spm.scene_model import BasePointModel
 
 HEAD_Z = 0.6
@@ -68,10 +68,10 @@ def test_move_planar_moves_points_and_turns_directions_without_range():
 
 def two_monitors_scene():
     """From base point A the SPM knows monitor M1 and five anchors; from B (moved 1 m, turned 40 deg) the SSM sees
-    the anchors and monitor M2, 0.7 m beside M1: after one offset of directions M2 lands near M1."""
+    the anchors and monitor M2, 1 m beside M1: after one offset of directions M2 lands near M1."""
     anchors = [[4.0, -2.0, 0.5], [3.5, 2.5, 1.0], [5.0, 0.5, 1.6], [2.0, -3.0, 0.2], [1.0, 3.0, 0.8]]
     labels = ["chair", "picture", "window", "bin", "door"]
-    m1, m2 = [3.1, 1.35, 0.9], [3.1, 0.65, 0.9]
+    m1, m2 = [3.1, 1.35, 0.9], [3.1, 0.35, 0.9]
     spm = graph_of(anchors + [m1], labels + ["monitor"], (0.0, 0.0, 0.0))
     ssm_base = (0.5, -0.9, math.radians(40))
     return spm, anchors, labels, m2, ssm_base
@@ -85,8 +85,8 @@ def test_identical_neighbour_is_not_matched_with_ranges_but_is_with_directions_o
     assert reg.translation is not None
     assert math.degrees(reg.dpan) == pytest.approx(40.0, abs=0.5)
     assert sorted((i, j) for i, j, _ in reg.pairs) == [(k, k) for k in range(5)]  # M2 (5) stays unmatched
-    # the moved SSM puts M2 where it is in the SPM frame: 0.7 m from M1
-    assert np.linalg.norm(reg.ssm.points[5] - spm.points[5]) == pytest.approx(0.7, abs=0.01)
+    # the moved SSM puts M2 where it is in the SPM frame: 1 m from M1
+    assert np.linalg.norm(reg.ssm.points[5] - spm.points[5]) == pytest.approx(1.0, abs=0.01)
 
     flat = graph_of(anchors + [m2], labels + ["monitor"], base, with_ranges=False)
     spm_flat = graph_of(anchors + [[3.1, 1.35, 0.9]], labels + ["monitor"], (0.0, 0.0, 0.0), with_ranges=False)
@@ -183,3 +183,51 @@ def test_the_range_gate_needs_both_ranges_and_ranges_in_use():
 def test_a_range_ratio_of_one_or_less_is_refused(ratio):
     with pytest.raises(ValueError):
         SpmParams(track_range_ratio=ratio)
+
+
+def test_far_move_is_registered_from_labels_and_points_alone():
+    # the robot moved 3.5 m and turned 150 deg: every object's direction changed by tens of degrees, so the consensus
+    # pan of the directions fails; the labels and points alone give the motion
+    rng = np.random.default_rng(5)
+    labels = ["chair", "chair", "table", "bin", "plant", "door", "picture", "light", "box", "sofa"]
+    world = np.column_stack([rng.uniform(-3, 3, 10), rng.uniform(-3, 3, 10), rng.uniform(0.2, 1.8, 10)])
+    base = (3.5, 1.0, math.radians(150))
+    spm = graph_of(world, labels, (0.0, 0.0, 0.0))
+    ssm = graph_of(world, labels, base)
+    found = register_by_labels(ssm, spm, inlier_m=0.5)
+    assert found is not None
+    yaw, t = found
+    # p_spm = R(yaw) p_ssm + t with the SSM's head at the base pose: yaw 150 deg, t = (3.5, 1.0)
+    assert math.degrees(yaw) == pytest.approx(150.0, abs=0.5)
+    np.testing.assert_allclose(t, [3.5, 1.0], atol=0.02)
+    reg = match_registered(ssm, spm, SpmParams())
+    assert reg.translation is not None and reg.initial_pairs == []
+    assert sorted((i, j) for i, j, _ in reg.pairs) == [(k, k) for k in range(10)]
+
+
+def test_labels_alone_need_three_agreeing_objects_of_named_labels():
+    world = np.array([[2.0, 0.0, 0.5], [0.0, 2.0, 0.5], [-2.0, -1.0, 1.0]])
+    spm = graph_of(world, ["chair", "bin", "unknown"], (0.0, 0.0, 0.0))
+    ssm = graph_of(world, ["chair", "bin", "unknown"], (1.0, 0.5, 0.3))
+    assert register_by_labels(ssm, spm, inlier_m=0.5) is None  # the unknown node is no correspondence: 2 < 3
+    named = graph_of(world, ["chair", "bin", "door"], (1.0, 0.5, 0.3))
+    spm_named = graph_of(world, ["chair", "bin", "door"], (0.0, 0.0, 0.0))
+    assert register_by_labels(named, spm_named, inlier_m=0.5) is not None
+    # heights that disagree by more than inlier_m are no correspondence
+    lifted = graph_of(world + [0.0, 0.0, 0.8], ["chair", "bin", "door"], (1.0, 0.5, 0.3))
+    assert register_by_labels(lifted, spm_named, inlier_m=0.5) is None
+
+
+def test_one_tall_object_seen_at_two_heights_is_joined_two_chairs_are_not():
+    # a plant's pot and leaves 0.6 m one above the other, 2 m away (17 deg apart: not one by direction); two chairs
+    # side by side 0.8 m apart stay two
+    world = np.array([[2.0, 0.0, 0.0], [2.05, 0.05, 0.6], [0.5, 2.0, 0.0], [-0.3, 2.0, 0.0]])
+    g = graph_of(world, ["plant", "plant", "chair", "chair"], (0.0, 0.0, 0.0))
+    assert math.degrees(g.directions[1, 1] - g.directions[0, 1]) > 12.5  # not one by direction
+    joined, index = join_same_label(g, math.radians(12.5), SpmParams(), upright_m=0.5)
+    assert list(joined.labels) == ["plant", "chair", "chair"]
+    assert index.tolist() == [0, 0, 1, 2]
+    alone, _ = join_same_label(g, math.radians(12.5), SpmParams())
+    assert len(alone) == 4  # without upright_m the rule is the directions' alone
+    assert closest_upright_pair(g.points, g.labels, 0.5) == (0, 1)
+    assert closest_upright_pair(g.points, ["plant", "bin", "chair", "chair"], 0.5) is None

@@ -8,7 +8,9 @@ SSM is merged into the SPM. The same run feeds a second PlaceModel without label
 taken as it comes), so both variants see exactly the same fixations and labels.
 
 Ground truth (so that the figures mean one thing):
-- a candidate's true object is the ground-truth object its mask overlaps with IoU >= 0.5, or none;
+- a candidate's true object is the ground-truth object it shows: the one its mask overlaps with IoU >= 0.5, else
+  the one holding at least 3/4 of its pixels (a part of it: a table's top, a window with a strip of wall; the
+  recognition figures' part rule, apes_eval.recognition.object_under), else none;
 - an SSM or SPM node's true object is the majority of its observations' true objects, over the observations that
   have one (none only when no observation has; a tie goes to the object observed first): a segment that covers
   less than half of an object is a view of it, not evidence against it; an SPM node's observations are those of
@@ -21,11 +23,13 @@ Figures (on the final SPM unless said):
 - duplicate_rate: true objects with more than one node / true objects with at least one node (`duplicated` names
   them, with their node counts);
 - match_precision: SSM-to-SPM matches whose two nodes (the SPM node as it was before the merge) have the same true
-  object, none excluded / all matches (1.0 when there are none, with `matches` 0);
+  object, none and room surfaces excluded / all matches (1.0 when there are none, with `matches` 0);
 - coverage: true objects with a correctly labelled node / true objects in view of any base point, i.e. of the
   bundle's classes and visible (>= 0.5 % of the image) in at least one fixation's frame;
 - nodes, true_objects (the coverage denominator), matches; the same with the prefix `untracked_` for the variant
-  without label tracking; per base point the SSM's size and its match figures.
+  without label tracking; per base point the SSM's size and its match figures;
+- label_accuracy_strict, match_precision_strict: the same with a candidate's true object by IoU >= 0.5 alone (no
+  parts), the definition before the part rule, kept beside so the two compare.
 """
 
 from __future__ import annotations
@@ -81,9 +85,11 @@ class PendingTracks:
 
 
 class TruthLedger:
-    """The true objects observed by the nodes of one variant's place model (module docstring)."""
+    """The true objects observed by the nodes of one variant's place model (module docstring). surfaces: the ids of
+    room surfaces, which no match is right on."""
 
-    def __init__(self):
+    def __init__(self, surfaces=()):
+        self.surfaces = frozenset(int(s) for s in surfaces)
         self.tracks: dict[int, dict[int, list[int]]] = defaultdict(lambda: defaultdict(list))  # b -> track -> ids
         self.spm_nodes: list[list[int]] = []  # per SPM node: the true objects of its observations
         self.match_right = 0
@@ -102,7 +108,7 @@ class TruthLedger:
             for i, j, _ in result.registration.pairs:
                 a, b = majority(ssm_obs[i]), majority(self.spm_nodes[j])
                 total += 1
-                right += int(a == b and a != NONE)
+                right += int(a == b and a != NONE and a not in self.surfaces)
         self.match_right += right
         self.matches += total
         nodes: list[list[int]] = [[] for _ in range(len(result.spm))]
@@ -158,7 +164,9 @@ class MissionScorer:
         self.objects = dict(objects)
         self.classes, self.unknown = list(classes), unknown
         self.models = {v: PlaceModel(params, label_coherence_disabled=off) for v, off in VARIANTS.items()}
-        self.ledgers = {v: TruthLedger() for v in VARIANTS}
+        surfaces = [o for o, label in self.objects.items() if label in SURFACE_LABELS]
+        self.ledgers = {v: TruthLedger(surfaces) for v in VARIANTS}  # true objects with parts (module docstring)
+        self.strict_ledgers = {v: TruthLedger(surfaces) for v in VARIANTS}  # by IoU alone
         self.in_view: set[int] = set()
         self.rows: list[dict[str, Any]] = []
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
@@ -208,7 +216,8 @@ class MissionScorer:
             self.labelled.append((true_class, str(label), None if part == self.unknown else part))
         for v, model in self.models.items():
             tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, extents)
-            self.ledgers[v].observe(base_point, tracks, truth)
+            self.ledgers[v].observe(base_point, tracks, truth if under is None else under)
+            self.strict_ledgers[v].observe(base_point, tracks, truth)
 
     def end_base_point(self, base_point: int) -> dict[str, BasePointMerge | None]:
         """Merge the base point into each variant's place (committed); its figures go to rows. Returns the merges."""
@@ -221,6 +230,7 @@ class MissionScorer:
                 continue
             model.commit(result)
             row.update({v + k: x for k, x in self.ledgers[v].merged(result).items()})
+            row[v + "match_precision_strict"] = self.strict_ledgers[v].merged(result)["match_precision"]
         self.rows.append(row)
         return results
 
@@ -229,6 +239,9 @@ class MissionScorer:
         for v, model in self.models.items():
             fig = place_figures(model, self.ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
             out.update({v + k: x for k, x in fig.items()})
+            strict = place_figures(model, self.strict_ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
+            out[v + "label_accuracy_strict"] = strict["label_accuracy"]
+            out[v + "match_precision_strict"] = strict["match_precision"]
         out["base_points"] = list(self.rows)
         out["recognition"] = self.recognition()
         if self.discovery_frames:

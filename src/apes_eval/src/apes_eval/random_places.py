@@ -25,7 +25,14 @@ RECOGNITION_KEYS = (
     "mean_recall",
     "unknown_precision",
 )
-SPM_KEYS = ("label_accuracy", "duplicate_rate", "match_precision", "coverage")
+SPM_KEYS = (
+    "label_accuracy",
+    "label_accuracy_strict",
+    "duplicate_rate",
+    "match_precision",
+    "match_precision_strict",
+    "coverage",
+)
 
 log = logging.getLogger(__name__)
 

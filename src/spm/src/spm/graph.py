@@ -243,3 +243,19 @@ def closest_same_label_pair(directions, labels, radius: float, extents=None) -> 
     ii, jj = np.nonzero(ok)
     best = np.lexsort((jj, ii, d[ii, jj]))[0]
     return int(ii[best]), int(jj[best])
+
+
+def closest_upright_pair(points, labels, radius_m: float) -> tuple[int, int] | None:
+    """The pair (i < j) of nodes with the same label and both a point whose horizontal distance (x, y, metres) is
+    the smallest and strictly below radius_m, ties by the lower indices; None when there is none. Views of one tall
+    object (a plant's pot and leaves, a bookshelf's shelves) lie one above the other."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    labels = np.asarray(labels)
+    d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
+    ok = (labels[:, None] == labels[None, :]) & (np.nan_to_num(d, nan=np.inf) < radius_m)
+    ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
+    if not ok.any():
+        return None
+    ii, jj = np.nonzero(ok)
+    best = np.lexsort((jj, ii, d[ii, jj]))[0]
+    return int(ii[best]), int(jj[best])

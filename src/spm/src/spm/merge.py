@@ -18,7 +18,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from apes_common.geometry import direction_to_vector, vector_to_direction
-from spm.graph import SceneGraph, closest_same_label_pair, combine_ranges, relimit_edges
+from spm.graph import SceneGraph, closest_same_label_pair, closest_upright_pair, combine_ranges, relimit_edges
 from spm.params import SpmParams
 
 
@@ -115,13 +115,18 @@ def merge(spm: SceneGraph, ssm: SceneGraph, pairs: Iterable[Sequence], params: S
     return relimit_edges(merged, params)
 
 
-def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None = None) -> tuple[SceneGraph, np.ndarray]:
+def join_same_label(
+    graph: SceneGraph, radius: float, params: SpmParams | None = None, upright_m: float | None = None
+) -> tuple[SceneGraph, np.ndarray]:
     """Nodes of one label closer than radius (rad, strictly) are one object: the SSM's same-label rule
     (spm.scene_model, rule 4) applied to a merged SPM, where views of a large object from two base points (a
     whiteboard, a bookshelf) can land as two nodes a few degrees apart. Repeatedly the closest such pair (ties by
     the lower indices) joins into its lower-indexed node: counts and votes add, direction, probability and feature
     are count-weighted means, the label is the majority of the votes (a tie keeps the lower node's); the other node
-    is removed and the later ones move down. Edges are remapped and re-limited.
+    is removed and the later ones move down. Edges are remapped and re-limited. With upright_m (metres), when no
+    pair is that close on the sphere, the closest pair of one label whose points lie less than upright_m apart
+    horizontally joins the same way (spm.graph.closest_upright_pair): one tall object seen at two heights (a
+    plant's pot and leaves, a bookshelf's shelves), which its directions alone keep apart.
 
     Returns the graph and (len(graph),) the new index of each old node."""
     params = params or SpmParams()
@@ -129,6 +134,8 @@ def join_same_label(graph: SceneGraph, radius: float, params: SpmParams | None =
     index = np.arange(len(g), dtype=np.int64)  # old node -> current node
     while len(g) > 1:
         pair = closest_same_label_pair(g.directions, g.labels, radius)
+        if pair is None and upright_m is not None:
+            pair = closest_upright_pair(g.points, g.labels, upright_m)
         if pair is None:
             break
         i, j = pair

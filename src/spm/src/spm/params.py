@@ -11,7 +11,7 @@ class SpmParams:
     code converts to radians at use.
 
     Where the shipped values differ (label_coherence 2, match_threshold 1.0) and what the thesis lacks
-    (match_radius_deg, use_ranges, match_distance_m, track_range_ratio), the reasons are in docs/place_models.md,
+    (match_radius_deg, use_ranges, match_distance_m, upright_join_m, track_range_ratio), the reasons are in docs/place_models.md,
     "The values that differ from the thesis", and the measurements in docs/results.md (P15, P10).
     """
 
@@ -22,7 +22,8 @@ class SpmParams:
     match_threshold: float = 1.0  # tau_m (ch. 3): max SSM-SPM matching cost (thesis 2)
     match_radius_deg: float = 25.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
     use_ranges: bool = True  # nodes' ranges: planar registration, distance gates (spm.registration, rule 4)
-    match_distance_m: float = 0.5  # with ranges: nodes whose points are farther apart are not one object
+    match_distance_m: float = 0.75  # with ranges: nodes whose points are farther apart are not one object
+    upright_join_m: float = 0.5  # with ranges: nodes of one label closer horizontally are one object (merge)
     track_range_ratio: float = 1.25  # with ranges: a candidate continues no track whose range is this many times
     # its own or more, or a fraction 1 / this or less (spm.scene_model rule 1); 0 switches the gate off
     literal_label_term: bool = False  # eq. 3.1's third term as printed (docs/design.md, gap 4), not the corrected one
@@ -36,6 +37,7 @@ class SpmParams:
             or self.match_threshold <= 0
             or self.match_radius_deg <= 0
             or self.match_distance_m <= 0
+            or self.upright_join_m < 0
             or (self.track_range_ratio != 0 and self.track_range_ratio <= 1)
         ):
             raise ValueError(f"invalid SPM parameters: {self}")

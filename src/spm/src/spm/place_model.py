@@ -14,7 +14,9 @@ Each base point has its own :class:`spm.scene_model.BasePointModel` fed with the
 SPM; otherwise it is matched with registration (:func:`spm.registration.match_registered`: by a planar motion of
 the base when the nodes have ranges, else by an offset of viewing directions), merged
 (:func:`spm.merge.merge`), and nodes of one label closer than the same-label radius of the SSM (12.5 deg) are joined
-(:func:`spm.merge.join_same_label`: two base points' views of one large object).
+(:func:`spm.merge.join_same_label`: two base points' views of one large object), as are, with ranges, nodes of one
+label whose points lie within upright_join_m of each other horizontally (one tall object seen at two heights;
+also in the first base point's SSM).
 """
 
 from __future__ import annotations
@@ -143,12 +145,13 @@ class PlaceModel:
             return None
         ssm, members = model.build()
         m = len(self.spm)
-        if m == 0:  # the SSM's same-label nodes are joined already (BasePointModel)
-            index = np.arange(len(ssm), dtype=np.int64)
-            return BasePointMerge(base_point, ssm, members, None, ssm.copy(), index, self.spm, index[:0])
+        upright = self.params.upright_join_m if self.params.use_ranges and self.params.upright_join_m > 0 else None
+        if m == 0:  # the SSM's same-label nodes are joined by direction already (BasePointModel), not upright
+            new, index = join_same_label(ssm, math.radians(SAME_LABEL_RADIUS_DEG), self.params, upright)
+            return BasePointMerge(base_point, ssm, members, None, new, index, self.spm, index[:0])
         reg = match_registered(ssm, self.spm, self.params)
         merged = merge(self.spm, reg.ssm, reg.pairs, self.params)
-        new, joined = join_same_label(merged, math.radians(SAME_LABEL_RADIUS_DEG), self.params)
+        new, joined = join_same_label(merged, math.radians(SAME_LABEL_RADIUS_DEG), self.params, upright)
         node_index = joined[merged_indices(len(ssm), m, reg.pairs)]
         return BasePointMerge(base_point, ssm, members, reg, new, node_index, self.spm, joined[:m])
 

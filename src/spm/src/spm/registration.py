@@ -21,6 +21,14 @@ most matches within ``match_distance_m`` wins, ties by the smaller summed residu
 nodes with a range are then moved by the motion (direction and range recomputed from the moved point), those
 without only turned by the yaw; and a pair whose two nodes have ranges is gated out when their points are farther
 apart than ``match_distance_m``.
+
+Those initial matches come from viewing directions, which a move of a few metres changes by tens of degrees: from
+a base point far from the last one, the consensus pan and the 25-degree gate leave two or three pairs, too few for
+the motion, and the base point's objects enter the SPM again (on random places, 2 matches of 6 common objects).
+So, with ranges, the motion is first sought among the points alone (:func:`register_by_labels`): every pair of
+same-label correspondences (named labels, heights within ``match_distance_m``, their two distances within it of
+each other) is a hypothesis, and the one under which the most SSM and SPM nodes find a same-label partner within
+``match_distance_m`` wins, as above. Only when it finds fewer than 3 inliers does the direction-based path run.
 """
 
 from __future__ import annotations
@@ -126,6 +134,60 @@ def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers:
     return float(np.angle(fit_turn)), np.array([fit_t.real, fit_t.imag])
 
 
+def register_by_labels(
+    ssm: SceneGraph, spm: SceneGraph, inlier_m: float, unknown: str = "unknown", min_inliers: int = 3
+):
+    """The planar motion (yaw rad, (tx, ty) m) taking the SSM's points onto the SPM's, found from the labels and
+    points alone (module docstring), or None when no hypothesis has min_inliers inliers.
+
+    Correspondences: pairs (i, j) of one label other than unknown, both with a point, heights (z) within inlier_m.
+    A hypothesis is two correspondences with distinct nodes whose SSM points lie at least inlier_m apart and whose
+    two distances agree within inlier_m (a rigid motion keeps distances); beyond MAX_HYPOTHESES a fixed-seed sample.
+    Its support is the smaller of the numbers of distinct SSM and SPM nodes of the correspondences it brings within
+    inlier_m (horizontally); the best support wins, ties by the smaller summed residual, then it is refitted on its
+    inliers (2-D Kabsch) as register_planar does."""
+    p, q = ssm.points, spm.points
+    known_p, known_q = np.isfinite(p).all(axis=1), np.isfinite(q).all(axis=1)
+    same = (ssm.labels[:, None] == spm.labels[None, :]) & (ssm.labels[:, None] != unknown)
+    same &= known_p[:, None] & known_q[None, :]
+    same &= np.abs(np.nan_to_num(p[:, 2])[:, None] - np.nan_to_num(q[:, 2])[None, :]) <= inlier_m
+    ci, cj = np.nonzero(same)
+    zp, zq = p[ci, 0] + 1j * p[ci, 1], q[cj, 0] + 1j * q[cj, 1]
+    a, b = np.triu_indices(len(ci), 1)
+    span_p, span_q = np.abs(zp[b] - zp[a]), np.abs(zq[b] - zq[a])
+    ok = (ci[a] != ci[b]) & (cj[a] != cj[b]) & (span_p >= inlier_m) & (np.abs(span_p - span_q) <= inlier_m)
+    a, b = a[ok], b[ok]
+    if len(a) == 0:
+        return None
+    if len(a) > MAX_HYPOTHESES:
+        pick = np.random.default_rng(0).choice(len(a), MAX_HYPOTHESES, replace=False)
+        a, b = a[pick], b[pick]
+    turn = (zq[b] - zq[a]) * np.conj(zp[b] - zp[a])
+    turn = turn / np.abs(turn)  # spans are >= inlier_m > 0
+    t = 0.5 * (zq[a] + zq[b]) - turn * 0.5 * (zp[a] + zp[b])
+    residual = np.abs(turn[:, None] * zp[None, :] + t[:, None] - zq[None, :])  # (hypotheses, correspondences)
+    inliers = residual <= inlier_m
+    h, k = np.nonzero(inliers)
+    has_i = np.zeros((len(a), len(ssm)), dtype=bool)
+    has_j = np.zeros((len(a), len(spm)), dtype=bool)
+    has_i[h, ci[k]] = True
+    has_j[h, cj[k]] = True
+    support = np.minimum(has_i.sum(axis=1), has_j.sum(axis=1))
+    spread = np.where(inliers, residual, 0.0).sum(axis=1)
+    best = int(np.lexsort((spread, -support))[0])
+    if support[best] < min_inliers:
+        return None
+    keep = inliers[best]
+    fit_turn, fit_t = _planar_fit(zp[keep], zq[keep])
+    for _ in range(3):  # re-select the inliers against the refit, refit on them
+        new = np.abs(fit_turn * zp + fit_t - zq) <= inlier_m
+        if new.sum() < min_inliers or np.array_equal(new, keep):
+            break
+        keep = new
+        fit_turn, fit_t = _planar_fit(zp[keep], zq[keep])
+    return float(np.angle(fit_turn)), np.array([fit_t.real, fit_t.imag])
+
+
 def move_planar(graph: SceneGraph, yaw: float, translation) -> SceneGraph:
     """A copy of graph moved by a planar motion: nodes with a range as points (direction and range recomputed), the
     others turned by yaw (tilt kept)."""
@@ -222,6 +284,8 @@ def gate_distance(cost: np.ndarray, ssm: SceneGraph, spm: SceneGraph, limit_m: f
 
 def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops: bool = False) -> Registration:
     """Register the SSM on the SPM and match them (docs/design.md, gap 5):
+    0. when the nodes have ranges and params.use_ranges: the planar motion from labels and points alone
+       (register_by_labels); found, it is step 3's motion, the initial matches are empty and steps 1-2 are skipped;
     1. eq. 3.1 costs (no pan term) and the consensus pan offset of the same-label pairs (consensus_pan);
     2. the gated assignment on the costs with that pan (registered_cost): the initial matches;
     3. the signed robust offset (register: medians in pan and tilt) over the initial matches, the SSM shifted by it;
@@ -231,13 +295,17 @@ def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops:
     Without any same-label admissible pair there is no registration (offset 0) and no pair."""
     cost_fn = cost_matrix_loops if loops else cost_matrix
     cost = cost_fn(ssm, spm, params)
-    pan0 = consensus_pan(ssm, spm, cost, params) if cost.size else None
-    if pan0 is None:
-        return Registration([], 0.0, 0.0, ssm.copy(), [])
-    first = assign(registered_cost(ssm, spm, cost, pan0, params), params.match_threshold)
     planar = None
-    if params.use_ranges:
-        planar = register_planar(ssm.points, spm.points, first, params.match_distance_m)
+    if params.use_ranges and cost.size:
+        planar = register_by_labels(ssm, spm, params.match_distance_m)
+    first: list[Pair] = []
+    if planar is None:
+        pan0 = consensus_pan(ssm, spm, cost, params) if cost.size else None
+        if pan0 is None:
+            return Registration([], 0.0, 0.0, ssm.copy(), [])
+        first = assign(registered_cost(ssm, spm, cost, pan0, params), params.match_threshold)
+        if params.use_ranges:
+            planar = register_planar(ssm.points, spm.points, first, params.match_distance_m)
     if planar is not None:
         dpan, dtilt, translation = planar[0], 0.0, (float(planar[1][0]), float(planar[1][1]))
         shifted = move_planar(ssm, dpan, planar[1])
