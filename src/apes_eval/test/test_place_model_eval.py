@@ -12,8 +12,8 @@ from tiny_scene import with_base_points
 from apes_eval.place_model import NONE, MissionScorer, TruthLedger, eval_place_model, majority, place_figures
 from object_recognition.recognizer import Recognition
 from spm.graph import SceneGraph
-from spm.params import SpmParams
 from spm.graph_file import read_graph
+from spm.params import SpmParams
 from spm.place_model import BasePointMerge
 from spm.registration import Registration
 
@@ -252,8 +252,18 @@ def test_parts_count_as_their_object_and_no_match_on_a_wall_is_right():
     scorer = MissionScorer(objects, ["table", "picture"], "unknown", SpmParams(use_ranges=False))
     for b, pan in ((0, 0.0), (1, 0.0)):
         for _ in range(3):  # label coherence: a label must persist
-            scorer.fixation(b, [(pan, -0.3), (pan + 0.6, 0.2)], ["table", "picture"], [0.9, 0.9], None,
-                            [NONE, 9], False, None, None, [1, 9])
+            scorer.fixation(
+                b,
+                [(pan, -0.3), (pan + 0.6, 0.2)],
+                ["table", "picture"],
+                [0.9, 0.9],
+                None,
+                [NONE, 9],
+                False,
+                None,
+                None,
+                [1, 9],
+            )
         scorer.end_base_point(b)
     fig = scorer.figures()
     assert fig["matches"] == 2

@@ -237,9 +237,10 @@ class MissionScorer:
     def figures(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
         for v, model in self.models.items():
-            fig = place_figures(model, self.ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
+            truth = (self.objects, self.in_view, self.classes, self.unknown)
+            fig = place_figures(model, self.ledgers[v], *truth)
             out.update({v + k: x for k, x in fig.items()})
-            strict = place_figures(model, self.strict_ledgers[v], self.objects, self.in_view, self.classes, self.unknown)
+            strict = place_figures(model, self.strict_ledgers[v], *truth)
             out[v + "label_accuracy_strict"] = strict["label_accuracy"]
             out[v + "match_precision_strict"] = strict["match_precision"]
         out["base_points"] = list(self.rows)

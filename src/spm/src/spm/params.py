@@ -11,8 +11,9 @@ class SpmParams:
     code converts to radians at use.
 
     Where the shipped values differ (label_coherence 2, match_threshold 1.0) and what the thesis lacks
-    (match_radius_deg, use_ranges, match_distance_m, upright_join_m, track_range_ratio), the reasons are in docs/place_models.md,
-    "The values that differ from the thesis", and the measurements in docs/results.md (P15, P10).
+    (match_radius_deg, use_ranges, match_distance_m, upright_join_m, track_range_ratio), the reasons are in
+    docs/place_models.md, "The values that differ from the thesis", and the measurements in docs/results.md (P15,
+    P10, P33).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
