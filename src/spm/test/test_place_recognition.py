@@ -69,3 +69,28 @@ def test_nothing_in_common_names_no_place():
     result = recognize_place(place([(0, 0, "plant"), (20, 0, "sofa")]), places, P)
     assert result.best == "" and result.confidence == 0.0 and result.ranking[0].matches == 0
     assert recognize_place(place(LAB), {}, P).best == ""
+
+
+def test_two_places_of_one_arrangement_are_told_apart_by_their_objects_looks():
+    # Two rooms with the same objects in the same places; the scene model's objects look like the second room's
+    # (features: cosine 1 with them, 0.5 with the first room's, below FEATURE_FLOOR): it names the second room,
+    # and without features the two rooms tie.
+    def with_features(g, feats):
+        g.features = np.asarray(feats, dtype=float)
+        return g
+
+    rng = np.random.default_rng(1)
+    look_b = np.abs(rng.normal(size=(len(LAB), 8)))
+    orth = np.abs(rng.normal(size=(len(LAB), 8)))
+    orth -= (orth * look_b).sum(1, keepdims=True) / (look_b * look_b).sum(1, keepdims=True) * look_b
+    unit_b = look_b / np.linalg.norm(look_b, axis=1, keepdims=True)
+    unit_o = orth / np.linalg.norm(orth, axis=1, keepdims=True)
+    look_a = 0.5 * unit_b + math.sqrt(0.75) * unit_o  # cosine 0.5 with look_b
+    room_a, room_b = with_features(place(LAB), look_a), with_features(place(LAB), look_b)
+    ssm = with_features(place(LAB[1:6], offset_deg=30.0), look_b[1:6])
+    result = recognize_place(ssm, {"room_a": room_a, "room_b": room_b}, P)
+    assert result.best == "room_b"
+    assert result.ranking[1].score == pytest.approx(0.0)  # every match counts nothing: cosine 0.5 <= 0.6
+    assert result.confidence > 0.8
+    plain = recognize_place(place(LAB[1:6], offset_deg=30.0), {"room_a": place(LAB), "room_b": place(LAB)}, P)
+    assert plain.ranking[0].score == pytest.approx(plain.ranking[1].score)
