@@ -360,6 +360,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from object_recognition.params import RecognitionParams
 
     given = {"epochs": args.epochs, "seed": args.seed, "unknown_threshold": args.unknown_threshold}
+    given["hidden"] = args.hidden
     params = TrainParams(**{k: v for k, v in given.items() if v is not None})
     rec = RecognitionParams()
     backbone = load_backbone(
@@ -702,6 +703,7 @@ def parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--epochs", type=int, help="L-BFGS iterations (default: TrainParams)")
     tr.add_argument("--seed", type=int, help="split and initialisation seed (default: TrainParams)")
+    tr.add_argument("--hidden", type=int, help="units of the hidden-layer head, 0: the linear head alone (default: 512)")
     tr.add_argument(
         "--unknown-threshold",
         type=float,

@@ -239,3 +239,46 @@ def test_the_recognizer_labels_every_box_of_an_image_in_one_batch(dataset, tmp_p
 
     with pytest.raises(BundleError, match="trained on colour features of size 6"):
         Recognizer(tmp_path / "m", backbone=Other())
+
+
+def test_the_hidden_head_is_averaged_with_the_linear_one_by_hand(tmp_path):
+    # Linear head: logits W x + b; hidden head: W2 relu(W1 x + b1) + b2; the bundle's distribution is their mean.
+    w, b = np.array([[1.0, 0.0], [0.0, 1.0]]), np.zeros(2)
+    w1, b1 = np.array([[1.0, -1.0]]), np.array([0.0])  # one unit: relu(x0 - x1)
+    w2, b2 = np.array([[2.0], [0.0]]), np.zeros(2)
+    bundle = ModelBundle(["a", "unknown"], w, b, np.zeros(2), np.ones(2), {}, (w1, b1, w2, b2))
+    x = np.array([[2.0, 1.0], [0.0, 3.0]])
+    lin = np.exp(x) / np.exp(x).sum(1, keepdims=True)
+    h = np.maximum(x[:, 0] - x[:, 1], 0.0)  # 1, 0
+    hid = np.stack([np.exp(2 * h), np.ones(2)], axis=1)
+    hid /= hid.sum(1, keepdims=True)
+    np.testing.assert_allclose(bundle.probabilities(x), 0.5 * (lin + hid), rtol=1e-6)
+    # it round-trips; an old bundle (version 1, linear only) still loads
+    loaded = load_bundle(save_bundle(bundle, tmp_path / "h"))
+    np.testing.assert_allclose(loaded.probabilities(x), bundle.probabilities(x), rtol=1e-6)
+    assert json.loads((tmp_path / "h" / "meta.json").read_text())["version"] == 2
+    old = _bundle(tmp_path)
+    meta = json.loads((old / "meta.json").read_text())
+    (old / "meta.json").write_text(json.dumps(dict(meta, version=1)))
+    assert load_bundle(old).hidden is None
+    # a part of the hidden head missing, or of the wrong shape, is refused
+    tensors = torch.load(tmp_path / "h" / "classifier.pt", weights_only=True)
+    del tensors["hidden_out_bias"]
+    torch.save(tensors, tmp_path / "h" / "classifier.pt")
+    with pytest.raises(BundleError, match="expected the tensors"):
+        load_bundle(tmp_path / "h")
+    with pytest.raises(BundleError, match="hidden_out_weight"):
+        ModelBundle(["a", "unknown"], w, b, np.zeros(2), np.ones(2), {}, (w1, b1, np.ones((3, 1)), b2))
+
+
+def test_training_with_and_without_the_hidden_head(dataset, tmp_path):
+    train(dataset, tmp_path / "both", ColourBackbone(), TrainParams(seed=2))
+    train(dataset, tmp_path / "linear", ColourBackbone(), TrainParams(seed=2, hidden=0))
+    both, linear = load_bundle(tmp_path / "both"), load_bundle(tmp_path / "linear")
+    assert linear.hidden is None and both.hidden is not None and both.hidden[0].shape == (512, 6)
+    np.testing.assert_array_equal(both.weight, linear.weight)  # the linear head is the same either way
+    green = np.clip(np.array(COLOURS["green"]) + np.random.default_rng(4).normal(0, 12, (40, 40, 3)), 0, 255)
+    feats = ColourBackbone().features([green.astype(np.uint8)])
+    assert both.labels[predict(both, feats, threshold=0.0)[0][0]] == "green"
+    meta = json.loads((tmp_path / "both" / "meta.json").read_text())["training"]
+    assert (meta["hidden"], meta["hidden_epochs"]) == (512, 20)

@@ -1,4 +1,5 @@
-"""Model bundles (docs/design.md, "Storage"): a folder with the classifier's tensors (classifier.pt),
+"""Model bundles (docs/design.md, "Storage"): a folder with the classifier's tensors (classifier.pt: the linear
+head's, and the hidden-layer head's when the bundle has one),
 labels.txt (one class per line, `unknown` among them) and meta.json (backbone, input size, normalisation, feature
 size, crop, unknown threshold, training command, seed, dataset hash, validation figures).
 
@@ -22,9 +23,11 @@ import numpy as np
 import torch
 
 FORMAT = "apes-recognition-bundle"
-VERSION = 1
+VERSION = 2  # 2: an optional hidden-layer head beside the linear one
+READS = (1, 2)
 FILES = ("classifier.pt", "labels.txt", "meta.json")
 TENSORS = ("weight", "bias", "feature_mean", "feature_scale")
+HIDDEN_TENSORS = ("hidden_weight", "hidden_bias", "hidden_out_weight", "hidden_out_bias")
 
 
 class BundleError(ValueError):
@@ -33,10 +36,13 @@ class BundleError(ValueError):
 
 @dataclass
 class ModelBundle:
-    """A linear classifier over standardised backbone features: p = softmax(W ((f - mean) / scale) + b).
+    """A classifier over standardised backbone features x = (f - mean) / scale: the linear head
+    p = softmax(W x + b) or, with a hidden-layer head, the mean of the two heads' distributions
+    p = (softmax(W x + b) + softmax(W2 relu(W1 x + b1) + b2)) / 2.
 
-    labels: class names (C); weight (C, F), bias (C), feature_mean and feature_scale (F) float32; meta: the manifest
-    (backbone, input_size, crop_margin, unknown_label, unknown_threshold, training, ...)."""
+    labels: class names (C); weight (C, F), bias (C), feature_mean and feature_scale (F) float32; hidden: None or
+    the hidden head's (W1 (H, F), b1 (H), W2 (C, H), b2 (C)); meta: the manifest (backbone, input_size, crop_margin,
+    unknown_label, unknown_threshold, training, ...)."""
 
     labels: list[str]
     weight: np.ndarray
@@ -44,6 +50,7 @@ class ModelBundle:
     feature_mean: np.ndarray
     feature_scale: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
+    hidden: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self):
         c, f = np.shape(self.weight) if np.ndim(self.weight) == 2 else (None, None)
@@ -63,6 +70,17 @@ class ModelBundle:
             setattr(self, name, arr)
         if np.any(self.feature_scale <= 0):
             raise BundleError("feature_scale must be > 0")
+        if self.hidden is not None:
+            if len(self.hidden) != 4 or np.ndim(self.hidden[0]) != 2:
+                raise BundleError("the hidden head must be (W1 (H, F), b1 (H), W2 (C, H), b2 (C))")
+            h = np.shape(self.hidden[0])[0]
+            shapes = ((h, f), (h,), (c, h), (c,))
+            for name, arr, want in zip(HIDDEN_TENSORS, self.hidden, shapes, strict=True):
+                if np.shape(arr) != want:
+                    raise BundleError(f"{name} has shape {np.shape(arr)}, expected {want}")
+                if not np.all(np.isfinite(arr)):
+                    raise BundleError(f"{name} holds non-finite values")
+            self.hidden = tuple(np.asarray(a, dtype=np.float32) for a in self.hidden)
         unknown = self.meta.get("unknown_label", "unknown")
         if unknown not in self.labels:
             raise BundleError(f"the classes do not include the unknown class '{unknown}'")
@@ -88,12 +106,19 @@ class ModelBundle:
         return np.where(top < t, self.labels.index(self.unknown_label), best)
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
-        """(n, C) class probabilities of (n, F) backbone features."""
+        """(n, C) class probabilities of (n, F) backbone features (the class docstring)."""
         x = (np.asarray(features, dtype=np.float32) - self.feature_mean) / self.feature_scale
-        logits = x @ self.weight.T + self.bias
-        logits -= logits.max(axis=1, keepdims=True)
-        e = np.exp(logits)
-        return e / e.sum(axis=1, keepdims=True)
+        p = softmax(x @ self.weight.T + self.bias)
+        if self.hidden is None:
+            return p
+        w1, b1, w2, b2 = self.hidden
+        return 0.5 * (p + softmax(np.maximum(x @ w1.T + b1, 0.0) @ w2.T + b2))
+
+
+def softmax(logits: np.ndarray) -> np.ndarray:
+    z = logits - logits.max(axis=1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=1, keepdims=True)
 
 
 def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
@@ -105,7 +130,10 @@ def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
         mask = os.umask(0)
         os.umask(mask)
         tmp.chmod(0o777 & ~mask)  # mkdtemp makes 0700: give the folder the mode mkdir would
-        torch.save({k: torch.from_numpy(np.ascontiguousarray(getattr(bundle, k))) for k in TENSORS}, tmp / FILES[0])
+        tensors = {k: np.ascontiguousarray(getattr(bundle, k)) for k in TENSORS}
+        if bundle.hidden is not None:
+            tensors.update(zip(HIDDEN_TENSORS, (np.ascontiguousarray(a) for a in bundle.hidden), strict=True))
+        torch.save({k: torch.from_numpy(v) for k, v in tensors.items()}, tmp / FILES[0])
         (tmp / "labels.txt").write_text("".join(f"{label}\n" for label in bundle.labels))
         meta = dict(bundle.meta, format=FORMAT, version=VERSION, classes=len(bundle.labels))
         meta["feature_size"] = bundle.feature_size
@@ -137,8 +165,8 @@ def load_bundle(path: str | Path) -> ModelBundle:
         raise BundleError(f"{root / 'meta.json'}: not valid JSON ({err})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise BundleError(f"{root / 'meta.json'}: not an APES recognition bundle (format {meta.get('format')!r})")
-    if meta.get("version") != VERSION:
-        raise BundleError(f"{root}: bundle version {meta.get('version')!r}, this software reads {VERSION}")
+    if meta.get("version") not in READS:
+        raise BundleError(f"{root}: bundle version {meta.get('version')!r}, this software reads {list(READS)}")
     try:
         labels = [line.strip() for line in (root / "labels.txt").read_text().splitlines() if line.strip()]
     except (OSError, UnicodeDecodeError) as err:
@@ -150,13 +178,16 @@ def load_bundle(path: str | Path) -> ModelBundle:
     except Exception as err:  # truncated, corrupt, or not a tensor file: torch raises many kinds
         first = str(err).strip().splitlines()[0] if str(err).strip() else ""
         raise BundleError(f"{root / FILES[0]}: cannot be read as tensors ({type(err).__name__}: {first})") from None
-    if not isinstance(tensors, dict) or set(tensors) != set(TENSORS):
+    if not isinstance(tensors, dict) or set(tensors) not in (set(TENSORS), set(TENSORS) | set(HIDDEN_TENSORS)):
         got = sorted(tensors) if isinstance(tensors, dict) else type(tensors).__name__
-        raise BundleError(f"{root / FILES[0]}: expected the tensors {list(TENSORS)}, got {got}")
+        raise BundleError(
+            f"{root / FILES[0]}: expected the tensors {list(TENSORS)} (and {list(HIDDEN_TENSORS)} or none), got {got}"
+        )
     if not all(isinstance(t, torch.Tensor) for t in tensors.values()):
         raise BundleError(f"{root / FILES[0]}: holds something that is not a tensor")
     arrays = {k: tensors[k].detach().cpu().numpy() for k in TENSORS}
-    bundle = ModelBundle(labels, meta=meta, **arrays)
+    hidden = tuple(tensors[k].detach().cpu().numpy() for k in HIDDEN_TENSORS) if HIDDEN_TENSORS[0] in tensors else None
+    bundle = ModelBundle(labels, meta=meta, hidden=hidden, **arrays)
     if meta.get("feature_size") != bundle.feature_size:
         raise BundleError(
             f"{root}: meta.json says feature size {meta.get('feature_size')}, the classifier has {bundle.feature_size}"

@@ -3,7 +3,11 @@ linear classifier with an `unknown` class fitted on them; a held-out validation 
 recall, a confusion matrix, and a model bundle. Deterministic for a seed. Plain Python, no ROS.
 
 The classifier is multinomial logistic regression on standardised features (full-batch L-BFGS, L2 penalty, classes
-weighted by inverse frequency so that a class with few crops counts as much as a big one). The backbone stays
+weighted by inverse frequency so that a class with few crops counts as much as a big one) and, beside it, a head
+with one hidden layer (ReLU, dropout, AdamW with a one-cycle schedule, the same class weights); the bundle averages
+the two heads' distributions (object_recognition.bundle). Why both: on places never trained on the hidden head
+names more objects and the linear one is surer of what it names; their mean beat either alone on the validation
+places, at every threshold (docs/results.md R18). The backbone stays
 frozen: fine-tuning its last block would need the images in every epoch instead of the cached features, and on the
 simulated scenes the linear classifier already separates the classes (docs/recognition.md).
 """
@@ -37,24 +41,31 @@ class TrainParams:
     best probability is below this is `unknown` (stored in the bundle); flip: the training split also holds every
     crop mirrored left to right (a chair seen from its other side; the validation split stays as captured);
     unknown_weight: the unknown class counts this many times a class of its size (the classes are otherwise
-    weighted by inverse frequency). unknown_weight 8 and unknown_threshold 0.6 label most candidates that are no
-    object `unknown` on the lab's held-out base point and on the lounge's, at the same mean precision; weight_decay
-    1e-2 adds to that. Tuned on the lab, checked on the lounge and on a scene never trained on (docs/results.md, R6
-    and R7)."""
+    weighted by inverse frequency). unknown_weight 8 labels most candidates that are no object `unknown` on the lab's
+    held-out base point and on the lounge's, at the same mean precision; weight_decay 1e-2 adds to that. Tuned on
+    the lab, checked on the lounge and on a scene never trained on (docs/results.md, R6 and R7). hidden: units of the
+    hidden-layer head (0: the linear head alone); hidden_epochs, hidden_weight_decay: its passes over the training
+    split and its AdamW decay. The heads and unknown_threshold 0.65 (the highest mean recall whose precision of
+    every label is at least 0.87) were chosen on random places 990-993, which no model trains on (R18)."""
 
     epochs: int = 200
     seed: int = 0
     weight_decay: float = 1e-2
     unknown_weight: float = 8.0
     val_fraction: float = 0.2
-    unknown_threshold: float = 0.6
+    unknown_threshold: float = 0.65
     batch: int = 32
     unknown_class: int | None = None  # index of the unknown class (train() sets it from the class list)
     flip: bool = True
+    hidden: int = 512
+    hidden_epochs: int = 20
+    hidden_weight_decay: float = 1e-4
 
     def __post_init__(self):
         if self.epochs < 1 or self.batch < 1 or not 0.0 <= self.val_fraction < 1.0 or self.weight_decay < 0:
             raise ValueError(f"invalid training parameters: {self}")
+        if self.hidden < 0 or self.hidden_epochs < 1 or self.hidden_weight_decay < 0:
+            raise ValueError(f"invalid hidden-head parameters: {self}")
         if not 0.0 <= self.unknown_threshold < 1.0:
             raise ValueError(f"unknown_threshold must be in [0, 1), got {self.unknown_threshold}")
 
@@ -195,6 +206,45 @@ def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams
     return w, b, mean.astype(np.float32), scale.astype(np.float32)
 
 
+HIDDEN_BATCH = 512
+INPUT_DROPOUT, HIDDEN_DROPOUT = 0.2, 0.3
+HIDDEN_LR = 2e-3  # the one-cycle schedule's peak
+MIN_HIDDEN_STEPS = 400  # at least this many optimiser steps, however small the dataset
+
+
+def fit_hidden(
+    x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams, mean: np.ndarray, scale: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """(W1, b1, W2, b2) of the hidden-layer head (module docstring) on features standardised by mean and scale."""
+    torch.manual_seed(params.seed)
+    xs = torch.from_numpy(((x - mean) / scale).astype(np.float32))
+    yt = torch.from_numpy(y)
+    counts = np.bincount(y, minlength=n_classes).astype(np.float32)
+    cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
+    if params.unknown_class is not None:
+        cw[params.unknown_class] *= params.unknown_weight
+    first, last = torch.nn.Linear(x.shape[1], params.hidden), torch.nn.Linear(params.hidden, n_classes)
+    net = torch.nn.Sequential(
+        torch.nn.Dropout(INPUT_DROPOUT), first, torch.nn.ReLU(), torch.nn.Dropout(HIDDEN_DROPOUT), last
+    )
+    opt = torch.optim.AdamW(net.parameters(), lr=HIDDEN_LR / 2, weight_decay=params.hidden_weight_decay)
+    per_epoch = (len(y) + HIDDEN_BATCH - 1) // HIDDEN_BATCH
+    epochs = max(params.hidden_epochs, -(-MIN_HIDDEN_STEPS // per_epoch))  # a small dataset gets more passes
+    sched = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=HIDDEN_LR, total_steps=epochs * per_epoch)
+    loss_fn = torch.nn.CrossEntropyLoss(weight=torch.from_numpy(cw))
+    order = torch.Generator().manual_seed(params.seed)
+    net.train()
+    for _ in range(epochs):
+        perm = torch.randperm(len(y), generator=order)
+        for k in range(0, len(y), HIDDEN_BATCH):
+            idx = perm[k : k + HIDDEN_BATCH]
+            opt.zero_grad()
+            loss_fn(net(xs[idx]), yt[idx]).backward()
+            opt.step()
+            sched.step()
+    return tuple(t.detach().numpy().copy() for t in (first.weight, first.bias, last.weight, last.bias))
+
+
 def predict(bundle: ModelBundle, features: np.ndarray, threshold: float | None = None) -> tuple[np.ndarray, ...]:
     """(class index, probability, distribution) per row; below the threshold the index is the unknown class's."""
     probs = bundle.probabilities(features)
@@ -300,7 +350,9 @@ def train(
         mirrored = cached_features(backbone, root, *sub, params.batch, show, flipped=True)
         x, y = np.concatenate([x, mirrored]), np.concatenate([y, y])
     t_feat = time.perf_counter() - t0
-    w, b, mean, scale = fit_linear(x, y, len(classes), replace(params, unknown_class=classes.index(UNKNOWN)))
+    fit_params = replace(params, unknown_class=classes.index(UNKNOWN))
+    w, b, mean, scale = fit_linear(x, y, len(classes), fit_params)
+    hidden = fit_hidden(x, y, len(classes), fit_params, mean, scale) if params.hidden else None
     meta = {
         "backbone": backbone.name,
         "input_size": int(backbone.input_size),
@@ -316,12 +368,15 @@ def train(
             "unknown_weight": params.unknown_weight,
             "val_fraction": params.val_fraction,
             "flip": params.flip,
+            "hidden": params.hidden,
+            "hidden_epochs": params.hidden_epochs,
+            "hidden_weight_decay": params.hidden_weight_decay,
             "dataset_hash": dataset_hash(root, files, digests),
             "train_crops": int(len(tr)),
             "val_crops": int(len(va)),
         },
     }
-    bundle = ModelBundle(list(classes), w, b, mean, scale, meta)
+    bundle = ModelBundle(list(classes), w, b, mean, scale, meta, hidden)
     train_fig = per_class_figures(labels[tr], predict(bundle, feats[tr])[0], classes)
     val_fig = per_class_figures(labels[va], predict(bundle, feats[va])[0], classes) if len(va) else None
     bundle.meta["training"]["train_accuracy"] = train_fig["accuracy"]
