@@ -703,7 +703,7 @@ def parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--epochs", type=int, help="L-BFGS iterations (default: TrainParams)")
     tr.add_argument("--seed", type=int, help="split and initialisation seed (default: TrainParams)")
-    tr.add_argument("--hidden", type=int, help="units of the hidden-layer head, 0: the linear head alone (default: 512)")
+    tr.add_argument("--hidden", type=int, help="units of the hidden-layer head, 0: the linear head alone (default 512)")
     tr.add_argument(
         "--unknown-threshold",
         type=float,
