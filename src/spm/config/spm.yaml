@@ -6,7 +6,7 @@ match_weights: [1.0, 0.2, 0.2] # alpha_1..3: SSM-SPM matching cost weights (eq. 
 match_threshold: 1.0           # tau_m (ch. 3): max matching cost (thesis 2)
 match_radius_deg: 25.0         # registered SSM-SPM pairs farther apart are not one object (epsilon)
 use_ranges: true               # nodes' ranges (depth camera): planar registration of base points, distance gate
-match_distance_m: 0.75         # with ranges: registered nodes farther apart are not one object, m
+match_distance_m: 0.6          # with ranges: registered nodes farther apart are not one object, m
 upright_join_m: 0.5            # with ranges: nodes of one label closer horizontally are one object, m (0: off)
 track_range_ratio: 1.25        # with ranges: a candidate continues no track at this range ratio or more (0: off)
 literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (docs/design.md, gap 4)

@@ -23,7 +23,7 @@ class SpmParams:
     match_threshold: float = 1.0  # tau_m (ch. 3): max SSM-SPM matching cost (thesis 2)
     match_radius_deg: float = 25.0  # registered SSM and SPM nodes farther apart on the sphere are not one object
     use_ranges: bool = True  # nodes' ranges: planar registration, distance gates (spm.registration, rule 4)
-    match_distance_m: float = 0.75  # with ranges: nodes whose points are farther apart are not one object
+    match_distance_m: float = 0.6  # with ranges: nodes whose points are farther apart are not one object
     upright_join_m: float = 0.5  # with ranges: nodes of one label closer horizontally are one object (merge)
     track_range_ratio: float = 1.25  # with ranges: a candidate continues no track whose range is this many times
     # its own or more, or a fraction 1 / this or less (spm.scene_model rule 1); 0 switches the gate off
