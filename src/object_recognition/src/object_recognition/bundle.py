@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import torch
+from scipy.special import softmax
 
 FORMAT = "apes-recognition-bundle"
 VERSION = 2  # 2: an optional hidden-layer head beside the linear one
@@ -108,17 +109,11 @@ class ModelBundle:
     def probabilities(self, features: np.ndarray) -> np.ndarray:
         """(n, C) class probabilities of (n, F) backbone features (the class docstring)."""
         x = (np.asarray(features, dtype=np.float32) - self.feature_mean) / self.feature_scale
-        p = softmax(x @ self.weight.T + self.bias)
+        p = softmax(x @ self.weight.T + self.bias, axis=1)
         if self.hidden is None:
             return p
         w1, b1, w2, b2 = self.hidden
-        return 0.5 * (p + softmax(np.maximum(x @ w1.T + b1, 0.0) @ w2.T + b2))
-
-
-def softmax(logits: np.ndarray) -> np.ndarray:
-    z = logits - logits.max(axis=1, keepdims=True)
-    e = np.exp(z)
-    return e / e.sum(axis=1, keepdims=True)
+        return 0.5 * (p + softmax(np.maximum(x @ w1.T + b1, 0.0) @ w2.T + b2, axis=1))
 
 
 def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:

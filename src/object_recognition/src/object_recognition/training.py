@@ -169,6 +169,16 @@ def stratified_split(labels: np.ndarray, val_fraction: float, seed: int) -> tupl
     return np.sort(np.array(train, dtype=np.int64)), np.sort(np.array(val, dtype=np.int64))
 
 
+def class_weights(y: np.ndarray, n_classes: int, params: TrainParams) -> np.ndarray:
+    """(n_classes,) float32 loss weights: inverse class frequency (0 for an absent class), the unknown class's
+    times params.unknown_weight (module docstring); both heads train with them."""
+    counts = np.bincount(y, minlength=n_classes).astype(np.float32)
+    cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
+    if params.unknown_class is not None:
+        cw[params.unknown_class] *= params.unknown_weight
+    return cw
+
+
 def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams) -> tuple[np.ndarray, ...]:
     """(weight, bias, feature_mean, feature_scale) of the logistic regression of the module docstring."""
     torch.manual_seed(params.seed)
@@ -176,10 +186,7 @@ def fit_linear(x: np.ndarray, y: np.ndarray, n_classes: int, params: TrainParams
     scale = x.std(axis=0) + 1e-6
     xs = torch.from_numpy(((x - mean) / scale).astype(np.float32))
     yt = torch.from_numpy(y)
-    counts = np.bincount(y, minlength=n_classes).astype(np.float32)
-    cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
-    if params.unknown_class is not None:
-        cw[params.unknown_class] *= params.unknown_weight
+    cw = class_weights(y, n_classes, params)
     loss_fn = torch.nn.CrossEntropyLoss(weight=torch.from_numpy(cw))
     lin = torch.nn.Linear(x.shape[1], n_classes)
     torch.nn.init.zeros_(lin.weight)
@@ -219,10 +226,7 @@ def fit_hidden(
     torch.manual_seed(params.seed)
     xs = torch.from_numpy(((x - mean) / scale).astype(np.float32))
     yt = torch.from_numpy(y)
-    counts = np.bincount(y, minlength=n_classes).astype(np.float32)
-    cw = np.where(counts > 0, len(y) / (n_classes * np.maximum(counts, 1)), 0.0).astype(np.float32)
-    if params.unknown_class is not None:
-        cw[params.unknown_class] *= params.unknown_weight
+    cw = class_weights(y, n_classes, params)
     first, last = torch.nn.Linear(x.shape[1], params.hidden), torch.nn.Linear(params.hidden, n_classes)
     net = torch.nn.Sequential(
         torch.nn.Dropout(INPUT_DROPOUT), first, torch.nn.ReLU(), torch.nn.Dropout(HIDDEN_DROPOUT), last

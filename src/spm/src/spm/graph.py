@@ -236,13 +236,7 @@ def closest_same_label_pair(directions, labels, radius: float, extents=None) -> 
         inside_i = (dx < e[:, None, 0]) & (dy < e[:, None, 1])  # the centre of j in i's box
         inside = inside_i | inside_i.T
         close = np.where(both, inside, close)
-    ok = (labels[:, None] == labels[None, :]) & close
-    ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
-    if not ok.any():
-        return None
-    ii, jj = np.nonzero(ok)
-    best = np.lexsort((jj, ii, d[ii, jj]))[0]
-    return int(ii[best]), int(jj[best])
+    return _closest_qualifying_pair(labels, close, d)
 
 
 def closest_upright_pair(points, labels, radius_m: float) -> tuple[int, int] | None:
@@ -252,7 +246,12 @@ def closest_upright_pair(points, labels, radius_m: float) -> tuple[int, int] | N
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
     labels = np.asarray(labels)
     d = np.hypot(pts[:, None, 0] - pts[None, :, 0], pts[:, None, 1] - pts[None, :, 1])
-    ok = (labels[:, None] == labels[None, :]) & (np.nan_to_num(d, nan=np.inf) < radius_m)
+    return _closest_qualifying_pair(labels, np.nan_to_num(d, nan=np.inf) < radius_m, d)
+
+
+def _closest_qualifying_pair(labels: np.ndarray, qualifies: np.ndarray, d: np.ndarray) -> tuple[int, int] | None:
+    """The pair (i < j) of one label that qualifies with the smallest d, ties by the lower indices, or None."""
+    ok = (labels[:, None] == labels[None, :]) & qualifies
     ok &= np.triu(np.ones_like(ok), k=1).astype(bool)
     if not ok.any():
         return None
