@@ -90,6 +90,16 @@ def _planar_fit(zp: np.ndarray, zq: np.ndarray) -> tuple[complex, complex]:
     return turn, cq - turn * cp
 
 
+def _pair_motions(zp: np.ndarray, zq: np.ndarray, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The planar motion z -> turn z + t that each pair of correspondences (a, b) fixes (points as complex x + iy):
+    turn = e^(i yaw) turns zp_b - zp_a onto zq_b - zq_a (no turn where the two points coincide), t maps the pair's
+    midpoints."""
+    turn = (zq[b] - zq[a]) * np.conj(zp[b] - zp[a])
+    size = np.abs(turn)
+    turn = np.where(size > 0, turn / np.maximum(size, 1e-300), 1.0)
+    return turn, 0.5 * (zq[a] + zq[b]) - turn * 0.5 * (zp[a] + zp[b])
+
+
 def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers: int = 3):
     """The planar motion (yaw rad, (tx, ty) m) taking SSM head-frame points onto the SPM's (module docstring), or
     None when fewer than min_inliers matched pairs with both points known agree within inlier_m.
@@ -113,10 +123,7 @@ def register_planar(ssm_points, spm_points, pairs, inlier_m: float, min_inliers:
         a, b = a[pick], b[pick]
     # planar points as complex numbers: the motion is z -> e^(i yaw) z + t
     zp, zq = p[:, 0] + 1j * p[:, 1], q[:, 0] + 1j * q[:, 1]
-    turn = (zq[b] - zq[a]) * np.conj(zp[b] - zp[a])
-    size = np.abs(turn)
-    turn = np.where(size > 0, turn / np.maximum(size, 1e-300), 1.0)  # e^(i yaw); coincident points: no turn
-    t = 0.5 * (zq[a] + zq[b]) - turn * 0.5 * (zp[a] + zp[b])
+    turn, t = _pair_motions(zp, zq, a, b)
     residual = np.abs(turn[:, None] * zp[None, :] + t[:, None] - zq[None, :])  # (hypotheses, k)
     inliers = residual <= inlier_m
     support = inliers.sum(axis=1)
@@ -162,9 +169,7 @@ def register_by_labels(
     if len(a) > MAX_HYPOTHESES:
         pick = np.random.default_rng(0).choice(len(a), MAX_HYPOTHESES, replace=False)
         a, b = a[pick], b[pick]
-    turn = (zq[b] - zq[a]) * np.conj(zp[b] - zp[a])
-    turn = turn / np.abs(turn)  # spans are >= inlier_m > 0
-    t = 0.5 * (zq[a] + zq[b]) - turn * 0.5 * (zp[a] + zp[b])
+    turn, t = _pair_motions(zp, zq, a, b)  # spans are >= inlier_m > 0
     residual = np.abs(turn[:, None] * zp[None, :] + t[:, None] - zq[None, :])  # (hypotheses, correspondences)
     inliers = residual <= inlier_m
     h, k = np.nonzero(inliers)
