@@ -7,7 +7,9 @@ The order is written here, once:
 apes_sim (the simulated robot) stands beside perception on the head; apes_eval (the evaluation harness) stands on
 top and may use every package. Imports inside functions count (no lazy way around the order), and so do
 importlib.import_module("...") calls with a literal name. A launch file uses a package by `$(find PKG)` (an include,
-a config file) or by `pkg="PKG"` (a node, a test).
+a config file) or by `pkg="PKG"` (a node, a test). One use stands outside the order on purpose: the simulated robot
+(apes_sim) standing in for the hardware under a launch file's `if="$(arg sim)"` (the rehearsal of the robot's own
+launch file); only there, so nothing of the simulator runs, or need be installed, without sim:=true.
 """
 
 import ast
@@ -116,13 +118,24 @@ def is_ros_import(module: str) -> bool:
     return parts[0] in ROS_CLIENTS or parts[0].endswith("_msgs") or "msg" in parts[1:] or "srv" in parts[1:]
 
 
+SIM_STANDIN = ("apes_sim", "$(arg sim)")  # the simulated robot, used under if="$(arg sim)" only (module docstring)
+
+
 def launched_packages(path: Path) -> set[str]:
-    """The packages a launch file uses: `$(find PKG)` in any attribute or text, and `pkg="PKG"` (node, test)."""
+    """The packages a launch file uses: `$(find PKG)` in any attribute or text, and `pkg="PKG"` (node, test); the
+    simulated robot is not counted in an element (and what it holds) guarded by if="$(arg sim)"."""
     names = set()
-    for element in ET.parse(path).getroot().iter():  # comments are not elements: a package named there is not used
-        names.update(v for k, v in element.attrib.items() if k == "pkg")
+
+    def visit(element, guarded):
+        guarded = guarded or element.attrib.get("if", "").strip() == SIM_STANDIN[1]
+        used = {v for k, v in element.attrib.items() if k == "pkg"}
         for text in (*element.attrib.values(), element.text or ""):
-            names.update(re.findall(r"\$\(find\s+([\w-]+)\s*\)", text))
+            used.update(re.findall(r"\$\(find\s+([\w-]+)\s*\)", text))
+        names.update(used - ({SIM_STANDIN[0]} if guarded else set()))
+        for child in element:  # comments are not elements: a package named there is not used
+            visit(child, guarded)
+
+    visit(ET.parse(path).getroot(), False)
     return names
 
 
@@ -244,6 +257,30 @@ def test_a_launch_file_that_uses_a_package_from_above_is_found(tmp_path):
         "apes_head/launch/_probe.launch: uses attentive_robot, which does not stand below apes_head",
         "apes_head/test/_probe.test: uses spm, which does not stand below apes_head",
         "apes_sim/launch/demo.launch: uses apes_eval, which does not stand below apes_sim",
+    ]
+
+
+def test_the_simulated_robot_stands_in_only_under_the_sim_guard(tmp_path):
+    guarded = (
+        '<launch>\n  <arg name="sim" default="false"/>\n'
+        '  <group if="$(arg sim)"><include file="$(find apes_sim)/launch/robot_standin.launch"/></group>\n</launch>\n'
+    )
+    unguarded = '<launch>\n  <node pkg="apes_sim" type="sim_camera" name="sim_camera"/>\n</launch>\n'
+    other = (
+        '<launch>\n  <arg name="sim" default="false"/>\n'
+        '  <node if="$(arg sim)" pkg="apes_eval" type="x" name="x"/>\n</launch>\n'
+    )
+    found = new_violations(
+        workspace_copy(tmp_path),
+        {
+            "spm/launch/_guarded.launch": guarded,
+            "spm/launch/_unguarded.launch": unguarded,
+            "spm/launch/_other.launch": other,
+        },
+    )
+    assert found == [
+        "spm/launch/_other.launch: uses apes_eval, which does not stand below spm",
+        "spm/launch/_unguarded.launch: uses apes_sim, which does not stand below spm",
     ]
 
 

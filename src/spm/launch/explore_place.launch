@@ -11,7 +11,14 @@
   <arg name="base_points" default="[0, 1]" doc="the base points, in the order the robot visits them"/>
   <arg name="database" default="~/.ros/apes/places.db"/>
   <arg name="port" default="/dev/ttyACM0" doc="serial port of the head's Arduino (prefer /dev/serial/by-id/...)"/>
-  <arg name="head" default="serial" doc="serial | simavr | ideal"/>
+  <arg name="sim" default="false"
+       doc="true: rehearse this launch file on the simulated robot (scene:=): the simulated camera on the Xtion's
+            topics, the head's firmware in simavr, the base moved to each base point mission/next names"/>
+  <arg name="scene" default="lab" doc="with sim: bundled scene name or scene file"/>
+  <arg name="sim_base_point" default="0" doc="with sim: the base point the simulated robot stands at at launch"/>
+  <arg name="camera_width" default="0" doc="with sim: image width (same optics); 0 = the scene's"/>
+  <arg name="max_movements" default="0" doc="fixations per base point; 0 = the exploration's configured value"/>
+  <arg name="head" default="$(eval 'simavr' if arg('sim') else 'serial')" doc="serial | simavr | ideal"/>
   <arg name="image" default="camera/rgb/image_raw" doc="the camera driver's colour image"/>
   <arg name="camera_info" default="camera/rgb/camera_info" doc="its camera_info"/>
   <arg name="depth" default="camera/depth_registered/image_raw" doc="the depth image registered to it (ranges)"/>
@@ -27,6 +34,12 @@
     <arg name="head" value="$(arg head)"/>
     <arg name="port" value="$(arg port)"/>
   </include>
+  <!-- the rehearsal: the simulated robot stands in for the Xtion and the base (nothing of it without sim:=true) -->
+  <include if="$(arg sim)" file="$(find apes_sim)/launch/robot_standin.launch">
+    <arg name="scene" value="$(arg scene)"/>
+    <arg name="base_point" value="$(arg sim_base_point)"/>
+    <arg name="camera_width" value="$(arg camera_width)"/>
+  </include>
   <include file="$(find attentive_robot)/launch/discovery.launch">
     <arg name="image" value="$(arg image)"/>
     <arg name="camera_info" value="$(arg camera_info)"/>
@@ -36,6 +49,7 @@
     <arg name="image" value="$(arg image)"/>
     <arg name="camera_info" value="$(arg camera_info)"/>
   </include>
+  <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
   <include file="$(find object_recognition)/launch/recognition.launch">
     <arg name="bundle" value="$(arg bundle)"/>
     <arg name="machine" value="$(arg recognition_machine)"/>
@@ -56,5 +70,7 @@
     <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
     <param name="prompt" value="$(arg prompt)"/>
+    <param name="place" value="$(arg place)"/>
+    <param name="database" value="$(arg database)"/>
   </node>
 </launch>

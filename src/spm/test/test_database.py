@@ -70,7 +70,7 @@ def test_file_is_wal_with_schema_version(db_path):
     PlaceDatabase(db_path).close()
     conn = sqlite3.connect(db_path)
     assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 2
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 3
     conn.close()
 
 
@@ -236,18 +236,18 @@ def test_migrations_are_applied_in_order_and_keep_data(db_path):
         db.save("lab", make_graph())
     applied = []
 
-    def to_3(conn):
-        applied.append(3)
+    def to_next(conn):
+        applied.append(SCHEMA_VERSION + 1)
         conn.execute("ALTER TABLE places ADD COLUMN note TEXT")
 
     from spm.database import MIGRATIONS
 
-    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_3]) as db:
-        assert applied == [3]
-        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 3
+    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_next]) as db:
+        assert applied == [SCHEMA_VERSION + 1]
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION + 1
         assert_same(make_graph(), db.load("lab"))
-    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_3]):
-        assert applied == [3]  # not applied twice
+    with PlaceDatabase(db_path, migrations=[*MIGRATIONS, to_next]):
+        assert applied == [SCHEMA_VERSION + 1]  # not applied twice
     with pytest.raises(DatabaseError, match="newer"):  # the old code now refuses it
         PlaceDatabase(db_path)
 
@@ -265,7 +265,7 @@ def test_failing_migration_rolls_back(db_path):
     with pytest.raises(RuntimeError):
         PlaceDatabase(db_path, migrations=[*MIGRATIONS, broken])
     with PlaceDatabase(db_path) as db:
-        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 2
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
         cols = [r[1] for r in db._conn.execute("PRAGMA table_info(places)")]
         assert "note" not in cols
         assert_same(make_graph(), db.load("lab"))
@@ -364,7 +364,8 @@ def test_schema_1_file_gains_ranges_and_keeps_its_places(db_path):
     conn.commit()
     conn.close()
     with PlaceDatabase(db_path) as db:
-        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == 2
+        assert db._conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+        assert db.merged_base_points("lab") == []  # saved before base point ids were logged
         old = db.load("lab")
         assert list(old.labels) == ["chair", "mug"] and old.edges == {(0, 1)} and old.votes[0] == Counter(chair=3)
         np.testing.assert_array_equal(old.directions, [[0.5, 0.1], [-0.25, 0.0]])
@@ -374,3 +375,35 @@ def test_schema_1_file_gains_ranges_and_keeps_its_places(db_path):
         db.save("lab", ranged)
         back = db.load("lab")
     assert back.ranges[0] == 2.25 and np.isnan(back.ranges[1])
+
+
+def test_base_point_ids_are_logged_in_merge_order(db_path):
+    with PlaceDatabase(db_path) as db:
+        assert db.merged_base_points("lab") == []
+        db.save("lab", make_graph(), base_point=3)
+        db.save("lab", make_graph(), scene_models=0)  # an operator's save merges nothing
+        db.save("lab", make_graph(), base_point=1)
+        db.save("office", make_graph(), base_point=7)
+        assert db.merged_base_points("lab") == [3, 1]
+        assert db.merged_base_points("office") == [7]
+        assert db.places()[0]["scene_models"] == 2
+
+
+def test_mission_is_stored_updated_and_forgotten_with_its_place(db_path):
+    with PlaceDatabase(db_path) as db:
+        assert db.mission("lab") is None
+        with pytest.raises(ValueError, match="base points are needed"):
+            db.set_mission("lab", status="ended")
+        m = db.set_mission("lab", [0, 2, 5])
+        assert (m["base_points"], m["arrived_at"], m["status"]) == ([0, 2, 5], None, "running")
+        db.set_mission("lab", arrived_at=2)
+        assert db.mission("lab")["arrived_at"] == 2 and db.mission("lab")["status"] == "running"
+        with pytest.raises(ValueError, match="one of running, finished, ended"):
+            db.set_mission("lab", status="paused")
+        assert db.mission("lab")["status"] == "running"  # the refused update changed nothing
+        db.set_mission("lab", status="ended")
+    with PlaceDatabase(db_path) as db:  # survives a restart
+        assert db.mission("lab")["status"] == "ended" and db.mission("lab")["base_points"] == [0, 2, 5]
+        db.save("lab", make_graph(), base_point=0)
+        assert db.reset("lab")
+        assert db.mission("lab") is None and db.merged_base_points("lab") == []

@@ -6,7 +6,9 @@ from pathlib import Path
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from spm.mission import MissionIO, MissionParams, run_mission
+from spm.database import PlaceDatabase
+from spm.graph import SceneGraph
+from spm.mission import MissionIO, MissionLedger, MissionParams, plan_mission, run_mission
 
 
 def _state_type():
@@ -34,7 +36,8 @@ class FakeRobot:
     """An exploration that is done 3 ticks after START b, and a place model that merges 2 ticks after that.
     commands: ("start", b) and ("stop",) as the mission gave them."""
 
-    def __init__(self, skip_merge=(), never_done=(), start_after=0.0):
+    def __init__(self, skip_merge=(), never_done=(), start_after=0.0, on_merge=lambda b: None):
+        self.on_merge = on_merge
         self.t = 0.0
         self.state = IDLE
         self.start_after = start_after
@@ -55,6 +58,7 @@ class FakeRobot:
             if done and self.t - t0 >= self.start_after + 0.25 and b not in self.skip_merge:
                 self.count += 1
                 self.started = None
+                self.on_merge(b)
 
     def io(self, operator=lambda b: True):
         def start(b):
@@ -155,3 +159,108 @@ def test_an_exploration_that_does_not_start_within_start_wait_s_is_reported():
 def test_a_negative_wait_is_refused(name):
     with pytest.raises(ValueError, match=name):
         MissionParams(**{name: -1.0})
+
+
+# ---------------------------------------------------------------- the operator's flow over a stored mission
+PLACE = "lab"
+ONE_NODE = SceneGraph([[0.1, 0.0]], ["chair"], [1], [{"chair": 1}], [0.9])
+
+
+class StoredRobot(FakeRobot):
+    """FakeRobot whose place model saves each merge in a place database with its base point id, as the spm node
+    does; the operator answers from a script of answers (True: go, False: q) and each question is logged."""
+
+    def __init__(self, db, answers=(), **kw):
+        super().__init__(on_merge=lambda b: db.save(PLACE, ONE_NODE, base_point=b), **kw)
+        self.answers = list(answers)
+
+    def operator(self, b):
+        return self.answers.pop(0) if self.answers else False
+
+
+def run_node(db, base_points, robot, stop_when=lambda robot: False):
+    """One start of the place_mission node: plan with the stored mission, run, record its end. stop_when(robot):
+    a shutdown (Ctrl-C, a crash) at that moment."""
+    ledger = MissionLedger(db, PLACE)
+    plan = ledger.begin(base_points)
+    if plan.over:
+        return plan, None
+    io = robot.io(operator=robot.operator)
+    io.shutdown = lambda: stop_when(robot)
+    io.went = ledger.went
+    result = run_mission(io, plan.todo, MissionParams(), here=plan.here)
+    ledger.end(result, stopped=stop_when(robot))
+    return plan, result
+
+
+@pytest.fixture
+def db(tmp_path):
+    with PlaceDatabase(tmp_path / "places.db") as database:
+        yield database
+
+
+def test_a_finished_mission_is_not_started_again_by_a_respawn(db):
+    robot = StoredRobot(db, answers=[True])
+    plan, result = run_node(db, [0, 1], robot)
+    assert plan.new and plan.here and result.done == [0, 1]
+    assert db.mission(PLACE)["status"] == "finished" and db.merged_base_points(PLACE) == [0, 1]
+    again = StoredRobot(db, answers=[True, True])
+    plan, result = run_node(db, [0, 1], again)
+    assert plan.over == "finished" and result is None
+    assert again.commands == [] and again.arrivals == []  # nothing explored, nobody asked
+
+
+def test_q_ends_the_mission_for_good(db):
+    robot = StoredRobot(db, answers=[False])
+    plan, result = run_node(db, [0, 1, 2], robot)
+    assert result.done == [0] and result.ended
+    assert robot.arrivals == [(0, True), (1, False)]
+    assert db.mission(PLACE)["status"] == "ended"
+    again = StoredRobot(db, answers=[True, True])
+    plan, _ = run_node(db, [0, 1, 2], again)
+    assert plan.over == "ended" and again.commands == []
+
+
+def test_a_respawn_mid_base_point_resumes_it_without_a_new_go(db):
+    robot = StoredRobot(db, answers=[True])
+    # the node dies while base point 1 explores (the operator gave its go)
+    plan, result = run_node(db, [0, 1, 2], robot, stop_when=lambda r: r.started is not None and r.started[0] == 1)
+    assert result.done == [0] and not result.ended
+    assert db.mission(PLACE)["status"] == "running" and db.mission(PLACE)["arrived_at"] == 1
+    again = StoredRobot(db, answers=[True])
+    plan, result = run_node(db, [0, 1, 2], again)
+    assert plan.resumed and plan.todo == (1, 2) and plan.here
+    assert again.arrivals == [(1, True), (2, False)]  # 1 without a go (the robot is there), 2 asked for
+    assert result.done == [1, 2] and db.merged_base_points(PLACE) == [0, 1, 2]
+    assert db.mission(PLACE)["status"] == "finished"
+
+
+def test_a_respawn_while_waiting_for_the_go_asks_for_it_again(db):
+    robot = StoredRobot(db, answers=[])  # the node dies while it waits for the operator at base point 1
+    stop = lambda r: r.arrivals[-1:] == [(1, False)]  # noqa: E731
+    plan, result = run_node(db, [0, 1], robot, stop_when=stop)
+    assert result.done == [0] and not result.ended and db.mission(PLACE)["status"] == "running"
+    again = StoredRobot(db, answers=[True])
+    plan, result = run_node(db, [0, 1], again)
+    assert plan.resumed and plan.todo == (1,) and not plan.here
+    assert again.arrivals == [(1, False)] and result.done == [1]
+
+
+def test_new_ids_continue_a_stored_place(db):
+    run_node(db, [0, 1], StoredRobot(db, answers=[True]))
+    robot = StoredRobot(db, answers=[True])
+    plan, result = run_node(db, [2, 3], robot)
+    assert plan.new and plan.todo == (2, 3) and plan.here
+    assert robot.commands == [("start", 2), ("start", 3)] and result.done == [2, 3]
+    assert db.merged_base_points(PLACE) == [0, 1, 2, 3]
+    assert len(db.load(PLACE)) == 1 and db.places()[0]["scene_models"] == 4
+
+
+def test_base_points_merged_already_are_skipped_and_the_robot_stands_at_the_first_of_the_list():
+    stored = {"base_points": [1], "arrived_at": 1, "status": "finished"}
+    plan = plan_mission([0, 1, 2], merged=[1], stored=stored)
+    assert plan.new and plan.todo == (0, 2) and plan.here
+    plan = plan_mission([1, 2], merged=[1], stored=stored)  # it stands at 1, merged: 2 needs the operator's go
+    assert plan.todo == (2,) and not plan.here
+    plan = plan_mission([1], merged=[1], stored=None)
+    assert plan.todo == () and plan.over == "finished"

@@ -46,3 +46,19 @@ class ReplayStartParams:
     def __post_init__(self):
         require_at_least(self, ("ready_wait_s",), strict=True)
         require_at_least(self, ("settle_s",))
+
+
+@dataclass(frozen=True)
+class RehearsalOperatorParams:
+    """rehearsal_operator (apes_eval.rehearsal). base_points: the mission's, in order; summary: the JSON file the
+    rehearsal's figures go to; settle_s: after the last merge, how long it watches (a mission that starts again
+    shows there) before it ends."""
+
+    base_points: tuple[int, ...] = (0, 1)
+    summary: str = "out/rehearsal/rehearsal.json"
+    settle_s: float = 5.0
+
+    def __post_init__(self):
+        if not self.base_points or not all(isinstance(b, int) and b >= 0 for b in self.base_points):
+            raise ValueError(f"base_points must be base point indices >= 0, at least one; got {self.base_points}")
+        require_at_least(self, ("settle_s",))

@@ -123,8 +123,29 @@ def _migrate_to_2(conn: sqlite3.Connection) -> None:
     conn.execute("ALTER TABLE nodes ADD COLUMN range REAL")
 
 
+def _migrate_to_3(conn: sqlite3.Connection) -> None:
+    """Schema 3: the id of the base point each save merged (NULL: a save without one, or a row of schema 2), and the
+    operator's missions, one per place name (spm.mission.MissionLedger): the base points planned, the one the
+    operator last sent the robot to, and whether the mission is running, finished or ended by the operator."""
+    conn.execute("ALTER TABLE scene_models ADD COLUMN base_point INTEGER")
+    _execute_all(
+        conn,
+        """
+        CREATE TABLE missions (
+            place TEXT PRIMARY KEY,           -- a place name (its SPM may not be stored yet)
+            base_points TEXT NOT NULL,        -- JSON list of base point ids, in visiting order
+            arrived_at INTEGER,               -- the base point the operator last sent the robot to (NULL: none yet)
+            status TEXT NOT NULL CHECK (status IN ('running', 'finished', 'ended')),
+            started REAL NOT NULL,
+            updated REAL NOT NULL
+        );
+        """,
+    )
+
+
 Migration = Callable[[sqlite3.Connection], None]
-MIGRATIONS: list[Migration] = [_migrate_to_1, _migrate_to_2]
+MIGRATIONS: list[Migration] = [_migrate_to_1, _migrate_to_2, _migrate_to_3]
+MISSION_STATUSES = ("running", "finished", "ended")
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
@@ -287,10 +308,11 @@ class PlaceDatabase:
         )
 
     # ------------------------------------------------------------------- writes
-    def save(self, place: str, graph: SceneGraph, scene_models: int = 1) -> None:
+    def save(self, place: str, graph: SceneGraph, scene_models: int = 1, base_point: int | None = None) -> None:
         """Replace the stored SPM of a place (creating the place) by graph, in one transaction.
 
-        scene_models: how many scene models this save merges into the place (added to its count and logged)."""
+        scene_models: how many scene models this save merges into the place (added to its count and logged);
+        base_point: the id of the base point whose scene model it merges (logged; merged_base_points)."""
         if not isinstance(place, str) or not place:
             raise ValueError(f"place name must be a non-empty string, got {place!r}")
         n = len(graph)
@@ -342,8 +364,8 @@ class PlaceDatabase:
                 (feature_dim, int(scene_models), now, place_id),
             )
             conn.execute(
-                "INSERT INTO scene_models (place_id, merged, nodes, edges, time) VALUES (?, ?, ?, ?, ?)",
-                (place_id, int(scene_models), n, len(edge_rows), now),
+                "INSERT INTO scene_models (place_id, merged, nodes, edges, time, base_point) VALUES (?, ?, ?, ?, ?, ?)",
+                (place_id, int(scene_models), n, len(edge_rows), now, None if base_point is None else int(base_point)),
             )
             conn.execute("COMMIT")
         except BaseException:
@@ -361,12 +383,80 @@ class PlaceDatabase:
                 for table in ("observations", "edges", "nodes", "scene_models"):
                     conn.execute(f"DELETE FROM {table} WHERE place_id = ?", (row[0],))
                 conn.execute("DELETE FROM places WHERE id = ?", (row[0],))
+            conn.execute("DELETE FROM missions WHERE place = ?", (place,))
             conn.execute("COMMIT")
         except BaseException:
             if conn.in_transaction:
                 conn.execute("ROLLBACK")
             raise
         return row is not None
+
+    def merged_base_points(self, place: str) -> list[int]:
+        """The ids of the base points merged into a place, in the order they were merged (saves logged without an
+        id are left out); [] for a place not stored."""
+        rows = self._conn.execute(
+            "SELECT s.base_point FROM scene_models s JOIN places p ON p.id = s.place_id"
+            " WHERE p.name = ? AND s.base_point IS NOT NULL AND s.merged > 0 ORDER BY s.id",
+            (place,),
+        ).fetchall()
+        return [int(r[0]) for r in rows]
+
+    # ----------------------------------------------------------------- missions
+    def mission(self, place: str) -> dict | None:
+        """The operator's mission over a place: base_points (list), arrived_at (int or None), status, started,
+        updated; None when no mission was started there."""
+        row = self._conn.execute(
+            "SELECT base_points, arrived_at, status, started, updated FROM missions WHERE place = ?", (place,)
+        ).fetchone()
+        if row is None:
+            return None
+        try:
+            base_points = [int(b) for b in json.loads(row[0])]
+        except (ValueError, TypeError) as e:
+            reason = f"mission of place {place!r}: base_points is not a list of ids ({e})"
+            raise DatabaseError(self.path, reason) from None
+        return dict(base_points=base_points, arrived_at=row[1], status=row[2], started=row[3], updated=row[4])
+
+    def set_mission(
+        self,
+        place: str,
+        base_points: Sequence[int] | None = None,
+        status: str | None = None,
+        arrived_at: int | None = None,
+        new: bool = False,
+    ) -> dict:
+        """Create or update a place's mission in one transaction: base_points replaces the plan (required when
+        there is no mission yet or with new), status one of MISSION_STATUSES (default: unchanged, 'running' for a
+        new one), arrived_at a base point id (default: unchanged); new: start a new mission over base_points in
+        place of the stored one (arrived_at and started start again). Returns the mission as mission() does."""
+        if status is not None and status not in MISSION_STATUSES:
+            raise ValueError(f"mission status must be one of {', '.join(MISSION_STATUSES)}, got {status!r}")
+        now = time.time()
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            row = conn.execute("SELECT base_points, arrived_at, status FROM missions WHERE place = ?", (place,))
+            row = row.fetchone()
+            if row is None or new:
+                if base_points is None:
+                    raise ValueError(f"place {place!r} has no mission: its base points are needed to start one")
+                conn.execute(
+                    "INSERT OR REPLACE INTO missions (place, base_points, arrived_at, status, started, updated)"
+                    " VALUES (?, ?, ?, ?, ?, ?)",
+                    (place, json.dumps([int(b) for b in base_points]), arrived_at, status or "running", now, now),
+                )
+            else:
+                plan = row[0] if base_points is None else json.dumps([int(b) for b in base_points])
+                conn.execute(
+                    "UPDATE missions SET base_points = ?, arrived_at = ?, status = ?, updated = ? WHERE place = ?",
+                    (plan, row[1] if arrived_at is None else int(arrived_at), status or row[2], now, place),
+                )
+            conn.execute("COMMIT")
+        except BaseException:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+            raise
+        return self.mission(place)
 
     # ------------------------------------------------------------------ exports
     def to_networkx(self, place: str) -> nx.Graph:

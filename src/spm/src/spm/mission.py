@@ -12,6 +12,15 @@ transaction).
 
 The exploration state is the latest attentive_robot/ExplorationState message, read by its fields and compared with
 its own constants (IDLE, EXPLORING, DONE), so this module imports no message class.
+
+The operator's mission is stored (:class:`MissionLedger`, in the place database beside the place), so that a node
+that respawns, a relaunch and a later mission over the same place each do the right thing (:func:`plan_mission`):
+- base points are known by id: those already merged into the place are never explored again, so a stored place is
+  continued with new ids (``base_points: [2, 3]`` after ``[0, 1]``);
+- a mission ends once: finished (every base point tried) or ended by the operator (``q``). A node started again over
+  the same base points finds it over and explores nothing; a launch with other base points starts a new mission;
+- no base point is explored without the operator's go, except the one the robot stands at: at a new mission the
+  first base point of the list, after a respawn the base point the operator last sent it to, if not yet merged.
 """
 
 from __future__ import annotations
@@ -49,8 +58,9 @@ class MissionIO:
     the latest exploration/state (an ExplorationState; None before the exploration has reported); merged(): base
     points merged into the current place so far (None before the place model has reported); arrived(b, first): block
     until the robot stands at base point b (False: the mission ends there); explored(b), merged_into(b): told when b
-    is done and when it is merged; log(text): progress for the operator; clock(): seconds; shutdown(): True once the
-    node is stopping."""
+    is done and when it is merged; log(text): progress for the operator; went(b): told when the robot stands at b
+    and its exploration is about to start (MissionLedger.went); clock(): seconds; shutdown(): True once the node is
+    stopping."""
 
     start: Callable[[int], None]
     stop: Callable[[], None]
@@ -60,6 +70,7 @@ class MissionIO:
     explored: Callable[[int], None] = lambda b: None
     merged_into: Callable[[int], None] = lambda b: None
     log: Callable[[str], None] = print
+    went: Callable[[int], None] = lambda b: None
     clock: Callable[[], float] = time.monotonic
     shutdown: Callable[[], bool] = lambda: False
     sleep: Callable[[float], None] = time.sleep
@@ -69,6 +80,7 @@ class MissionIO:
 class MissionResult:
     done: list[int] = field(default_factory=list)  # base points explored and merged
     errors: list[str] = field(default_factory=list)
+    ended: bool = False  # the operator ended the mission before its last base point
 
 
 def _wait(io: MissionIO, pred, timeout: float) -> bool:
@@ -82,16 +94,19 @@ def _wait(io: MissionIO, pred, timeout: float) -> bool:
     return False
 
 
-def run_mission(io: MissionIO, base_points: Sequence[int], params: MissionParams) -> MissionResult:
-    """The mission of the module docstring over base_points, in order; returns what was done."""
+def run_mission(io: MissionIO, base_points: Sequence[int], params: MissionParams, here: bool = True) -> MissionResult:
+    """The mission of the module docstring over base_points, in order; returns what was done. here: the robot
+    stands at the first of them already (arrived(b, first=True)); False: the operator's go is awaited for it too."""
     result = MissionResult()
     p = params
     for k, b in enumerate(base_points):
-        if not io.arrived(b, k == 0):
+        if not io.arrived(b, k == 0 and here):
+            result.ended = not io.shutdown()
             io.log(f"mission ended before base point {b}")
             break
         if io.shutdown():
             break
+        io.went(b)
         before = io.merged() or 0
         io.log(f"base point {b}: exploring")
         io.start(b)
@@ -143,3 +158,65 @@ def _started(state, b: int) -> bool:
 
 def _done(state, b: int) -> bool:
     return state is not None and state.base_point == b and state.state == state.DONE
+
+
+OVER = ("finished", "ended")  # the stored statuses of a mission that is over (spm.database.MISSION_STATUSES)
+
+
+@dataclass(frozen=True)
+class MissionPlan:
+    """What a mission over base_points does now (plan_mission). todo: the base points to explore, in order; here:
+    the robot stands at todo[0] with no go needed; over: "finished" or "ended" when there is nothing to explore (a
+    mission over the same base points is over, or every one is merged); new: a mission to record (none over these
+    base points was stored); resumed: an unfinished stored mission over the same base points goes on."""
+
+    todo: tuple[int, ...]
+    here: bool
+    over: str | None = None
+    new: bool = False
+    resumed: bool = False
+
+
+def plan_mission(base_points: Sequence[int], merged: Sequence[int], stored: dict | None) -> MissionPlan:
+    """The plan of a mission over base_points (module docstring) given the ids already merged into the place and
+    the stored mission of the place (PlaceDatabase.mission: base_points, arrived_at, status; None: none)."""
+    plan = [int(b) for b in base_points]
+    done = {int(b) for b in merged}
+    todo = tuple(b for b in plan if b not in done)
+    left = None if todo else "finished"
+    same = stored is not None and [int(b) for b in stored["base_points"]] == plan
+    if same and stored["status"] in OVER:
+        return MissionPlan((), False, over=stored["status"])
+    if same:
+        arrived = stored.get("arrived_at")
+        here = bool(todo) and todo[0] == (plan[0] if arrived is None else int(arrived))
+        return MissionPlan(todo, here, left, resumed=True)
+    return MissionPlan(todo, bool(todo) and todo[0] == plan[0], left, new=True)
+
+
+class MissionLedger:
+    """The stored mission of one place in the place database (spm.database.PlaceDatabase: mission, set_mission,
+    merged_base_points). begin() plans and records it; went(b) records each base point the robot was sent to;
+    end() records how it ended."""
+
+    def __init__(self, db, place: str):
+        self.db, self.place = db, place
+
+    def begin(self, base_points: Sequence[int]) -> MissionPlan:
+        plan = plan_mission(base_points, self.db.merged_base_points(self.place), self.db.mission(self.place))
+        if plan.new:
+            self.db.set_mission(self.place, list(base_points), status=plan.over or "running", new=True)
+        elif plan.resumed and plan.over:  # every base point merged, the end not recorded (stopped just before)
+            self.db.set_mission(self.place, status=plan.over)
+        return plan
+
+    def went(self, b: int) -> None:
+        self.db.set_mission(self.place, arrived_at=int(b))
+
+    def end(self, result: MissionResult, stopped: bool) -> str | None:
+        """Record the end of a run: "ended" by the operator, "finished" when it ran to its end; None when it was
+        stopped (a shutdown, Ctrl-C): it stays running, and the next start resumes it. Returns what was recorded."""
+        status = "ended" if result.ended else None if stopped else "finished"
+        if status is not None:
+            self.db.set_mission(self.place, status=status)
+        return status

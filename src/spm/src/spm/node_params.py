@@ -37,13 +37,18 @@ PROMPTS = ("console", "topic")
 class PlaceMissionParams:
     """place_mission's own parameters, beside the mission's waits (spm.mission.MissionParams). base_points: the base
     points of the place, in the order the robot visits them; prompt: console (Enter on the terminal; falls back to
-    the topic without one) or topic (mission/next)."""
+    the topic without one) or topic (mission/next); place, database: the place the spm node merges into and its
+    database (the mission is stored beside it: spm.mission.MissionLedger)."""
 
     base_points: tuple[int, ...] = (0, 1)
     prompt: str = "console"
+    place: str = "default"
+    database: str = "~/.ros/apes/places.db"
 
     def __post_init__(self):
         if not self.base_points or min(self.base_points) < 0:
             raise ValueError("base_points must be base point indices >= 0, at least one")
+        if not self.place:
+            raise ValueError("place must be a non-empty name")
         if self.prompt not in PROMPTS:
             raise ValueError(f"prompt must be one of {PROMPTS}, got {self.prompt!r}")
