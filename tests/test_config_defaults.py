@@ -40,8 +40,21 @@ CONFIGS = {
 }
 
 
+# config files that are data, not a node's parameters -> what reads them
+DATA = {"src/spm/config/recorded_topics.yaml": "spm.recording.recorded_topics: the one list of recorded topics"}
+
+
 def test_every_config_file_is_checked():
-    assert sorted(str(p.relative_to(ROOT)) for p in ROOT.glob("src/*/config/*.yaml")) == sorted(CONFIGS)
+    found = sorted(str(p.relative_to(ROOT)) for p in ROOT.glob("src/*/config/*.yaml"))
+    assert found == sorted([*CONFIGS, *DATA])
+
+
+def test_the_recorded_topics_are_read_and_the_depth_image_is_optional():
+    from spm.recording import recorded_topics
+
+    every, without = recorded_topics(depth=True), recorded_topics(depth=False)
+    assert set(without) < set(every) and "camera/depth_registered/image_raw" in set(every) - set(without)
+    assert len(set(every)) == len(every) and "apes/mission_info" in without
 
 
 @pytest.mark.parametrize("yaml_path", sorted(CONFIGS))

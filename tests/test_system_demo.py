@@ -172,47 +172,11 @@ def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):
 def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     """replay.launch: the recorded fixations through a fresh recogniser and spm node in simulated time give the
     mission's place model again (the same labels, so the same model)."""
-    import os
-    import signal
-    import socket
-    import time
-
-    from spm.database import DatabaseError, PlaceDatabase
+    from apes_eval.replay import replay_bag
 
     out, summary = demo
-    with socket.socket() as sock:
-        sock.bind(("localhost", 0))
-        port = sock.getsockname()[1]
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
-    replay = tmp_path / "replay"
-    cmd = ["roslaunch", "-p", str(port), "apes_eval", "replay.launch", f"bag:={out / 'mission.bag'}"]
-    log = (tmp_path / "replay.log").open("w")  # a file, not a pipe: a full pipe would stall roslaunch
-    proc = subprocess.Popen([*cmd, f"out_dir:={replay}", "rate:=2"], env=env, stdout=log, stderr=subprocess.STDOUT)
-    stored = None
-    try:
-        deadline = time.time() + 150
-        while time.time() < deadline and proc.poll() is None:
-            time.sleep(2)
-            if not (replay / "places.db").is_file():
-                continue  # the spm node creates it
-            try:
-                with PlaceDatabase(replay / "places.db") as db:
-                    places = {p["name"]: p for p in db.places()}
-                    if places.get("replay", {}).get("scene_models") == 2:
-                        stored = db.load("replay")
-                        break
-            except DatabaseError:
-                pass  # the spm node has not created it yet
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log.close()
-    assert stored is not None, (
-        "the replay did not merge both base points: " + (tmp_path / "replay.log").read_text()[-2000:]
-    )
+    stored, log = replay_bag(out / "mission.bag", tmp_path / "replay", merges=2)
+    assert stored is not None, "the replay did not merge both base points: " + log.read_text()[-2000:]
     assert len(stored) == summary["spm"]["nodes"]
     assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])
 

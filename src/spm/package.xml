@@ -18,6 +18,8 @@
   <exec_depend>object_recognition</exec_depend>
   <exec_depend>attentive_robot</exec_depend>
   <exec_depend>apes_head</exec_depend>
+  <exec_depend>rosbag</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-networkx</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

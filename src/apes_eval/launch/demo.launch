@@ -31,15 +31,13 @@
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
 
-  <!-- The camera (its colour image and, with record_depth, its depth image), the head, what discovery, exploration,
-       recognition and the place model made, the ground truth (for offline evaluation) and /apes/mission_info (scene,
-       parameters, code revision). -->
-  <arg name="recorded_depth" value="$(eval '/camera/depth_registered/image_raw' if arg('record_depth') else '')"/>
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
-        args="-O $(arg out_dir)/mission.bag --lz4 /apes/mission_info /camera/rgb/image_raw /camera/rgb/camera_info
-              /joint_states /discovery/candidates /exploration/fixation /exploration/state /exploration/done
-              /recognition/labelled_candidates /spm/graph /spm/ssm /spm/pending_looks /ground_truth/objects
-              /ground_truth/instances $(arg recorded_depth)"/>
+  <!-- The recording: spm/config/recorded_topics.yaml's topics (ground truth included, for offline evaluation);
+       /apes/mission_info comes from demo_mission (the scene, its YAML, parameters, code revision). -->
+  <node if="$(arg record)" pkg="spm" type="record_mission" name="record" output="log">
+    <param name="bag" value="$(arg out_dir)/mission.bag"/>
+    <param name="depth" value="$(arg record_depth)"/>
+    <param name="publish_info" value="false"/>
+  </node>
 
   <node pkg="apes_eval" type="demo_mission" name="demo_mission" required="true" output="screen">
     <rosparam command="load" file="$(find apes_eval)/config/demo_mission.yaml"/>

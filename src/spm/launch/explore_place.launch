@@ -58,14 +58,15 @@
     <arg name="place" value="$(arg place)"/>
     <arg name="database" value="$(arg database)"/>
   </include>
-  <!-- The camera (as remapped; its depth image with record_depth), the head, and what discovery, exploration,
-       recognition and the place model made: ./apes eval and replay.launch read it. -->
-  <arg name="recorded_depth" value="$(eval arg('depth') if arg('record_depth') else '')"/>
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="log"
-        args="-O $(arg bag) --lz4 $(arg image) $(arg camera_info) /joint_states /discovery/candidates
-              /exploration/fixation /exploration/state /exploration/done /recognition/labelled_candidates /spm/graph
-              /spm/ssm /spm/pending_looks /head/telemetry /diagnostics
-              $(arg recorded_depth)"/>
+  <!-- The recording: spm/config/recorded_topics.yaml's topics (the camera's as remapped here), with
+       apes/mission_info; ./apes eval and replay.launch read it. -->
+  <node if="$(arg record)" pkg="spm" type="record_mission" name="record" output="log">
+    <param name="bag" value="$(arg bag)"/>
+    <param name="depth" value="$(arg record_depth)"/>
+    <remap from="camera/rgb/image_raw" to="$(arg image)"/>
+    <remap from="camera/rgb/camera_info" to="$(arg camera_info)"/>
+    <remap from="camera/depth_registered/image_raw" to="$(arg depth)"/>
+  </node>
   <node pkg="spm" type="place_mission" name="place_mission" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>

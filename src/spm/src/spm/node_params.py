@@ -52,3 +52,19 @@ class PlaceMissionParams:
             raise ValueError("place must be a non-empty name")
         if self.prompt not in PROMPTS:
             raise ValueError(f"prompt must be one of {PROMPTS}, got {self.prompt!r}")
+
+
+@dataclass(frozen=True)
+class RecordMissionParams:
+    """record_mission (spm.recording). bag: the file written (~ expanded; rosbag adds .active while it records);
+    depth: record the depth image too; lz4: compress the bag's chunks; publish_info: publish apes/mission_info
+    (false where another node publishes it, the demo mission)."""
+
+    bag: str = "~/apes_mission.bag"
+    depth: bool = True
+    lz4: bool = True
+    publish_info: bool = True
+
+    def __post_init__(self):
+        if not self.bag:
+            raise ValueError("bag must be a file name")

@@ -1,0 +1,25 @@
+# The topics of every mission recording, written once: explore_place.launch record:=true, demo.launch record:=true
+# and `rosrun spm record_mission _bag:=FILE.bag` by hand (spm.recording). Names are relative to the recorder's
+# namespace and resolved with its remaps, so a launch file that remaps the camera records the camera it uses.
+# A topic nobody publishes (the ground truth on the robot) is simply absent from the bag.
+topics:
+  - apes/mission_info                 # what the bag is a record of: parameters, code revision, bundle, scene or place
+  - camera/rgb/image_raw              # the colour image (the Xtion's; the simulated camera's)
+  - camera/rgb/camera_info
+  - joint_states                      # the head's measured angles
+  - head/telemetry
+  - discovery/candidates
+  - exploration/fixation
+  - exploration/state
+  - exploration/done
+  - exploration/command
+  - mission/next                      # the operator's gos
+  - recognition/labelled_candidates
+  - spm/graph
+  - spm/ssm
+  - spm/pending_looks
+  - diagnostics
+  - ground_truth/objects              # simulation only
+  - ground_truth/instances            # simulation only
+depth:
+  - camera/depth_registered/image_raw # with the recorder's ~depth (ranges; ./apes eval discovery --bag cuts at them)
