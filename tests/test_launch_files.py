@@ -22,16 +22,16 @@ def test_the_demo_launch_runs_the_whole_mission():
         assert node in nodes
     assert "/record" not in nodes  # record:=true records (./apes demo passes it)
     assert "/record" in roslaunch("--nodes", "apes_eval", "demo.launch", "record:=true").split()
-    # The bag holds the depth image the discovery node cut with, unless record_depth:=false.
+    # Both record with the one recorder and its one topic list (spm/config/recorded_topics.yaml), the depth image
+    # the discovery node cut with unless record_depth:=false.
     for pkg, launch in (("apes_eval", "demo.launch"), ("spm", "explore_place.launch")):
-        recorded = roslaunch("--args", "/record", pkg, launch, "record:=true").split()
-        assert "/camera/depth_registered/image_raw" in recorded or "camera/depth_registered/image_raw" in recorded
-        assert "/camera/rgb/image_raw" in recorded or "camera/rgb/image_raw" in recorded
-        without = roslaunch("--args", "/record", pkg, launch, "record:=true", "record_depth:=false").split()
-        assert sorted(set(recorded) - set(without)) in (
-            ["/camera/depth_registered/image_raw"],
-            ["camera/depth_registered/image_raw"],
-        ), launch
+        assert (
+            roslaunch("--args", "/record", pkg, launch, "record:=true").split()[0].endswith("spm/nodes/record_mission")
+        )
+        params = yaml.safe_load(roslaunch("--dump-params", pkg, launch, "record:=true"))
+        assert params["/record/depth"] is True
+        params = yaml.safe_load(roslaunch("--dump-params", pkg, launch, "record:=true", "record_depth:=false"))
+        assert params["/record/depth"] is False
     params = yaml.safe_load(roslaunch("--dump-params", "apes_eval", "demo.launch", "scene:=lounge"))
     assert params["/demo_mission/scene"] == "lounge" and params["/sim_camera/scene"] == "lounge"
     assert params["/demo_mission/base_points"] == []  # every base point of the scene

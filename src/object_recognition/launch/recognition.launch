@@ -1,6 +1,7 @@
 <launch>
   <!-- The recogniser: exploration/fixation in, recognition/labelled_candidates out (topics remappable). Runs on
-       another ROS host with machine:=NAME (declare the <machine> in the including launch file). -->
+       another ROS host with machine:=NAME (declare the <machine> in the including launch file:
+       second_host_example.launch shows how, with tools/env-loader.sh). -->
   <arg name="bundle" default="" doc="model bundle folder; empty = the shipped default"/>
   <arg name="fixations" default="exploration/fixation"/>
   <arg name="machine" default="" doc="name of a machine tag (declared by the including launch file) to run on; empty = this host"/>
