@@ -10,7 +10,7 @@ import pytest
 from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from apes_eval.bag_eval import BagError, eval_exploration_bag, exploring_base_point, open_bag
+from apes_eval.bag_eval import BagError, canonical_topics, eval_exploration_bag, exploring_base_point, open_bag
 
 MSG_DIR = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
 # (bag time s, state name, base point, fixations)
@@ -66,17 +66,21 @@ def _fixation(ts, t, index, pan_deg):
     )
 
 
-def _write(path, legacy=False):
+def _write(path, legacy=False, joints="/joint_states", info=None):
     """A mission bag of base point 1: the exploration's states (typed, or an older release's text lines), the head's
-    joint states (pan START_PAN_DEG until the start, then at each fixation) and two fixations."""
+    joint states on joints (pan START_PAN_DEG until the start, then at each fixation) and two fixations; info: a
+    mission_info (JSON text) on /apes/mission_info. No ground truth: the robot's kind of bag."""
     ts = _typestore()
     State, String = ts.types["attentive_robot/msg/ExplorationState"], ts.types["std_msgs/msg/String"]
     Joints, Fixation = ts.types["sensor_msgs/msg/JointState"], ts.types["attentive_robot/msg/Fixation"]
     with Writer(path) as w:
         c_state = w.add_connection("/exploration/state", (String if legacy else State).__msgtype__, typestore=ts)
-        c_js = w.add_connection("/joint_states", Joints.__msgtype__, typestore=ts)
+        c_js = w.add_connection(joints, Joints.__msgtype__, typestore=ts)
         c_fix = w.add_connection("/exploration/fixation", Fixation.__msgtype__, typestore=ts)
         messages = []
+        if info is not None:
+            c_info = w.add_connection("/apes/mission_info", String.__msgtype__, typestore=ts)
+            messages.append((0.5, c_info, ts.serialize_ros1(String(data=info), String.__msgtype__)))
         for t, name, b, k in STATES:
             if legacy:
                 msg, kind = String(data=f"{name.lower()} base_point={b} fixations={k}"), String.__msgtype__
@@ -130,3 +134,46 @@ def test_a_bag_whose_state_is_text_is_a_one_line_error(tmp_path):
     assert "std_msgs/msg/String" in str(err.value) and "\n" not in str(err.value)
     with pytest.raises(BagError):
         eval_exploration_bag(bag)
+
+
+def test_a_bag_of_remapped_topics_reads_as_the_recorded_names(tmp_path):
+    # the head's joint states under another name: found by their type, or as mission_info names them
+    for name, info in (
+        ("/robot/joint_states", None),
+        ("/robot/head/joints", '{"topics": {"joint_states": "/robot/head/joints"}}'),
+    ):
+        bag = tmp_path / f"{name.replace('/', '_')}.bag"
+        _write(bag, joints=name, info=info)
+        out = eval_exploration_bag(bag)
+        (run,) = out["base_points"]
+        assert run["path_length_deg"] == pytest.approx(FIXATION_PANS_DEG[-1] - START_PAN_DEG), name
+
+
+def test_a_bag_without_ground_truth_gives_what_needs_none_and_names_the_rest(tmp_path):
+    bag = tmp_path / "robot.bag"
+    _write(bag)
+    out = eval_exploration_bag(bag)
+    assert out["ground_truth"] is False and out["needs_ground_truth"] == ["objects", "objects_found", "missed"]
+    (run,) = out["base_points"]
+    assert "objects_found" not in run and run["movements"] == 2
+
+
+def test_camera_topics_of_another_driver_are_found_by_type_and_name():
+    image, info = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
+    bag = [
+        ("/xtion/rgb/image_raw", image),
+        ("/xtion/depth_registered/image_raw", image),
+        ("/xtion/rgb/camera_info", info),
+    ]
+    assert canonical_topics(bag) == {
+        "/xtion/rgb/image_raw": "/camera/rgb/image_raw",
+        "/xtion/depth_registered/image_raw": "/camera/depth_registered/image_raw",
+        "/xtion/rgb/camera_info": "/camera/rgb/camera_info",
+    }
+    # two colour images: mission_info says which one was recorded as the camera's; without it, neither
+    two = [*bag, ("/webcam/image_raw", image)]
+    assert "/camera/rgb/image_raw" not in canonical_topics(two).values()
+    named = canonical_topics(two, {"camera/rgb/image_raw": "/webcam/image_raw"})
+    assert named["/webcam/image_raw"] == "/camera/rgb/image_raw" and "/xtion/rgb/image_raw" not in named
+    # a topic of the right name but another type is not taken for it
+    assert canonical_topics([("/joint_states", "std_msgs/msg/String")]) == {}

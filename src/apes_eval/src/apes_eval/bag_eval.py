@@ -7,10 +7,16 @@ The place model's figures (apes_eval.place_model) come from the bag's labelled c
 (/ground_truth/objects) and the fixations' sources (/exploration/fixation, for the second looks). Base points are
 scored in the order they first appear, each once all its labelled fixations are in, as the spm node merges them.
 The same MissionScorer scores the live mission, so the figures are the mission's own.
+
+Topics are found by name, then by the bag's mission_info (its ``topics``: each recorded name and the name it had,
+as spm/record_mission resolved it with its remaps), then by message type (:func:`canonical_topics`): a bag of
+remapped camera topics reads as any other. A bag without ground truth (the robot's) gives the figures that need
+none and names those that do (``needs_ground_truth``).
 """
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -35,6 +41,27 @@ IMAGE = "/camera/rgb/image_raw"
 DEPTH = "/camera/depth_registered/image_raw"
 CANDIDATES = "/discovery/candidates"
 CAMERA_INFO = "/camera/rgb/camera_info"
+SPM_GRAPH = "/spm/graph"
+SSM = "/spm/ssm"
+# each topic the offline tools read -> its message type (rosbags' names)
+TOPIC_TYPES = {
+    LABELLED: "object_recognition/msg/LabelledCandidateArray",
+    INSTANCES: "sensor_msgs/msg/Image",
+    OBJECTS: "apes_sim/msg/GroundTruthObjectArray",
+    FIXATIONS: "attentive_robot/msg/Fixation",
+    INFO: "std_msgs/msg/String",
+    STATE: STATE_TYPE,
+    JOINTS: "sensor_msgs/msg/JointState",
+    IMAGE: "sensor_msgs/msg/Image",
+    DEPTH: "sensor_msgs/msg/Image",
+    CANDIDATES: "attentive_robot/msg/ObjectCandidateArray",
+    CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
+    SPM_GRAPH: "spm/msg/SceneGraph",
+    SSM: "spm/msg/SceneGraph",
+}
+# topics of one type told apart by a word of their name (the first that matches; "" matches any)
+NAME_HINTS = {INSTANCES: "instances", DEPTH: "depth", IMAGE: "", SSM: "ssm", SPM_GRAPH: "graph", INFO: "mission_info"}
+GROUND_TRUTH = (INSTANCES, OBJECTS)
 
 
 class BagError(ValueError):
@@ -85,9 +112,74 @@ def exploring_base_point(msg) -> int | None:
     return int(msg.base_point) if msg.state == msg.EXPLORING else None
 
 
+def canonical_topics(connections: Sequence[tuple[str, str]], recorded: dict | None = None) -> dict[str, str]:
+    """The bag's topic of each name of TOPIC_TYPES that it holds: bag topic -> the name the tools use. connections:
+    (topic, message type) of the bag; recorded: mission_info's ``topics`` (recorded name -> the name it had).
+    By name first; then as mission_info names it; then the one topic left of the type (for a name with a word in
+    NAME_HINTS, of those whose name holds the word; the colour image is the Image that holds none of the others')."""
+    types = {}
+    for topic, msgtype in connections:
+        types.setdefault(topic, msgtype)
+    out: dict[str, str] = {}
+    for name, msgtype in TOPIC_TYPES.items():
+        if types.get(name) == msgtype:
+            out[name] = name
+    for relative, actual in (recorded or {}).items():
+        name = "/" + str(relative).lstrip("/")
+        if name in TOPIC_TYPES and name not in out.values() and types.get(actual) == TOPIC_TYPES[name]:
+            out[actual] = name
+    for name, msgtype in TOPIC_TYPES.items():
+        if name in out.values():
+            continue
+        left = sorted(t for t, m in types.items() if m == msgtype and t not in out)
+        rivals = [n for n, m in TOPIC_TYPES.items() if m == msgtype and n not in out.values()]
+        word = NAME_HINTS.get(name)
+        if word:  # a name with a word of its own is only taken where the topic's name holds it
+            left = [t for t in left if word in t]
+        elif word == "" and len(rivals) > 1:  # the catch-all of its type: none of the others' words
+            left = [t for t in left if not any(NAME_HINTS.get(n) and NAME_HINTS[n] in t for n in rivals if n != name)]
+        if len(left) == 1:
+            out[left[0]] = name
+    return out
+
+
+class _Connection:
+    """A bag connection under the name the tools use for its topic."""
+
+    def __init__(self, conn, topic: str):
+        self.original, self.topic = conn, topic
+
+    def __getattr__(self, name):
+        return getattr(self.original, name)
+
+
+class CanonicalBag:
+    """A rosbags reader whose connections carry the names the tools use (canonical_topics): a remapped topic reads
+    as the recorded name. messages() and deserialize() as the reader's."""
+
+    def __init__(self, reader, names: dict[str, str]):
+        self.reader = reader
+        self.connections = [_Connection(c, names.get(c.topic, c.topic)) for c in reader.connections]
+        self._by_original = {id(c.original): c for c in self.connections}
+        self.renamed = {t: n for t, n in names.items() if t != n}
+
+    def messages(self, connections=None):
+        chosen = None if connections is None else [getattr(c, "original", c) for c in connections]
+        for conn, t, raw in self.reader.messages(connections=chosen):
+            yield self._by_original.get(id(conn), conn), t, raw
+
+    def deserialize(self, raw, msgtype):
+        return self.reader.deserialize(raw, msgtype)
+
+    def close(self):
+        self.reader.close()
+
+
 def open_bag(path: str | Path):
-    """An opened rosbags reader of a bag (close it); BagError (one line) when it is missing, not a bag, or its
-    exploration state is not the typed message."""
+    """An opened reader of a bag (a CanonicalBag; close it); BagError (one line) when it is missing, not a bag, or
+    its exploration state is not the typed message."""
+    import json
+
     path = Path(path)
     if not path.is_file():
         raise BagError(path, "no such bag")
@@ -101,7 +193,16 @@ def open_bag(path: str | Path):
     if state:
         reader.close()
         raise BagError(path, f"{STATE} is {state[0]}, not {STATE_TYPE}: recorded by an older release; record it again")
-    return reader
+    pairs = [(c.topic, c.msgtype) for c in reader.connections]
+    recorded = {}
+    info = [c for c in reader.connections if canonical_topics(pairs).get(c.topic) == INFO]
+    if info:
+        try:
+            for conn, _, raw in reader.messages(connections=info):
+                recorded = json.loads(reader.deserialize(raw, conn.msgtype).data).get("topics") or {}
+        except (ValueError, AttributeError):
+            recorded = {}  # a mission_info that is not ours: found by type alone
+    return CanonicalBag(reader, canonical_topics(pairs, recorded))
 
 
 def eval_place_model_bag(
@@ -110,11 +211,13 @@ def eval_place_model_bag(
     """The place-model figures of apes_eval.place_model for the mission recorded in a bag (module docstring)."""
     path = Path(path)
     reader = open_bag(path)
+    topics = {c.topic: c for c in reader.connections}
+    if LABELLED not in topics or any(t not in topics for t in GROUND_TRUTH):
+        reader.close()
+        if LABELLED not in topics:
+            raise BagError(path, f"no {LABELLED} recorded (record it, as spm/record_mission does)")
+        return place_model_statistics_bag(path, params)
     try:
-        topics = {c.topic: c for c in reader.connections}
-        for need in (LABELLED, INSTANCES, OBJECTS):
-            if need not in topics:
-                raise BagError(path, f"no {need} recorded (record it, as demo.launch record:=true does)")
         info = {}
         if INFO in topics:
             import json
@@ -164,6 +267,47 @@ def eval_place_model_bag(
     return out
 
 
+PLACE_MODEL_TRUTH_FIGURES = ("label_accuracy", "duplicate_rate", "match_precision", "coverage")
+
+
+def place_model_statistics_bag(path: str | Path, params: SpmParams | None = None) -> dict[str, Any]:
+    """The place model a bag's labelled fixations build (spm.place_model.PlaceModel, as the spm node builds it, base
+    points in the order they first appear) and its statistics, for a bag without ground truth (the robot's): nodes,
+    edges, labels, and per merge the SSM's nodes and its matches. The figures that need the true objects are named
+    in needs_ground_truth."""
+    from spm.place_model import PlaceModel, fixation_inputs
+
+    info, got = _read(Path(path), [LABELLED])
+    if not got[LABELLED]:
+        raise BagError(path, f"no {LABELLED} message recorded")
+    model = PlaceModel(params or _spm_params(info))
+    order = list(dict.fromkeys(int(m.base_point) for _, m in got[LABELLED]))
+    merges = []
+    for b in order:
+        for _, msg in got[LABELLED]:
+            if int(msg.base_point) == b:
+                model.add_fixation(b, *fixation_inputs(msg))
+        result = model.merge_base_point(b)
+        if result is None:
+            continue
+        model.commit(result)
+        pairs = 0 if result.registration is None else len(result.registration.pairs)
+        merges.append({"base_point": b, "ssm_nodes": len(result.ssm), "matches": pairs, "spm_nodes": len(result.spm)})
+    spm = model.spm
+    return {
+        "bag": str(path),
+        "ground_truth": False,
+        "place": (info.get("parameters", {}).get("spm", {}) or {}).get("place", info.get("place", "")),
+        "base_points": len(merges),
+        "nodes": len(spm),
+        "edges": len(spm.edges),
+        "labels": dict(sorted(Counter(str(x) for x in spm.labels).items())),
+        "merges": merges,
+        "labelled_fixations": len(got[LABELLED]),
+        "needs_ground_truth": list(PLACE_MODEL_TRUTH_FIGURES),
+    }
+
+
 def _spm_params(info: dict) -> SpmParams:
     """The spm node's SpmParams as the bag's mission_info recorded them (the defaults for what it lacks)."""
     from dataclasses import fields
@@ -205,9 +349,10 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
     from apes_eval.recognition import class_of, figures, part_class
 
     info, got = _read(Path(path), [LABELLED, INSTANCES, OBJECTS])
-    for need in (LABELLED, INSTANCES, OBJECTS):
-        if not got[need]:
-            raise BagError(path, f"no {need} recorded (record it, as demo.launch record:=true does)")
+    if not got[LABELLED]:
+        raise BagError(path, f"no {LABELLED} recorded (record it, as spm/record_mission does)")
+    if not all(got[t] for t in GROUND_TRUTH):
+        return _label_statistics(path, info, [m for _, m in got[LABELLED]])
     bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
     labels = list(load_bundle(bundle_path).labels)
     objects = {int(o.id): str(o.label) for _, m in got[OBJECTS] for o in m.objects}
@@ -242,6 +387,29 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
         "fixations_without_instances": missing,
         "thesis_mean_precision": 0.56,
     }
+
+
+RECOGNITION_TRUTH_FIGURES = ("mean_precision", "precision_all_labels", "unknown_precision", "mean_recall", "per_class")
+
+
+def _label_statistics(path, info: dict, labelled: list) -> dict[str, Any]:
+    """What the recogniser said, for a bag without ground truth: candidates, labels given, the share named unknown,
+    the mean probability of the named ones."""
+    labels = [str(c.label) for m in labelled for c in m.candidates]
+    named = [float(c.probability) for m in labelled for c in m.candidates if str(c.label) != "unknown"]
+    return {
+        "bag": str(path),
+        "ground_truth": False,
+        "labelled_fixations": len(labelled),
+        "candidates": len(labels),
+        "labels": dict(sorted(Counter(labels).items())),
+        "unknown_share": labels.count("unknown") / len(labels) if labels else 0.0,
+        "named_mean_probability": float(np.mean(named)) if named else None,
+        "needs_ground_truth": list(RECOGNITION_TRUTH_FIGURES),
+    }
+
+
+EXPLORATION_TRUTH_FIGURES = ("objects", "objects_found", "missed")
 
 
 def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
@@ -285,4 +453,10 @@ def eval_exploration_bag(path: str | Path) -> dict[str, Any]:
             rec.objects = objects_at.get(b, [])
         rec.add_fixation(msg)
     runs = [base_point_figures(r, eps) for r in records.values()]
-    return {"bag": str(path), "scene": info.get("scene", ""), "base_points": runs}
+    truth = bool(got[OBJECTS])
+    if not truth:  # without the true objects these say nothing: left out, and named
+        runs = [{k: v for k, v in run.items() if k not in EXPLORATION_TRUTH_FIGURES} for run in runs]
+    out = {"bag": str(path), "scene": info.get("scene", ""), "base_points": runs, "ground_truth": truth}
+    if not truth:
+        out["needs_ground_truth"] = list(EXPLORATION_TRUTH_FIGURES)
+    return out
