@@ -272,6 +272,25 @@ def test_progress_of_the_libraries_is_logged_on_stderr_as_plain_lines(cli, capsy
         (["eval", "spm", "--random-places", "1"], "--random-places needs --seed S"),
         (["eval", "spm", "--random-places", "1", "--seed", "1000", "--scene", "lab"], "--scene: not with --random"),
         (["eval", "recognition", "--random-places", "0", "--seed", "1000"], "--random-places must be >= 1"),
+        # --set STAGE.KEY=VALUE: an unknown stage or key, a value of the wrong type or one its dataclass refuses
+        (["eval", "spm", "--set", "nostage.x=1"], "--set nostage.x=1: unknown stage 'nostage'"),
+        (["eval", "spm", "--set", "spm.no_such_key=1"], "'no_such_key' is not a spm parameter"),
+        (["eval", "spm", "--set", "spm.max_edges=two"], "max_edges takes an integer, got 'two'"),
+        (["eval", "spm", "--set", "spm.max_edges=2.5"], "max_edges takes an integer"),
+        (["eval", "spm", "--set", "spm.use_ranges=3"], "use_ranges takes true or false"),
+        (["eval", "spm", "--set", "exploration.inhibition_radius_deg=wide"], "inhibition_radius_deg takes a number"),
+        (["eval", "spm", "--set", "spm.max_edges=0"], "invalid SPM parameters"),
+        (["eval", "spm", "--set", "exploration.coverage_order=spiral"], "coverage_order must be one of"),
+        (["eval", "spm", "--set", "recognition.unknown_threshold=1.5"], "must be in [0, 1]"),
+        (["eval", "spm", "--set", "recognition.backbone=googlenet"], "the bundle decides it"),
+        (["eval", "spm", "--set", "spm.max_edges"], "expected STAGE.KEY=VALUE"),
+        (["eval", "discovery", "--set", "spm.max_edges=2"], "spm parameters do not reach eval discovery"),
+        (["eval", "recognition", "--set", "exploration.gain=2"], "exploration parameters do not reach eval recog"),
+        (["eval", "spm", "--bag", "x.bag", "--set", "exploration.gain=2"], "do not reach eval spm --bag"),
+        (["eval", "recognition", "--thesis"], "--thesis is for eval discovery"),
+        (["sweep", "--set", "spm.max_edges=x"], "max_edges takes an integer"),
+        (["sweep", "--edge-radii", "15,0"], "tau_d > 0 deg"),
+        (["sweep", "--max-edges", "4,a"], "--max-edges 4,a: expected comma-separated integers"),
     ],
 )
 def test_usage_and_input_errors_exit_2_with_one_line(cli, capsys, args, message):
@@ -284,6 +303,72 @@ def test_usage_and_input_errors_exit_2_with_one_line(cli, capsys, args, message)
 def test_bad_argument_types_exit_2_with_usage(cli, capsys, args):
     rc, out, err = run_cli(cli, capsys, *args)
     assert rc == 2 and out == "" and err[0].startswith("usage: apes") and "error:" in err[-1]
+
+
+def test_set_values_reach_each_stage_s_params(cli, capsys, monkeypatch):
+    """--set STAGE.KEY=VALUE: each value on its stage's dataclass (the rest of it the shipped one), a bare key a
+    discovery key; --thesis: a second mission on the thesis's values of every stage, the same --set applied."""
+    import dataclasses
+    import json
+
+    import apes_eval.place_model
+    from attentive_robot.discovery.pipeline import DiscoveryParams
+    from attentive_robot.exploration.explorer import ExplorerParams
+    from object_recognition.params import RecognitionParams
+    from spm.params import SpmParams
+
+    calls = []
+
+    def fake(scene, **kw):
+        calls.append(kw)
+        return {"scene": scene, "nodes": 10 + len(calls), "label_accuracy": 0.5, "wall_s": 1.0}
+
+    monkeypatch.setattr(apes_eval.place_model, "eval_place_model", fake)
+    sets = ["spm.max_edges=2", "exploration.inhibition_radius_deg=20", "sprawl_max_fill=0.3"]
+    sets += ["discovery.steady_lifespan=5", "recognition.unknown_threshold=0.7", "recognition.min_fill=0.1"]
+    rc, out, err = run_cli(cli, capsys, "eval", "spm", "--scene", "lab", *[a for s in sets for a in ("--set", s)])
+    assert rc == 0, err[-3:]
+    (kw,) = calls
+    assert kw["params"] == dataclasses.replace(SpmParams(), max_edges=2)
+    assert kw["explorer_overrides"] == {"inhibition_radius_deg": 20.0}
+    assert kw["discovery_params"] == dataclasses.replace(DiscoveryParams(), sprawl_max_fill=0.3, steady_lifespan=5)
+    assert kw["recognition_params"] == RecognitionParams(min_fill=0.1) and kw["unknown_threshold"] == 0.7
+    assert json.loads(out.strip().splitlines()[-1])["nodes"] == 11
+
+    calls.clear()
+    rc, out, err = run_cli(cli, capsys, "eval", "spm", "--thesis", "--set", "spm.max_edges=2")
+    assert rc == 0, err[-3:]
+    shipped, thesis = calls
+    assert shipped["params"] == dataclasses.replace(SpmParams(), max_edges=2) and shipped["discovery_params"] is None
+    assert thesis["params"] == dataclasses.replace(SpmParams.thesis(), max_edges=2)
+    assert thesis["discovery_params"] == DiscoveryParams.thesis()
+    explorer = dataclasses.replace(ExplorerParams(), **thesis["explorer_overrides"])
+    assert explorer == ExplorerParams.thesis()
+    figures = json.loads(out.strip().splitlines()[-1])
+    assert figures["nodes"] == 11 and figures["thesis"]["nodes"] == 12
+    assert figures["thesis_compared"]["nodes"] == {"shipped": 11, "thesis": 12}
+    assert figures["thesis_params"]["spm"]["max_edges"] == 2 and "exploration" in figures["thesis_params"]
+
+
+def test_eval_exploration_and_sweep_take_the_staged_set(cli, capsys, monkeypatch):
+    import apes_eval.exploration
+    import apes_eval.sweep
+    from spm.params import SpmParams
+
+    seen = {}
+    monkeypatch.setattr(apes_eval.exploration, "eval_exploration", lambda scene, **kw: seen.update(kw) or {"a": 1})
+    args = ["--explorer", "max_movements=3", "--set", "exploration.inhibition_radius_deg=20", "--set", "seg_k=500"]
+    rc, _, err = run_cli(cli, capsys, "eval", "exploration", *args)
+    assert rc == 0, err[-3:]
+    assert seen["explorer_overrides"] == {"max_movements": 3, "inhibition_radius_deg": 20.0}
+    assert seen["discovery_params"].seg_k == 500
+
+    monkeypatch.setattr(apes_eval.sweep, "run_sweep", lambda *a, **kw: seen.update(kw, args=a) or {"files": {}})
+    args = ["--scene", "lab", "--max-edges", "1,4,10", "--set", "spm.label_coherence=3"]
+    rc, _, err = run_cli(cli, capsys, "sweep", *args)
+    assert rc == 0, err[-3:]
+    assert seen["args"][2:] == ([1, 4, 10], [5.0, 15.0, 30.0, 40.0])
+    assert seen["spm_params"] == SpmParams(label_coherence=3)
 
 
 def test_bench_matching_takes_its_graph_size(cli, capsys):

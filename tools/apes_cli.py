@@ -142,34 +142,92 @@ def _exploration_params(args: argparse.Namespace) -> tuple[dict | None, object |
     return parts[ExplorerParams] or None, run
 
 
-def _discovery_params(args: argparse.Namespace, thesis: bool = False):
-    """DiscoveryParams with --set KEY=VALUE applied (values read as YAML, as in config/discovery.yaml) on the
-    thesis's (thesis) or the shipped ones; None (the shipped ones) without either."""
-    import dataclasses
+def _set_reach(args: argparse.Namespace) -> set[str]:
+    """The stages whose parameters reach the evaluation that args name (apes_eval.stage_params.STAGES)."""
+    from apes_eval.stage_params import STAGES
 
-    from attentive_robot.discovery.pipeline import DiscoveryParams
+    if args.random_places is not None:
+        return {"recognition": {"recognition"}, "spm": set(STAGES)}.get(args.what, set())
+    if args.bag:
+        return {"discovery": {"discovery"}, "spm": {"spm"}}.get(args.what, set())
+    reach = {"discovery": {"discovery"}, "exploration": {"discovery", "exploration"}, "recognition": {"recognition"}}
+    return reach.get(args.what, set(STAGES) if args.what == "spm" else set())
 
-    if not args.set and not thesis:
-        return None
-    values = _key_values(args.set, "--set", "a discovery parameter")
-    base = DiscoveryParams.thesis() if thesis else DiscoveryParams()
-    current = {f.name: getattr(base, f.name) for f in dataclasses.fields(base)}
+
+def _stage_sets(args: argparse.Namespace, explorer: dict | None = None) -> dict:
+    """--set STAGE.KEY=VALUE as {stage: {key: value}} (apes_eval.stage_params.parse_sets), --explorer's
+    ExplorerParams overrides under "exploration" first; exit 2 for a stage that does not reach this evaluation."""
+    from apes_eval.stage_params import parse_sets
+
     try:
-        return DiscoveryParams.from_dict({**current, **values})  # names an unknown key
-    except (TypeError, ValueError) as exc:
-        raise UsageError(f"--set: {exc}") from None
+        sets = parse_sets(args.set)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    reach = _set_reach(args)
+    for stage, values in sets.items():
+        if stage not in reach:
+            where = f"eval {args.what}" + (" --bag" if args.bag else "")
+            where += " --random-places" if args.random_places is not None else ""
+            takes = ", ".join(sorted(reach)) or "none"
+            raise UsageError(
+                f"--set {stage}.{next(iter(values))}: {stage} parameters do not reach {where} (its stages: {takes})"
+            )
+    if explorer:
+        sets["exploration"] = {**explorer, **sets.get("exploration", {})}
+    return sets
+
+
+def _stages(sets: dict, thesis: bool = False):
+    """The evaluations' parameters (apes_eval.stage_params.StageParams) on the shipped or the thesis's values."""
+    from apes_eval.stage_params import stage_params
+
+    try:
+        return stage_params(sets, thesis=thesis)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _place_model_kwargs(stages) -> dict:
+    """eval_place_model's keyword arguments of every stage."""
+    return dict(
+        params=stages.spm_params,
+        discovery_params=stages.discovery_params,
+        explorer_overrides=stages.explorer_overrides,
+        recognition_params=stages.recognition_params,
+        unknown_threshold=stages.unknown_threshold,
+    )
+
+
+# The figures `eval spm --thesis` sets side by side (those of the run's result that has them).
+THESIS_COMPARED = ("label_accuracy", "duplicate_rate", "match_precision", "coverage", "nodes", "correct_nodes")
+THESIS_COMPARED += ("wrong_nodes", "matches")
+
+
+def _beside_thesis(shipped: dict, thesis: dict, stages) -> dict:
+    """The shipped run's figures with the thesis run's beside them: "thesis" (its figures, the same keys),
+    "thesis_params" (what the thesis's parameters change) and "thesis_compared" ({key: {shipped, thesis}})."""
+    from apes_eval.stage_params import describe
+
+    keys = [k for k in shipped if k in thesis and (k in THESIS_COMPARED or k.removesuffix("_mean") in THESIS_COMPARED)]
+    compared = {k: {"shipped": shipped[k], "thesis": thesis[k]} for k in keys}
+    return {**shipped, "thesis": thesis, "thesis_params": describe(stages), "thesis_compared": compared}
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     args.scenes, args.scene = args.scene or [], (args.scene or [None])[0]
     if len(args.scenes) > 1 and args.what != "recognition":
         raise UsageError(f"--scene: one scene for eval {args.what}; several for eval recognition only")
+    if args.thesis and (
+        args.what not in ("discovery", "exploration", "spm")
+        or args.random_places is not None
+        or (args.bag and args.what != "discovery")
+    ):
+        raise UsageError("--thesis is for eval discovery, and for eval exploration and spm in the simulator")
     if args.random_places is not None:
         return _eval_random_places(args)
     if (args.explorer or args.seed is not None) and (args.what != "exploration" or args.bag):
         raise UsageError("--explorer and --seed are for eval exploration in the simulator")
-    if args.set and (args.what == "recognition" or (args.bag and args.what != "discovery")):
-        raise UsageError("--set: discovery parameters apply to discovery, and to exploration and spm in the simulator")
+    sets = _stage_sets(args)  # a bad --set, or one for a stage that does not reach the evaluation: exit 2 here
     if args.bag and args.what == "recognition":
         from apes_eval.bag_eval import eval_recognition_bag
 
@@ -179,7 +237,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
         return emit(eval_exploration_bag(args.bag))
     if args.what == "discovery":
-        params = _discovery_params(args, thesis=args.thesis)
+        params = _stages(sets, thesis=args.thesis).discovery_params
         if args.bag:  # a BagError is a ValueError: an input error (apes_eval.cli)
             from apes_eval.discovery_bag import eval_bag
 
@@ -217,9 +275,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if args.what == "exploration":
         from apes_eval.exploration import eval_exploration, eval_exploration_all
 
-        params = _discovery_params(args)
         overrides, run = _exploration_params(args)
-        given = dict(explorer_overrides=overrides, run=run, **({} if args.seed is None else {"seed": args.seed}))
+        stages = _stages(_stage_sets(args, overrides), thesis=args.thesis)
+        params = stages.discovery_params
+        given = dict(explorer_overrides=stages.explorer_overrides, run=run)
+        given.update({} if args.seed is None else {"seed": args.seed})
         if args.all_base_points:
             return emit(
                 eval_exploration_all(
@@ -241,13 +301,14 @@ def cmd_eval(args: argparse.Namespace) -> int:
         from apes_eval.recognition import eval_recognition
 
         bps = _int_list(args.base_points, "--base-points")
-        return emit(
-            eval_recognition(args.scenes or None, args.bundle or _default_bundle(), bps, args.quick, progress=True)
-        )
+        stages = _stages(sets)
+        recognition = dict(recognition_params=stages.recognition_params, unknown_threshold=stages.unknown_threshold)
+        bundle = args.bundle or _default_bundle()
+        return emit(eval_recognition(args.scenes or None, bundle, bps, args.quick, progress=True, **recognition))
     if args.what == "spm" and args.bag:
         from apes_eval.bag_eval import eval_place_model_bag
 
-        return emit(eval_place_model_bag(args.bag, args.bundle))
+        return emit(eval_place_model_bag(args.bag, args.bundle, params=_stages(sets).spm_params))
     if args.what == "places":
         raise UsageError("eval places needs --random-places K --seed S")
     if args.what == "spm":
@@ -261,8 +322,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
             progress=True,
             second_looks=not args.no_second_looks,
             use_depth=not args.no_depth,
-            discovery_params=_discovery_params(args),
         )
+        shipped = _stages(sets)
+        thesis = _stages(sets, thesis=True) if args.thesis else None  # both checked before the first mission
         if args.start_pans:
             if args.out:
                 raise UsageError("--out: one mission's files; not with --start-pans")
@@ -270,9 +332,55 @@ def cmd_eval(args: argparse.Namespace) -> int:
                 pans = [float(x) for x in args.start_pans.split(",")]
             except ValueError:
                 raise UsageError(f"--start-pans {args.start_pans}: expected comma-separated degrees") from None
-            return emit(eval_place_model_spread(args.scene or "lab", pans, **common))
-        return emit(eval_place_model(args.scene or "lab", out_dir=args.out, **common))
+
+            def evaluate(stages, out):
+                return eval_place_model_spread(args.scene or "lab", pans, **common, **_place_model_kwargs(stages))
+        else:
+
+            def evaluate(stages, out):
+                kw = _place_model_kwargs(stages)
+                return eval_place_model(args.scene or "lab", out_dir=out, **common, **kw)
+
+        figures = evaluate(shipped, args.out)
+        if thesis is None:
+            return emit(figures)
+        log("apes eval spm: the same mission with the thesis's parameters of every stage")
+        beside = evaluate(thesis, Path(args.out) / "thesis" if args.out else None)
+        return emit(_beside_thesis(figures, beside, thesis))
     raise UsageError(f"unknown evaluation '{args.what}'")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """./apes sweep --scene S [--out DIR]: the thesis's Fig. 3.5, the place model over N_r x tau_d (apes_eval.sweep)."""
+    import math
+
+    from apes_eval.sweep import THESIS_EDGE_RADII_DEG, THESIS_MAX_EDGES, run_sweep
+
+    max_edges = _int_list(args.max_edges, "--max-edges") or list(THESIS_MAX_EDGES)
+    try:
+        radii = [float(x) for x in args.edge_radii.split(",") if x.strip()] if args.edge_radii else []
+    except ValueError:
+        raise UsageError(f"--edge-radii {args.edge_radii}: expected comma-separated degrees") from None
+    if any(n < 1 for n in max_edges) or not all(d > 0 and math.isfinite(d) for d in radii):
+        raise UsageError(f"--max-edges {max_edges}, --edge-radii {radii}: N_r must be >= 1 and tau_d > 0 deg")
+    args.what, args.bag, args.random_places = "spm", None, None  # --set: what reaches eval spm in the simulator
+    stages = _stages(_stage_sets(args))
+    kw = _place_model_kwargs(stages)
+    spm_params = kw.pop("params")
+    out = Path(args.out or ROOT / "out" / f"sweep_{Path(args.scene).stem}")
+    summary = run_sweep(
+        args.scene,
+        out,
+        max_edges,
+        radii or list(THESIS_EDGE_RADII_DEG),
+        spm_params=spm_params,
+        progress=True,
+        bundle=args.bundle or _default_bundle(),
+        quick=args.quick,
+        **kw,
+    )
+    log(f"apes sweep: wrote {', '.join(summary['files'].values())}")
+    return emit(summary)
 
 
 def _eval_random_places(args: argparse.Namespace) -> int:
@@ -287,6 +395,7 @@ def _eval_random_places(args: argparse.Namespace) -> int:
     if args.seed is None:
         raise UsageError("--random-places needs --seed S (the first evaluation place's)")
     evaluation_seeds(args.random_places, args.seed)  # a bad count or a training seed: exit 2 before any work
+    stages = _stages(_stage_sets(args))
     bundle = args.bundle or _default_bundle()
     if args.what == "places":
         return emit({"evaluation": "places", "places": args.random_places, "bundle": bundle, **_places(args, bundle)})
@@ -294,7 +403,8 @@ def _eval_random_places(args: argparse.Namespace) -> int:
         from apes_eval.recognition import eval_recognition
 
         def evaluate(scene):
-            return eval_recognition([scene], bundle, None, args.quick)
+            kw = dict(recognition_params=stages.recognition_params, unknown_threshold=stages.unknown_threshold)
+            return eval_recognition([scene], bundle, None, args.quick, **kw)
 
         keys = RECOGNITION_KEYS
     else:
@@ -307,7 +417,7 @@ def _eval_random_places(args: argparse.Namespace) -> int:
                 quick=args.quick,
                 second_looks=not args.no_second_looks,
                 use_depth=not args.no_depth,
-                discovery_params=_discovery_params(args),
+                **_place_model_kwargs(stages),
             )
 
         keys = SPM_KEYS
@@ -553,7 +663,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,train,dataset,place,report}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,sweep,train,dataset,place,report}")
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
@@ -604,13 +714,21 @@ def parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--frames", type=int, help="frames to evaluate (discovery; default 300, one sweep)")
     ev.add_argument("--base-point", type=int, default=0, help="base point of the scene")
-    ev.add_argument("--thesis", action="store_true", help="discovery: the literal thesis method, for comparison")
+    ev.add_argument(
+        "--thesis",
+        action="store_true",
+        help="the literal thesis parameters of every stage (DiscoveryParams, ExplorerParams, SpmParams.thesis()): "
+        "discovery, exploration: instead of the shipped ones; spm: a second mission with them, its figures beside "
+        'the shipped run\'s ("thesis", "thesis_compared")',
+    )
     ev.add_argument(
         "--set",
         action="append",
-        metavar="KEY=VALUE",
-        help="discovery, exploration, spm: a discovery parameter (config/discovery.yaml's keys), e.g. --set "
-        "sprawl_max_fill=0.3; repeatable",
+        metavar="STAGE.KEY=VALUE",
+        help="a parameter of a stage whose parameters reach the evaluation: discovery (DiscoveryParams, a bare KEY: "
+        "discovery, exploration, spm), exploration (ExplorerParams: exploration, spm), spm (SpmParams: spm), "
+        "recognition (runtime, threads, min_fill, unknown_threshold: recognition, spm); e.g. --set "
+        "sprawl_max_fill=0.3, --set spm.max_edges=2, --set exploration.inhibition_radius_deg=20; repeatable",
     )
     ev.add_argument(
         "--explorer",
@@ -691,6 +809,23 @@ def parser() -> argparse.ArgumentParser:
         "camera that reports none); with --pan-window-speed-deg it also reports the estimate's error",
     )
     ev.set_defaults(func=cmd_eval)
+
+    sw = sub.add_parser(
+        "sweep", help="the thesis's Fig. 3.5: the place model over a grid of N_r and tau_d (one mission, replayed)"
+    )
+    sw.add_argument("--scene", default="lab", help="bundled scene name or scene file (default lab)")
+    sw.add_argument("--out", help="folder for sweep.png, sweep.csv and sweep.json (default out/sweep_<scene>)")
+    sw.add_argument("--max-edges", help="N_r values, comma-separated (default the thesis's 1,4,5,10)")
+    sw.add_argument("--edge-radii", help="tau_d values, deg, comma-separated (default the thesis's 5,15,30,40)")
+    sw.add_argument(
+        "--set",
+        action="append",
+        metavar="STAGE.KEY=VALUE",
+        help="a parameter of the mission (as eval spm's --set); spm's are the grid's base",
+    )
+    sw.add_argument("--bundle", help="model bundle folder (default: the shipped one)")
+    sw.add_argument("--quick", action="store_true", help="render at 320 px (faster)")
+    sw.set_defaults(func=cmd_sweep)
 
     tr = sub.add_parser("train", help="train a recognition model bundle on an ImageFolder tree (with unknown/)")
     tr.add_argument("--data", help="dataset folder: <data>/<class>/*.png, unknown/ among the classes")

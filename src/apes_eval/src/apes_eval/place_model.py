@@ -303,6 +303,9 @@ def eval_place_model(
     discovery_params=None,
     use_depth: bool = True,
     start_pan_deg: float = 0.0,
+    recognition_params=None,
+    unknown_threshold: float | None = None,
+    scorer_factory=None,
 ) -> dict[str, Any]:
     """The figures of the module docstring for a mission over base_points (default all) of a scene (an apes_sim
     name or a YAML path). out_dir: write there places.db (the place as `<scene>` and `<scene>-untracked`) and each
@@ -313,10 +316,12 @@ def eval_place_model(
     apes_eval.exploration's (None: the shipped configuration). use_depth: give the place model each candidate's
     range from the sim camera's depth image (apes_common.depth.region_range), as the spm node does from the depth
     camera; False: directions only. start_pan_deg: where the head looks (pan, at tilt 0) when each base point
-    begins."""
+    begins. recognition_params, unknown_threshold: Recognizer(bundle)'s (None: the shipped ones, the bundle's
+    threshold). scorer_factory: MissionScorer or a subclass with its constructor (apes_eval.sweep records the
+    mission's calls with one)."""
     params = params or SpmParams()
     bundle_name = "" if recognizer is not None else str(bundle)
-    recognizer = recognizer or Recognizer(bundle)
+    recognizer = recognizer or Recognizer(bundle, recognition_params, threshold=unknown_threshold)
     classes, unk = recognizer.labels, recognizer.bundle.unknown_label
     sc = load_scene(scene)
     name = str(sc.name)
@@ -334,7 +339,7 @@ def eval_place_model(
     t0 = time.perf_counter()
     world = SimWorld(sc)
     try:
-        scorer = MissionScorer({o.id: o.label for o in world.objects()}, classes, unk, params)
+        scorer = (scorer_factory or MissionScorer)({o.id: o.label for o in world.objects()}, classes, unk, params)
         for b in bps:
 
             def on_movement(m, b=b):

@@ -220,10 +220,13 @@ def eval_recognition(
     base_points: Sequence[int] | None = None,
     quick: bool = False,
     progress: bool = False,
+    recognition_params=None,
+    unknown_threshold: float | None = None,
 ) -> dict[str, Any]:
     """The figures of the module docstring over the fixations of the given scenes (default: the bundled ones on
-    HELD_OUT; a scene not in HELD_OUT on all its base points, or on base_points when given)."""
-    recognizer = Recognizer(bundle)
+    HELD_OUT; a scene not in HELD_OUT on all its base points, or on base_points when given). recognition_params,
+    unknown_threshold: Recognizer(bundle)'s (None: the shipped ones, the bundle's threshold)."""
+    recognizer = Recognizer(bundle, recognition_params, threshold=unknown_threshold)
     unk = recognizer.bundle.unknown_label
     scenes = list(scenes or HELD_OUT)
     run = RunParams(render_width=320 if quick else 0)
