@@ -25,9 +25,8 @@ def test_the_demo_launch_runs_the_whole_mission():
     # Both record with the one recorder and its one topic list (spm/config/recorded_topics.yaml), the depth image
     # the discovery node cut with unless record_depth:=false.
     for pkg, launch in (("apes_eval", "demo.launch"), ("spm", "explore_place.launch")):
-        assert (
-            roslaunch("--args", "/record", pkg, launch, "record:=true").split()[0].endswith("spm/nodes/record_mission")
-        )
+        program = Path(roslaunch("--args", "/record", pkg, launch, "record:=true").split()[0])
+        assert program.name == "record_mission" and "spm" in program.parts  # the source's or the devel space's
         params = yaml.safe_load(roslaunch("--dump-params", pkg, launch, "record:=true"))
         assert params["/record/depth"] is True
         params = yaml.safe_load(roslaunch("--dump-params", pkg, launch, "record:=true", "record_depth:=false"))

@@ -12,6 +12,7 @@
   <depend>actionlib</depend>
   <depend>actionlib_msgs</depend>
   <depend>diagnostic_msgs</depend>
+  <exec_depend>rviz</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <depend>rospy</depend>
   <depend>sensor_msgs</depend>

@@ -1,13 +1,13 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(spm)
 
-find_package(catkin REQUIRED COMPONENTS rospy std_msgs visualization_msgs message_generation)
+find_package(catkin REQUIRED COMPONENTS rospy std_msgs geometry_msgs visualization_msgs message_generation)
 
 catkin_python_setup()
 
 add_message_files(DIRECTORY msg)
 add_service_files(DIRECTORY srv)
-generate_messages(DEPENDENCIES std_msgs)
+generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(CATKIN_DEPENDS rospy std_msgs geometry_msgs visualization_msgs diagnostic_msgs message_runtime)
 

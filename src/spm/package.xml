@@ -13,12 +13,15 @@
   <depend>std_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>geometry_msgs</depend>
+  <exec_depend>tf2_ros</exec_depend>
   <depend>diagnostic_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>object_recognition</exec_depend>
   <exec_depend>attentive_robot</exec_depend>
   <exec_depend>apes_head</exec_depend>
   <exec_depend>rosbag</exec_depend>
+  <exec_depend>roslib</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-networkx</exec_depend>

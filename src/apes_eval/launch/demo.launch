@@ -10,6 +10,7 @@
   <arg name="tilt_limits_deg" default="[-60.0, 60.0]" doc="exploration field: the bundled scenes' head limits"/>
   <arg name="max_movements" default="0" doc="movements per base point; 0 = the exploration's configured value"/>
   <arg name="gui" default="false"/>
+  <arg name="rviz" default="$(arg gui)" doc="true: rviz with the shipped configuration (gui:=true is the same)"/>
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
   <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
   <arg name="record_depth" default="true"
@@ -19,7 +20,7 @@
   <include file="$(find apes_sim)/launch/sim.launch">
     <arg name="scene" value="$(arg scene)"/>
     <arg name="head" value="$(arg head)"/>
-    <arg name="gui" value="$(arg gui)"/>
+    <arg name="gui" value="$(arg rviz)"/>
     <arg name="camera_width" value="$(arg camera_width)"/>
   </include>
   <include file="$(find attentive_robot)/launch/discovery.launch"/>

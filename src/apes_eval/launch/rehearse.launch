@@ -7,8 +7,11 @@
   <arg name="out_dir" default="$(env PWD)/out/rehearsal"/>
   <arg name="head" default="simavr" doc="simavr | ideal"/>
   <arg name="camera_width" default="0"/>
+  <arg name="camera_rate" default="0.0"/>
+  <arg name="record_image_rate_hz" default="5.0"/>
   <arg name="max_movements" default="0"/>
   <arg name="record" default="false"/>
+  <arg name="rviz" default="false"/>
   <arg name="settle_s" default="5.0" doc="after the last merge, how long the operator watches before it ends"/>
 
   <include file="$(find spm)/launch/explore_place.launch">
@@ -17,12 +20,15 @@
     <arg name="sim_base_point" value="$(eval eval(arg('base_points'))[0])"/>
     <arg name="head" value="$(arg head)"/>
     <arg name="camera_width" value="$(arg camera_width)"/>
+    <arg name="camera_rate" value="$(arg camera_rate)"/>
+    <arg name="record_image_rate_hz" value="$(arg record_image_rate_hz)"/>
     <arg name="max_movements" value="$(arg max_movements)"/>
     <arg name="base_points" value="$(arg base_points)"/>
     <arg name="place" value="rehearsal"/>
     <arg name="database" value="$(arg out_dir)/places.db"/>
     <arg name="prompt" value="topic"/>
     <arg name="record" value="$(arg record)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
     <arg name="bag" value="$(arg out_dir)/mission.bag"/>
   </include>
   <node pkg="apes_eval" type="rehearsal_operator" name="rehearsal_operator" required="true" output="screen">

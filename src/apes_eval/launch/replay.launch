@@ -13,7 +13,9 @@
   <arg name="bundle" default="" doc="recognition model bundle; empty = the shipped default"/>
   <arg name="rate" default="1.0" doc="playback speed"/>
   <arg name="delay" default="0.5" doc="seconds after each advertise of the player, for subscribers to connect"/>
+  <arg name="rviz" default="false" doc="true: rviz with the shipped configuration, on the replayed mission"/>
   <param name="use_sim_time" value="true"/>
+  <include if="$(arg rviz)" file="$(find apes_head)/launch/rviz.launch"/>
 
   <node pkg="rosbag" type="play" name="play" output="log"
         args="--clock --pause --delay $(arg delay) --rate $(arg rate) $(arg bag) --topics /exploration/fixation /exploration/state

@@ -7,11 +7,13 @@
   <arg name="scene" default="lab" doc="bundled scene (lab, lounge) or a scene file path"/>
   <arg name="base_point" default="0" doc="where the robot stands at launch"/>
   <arg name="camera_width" default="0" doc="image width (same optics); 0 = the scene's"/>
+  <arg name="camera_rate" default="0.0" doc="camera rate in Hz; 0 = the scene's"/>
   <node pkg="apes_sim" type="sim_camera" name="sim_camera" respawn="true" output="screen">
     <rosparam command="load" file="$(find apes_sim)/config/sim.yaml"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="base_point" value="$(arg base_point)"/>
     <param name="width" value="$(arg camera_width)"/>
+    <param name="rate_hz" value="$(arg camera_rate)"/>
     <param name="publish_ground_truth" value="false"/>
     <param name="move_on_mission_next" value="true"/>
   </node>

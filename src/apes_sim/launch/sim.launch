@@ -22,5 +22,5 @@
     <param name="width" value="$(arg camera_width)"/>
   </node>
 
-  <node if="$(arg gui)" pkg="rviz" type="rviz" name="rviz" args="-d $(find apes_sim)/rviz/apes.rviz"/>
+  <include if="$(arg gui)" file="$(find apes_head)/launch/rviz.launch"/>
 </launch>

@@ -23,3 +23,10 @@ topics:
   - ground_truth/instances            # simulation only
 depth:
   - camera/depth_registered/image_raw # with the recorder's ~depth (ranges; ./apes eval discovery --bag cuts at them)
+# Recorded at most the recorder's ~image_rate_hz (0: every message), as ~throttled/<name> in the bag, with their
+# message types: the camera's 30 Hz stream and discovery's candidates (their masks) at every frame would fill a disk
+# (docs/field.md has the sizes); every fixation's own image and candidates are in exploration/fixation.
+throttled:
+  camera/rgb/image_raw: sensor_msgs/Image
+  camera/depth_registered/image_raw: sensor_msgs/Image
+  discovery/candidates: attentive_robot/ObjectCandidateArray

@@ -12,7 +12,8 @@ track_range_ratio: 1.25        # with ranges: a candidate continues no track at 
 literal_label_term: false      # eq. 3.1's third term as printed instead of the corrected count (docs/design.md, gap 4)
 database: ~/.ros/apes/places.db
 place: default                 # the place merged into at start-up (loaded when stored)
-frame_id: base_link            # frame of the published directions and markers
+frame_id: base_link            # the robot's frame: a base point's SSM and its markers
+place_frame: place             # the place's fixed frame (the first base point's): the SPM, on tf below frame_id
 head_height_m: 0.59            # head pan-tilt centre above frame_id's origin, m (centre of the marker sphere)
 marker_radius_m: 1.2           # radius of the marker sphere around the head, m
 label_wait_s: 10.0             # a done base point waits this long for the labels of all its fixations

@@ -17,7 +17,9 @@
   <arg name="scene" default="lab" doc="with sim: bundled scene name or scene file"/>
   <arg name="sim_base_point" default="0" doc="with sim: the base point the simulated robot stands at at launch"/>
   <arg name="camera_width" default="0" doc="with sim: image width (same optics); 0 = the scene's"/>
+  <arg name="camera_rate" default="0.0" doc="with sim: camera rate in Hz; 0 = the scene's"/>
   <arg name="max_movements" default="0" doc="fixations per base point; 0 = the exploration's configured value"/>
+  <arg name="rviz" default="false" doc="true: rviz with the shipped configuration (apes_head rviz.launch)"/>
   <arg name="head" default="$(eval 'simavr' if arg('sim') else 'serial')" doc="serial | simavr | ideal"/>
   <arg name="image" default="camera/rgb/image_raw" doc="the camera driver's colour image"/>
   <arg name="camera_info" default="camera/rgb/camera_info" doc="its camera_info"/>
@@ -29,6 +31,8 @@
   <arg name="record_depth" default="true"
        doc="with record: the depth image too (./apes eval discovery --bag then cuts at range jumps as the node did)"/>
   <arg name="bag" default="$(env HOME)/apes_$(arg place).bag" doc="the bag record:=true writes"/>
+  <arg name="record_image_rate_hz" default="5.0"
+       doc="with record: the camera's images at most this often (0: every frame; the Xtion's 30 Hz is ~1 GB/min)"/>
 
   <include file="$(find apes_head)/launch/head.launch">
     <arg name="head" value="$(arg head)"/>
@@ -39,6 +43,7 @@
     <arg name="scene" value="$(arg scene)"/>
     <arg name="base_point" value="$(arg sim_base_point)"/>
     <arg name="camera_width" value="$(arg camera_width)"/>
+    <arg name="camera_rate" value="$(arg camera_rate)"/>
   </include>
   <include file="$(find attentive_robot)/launch/discovery.launch">
     <arg name="image" value="$(arg image)"/>
@@ -63,10 +68,12 @@
   <node if="$(arg record)" pkg="spm" type="record_mission" name="record" output="log">
     <param name="bag" value="$(arg bag)"/>
     <param name="depth" value="$(arg record_depth)"/>
+    <param name="image_rate_hz" value="$(arg record_image_rate_hz)"/>
     <remap from="camera/rgb/image_raw" to="$(arg image)"/>
     <remap from="camera/rgb/camera_info" to="$(arg camera_info)"/>
     <remap from="camera/depth_registered/image_raw" to="$(arg depth)"/>
   </node>
+  <include if="$(arg rviz)" file="$(find apes_head)/launch/rviz.launch"/>
   <node pkg="spm" type="place_mission" name="place_mission" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/place_mission.yaml"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>

@@ -3,7 +3,9 @@
 and an SPM of 3 labelled nodes on spm/graph, markers (spheres, texts, a line list), a where_is answer and a stored
 place; a second base point with the objects shifted 5 deg in pan merges into the same 3 nodes (observations doubled);
 spm/pending_looks reports the objects not yet coherent after each fixation; recognize_place names the place of
-base point 1's SSM; export writes a file; a reset empties the SPM."""
+base point 1's SSM; export writes a file; a reset empties the SPM. The SPM is drawn in the place frame, nodes at
+their range where they have one; spm/ssm_markers draws the base point's SSM in base_link; spm/matches holds the
+second merge's pairs and the base's turn, which tf's base_link -> place carries."""
 
 import math
 import sys
@@ -16,12 +18,13 @@ import networkx as nx
 import numpy as np
 import rospy
 import rostest
+import tf2_ros
 from std_msgs.msg import UInt32
 from visualization_msgs.msg import Marker, MarkerArray
 
 from attentive_robot.msg import ExplorationState, LookTargets, ObjectCandidate
 from object_recognition.msg import LabelledCandidate, LabelledCandidateArray
-from spm.msg import SceneGraph
+from spm.msg import MergeMatches, SceneGraph
 from spm.srv import ExportPlace, ListPlaces, RecognizePlace, ResetPlace, WhereIs
 
 PLACE = "rostest_lab"
@@ -53,6 +56,11 @@ class SpmNodeTest(unittest.TestCase):
     def setUpClass(cls):
         cls.cond = threading.Condition()
         cls.graphs, cls.ssms, cls.markers, cls.pending = [], [], [], []
+        cls.ssm_markers, cls.matches = [], []
+        rospy.Subscriber("spm/ssm_markers", MarkerArray, cls.collect(cls.ssm_markers))
+        rospy.Subscriber("spm/matches", MergeMatches, cls.collect(cls.matches))
+        cls.tf = tf2_ros.Buffer()
+        cls.tf_listener = tf2_ros.TransformListener(cls.tf)
         rospy.Subscriber("spm/pending_looks", LookTargets, cls.collect(cls.pending))
         rospy.Subscriber("spm/graph", SceneGraph, cls.collect(cls.graphs))
         rospy.Subscriber("spm/ssm", SceneGraph, cls.collect(cls.ssms))
@@ -136,11 +144,20 @@ class SpmNodeTest(unittest.TestCase):
         self.assertEqual(kinds.count(Marker.LINE_LIST), 1)
         texts = sorted(x.text.split()[0] for x in markers.markers if x.type == Marker.TEXT_VIEW_FACING)
         self.assertEqual(texts, sorted(OBJECTS))
+        labels = {x.id: x.text.split()[0] for x in markers.markers if x.type == Marker.TEXT_VIEW_FACING}
         for x in markers.markers:
-            if x.type == Marker.SPHERE:  # on the sphere of 1.2 m around the head at 0.59 m
+            if x.type == Marker.SPHERE:  # at its range from the head at 0.59 m, 1.2 m without one; in the place frame
                 p = x.pose.position
-                self.assertAlmostEqual(math.sqrt(p.x**2 + p.y**2 + (p.z - 0.59) ** 2), 1.2, places=6)
-                self.assertEqual(x.header.frame_id, "base_link")
+                want = RANGES.get(labels[x.id], 1.2)
+                self.assertAlmostEqual(math.sqrt(p.x**2 + p.y**2 + (p.z - 0.59) ** 2), want, places=6)
+                self.assertEqual(x.header.frame_id, "place")
+        ssm_markers = self.wait_for(
+            self.ssm_markers, lambda m: sum(x.type == Marker.SPHERE for x in m.markers) == 3, "the SSM's markers"
+        )
+        self.assertTrue(all(x.header.frame_id == "base_link" for x in ssm_markers.markers if x.type == Marker.SPHERE))
+        t = self.tf.lookup_transform("base_link", "place", rospy.Time(0), rospy.Duration(10.0)).transform
+        self.assertAlmostEqual(t.translation.x, 0.0)  # the first base point's frame is the place's
+        self.assertAlmostEqual(t.rotation.w, 1.0)
         spheres = {x.id: x.color for x in markers.markers if x.type == Marker.SPHERE}
         colours = {(round(c.r, 3), round(c.g, 3), round(c.b, 3)) for c in spheres.values()}
         self.assertEqual(len(colours), 3, "one colour per label")
@@ -179,6 +196,22 @@ class SpmNodeTest(unittest.TestCase):
         places = self.list_places()
         k = places.places.index(PLACE)
         self.assertEqual((places.node_counts[k], places.base_points[k]), (3, 2))
+        # the merge's matches: each SSM node with its SPM node, and the base turned by the 5 deg shift (no
+        # translation: only the cup has a range, too few points for a planar motion)
+        matches = self.wait_for(self.matches, lambda m: m.base_point == 1, "the matches of base point 1")
+        self.assertEqual(len(matches.ssm_nodes), 3)
+        self.assertEqual(sorted(matches.merged_nodes), [0, 1, 2])
+        self.assertAlmostEqual(math.degrees(matches.base_pose.theta), -5.0, delta=1.0)
+        self.assertFalse(matches.planar)
+        deadline = time.time() + 10.0
+        yaw = None
+        while time.time() < deadline:  # tf's base_link -> place turns with it: the place seen from the turned base
+            q = self.tf.lookup_transform("base_link", "place", rospy.Time(0), rospy.Duration(5.0)).transform.rotation
+            yaw = math.degrees(2.0 * math.atan2(q.z, q.w))
+            if abs(yaw - 5.0) < 1.0:
+                break
+            time.sleep(0.2)
+        self.assertAlmostEqual(yaw, 5.0, delta=1.0)
         ssm = self.wait_for(self.ssms, lambda m: m.base_point == 1, "the SSM of base point 1")
         answer = self.recognize_place(ssm=ssm)
         self.assertEqual(answer.place, PLACE)

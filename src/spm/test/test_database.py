@@ -383,8 +383,12 @@ def test_base_point_ids_are_logged_in_merge_order(db_path):
         db.save("lab", make_graph(), base_point=3)
         db.save("lab", make_graph(), scene_models=0)  # an operator's save merges nothing
         db.save("lab", make_graph(), base_point=1)
-        db.save("office", make_graph(), base_point=7)
+        db.save("office", make_graph(), base_point=7, base_pose=(1.5, -0.5, 0.25))
         assert db.merged_base_points("lab") == [3, 1]
+        assert db.last_base_pose("office") == (1.5, -0.5, 0.25) and db.last_base_pose("lab") is None
+        with pytest.raises(ValueError, match="base_pose"):
+            db.save("office", make_graph(), base_pose=(1.0, 2.0))
+        assert db.merged_base_points("office") == [7]  # the refused save changed nothing
         assert db.merged_base_points("office") == [7]
         assert db.places()[0]["scene_models"] == 2
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from apes_common.geometry import wrap_angle
-from spm.graph import temporary_ssm
+from spm.graph import SceneGraph, temporary_ssm
 from spm.params import SpmParams
 from spm.registration import circular_median, match_registered, register, shift
 
@@ -84,3 +84,23 @@ def test_match_registered_recovers_the_offset_and_the_correspondences():
     correct = sum(i == j for i, j, _ in reg.pairs)
     assert correct >= 0.8 * n
     np.testing.assert_allclose(reg.ssm.directions[:, 1], np.clip(ssm_dirs[:, 1] + reg.dtilt, -np.pi / 2, np.pi / 2))
+
+
+def test_the_base_pose_is_the_registrations_motion_and_tf_carries_its_inverse():
+    from spm.registration import Registration, base_pose, move_planar, place_in_base
+
+    ssm = SceneGraph([[0.3, 0.0], [-0.4, 0.1]], ["a", "b"], [1, 1], [{"a": 1}, {"b": 1}], [0.9, 0.9], ranges=[2.0, 3.0])
+    yaw, t = math.radians(30.0), (1.5, -0.5)
+    moved = move_planar(ssm, yaw, t)
+    reg = Registration([(0, 0, 0.0), (1, 1, 0.0)], yaw, 0.0, moved, [], t)
+    x, y, turn, planar = base_pose(reg)
+    assert (x, y, turn, planar) == (1.5, -0.5, yaw, True)
+    # the base's own origin, moved by the motion, lands at the pose; the inverse brings it back
+    bx, by, byaw = place_in_base(x, y, turn)
+    c, s = math.cos(byaw), math.sin(byaw)
+    back = (c * x - s * y + bx, s * x + c * y + by)  # the base's position in the place, seen from the base
+    np.testing.assert_allclose(back, (0.0, 0.0), atol=1e-12)
+    assert byaw == -yaw
+    assert base_pose(None) == (0.0, 0.0, 0.0, True)  # the first base point: the place frame itself
+    turn_only = Registration([], 0.2, 0.0, ssm, [], None)
+    assert base_pose(turn_only) == (0.0, 0.0, 0.2, False)

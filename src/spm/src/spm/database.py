@@ -124,10 +124,12 @@ def _migrate_to_2(conn: sqlite3.Connection) -> None:
 
 
 def _migrate_to_3(conn: sqlite3.Connection) -> None:
-    """Schema 3: the id of the base point each save merged (NULL: a save without one, or a row of schema 2), and the
+    """Schema 3: the id of the base point each save merged and the base's pose there in the place frame as the
+    registration estimated it (x, y metres, yaw radians; NULL: a save without one, or a row of schema 2), and the
     operator's missions, one per place name (spm.mission.MissionLedger): the base points planned, the one the
     operator last sent the robot to, and whether the mission is running, finished or ended by the operator."""
-    conn.execute("ALTER TABLE scene_models ADD COLUMN base_point INTEGER")
+    for column in ("base_point INTEGER", "base_x REAL", "base_y REAL", "base_yaw REAL"):
+        conn.execute(f"ALTER TABLE scene_models ADD COLUMN {column}")
     _execute_all(
         conn,
         """
@@ -308,11 +310,22 @@ class PlaceDatabase:
         )
 
     # ------------------------------------------------------------------- writes
-    def save(self, place: str, graph: SceneGraph, scene_models: int = 1, base_point: int | None = None) -> None:
+    def save(
+        self,
+        place: str,
+        graph: SceneGraph,
+        scene_models: int = 1,
+        base_point: int | None = None,
+        base_pose: Sequence[float] | None = None,
+    ) -> None:
         """Replace the stored SPM of a place (creating the place) by graph, in one transaction.
 
         scene_models: how many scene models this save merges into the place (added to its count and logged);
-        base_point: the id of the base point whose scene model it merges (logged; merged_base_points)."""
+        base_point: the id of the base point whose scene model it merges (logged; merged_base_points); base_pose:
+        (x, y, yaw) of the base there in the place frame (logged; last_base_pose)."""
+        pose = (None, None, None) if base_pose is None else tuple(float(v) for v in base_pose)
+        if len(pose) != 3:
+            raise ValueError(f"base_pose must be (x, y, yaw), got {base_pose!r}")
         if not isinstance(place, str) or not place:
             raise ValueError(f"place name must be a non-empty string, got {place!r}")
         n = len(graph)
@@ -364,8 +377,10 @@ class PlaceDatabase:
                 (feature_dim, int(scene_models), now, place_id),
             )
             conn.execute(
-                "INSERT INTO scene_models (place_id, merged, nodes, edges, time, base_point) VALUES (?, ?, ?, ?, ?, ?)",
-                (place_id, int(scene_models), n, len(edge_rows), now, None if base_point is None else int(base_point)),
+                "INSERT INTO scene_models (place_id, merged, nodes, edges, time, base_point, base_x, base_y, base_yaw)"
+                " VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (place_id, int(scene_models), n, len(edge_rows), now, None if base_point is None else int(base_point))
+                + pose,
             )
             conn.execute("COMMIT")
         except BaseException:
@@ -400,6 +415,15 @@ class PlaceDatabase:
             (place,),
         ).fetchall()
         return [int(r[0]) for r in rows]
+
+    def last_base_pose(self, place: str) -> tuple[float, float, float] | None:
+        """(x, y, yaw) of the base in the place frame at the last merge that logged one; None when none did."""
+        row = self._conn.execute(
+            "SELECT s.base_x, s.base_y, s.base_yaw FROM scene_models s JOIN places p ON p.id = s.place_id"
+            " WHERE p.name = ? AND s.base_x IS NOT NULL ORDER BY s.id DESC LIMIT 1",
+            (place,),
+        ).fetchone()
+        return None if row is None else (float(row[0]), float(row[1]), float(row[2]))
 
     # ----------------------------------------------------------------- missions
     def mission(self, place: str) -> dict | None:

@@ -20,17 +20,51 @@ TOPICS_FILE = Path(__file__).resolve().parents[2] / "config" / "recorded_topics.
 INFO_TOPIC = "apes/mission_info"
 
 
+def _topics_file(path: str | Path) -> dict:
+    data = yaml.safe_load(Path(path).read_text()) or {}
+    unknown = set(data) - {"topics", "depth", "throttled"}
+    if unknown:
+        raise ValueError(f"{path}: unknown keys {sorted(unknown)} (expected topics, depth, throttled)")
+    for key in data:
+        names = data[key] or ([] if key != "throttled" else {})
+        if key == "throttled":
+            typed = isinstance(names, dict) and all(isinstance(t, str) and "/" in t for t in names.values())
+            if not typed:
+                raise ValueError(f"{path}: throttled must map topic names to message types (pkg/Type)")
+            names = list(names)
+        if not isinstance(names, list) or not all(isinstance(n, str) and n and not n.startswith("~") for n in names):
+            raise ValueError(f"{path}: {key} must be a list of topic names")
+    if not data.get("topics"):
+        raise ValueError(f"{path}: topics must be a list of topic names")
+    return data
+
+
 def recorded_topics(depth: bool = True, path: str | Path = TOPICS_FILE) -> list[str]:
     """The recorded topic names (relative), the depth image's with depth; ValueError (one line) for a list that is
     not one."""
-    data = yaml.safe_load(Path(path).read_text()) or {}
-    unknown = set(data) - {"topics", "depth"}
-    if unknown:
-        raise ValueError(f"{path}: unknown keys {sorted(unknown)} (expected topics, depth)")
-    names = list(data.get("topics") or []) + (list(data.get("depth") or []) if depth else [])
-    if not names or not all(isinstance(n, str) and n and not n.startswith("~") for n in names):
-        raise ValueError(f"{path}: topics must be a list of topic names")
-    return names
+    data = _topics_file(path)
+    return list(data["topics"]) + (list(data.get("depth") or []) if depth else [])
+
+
+def throttled_topics(path: str | Path = TOPICS_FILE) -> dict[str, str]:
+    """The recorded topics that are recorded at most the recorder's image rate (the camera's images, discovery's
+    candidates): name -> message type (pkg/Type)."""
+    return dict(_topics_file(path).get("throttled") or {})
+
+
+class RateLimit:
+    """Keeps a stream's messages at most rate_hz apart by their stamps (0: keeps every one); a stamp that goes back
+    (a restarted clock, a replayed bag) starts again."""
+
+    def __init__(self, rate_hz: float):
+        self.period = 1.0 / rate_hz if rate_hz > 0 else 0.0
+        self.last: float | None = None
+
+    def keep(self, stamp_s: float) -> bool:
+        if self.period == 0.0 or self.last is None or stamp_s < self.last or stamp_s - self.last >= self.period:
+            self.last = stamp_s
+            return True
+        return False
 
 
 def code_revision(root: str | Path = TOPICS_FILE.parents[3]) -> str:

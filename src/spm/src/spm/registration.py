@@ -328,3 +328,22 @@ def match_registered(ssm: SceneGraph, spm: SceneGraph, params: SpmParams, loops:
         final_cost = gate_distance(final_cost, shifted, spm, params.match_distance_m)
     final = assign(final_cost, params.match_threshold)
     return Registration(final, dpan, dtilt, shifted, first, translation)
+
+
+def base_pose(reg: Registration | None) -> tuple[float, float, float, bool]:
+    """(x, y, yaw, planar): the base at the registered base point in the SPM's frame (the place frame: the first base
+    point's), from the registration's motion of the SSM into it (a point p of the SSM lies at R(yaw) p + (x, y) in
+    the place); planar False: directions only, the turn known and the translation not (0, 0). None (the first base
+    point): the place frame's origin."""
+    if reg is None:
+        return 0.0, 0.0, 0.0, True
+    if reg.translation is None:
+        return 0.0, 0.0, float(reg.dpan), False
+    return float(reg.translation[0]), float(reg.translation[1]), float(reg.dpan), True
+
+
+def place_in_base(x: float, y: float, yaw: float) -> tuple[float, float, float]:
+    """The place frame's origin and heading in the base's frame, for a base at (x, y, yaw) in the place: the
+    inverse motion (what tf's base_link -> place transform is)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return -(c * x + s * y), -(-s * x + c * y), -yaw

@@ -1,10 +1,12 @@
 """Scene graphs <-> spm messages, and the SPM as markers on the sphere around the head. Message classes only, no
 rospy: the node calls these at its edge.
 
-Markers (namespace: what): ``nodes``: one SPHERE per node at head + marker_radius * direction, coloured by label
-(:func:`label_rgba`, a stable colour per label); ``labels``: one TEXT_VIEW_FACING per node, "label xN" just above its
-sphere; ``edges``: one LINE_LIST of all edges (absent when the graph has none). The array starts with a DELETEALL so a
-smaller SPM leaves no stale markers.
+Markers (namespace: what): ``nodes``: one SPHERE per node where the object is (the head centre plus its range along
+its direction; marker_radius where the range is unknown), coloured by label (:func:`label_rgba`, a stable colour per
+label); ``labels``: one TEXT_VIEW_FACING per node, "label xN" just above its sphere; ``edges``: one LINE_LIST of all
+edges (absent when the graph has none). The array starts with a DELETEALL so a smaller SPM leaves no stale markers.
+The SPM is drawn in the place frame, a base point's SSM in base_link; :func:`match_markers` draws a merge's matches
+(thesis Fig. 3.7): the SSM registered into the place frame, and a line from each of its matched nodes to its SPM node.
 """
 
 from __future__ import annotations
@@ -12,14 +14,14 @@ from __future__ import annotations
 from collections import Counter
 
 import numpy as np
-from geometry_msgs.msg import Point, Quaternion, Vector3
+from geometry_msgs.msg import Point, Pose2D, Quaternion, Vector3
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_common.geometry import direction_to_vector
 from spm.display import label_rgba
 from spm.graph import SceneGraph
-from spm.msg import SceneEdge, SceneNode
+from spm.msg import MergeMatches, SceneEdge, SceneNode
 from spm.msg import SceneGraph as SceneGraphMsg
 from spm.query import vote_shares
 
@@ -76,19 +78,27 @@ def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, scale, rgba) -> 
     return m
 
 
+MATCH_RGBA = (1.0, 1.0, 0.2, 0.9)
+
+
 def node_positions(graph: SceneGraph, head_height_m: float, radius_m: float) -> np.ndarray:
-    """(n, 3) marker positions: the head centre (0, 0, head_height) plus radius times each node's direction."""
+    """(n, 3) marker positions: the head centre (0, 0, head_height) plus each node's range (radius where unknown)
+    times its direction."""
     if len(graph) == 0:
         return np.zeros((0, 3))
-    return np.array([0.0, 0.0, head_height_m]) + radius_m * direction_to_vector(graph.pan, graph.tilt)
+    reach = np.where(np.isfinite(graph.ranges), graph.ranges, radius_m)
+    return np.array([0.0, 0.0, head_height_m]) + reach[:, None] * direction_to_vector(graph.pan, graph.tilt)
 
 
-def spm_markers(graph: SceneGraph, frame_id: str, stamp, head_height_m: float, radius_m: float) -> MarkerArray:
-    """The graph as markers on the sphere around the head (module docstring)."""
+def spm_markers(
+    graph: SceneGraph, frame_id: str, stamp, head_height_m: float, radius_m: float, size_m: float | None = None
+) -> MarkerArray:
+    """The graph as markers where its objects are (module docstring); size_m: the spheres' diameter (default
+    0.06 marker_radius)."""
     out = MarkerArray()
     out.markers.append(Marker(action=Marker.DELETEALL, ns=""))
     xyz = node_positions(graph, head_height_m, radius_m)
-    size = 0.06 * radius_m
+    size = 0.06 * radius_m if size_m is None else float(size_m)
     for k in range(len(graph)):
         label = str(graph.labels[k])
         m = _marker("nodes", k, Marker.SPHERE, frame_id, stamp, (size, size, size), label_rgba(label))
@@ -104,4 +114,45 @@ def spm_markers(graph: SceneGraph, frame_id: str, stamp, head_height_m: float, r
             e.points.append(Point(*(float(v) for v in xyz[i])))
             e.points.append(Point(*(float(v) for v in xyz[j])))
         out.markers.append(e)
+    return out
+
+
+def matches_msg(result, place: str, frame_id: str, stamp) -> MergeMatches:
+    """A merge (spm.place_model.BasePointMerge) as a spm/MergeMatches message: its pairs and the base's pose."""
+    from spm.registration import base_pose
+
+    reg = result.registration
+    pairs = [] if reg is None else reg.pairs
+    x, y, yaw, planar = base_pose(reg)
+    msg = MergeMatches(place=place, base_point=int(result.base_point), planar=bool(planar))
+    msg.header.frame_id, msg.header.stamp = frame_id, stamp
+    msg.ssm_nodes = [int(p[0]) for p in pairs]
+    msg.spm_nodes = [int(p[1]) for p in pairs]
+    msg.costs = [float(p[2]) if len(p) > 2 else 0.0 for p in pairs]
+    msg.merged_nodes = [int(k) for k in result.node_index]
+    msg.base_pose = Pose2D(x=x, y=y, theta=yaw)
+    return msg
+
+
+def match_markers(result, frame_id: str, stamp, head_height_m: float, radius_m: float) -> MarkerArray:
+    """A merge's matches in the place frame (module docstring): the SSM as registered (small cubes, its labels'
+    colours) and one LINE_LIST from each matched SSM node to the SPM node it was matched with."""
+    out = MarkerArray()
+    out.markers.append(Marker(action=Marker.DELETEALL, ns=""))
+    reg = result.registration
+    if reg is None:
+        return out
+    ssm_xyz = node_positions(reg.ssm, head_height_m, radius_m)
+    spm_xyz = node_positions(result.previous, head_height_m, radius_m)
+    size = 0.04 * radius_m
+    for k in range(len(reg.ssm)):
+        m = _marker("ssm", k, Marker.CUBE, frame_id, stamp, (size, size, size), label_rgba(str(reg.ssm.labels[k])))
+        m.pose.position = Point(*(float(v) for v in ssm_xyz[k]))
+        out.markers.append(m)
+    if reg.pairs:
+        lines = _marker("matches", 0, Marker.LINE_LIST, frame_id, stamp, (0.2 * size, 0, 0), MATCH_RGBA)
+        for p in reg.pairs:
+            lines.points.append(Point(*(float(v) for v in ssm_xyz[int(p[0])])))
+            lines.points.append(Point(*(float(v) for v in spm_xyz[int(p[1])])))
+        out.markers.append(lines)
     return out
