@@ -436,3 +436,68 @@ def test_scene_random_writes_a_scene_that_loads_and_refuses_a_bad_seed(tmp_path)
     bad = apes("scene", "random", "--out", str(tmp_path / "x.yaml"))
     assert bad.returncode == 2 and bad.stdout == "" and "--seed" in bad.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "x.yaml").exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--base-points", "0,first"], "--base-points 0,first: expected comma-separated integers"),
+        (["--base-points", ""], "--base-points '': expected comma-separated integers"),
+        (["--base-points", "0,7"], "--base-points 0,7: lab has base points 0..1, not 7"),
+        (["--base-points=-1"], "lab has base points 0..1, not -1"),
+        (["--base-points", "1,1"], "--base-points 1,1: base point 1 given twice"),
+        (["--scene", "no_such_scene_here"], "no_such_scene_here: no such bundled scene"),
+        (["--max-movements", "-1"], "--max-movements must be >= 0"),
+        (["--timeout", "0"], "--timeout must be > 0 s"),
+    ],
+)
+def test_rehearse_bad_inputs_are_one_line_errors_before_any_launch(cli, capsys, monkeypatch, tmp_path, args, message):
+    monkeypatch.setattr(cli, "_run_launch", lambda *a: pytest.fail("launched"))
+    rc, out, err = run_cli(cli, capsys, "rehearse", "--out", str(tmp_path / "r"), *args)
+    assert rc == 2 and out == ""
+    assert len(err) == 1 and err[0].startswith("apes rehearse: error: ") and message in err[0], err
+    assert not (tmp_path / "r").exists()
+
+
+def test_help_lists_rehearse():
+    proc = apes("--help")
+    assert proc.returncode == 0 and "rehearse" in proc.stdout.split("positional arguments:")[0]
+    assert "explore_place.launch" in proc.stdout
+
+
+def test_rehearse_clears_an_earlier_run_s_files_and_reports_the_summary(cli, capsys, monkeypatch, tmp_path):
+    """Without a launch (a stand-in for roslaunch): the stale summary, bag and database are gone before it starts,
+    the launch gets the options, the last stdout line is rehearsal.json's keys with the command's wall time."""
+    import json
+
+    out = tmp_path / "r"
+    out.mkdir()
+    for name in ("rehearsal.json", "mission.bag", "places.db", "places.db-wal", "places.db-shm"):
+        (out / name).write_text("stale")
+    launched = []
+
+    def launch(cmd, env, timeout):
+        assert not any((out / n).exists() for n in ("rehearsal.json", "mission.bag", "places.db", "places.db-wal"))
+        launched.append(cmd)
+        summary = {"base_points": [1, 0], "base_points_merged": 2, "explorations_started": [1, 0], "gos": [0]}
+        summary |= {"explored_without_go": 0, "place_mission_starts": 1, "wall_s": 12.5}
+        (out / "rehearsal.json").write_text(json.dumps(summary))
+        return 0
+
+    monkeypatch.setattr(cli, "_run_launch", launch)
+    rc, stdout, err = run_cli(cli, capsys, "rehearse", "--base-points", "1,0", "--head", "ideal", "--out", str(out))
+    assert rc == 0, err
+    (cmd,) = launched
+    assert cmd[:2] == ["roslaunch", "-p"] and "rehearse.launch" in cmd
+    assert {"base_points:=[1, 0]", "head:=ideal", f"out_dir:={out.resolve()}", "record:=false"} <= set(cmd)
+    result = json.loads(stdout.strip().splitlines()[-1])
+    assert result["base_points_merged"] == 2 and result["explorations_started"] == [1, 0]
+    assert result["bag_replayable"] is None and result["rehearsal_wall_s"] == 12.5
+    assert result["mission_status"] is None  # the stand-in wrote no database
+
+
+def test_rehearse_that_runs_past_its_timeout_is_a_one_line_failure(cli, capsys, monkeypatch, tmp_path):
+    monkeypatch.setattr(cli, "_run_launch", lambda cmd, env, timeout: None)
+    rc, out, err = run_cli(cli, capsys, "rehearse", "--out", str(tmp_path / "r"), "--timeout", "5")
+    assert rc == 1 and out == ""
+    assert err[-1] == "apes rehearse: error: the rehearsal did not finish within 5 s"

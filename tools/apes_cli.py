@@ -647,13 +647,12 @@ def cmd_demo(args: argparse.Namespace) -> int:
         f"hold_s:={args.hold}",
     ]
     log(f"apes demo: {' '.join(cmd)}")
-    try:
-        proc = subprocess.run(cmd, stdout=sys.stderr, stderr=sys.stderr, env=env, timeout=args.timeout)
-    except subprocess.TimeoutExpired:
-        raise CommandFailed(f"the mission did not finish within {args.timeout:.0f} s") from None
+    status = _run_launch(cmd, env, args.timeout)  # stopped as by Ctrl-C past the timeout: its nodes end too
+    if status is None:
+        raise CommandFailed(f"the mission did not finish within {args.timeout:.0f} s")
     summary = out / "summary.json"
     if not summary.exists():
-        raise CommandFailed(f"the mission ended (roslaunch exit {proc.returncode}) without writing {summary}")
+        raise CommandFailed(f"the mission ended (roslaunch exit {status}) without writing {summary}")
     figures = json.loads(summary.read_text())
     if figures.get("errors"):
         raise CommandFailed(f"{'; '.join(figures['errors'])} (outputs of the base points before it in {out})")
@@ -661,9 +660,161 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return emit(figures)
 
 
+# The files of an earlier rehearsal that must not pass for this one's: its summary, its bag and its place database
+# (with SQLite's write-ahead log: a stale one would be read back into a new database of the same name).
+REHEARSAL_STALE = ("rehearsal.json", "mission.bag", "mission.bag.active", "places.db", "places.db-wal")
+REHEARSAL_STALE += ("places.db-shm", "places.db-journal")
+REHEARSAL_PLACE = "rehearsal"  # rehearse.launch's place name
+
+
+def _base_points_of(scene_name: str, text: str | None, option: str = "--base-points") -> list[int]:
+    """--base-points as the ids of base points of the scene, in order: one-line usage errors otherwise."""
+    from apes_sim.scene import load_scene
+
+    bps = _int_list(text, option)
+    if not bps:
+        raise UsageError(f"{option} {text!r}: expected comma-separated integers, e.g. 0,1")
+    twice = sorted({b for b in bps if bps.count(b) > 1})
+    if twice:
+        raise UsageError(f"{option} {text}: base point {twice[0]} given twice")
+    scene = load_scene(scene_name)  # an unknown scene: a SceneError, exit 2
+    n = len(scene.base_points)
+    for b in bps:
+        if not 0 <= b < n:
+            raise UsageError(f"{option} {text}: {scene.name} has base points 0..{n - 1}, not {b}")
+    return bps
+
+
+def _run_launch(cmd: list[str], env: dict, timeout: float) -> int | None:
+    """roslaunch cmd as a subprocess, its output on stderr; its exit status, or None when it ran past timeout (it
+    is then stopped as Ctrl-C stops it, SIGINT, so that its nodes end too). A Ctrl-C or SIGTERM of this command
+    stops it the same way before the KeyboardInterrupt goes on."""
+    import signal
+    import time
+
+    def stop(proc: subprocess.Popen) -> None:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=40)  # roslaunch's own escalation: SIGINT, 15 s, SIGTERM, 2 s, SIGKILL
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+    def terminated(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminated)
+    proc = subprocess.Popen(cmd, stdout=sys.stderr, stderr=sys.stderr, env=env)
+    try:
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None:
+            if time.monotonic() >= deadline:
+                stop(proc)
+                return None
+            time.sleep(0.2)
+        return proc.returncode
+    except KeyboardInterrupt:
+        stop(proc)
+        raise
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _bag_replayable(out: Path, merges: int) -> tuple[bool, dict]:
+    """Whether OUT/mission.bag replayed (apes_eval.replay.replay_bag into OUT/replay) gives the rehearsal's stored
+    place model (OUT/places.db, place "rehearsal") again; with the node counts of both."""
+    import shutil
+
+    from apes_eval.replay import replay_bag, same_place_model
+    from spm.database import PlaceDatabase
+
+    bag = out / "mission.bag"
+    if not bag.is_file():
+        log(f"apes rehearse: no bag at {bag}: not replayable")
+        return False, {}
+    with PlaceDatabase(out / "places.db") as db:
+        try:
+            stored = db.load(REHEARSAL_PLACE)
+        except KeyError:
+            log(f"apes rehearse: no place {REHEARSAL_PLACE!r} stored in {out / 'places.db'}: nothing to compare with")
+            return False, {}
+    shutil.rmtree(out / "replay", ignore_errors=True)  # an earlier replay's database would pass for this one's
+    log(f"apes rehearse: replaying {bag} ({merges} base points)")
+    replayed, replay_log = replay_bag(bag, out / "replay", merges=merges)
+    nodes = {"place_nodes": len(stored), "replay_nodes": None if replayed is None else len(replayed)}
+    if replayed is None:
+        log(f"apes rehearse: the replay did not merge {merges} base points (its log: {replay_log})")
+        return False, nodes
+    same = same_place_model(stored, replayed)
+    if not same:
+        log(f"apes rehearse: the replay's place model differs from the stored one (its log: {replay_log})")
+    return same, nodes
+
+
+def cmd_rehearse(args: argparse.Namespace) -> int:
+    """The robot's own launch file (spm explore_place.launch) rehearsed on the simulated robot with a scripted
+    operator (apes_eval rehearse.launch, a private master); --record: the mission's bag replayed and its place model
+    compared with the stored one."""
+    import time
+
+    t0 = time.monotonic()
+    out = Path(args.out).resolve()
+    for name in ("max_movements", "camera_width"):
+        if getattr(args, name) < 0:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(args, name)}")
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout must be > 0 s, got {args.timeout}")
+    bps = _base_points_of(args.scene, args.base_points)
+    out.mkdir(parents=True, exist_ok=True)
+    for old in REHEARSAL_STALE:  # the mission must start anew: a stored one would be over, or resumed
+        (out / old).unlink(missing_ok=True)
+    port = _free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    cmd = ["roslaunch", "-p", str(port), "apes_eval", "rehearse.launch", f"scene:={args.scene}"]
+    cmd += [f"base_points:={json.dumps(bps)}", f"out_dir:={out}", f"head:={args.head}"]
+    cmd += [f"max_movements:={args.max_movements}", f"camera_width:={args.camera_width}"]
+    cmd += [f"record:={'true' if args.record else 'false'}"]
+    log(f"apes rehearse: {' '.join(cmd)}")
+    try:
+        rc = _run_launch(cmd, env, args.timeout)
+    except KeyboardInterrupt:
+        raise CommandFailed(f"interrupted; the rehearsal's files in {out}") from None
+    path = out / "rehearsal.json"
+    summary = json.loads(path.read_text()) if path.is_file() else None
+    if rc is None:
+        merged = "" if summary is None else f" ({summary['base_points_merged']} of {len(bps)} base points merged)"
+        raise CommandFailed(f"the rehearsal did not finish within {args.timeout:.0f} s{merged}")
+    if summary is None:
+        raise CommandFailed(f"the rehearsal ended (roslaunch exit {rc}) without writing {path}")
+    from spm.database import PlaceDatabase
+
+    mission = None
+    if (out / "places.db").is_file():
+        with PlaceDatabase(out / "places.db") as db:
+            mission = db.mission(REHEARSAL_PLACE)
+    result = {"scene": args.scene, "head": args.head, "out": str(out), **summary}
+    result["rehearsal_wall_s"] = summary.get("wall_s")
+    result["mission_status"] = None if mission is None else mission["status"]
+    result["bag_replayable"] = None
+    if args.record:
+        merges = int(summary["base_points_merged"])
+        result["bag_replayable"], nodes = _bag_replayable(out, merges) if merges > 0 else (False, {})
+        result.update(nodes)
+    result["wall_s"] = round(time.monotonic() - t0, 1)
+    if result["explored_without_go"] or result["place_mission_starts"] != 1:
+        log(
+            f"apes rehearse: {result['explored_without_go']} base points explored without the operator's go, "
+            f"place_mission started {result['place_mission_starts']} times"
+        )
+    log(f"apes rehearse: {summary['base_points_merged']} of {len(bps)} base points merged; files in {out}")
+    return emit(result)
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{demo,bench,eval,sweep,train,dataset,place,report}")
+    commands = "{demo,rehearse,bench,eval,sweep,train,dataset,place,report,scene}"
+    sub = p.add_subparsers(dest="command", required=True, metavar=commands)
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
     demo.add_argument("--scene", default="lab", help="bundled scene name or scene file")
@@ -686,6 +837,29 @@ def parser() -> argparse.ArgumentParser:
         help="seconds to keep the robot and rviz up after the mission (Ctrl-C: sooner)",
     )
     demo.set_defaults(func=cmd_demo)
+
+    rh = sub.add_parser(
+        "rehearse",
+        help="rehearse the robot's launch file (spm explore_place.launch) on the simulated robot with a scripted "
+        "operator, outputs under out/rehearsal/",
+    )
+    rh.add_argument("--scene", default="lab", help="bundled scene name or scene file")
+    rh.add_argument("--base-points", default="0,1", help="comma-separated base points, in order (default 0,1)")
+    rh.add_argument(
+        "--record",
+        action="store_true",
+        help="record the mission to OUT/mission.bag, then replay it and compare its place model with the stored one",
+    )
+    rh.add_argument(
+        "--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr (as the robot) or ideal"
+    )
+    rh.add_argument(
+        "--max-movements", type=int, default=0, help="movements per base point; 0 = the exploration's configured value"
+    )
+    rh.add_argument("--camera-width", type=int, default=0, help="camera image width; 0 = the scene's")
+    rh.add_argument("--out", default=str(ROOT / "out" / "rehearsal"), help="output folder")
+    rh.add_argument("--timeout", type=float, default=1800.0, help="give up on the rehearsal after this many seconds")
+    rh.set_defaults(func=cmd_rehearse)
 
     bench = sub.add_parser("bench", help="benchmarks (ratios against a baseline in the same run)")
     bench.add_argument("what", choices=["head", "sim", "discovery", "recognition", "spm", "matching", "backbones"])

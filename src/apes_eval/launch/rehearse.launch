@@ -1,7 +1,8 @@
 <launch>
   <!-- The rehearsal of the robot's own launch file (spm explore_place.launch) on the simulated robot, with a
        scripted operator (apes_eval/rehearsal_operator) that gives the go on mission/next after each merge, writes
-       out_dir/rehearsal.json and then ends the launch. `./apes rehearse` runs this. -->
+       out_dir/rehearsal.json and then ends the launch. `./apes rehearse` runs this, in an out_dir it empties first:
+       by hand, give an out_dir without a places.db (its stored mission would be over already, nothing explored). -->
   <arg name="scene" default="lab"/>
   <arg name="base_points" default="[0, 1]"/>
   <arg name="out_dir" default="$(env PWD)/out/rehearsal"/>

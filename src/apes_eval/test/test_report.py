@@ -168,3 +168,30 @@ def test_the_apf_figure_peaks_at_the_lone_candidate_and_draws_the_scanpath():
     cx, cy = (int(round(c)) for c in mosaic.direction_to_mosaic_px(np.radians(15.0), np.radians(5.0)))
     column = with_path[cy - 4 : cy + 5, cx].min(axis=1)  # the arc passes within 2 deg of (15, 5) deg
     assert column.max() > 200 and img[cy - 4 : cy + 5, cx].min(axis=1).max() < 200  # white: the scanpath
+
+
+def test_fig_3_7_pairs_each_merge_with_the_place_models_before_and_after_and_draws_its_matches():
+    from apes_eval.mission_report import MATCH_BGR, merge_figure, merge_records
+    from apes_eval.stitching import EquirectMosaic
+
+    def graph(pans_deg, labels):
+        n = len(labels)
+        dirs = [[np.radians(p), 0.0] for p in pans_deg]
+        return SceneGraph(dirs, labels, [1] * n, [Counter({lab: 1}) for lab in labels], [0.9] * n)
+
+    ssm0, ssm1 = graph([0, 20], ["cup", "book"]), graph([-10, 10, 30], ["cup", "book", "mug"])
+    spm1, spm2 = ssm0, graph([0, 20, 40], ["cup", "book", "mug"])
+    # base point 0 opened the place (no matches); base point 1 matched its nodes 0 and 1 and added node 2
+    merges = merge_records({0: ssm0, 1: ssm1}, {1: spm1, 2: spm2}, [(0, [], [0, 1]), (1, [0, 1], [0, 1, 2])])
+    assert [(m["base_point"], m["pairs"]) for m in merges] == [(0, []), (1, [(0, 0), (1, 1)])]
+    assert merges[1]["spm"] is spm2
+    assert merge_records({1: ssm1}, {}, [(1, [0], [0, 1, 2])]) == []  # a merge without its graphs is left out
+    mosaic = EquirectMosaic((-60.0, 60.0), (-30.0, 30.0), 0.5)
+    img = merge_figure(mosaic, ssm1, mosaic, spm2, merges[1]["pairs"])
+    assert img.shape == (2 * mosaic.height + 12, mosaic.width, 3)
+    rgb = np.array(MATCH_BGR[::-1])
+    line = np.all(np.abs(img.astype(int) - rgb) < 40, axis=2)
+    rows = np.flatnonzero(line.any(axis=1))
+    # the match lines cross the gap between the SSM's panel (top) and the place model's (bottom)
+    assert rows.min() < mosaic.height and rows.max() > mosaic.height + 12
+    assert line[mosaic.height : mosaic.height + 12].any()

@@ -17,6 +17,7 @@ topics:
   - recognition/labelled_candidates
   - spm/graph
   - spm/ssm
+  - spm/matches                       # each merge's pairs and the base's estimated pose (the report's Fig. 3.7)
   - spm/pending_looks
   - diagnostics
   - ground_truth/objects              # simulation only

@@ -43,6 +43,7 @@ CANDIDATES = "/discovery/candidates"
 CAMERA_INFO = "/camera/rgb/camera_info"
 SPM_GRAPH = "/spm/graph"
 SSM = "/spm/ssm"
+MATCHES = "/spm/matches"
 # each topic the offline tools read -> its message type (rosbags' names)
 TOPIC_TYPES = {
     LABELLED: "object_recognition/msg/LabelledCandidateArray",
@@ -58,6 +59,7 @@ TOPIC_TYPES = {
     CAMERA_INFO: "sensor_msgs/msg/CameraInfo",
     SPM_GRAPH: "spm/msg/SceneGraph",
     SSM: "spm/msg/SceneGraph",
+    MATCHES: "spm/msg/MergeMatches",
 }
 # topics of one type told apart by a word of their name (the first that matches; "" matches any)
 NAME_HINTS = {INSTANCES: "instances", DEPTH: "depth", IMAGE: "", SSM: "ssm", SPM_GRAPH: "graph", INFO: "mission_info"}

@@ -22,7 +22,10 @@ from apes_eval.bag_eval import (
     INFO,
     JOINTS,
     LABELLED,
+    MATCHES,
     OBJECTS,
+    SPM_GRAPH,
+    SSM,
     STATE,
     BagError,
     camera_from_info,
@@ -32,10 +35,8 @@ from apes_eval.bag_eval import (
     open_bag,
     stamp_s,
 )
-from apes_eval.mission_report import BasePointRecord, write_report
+from apes_eval.mission_report import BasePointRecord, merge_records, write_report
 from apes_eval.stitching import EquirectMosaic
-
-SPM_GRAPH = "/spm/graph"
 
 
 def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2, deg_per_px: float = 0.25) -> dict:
@@ -45,7 +46,8 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
     from spm.ros_msgs import graph_from_msg  # message classes on import: here, not for the module's importers
 
     path, out_dir = Path(path), Path(out_dir)
-    topics = (IMAGE, CAMERA_INFO, JOINTS, FIXATIONS, STATE, OBJECTS, SPM_GRAPH, LABELLED, INFO)
+    topics = (IMAGE, CAMERA_INFO, JOINTS, FIXATIONS, STATE, OBJECTS, SPM_GRAPH, LABELLED, INFO, SSM, MATCHES)
+    ssms, spms, matches = {}, {}, []  # for Fig. 3.7 (mission_report.merge_records)
     info: dict = {}
     records: dict[int, BasePointRecord] = {}
     current: BasePointRecord | None = None
@@ -125,15 +127,21 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
                     rec.labels.append((int(msg.fixation_index), cands))
             elif topic == SPM_GRAPH:
                 spm = graph_from_msg(msg)  # reads the fields only: a rosbags message will do
+                spms[int(msg.base_point)] = spm
+            elif topic == SSM:
+                ssms[int(msg.base_point)] = graph_from_msg(msg)
+            elif topic == MATCHES:
+                matches.append((int(msg.base_point), list(msg.ssm_nodes), list(msg.merged_nodes)))
     finally:
         reader.close()
     params = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
     extra = {"frames": frames, "bag": str(path), "revision": info.get("revision")}
     try:
         fig = eval_place_model_bag(path)
-        extra["spm_figures"] = {k: v for k, v in fig.items() if k not in ("bag", "scene", "revision")}
+        if fig.get("ground_truth", True):  # a bag without ground truth (the robot's): no place-model figures
+            extra["spm_figures"] = {k: v for k, v in fig.items() if k not in ("bag", "scene", "revision")}
     except BagError:
-        pass  # a bag without ground truth (the robot's): the report has no place-model figures
+        pass
     if spm is not None:
         extra["place"] = info.get("scene", "")
     return write_report(
@@ -143,4 +151,5 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
         float(params.get("inhibition_radius_deg", 25.0)),
         extra=extra,
         spm=spm if spm is not None and len(spm) else None,
+        merges=merge_records(ssms, spms, matches),
     )

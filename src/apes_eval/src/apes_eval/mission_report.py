@@ -133,6 +133,41 @@ def spm_figure(mosaic: EquirectMosaic, graph, unknown: str = "unknown") -> np.nd
     return img
 
 
+MATCH_BGR = (40, 230, 255)  # the match lines' colour: spm.ros_msgs.MATCH_RGBA, as rviz draws them
+
+
+def merge_records(ssms: dict, spms: dict, matches: list) -> list[dict]:
+    """The merges of a mission for the report's Fig. 3.7, from what the spm node published: ssms, base point -> its
+    SSM (spm/ssm); spms, count of merged base points -> the SPM then (spm/graph); matches, in merge order, one
+    (base point, SSM nodes matched, merged node of each SSM node) per merge (spm/matches). The k-th merge went into
+    the SPM of k base points and made the SPM of k + 1. A merge whose graphs are missing is left out."""
+    out = []
+    for k, (b, matched, merged) in enumerate(matches):
+        ssm, spm = ssms.get(int(b)), spms.get(k + 1)
+        if ssm is None or spm is None or len(merged) != len(ssm):
+            continue
+        pairs = [(int(i), int(merged[int(i)])) for i in matched if int(i) < len(merged)]
+        out.append({"base_point": int(b), "ssm": ssm, "spm": spm, "pairs": pairs})
+    return out
+
+
+def merge_figure(ssm_mosaic: EquirectMosaic, ssm, spm_mosaic: EquirectMosaic, spm, pairs) -> np.ndarray:
+    """Thesis Fig. 3.7: a base point's SSM over its own panorama (top) and the place model it was merged into
+    over the first base point's (bottom), a line from each matched SSM node to the place-model node it became."""
+    top, bottom = spm_figure(ssm_mosaic, ssm), spm_figure(spm_mosaic, spm)
+    width = max(top.shape[1], bottom.shape[1])
+    pad = [np.pad(im, ((0, 0), (0, width - im.shape[1]), (0, 0))) for im in (top, bottom)]
+    gap = np.full((12, width, 3), 255, np.uint8)
+    img = np.ascontiguousarray(np.vstack([pad[0], gap, pad[1]]))
+    dy = top.shape[0] + gap.shape[0]
+    thick = max(1, width // 600)
+    for i, j in pairs:
+        x0, y0 = (int(round(float(c))) for c in ssm_mosaic.direction_to_mosaic_px(ssm.pan[i], ssm.tilt[i]))
+        x1, y1 = (int(round(float(c))) for c in spm_mosaic.direction_to_mosaic_px(spm.pan[j], spm.tilt[j]))
+        cv2.line(img, (x0, y0), (x1, y1 + dy), MATCH_BGR[::-1], thick, cv2.LINE_AA)  # img is RGB
+    return img
+
+
 def write_report(
     out_dir: Path,
     scene: str,
@@ -140,11 +175,13 @@ def write_report(
     inhibition_radius_deg: float,
     extra: dict | None = None,
     spm=None,
+    merges: list[dict] | None = None,
 ) -> dict:
     """Write, per base point b: panorama_b<b>.png, panorama_scanpath_b<b>.png (scanpath blue, shortest red),
     apf_b<b>.png (apf_figure, when candidates were seen), fixations_b<b>.json; the first base point also as
     panorama.png / panorama_scanpath.png / fixations.json; with spm (the place model, an spm.graph.SceneGraph in the
-    first base point's frame) spm_panorama.png (spm_figure) and its figures in the summary; summary.json; and
+    first base point's frame) spm_panorama.png (spm_figure) and its figures in the summary; per merge of merges
+    (merge_records) merge_b<b>.png (merge_figure; its matches in the summary's "merges"); summary.json; and
     report.html (apes_eval.report). Every file is written whole or not at all. Returns the summary."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -200,6 +237,15 @@ def write_report(
         }
         if records:
             save_rgb(out_dir / "spm_panorama.png", spm_figure(records[0].mosaic, spm))
+    mosaics = {rec.base_point: rec.mosaic for rec in records}
+    summary["merges"] = []
+    for m in merges or []:
+        if m["base_point"] not in mosaics or not records:
+            continue
+        figure = merge_figure(mosaics[m["base_point"]], m["ssm"], records[0].mosaic, m["spm"], m["pairs"])
+        save_rgb(out_dir / f"merge_b{m['base_point']}.png", figure)
+        row = {"base_point": m["base_point"], "ssm_nodes": len(m["ssm"]), "matches": len(m["pairs"])}
+        summary["merges"].append(row)
     # a bag still being closed by rosbag record is listed under the name it will have
     names = {p.name.removesuffix(".active") for p in out_dir.iterdir() if not p.name.startswith(".")}
     names |= {"summary.json", "report.html"}

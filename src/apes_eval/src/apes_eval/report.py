@@ -173,6 +173,14 @@ def html_report(folder: str | Path, summary: dict) -> str:
         ]
         parts.append(_table(rows, ("place model", "this mission", "thesis (laboratory, Fig. 3.9)")))
         parts.append(_table(sorted(spm["labels"].items()), ("label", "nodes")))
+    for m in summary.get("merges") or []:
+        if m["base_point"] == (bps[0]["base_point"] if bps else None):
+            continue  # the first base point's SSM is the place model's start: nothing matched
+        caption = (
+            f"Base point {m['base_point']} merged (Fig. 3.7): its scene model over its panorama (top), the place "
+            f"model over the first base point's (bottom), {m['matches']} of its {m['ssm_nodes']} nodes matched (lines)"
+        )
+        parts.append(_image(folder, f"merge_b{m['base_point']}.png", caption))
     else:
         parts.append('<p class="note">No place model was merged in this mission.</p>')
     if fig:
