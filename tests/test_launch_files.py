@@ -36,3 +36,25 @@ def test_the_demo_launch_runs_the_whole_mission():
     assert params["/demo_mission/base_points"] == []  # every base point of the scene
     params = yaml.safe_load(roslaunch("--dump-params", "apes_eval", "demo.launch", "base_points:=[1,0]"))
     assert params["/demo_mission/base_points"] == [1, 0]
+
+
+def test_the_robots_launch_file_rehearses_on_the_simulated_robot_and_starts_rviz_and_the_xtion_on_request():
+    robot = roslaunch("--nodes", "spm", "explore_place.launch").split()
+    assert "/sim_camera" not in robot and "/rviz" not in robot and "/place_mission" in robot
+    sim = roslaunch("--nodes", "spm", "explore_place.launch", "sim:=true", "rviz:=true").split()
+    assert set(robot) - {"/arduino_bridge"} <= set(sim)  # the same nodes (the simavr head's bridge among them)
+    assert "/sim_camera" in sim and "/rviz" in sim
+    params = yaml.safe_load(roslaunch("--dump-params", "spm", "explore_place.launch", "sim:=true", "scene:=lounge"))
+    assert params["/sim_camera/scene"] == "lounge" and params["/sim_camera/move_on_mission_next"] is True
+    assert params["/sim_camera/publish_ground_truth"] is False  # the robot has none
+    assert params["/place_mission/database"] == params["/spm/database"]  # the mission is stored beside the place
+    # camera:=openni2 includes the Xtion's driver; where it is not installed, roslaunch says so
+    cmd = f"source {ROOT}/devel/setup.bash && roslaunch --nodes spm explore_place.launch camera:=openni2"
+    out = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, timeout=60)
+    installed = subprocess.run(["bash", "-c", f"source {ROOT}/devel/setup.bash && rospack find openni2_launch"])
+    if installed.returncode == 0:
+        assert out.returncode == 0 and "/place_mission" in out.stdout
+    else:
+        assert out.returncode != 0 and "openni2_launch" in out.stdout + out.stderr
+    for launch in (("apes_eval", "replay.launch", "bag:=x.bag"), ("apes_eval", "demo.launch")):
+        assert "/rviz" in roslaunch("--nodes", *launch, "rviz:=true").split()

@@ -21,6 +21,9 @@
   <arg name="max_movements" default="0" doc="fixations per base point; 0 = the exploration's configured value"/>
   <arg name="rviz" default="false" doc="true: rviz with the shipped configuration (apes_head rviz.launch)"/>
   <arg name="head" default="$(eval 'simavr' if arg('sim') else 'serial')" doc="serial | simavr | ideal"/>
+  <arg name="camera" default="none"
+       doc="none: the camera driver runs on its own (any driver, by remapping image/camera_info/depth); openni2: the
+            Asus Xtion through openni2_launch (built from source: README), depth registered in the camera"/>
   <arg name="image" default="camera/rgb/image_raw" doc="the camera driver's colour image"/>
   <arg name="camera_info" default="camera/rgb/camera_info" doc="its camera_info"/>
   <arg name="depth" default="camera/depth_registered/image_raw" doc="the depth image registered to it (ranges)"/>
@@ -37,6 +40,17 @@
   <include file="$(find apes_head)/launch/head.launch">
     <arg name="head" value="$(arg head)"/>
     <arg name="port" value="$(arg port)"/>
+  </include>
+  <!-- openni2_launch's own image pipeline (rgbd_launch's rectification, point clouds) is left out: discovery reads
+       the raw colour image and the depth image the Xtion registers itself -->
+  <include if="$(eval arg('camera') == 'openni2')" file="$(find openni2_launch)/launch/openni2.launch">
+    <arg name="depth_registration" value="true"/>
+    <arg name="rgb_processing" value="false"/>
+    <arg name="ir_processing" value="false"/>
+    <arg name="depth_processing" value="false"/>
+    <arg name="depth_registered_processing" value="false"/>
+    <arg name="disparity_processing" value="false"/>
+    <arg name="disparity_registered_processing" value="false"/>
   </include>
   <!-- the rehearsal: the simulated robot stands in for the Xtion and the base (nothing of it without sim:=true) -->
   <include if="$(arg sim)" file="$(find apes_sim)/launch/robot_standin.launch">
