@@ -327,14 +327,24 @@ def _register_candidate_types(ts):
 
 
 def _write_mission_bag(
-    path, frames, angles, stamp0=100.0, rate=10.0, camera=None, depths=None, candidates=None, live_ranges=None
+    path,
+    frames,
+    angles,
+    stamp0=100.0,
+    rate=10.0,
+    camera=None,
+    depths=None,
+    candidates=None,
+    live_ranges=None,
+    camera_ns="/camera",
 ):
     """A bag as ./apes demo records one, with the topics eval_bag reads: the camera's images and CameraInfo, the
     joint states at twice the image rate, the exploration's state when the base point starts and, given depths,
     the registered depth images (32FC1 metres or 16UC1 millimetres) of the images' stamps, each written after its
     image as a camera driver's second topic arrives, and, given candidates (each frame's candidate pixel areas;
     None: a frame the node dropped), /discovery/candidates as the live node published them, their ranges
-    live_ranges[i] (default: 1.5 m with depth images, NaN without)."""
+    live_ranges[i] (default: 1.5 m with depth images, NaN without); camera_ns: the camera driver's namespace (its
+    topics rgb/image_raw, rgb/camera_info, depth_registered/image_raw under it)."""
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -356,8 +366,8 @@ def _write_mission_bag(
         return Header(seq=0, stamp=Time(sec=sec, nanosec=int(round((t - sec) * 1e9))), frame_id="camera")
 
     with Writer(path) as w:
-        c_img = w.add_connection("/camera/rgb/image_raw", Image.__msgtype__, typestore=ts)
-        c_info = w.add_connection("/camera/rgb/camera_info", Info.__msgtype__, typestore=ts)
+        c_img = w.add_connection(f"{camera_ns}/rgb/image_raw", Image.__msgtype__, typestore=ts)
+        c_info = w.add_connection(f"{camera_ns}/rgb/camera_info", Info.__msgtype__, typestore=ts)
         c_js = w.add_connection("/joint_states", Joints.__msgtype__, typestore=ts)
         c_state = w.add_connection("/exploration/state", State.__msgtype__, typestore=ts)
 
@@ -366,7 +376,7 @@ def _write_mission_bag(
             w.write(c_state, int(t * 1e9), ts.serialize_ros1(msg, State.__msgtype__))
 
         if depths is not None:
-            c_depth = w.add_connection("/camera/depth_registered/image_raw", Image.__msgtype__, typestore=ts)
+            c_depth = w.add_connection(f"{camera_ns}/depth_registered/image_raw", Image.__msgtype__, typestore=ts)
         if candidates is not None:
             c_cand = w.add_connection("/discovery/candidates", CandArray.__msgtype__, typestore=ts)
         exploring(stamp0, 0)
@@ -477,6 +487,19 @@ def test_eval_bag_reruns_discovery_on_the_recorded_frames(tmp_path):
     for key in ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids"):
         assert out[key] == pytest.approx(want[key]), key
     assert out["candidates_per_frame"] > 1
+
+
+def test_eval_bag_reads_a_camera_driver_of_another_name_as_the_recorded_camera(tmp_path):
+    # an Xtion driver in its own namespace, recorded without mission_info: found by type and name
+    cam, angles, frames, metres, params = _panning_sweep_with_depth()
+    figures = {}
+    for ns in ("/camera", "/xtion"):
+        bag = tmp_path / f"{ns.strip('/')}.bag"
+        _write_mission_bag(bag, frames, angles, camera=cam, depths=metres, camera_ns=ns)
+        figures[ns] = eval_bag(str(bag), params=params)
+    assert figures["/xtion"]["frames"] == 16 and figures["/xtion"]["frames_with_depth"] == 16
+    for key in ("candidates_per_frame", "id_switches", "mean_lifespan", "candidate_ids"):
+        assert figures["/xtion"][key] == pytest.approx(figures["/camera"][key]), key
 
 
 def _panning_sweep_with_depth():
