@@ -12,7 +12,9 @@ from object_recognition.bundle import BundleError, ModelBundle, load_bundle, sav
 from object_recognition.crops import context_window, crop, mask_bbox
 from object_recognition.training import (
     TrainParams,
+    calibrate_cluster_threshold,
     confusion_png,
+    object_groups,
     per_class_figures,
     predict,
     scan_imagefolder,
@@ -282,3 +284,36 @@ def test_training_with_and_without_the_hidden_head(dataset, tmp_path):
     assert both.labels[predict(both, feats, threshold=0.0)[0][0]] == "green"
     meta = json.loads((tmp_path / "both" / "meta.json").read_text())["training"]
     assert (meta["hidden"], meta["hidden_epochs"]) == (512, 20)
+
+
+def test_the_bundle_carries_the_clustering_threshold_calibrated_on_its_objects(dataset, tmp_path):
+    # two "objects" per colour (a manifest names them): the threshold lies between views of one colour and of two
+    manifest = [
+        {"file": f"{name}/{k}.png", "scene": "s", "object_id": 2 * i + k % 2, "label": name}
+        for i, name in enumerate(COLOURS)
+        if name != "unknown"
+        for k in range(12)
+    ]
+    (dataset / "manifest.json").write_text(json.dumps(manifest))
+    report = train(dataset, tmp_path / "b", ColourBackbone(), TrainParams(seed=5))
+    meta = json.loads((tmp_path / "b" / "meta.json").read_text())
+    cal = meta["cluster_calibration"]
+    assert cal["groups"] == "objects"  # the known classes' crops, each with its object
+    assert meta["cluster_threshold"] == cal["threshold"] and cal["within_median"] < cal["threshold"]
+    assert cal["between_median"] > cal["threshold"] and cal["balanced_accuracy"] > 0.9
+    assert report["train_crops"] == 40
+    (dataset / "manifest.json").unlink()  # without a manifest the classes stand in for the objects
+    train(dataset, tmp_path / "c", ColourBackbone(), TrainParams(seed=5))
+    assert json.loads((tmp_path / "c" / "meta.json").read_text())["cluster_calibration"]["groups"] == "classes"
+    (dataset / "manifest.json").write_text(json.dumps(manifest))
+    (dataset / "manifest.json").unlink()  # without a manifest the classes stand in for the objects
+    train(dataset, tmp_path / "c", ColourBackbone(), TrainParams(seed=5))
+    assert json.loads((tmp_path / "c" / "meta.json").read_text())["cluster_calibration"]["groups"] == "classes"
+    (dataset / "manifest.json").write_text(json.dumps(manifest))
+    files, labels, classes = scan_imagefolder(dataset)
+    known = np.array([classes[k] != "unknown" for k in labels])
+    groups, by = object_groups(dataset, [f for f, k in zip(files, known, strict=True) if k], labels[known], classes)
+    assert by == "objects" and len(set(groups)) == 6
+    feats = ColourBackbone().features([cv2.imread(str(f))[:, :, ::-1] for f, k in zip(files, known, strict=True) if k])
+    by_object = calibrate_cluster_threshold(feats, groups)
+    assert 0 < by_object["threshold"] < by_object["between_median"]

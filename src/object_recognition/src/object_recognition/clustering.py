@@ -69,19 +69,27 @@ class IncrementalClusters:
         new one; returns (cluster index, whether this addition completed it)."""
         x = normalised(feature)[0]
         open_, means = self._open_means()
+        k = len(self.clusters)
         if len(open_):
             d = np.linalg.norm(normalised(means) - x, axis=1)  # to each cluster's direction
             best = int(np.argmin(d))
             if d[best] <= self.threshold:
                 k = int(open_[best])
-                c = self.clusters[k]
-                n = c.size
-                c.mean = (n * c.mean + x) / (n + 1)  # the running mean of the thesis's modified K-means
-                c.members.append(key)
-                c.complete = c.size >= self.min_size
-                return k, c.complete
-        self.clusters.append(Cluster(x.copy(), [key]))
-        return len(self.clusters) - 1, False
+        return k, self.put(k, feature, key)
+
+    def put(self, k: int, feature, key: Hashable) -> bool:
+        """Add a feature to cluster k (len(clusters): a new one), as add() decided; True when it completed it. A
+        store replays its journal through this."""
+        x = normalised(feature)[0]
+        if k == len(self.clusters):
+            self.clusters.append(Cluster(x.copy(), [key]))
+            return False
+        c = self.clusters[k]
+        n = c.size
+        c.mean = (n * c.mean + x) / (n + 1)  # the running mean of the thesis's modified K-means
+        c.members.append(key)
+        c.complete = c.size >= self.min_size
+        return c.complete
 
     def complete(self) -> list[int]:
         return [k for k, c in enumerate(self.clusters) if c.complete]

@@ -155,6 +155,44 @@ def cached_features(
     return np.stack([known[d] for d in digests]).astype(np.float32)
 
 
+def object_groups(
+    root: Path, files: Sequence[Path], labels: np.ndarray, classes: Sequence[str]
+) -> tuple[np.ndarray, str]:
+    """(the physical object of each crop, "objects") from the dataset's manifest.json (its scene and object_id, as
+    `./apes dataset capture` writes them), or (each crop's class, "classes") where a crop has none: what the
+    clustering threshold is calibrated on (calibrate_cluster_threshold)."""
+    by_file = {}
+    manifest = root / "manifest.json"
+    if manifest.is_file():
+        try:
+            for m in json.loads(manifest.read_text()):
+                if m.get("object_id", -1) is not None and int(m.get("object_id", -1)) >= 0:
+                    by_file[m["file"]] = f"{m.get('scene', '')}:{m['object_id']}"
+        except (ValueError, KeyError, TypeError, AttributeError):
+            by_file = {}  # a manifest of another kind: the classes stand in for the objects
+    names = [by_file.get(str(f.relative_to(root))) for f in files]
+    if all(n is not None for n in names) and names:
+        return np.array(names), "objects"
+    return np.array([classes[int(k)] for k in labels]), "classes"
+
+
+def calibrate_cluster_threshold(features: np.ndarray, groups: np.ndarray) -> dict[str, float]:
+    """The clustering threshold for this backbone's features (object_recognition.clustering): the chord distance
+    to a centroid that best tells a view's own object's centroid from another object's, with the two
+    distributions' medians and the balanced accuracy it reaches."""
+    from object_recognition.clustering import calibrate_threshold, centroid_distances
+
+    within, between = centroid_distances(features, groups)
+    t = calibrate_threshold(within, between)
+    accuracy = (np.mean(within <= t) + np.mean(between > t)) / 2.0
+    return {
+        "threshold": round(t, 4),
+        "within_median": round(float(np.median(within)), 4),
+        "between_median": round(float(np.median(between)), 4),
+        "balanced_accuracy": round(float(accuracy), 4),
+    }
+
+
 def stratified_split(labels: np.ndarray, val_fraction: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Indices (train, val): from each class round(val_fraction * n) crops (at least one when it has two or more)."""
     rng = np.random.default_rng(seed)
@@ -357,6 +395,9 @@ def train(
     fit_params = replace(params, unknown_class=classes.index(UNKNOWN))
     w, b, mean, scale = fit_linear(x, y, len(classes), fit_params)
     hidden = fit_hidden(x, y, len(classes), fit_params, mean, scale) if params.hidden else None
+    known = [i for i in tr if classes[int(labels[i])] != UNKNOWN]  # the unknown class is many objects
+    groups, grouped_by = object_groups(root, [files[i] for i in known], labels[known], classes)
+    calibration = calibrate_cluster_threshold(feats[known], groups) if len(set(groups)) > 1 else None
     meta = {
         "backbone": backbone.name,
         "input_size": int(backbone.input_size),
@@ -364,6 +405,8 @@ def train(
         "crop_margin": CONTEXT_MARGIN if crop_margin is None else float(crop_margin),
         "unknown_label": UNKNOWN,
         "unknown_threshold": params.unknown_threshold,
+        "cluster_threshold": None if calibration is None else calibration["threshold"],
+        "cluster_calibration": None if calibration is None else {**calibration, "groups": grouped_by},
         "training": {
             "command": command,
             "seed": params.seed,
