@@ -501,3 +501,29 @@ def test_rehearse_that_runs_past_its_timeout_is_a_one_line_failure(cli, capsys, 
     rc, out, err = run_cli(cli, capsys, "rehearse", "--out", str(tmp_path / "r"), "--timeout", "5")
     assert rc == 1 and out == ""
     assert err[-1] == "apes rehearse: error: the rehearsal did not finish within 5 s"
+
+
+def test_learn_clusters_lists_a_stores_clusters_with_a_montage_of_each(cli, capsys, tmp_path):
+    import json
+
+    import cv2
+    import numpy as np
+
+    from object_recognition.unknown_store import UnknownStore
+
+    store = UnknownStore(tmp_path / "unknown", threshold=0.3, min_size=2)
+    for k, (deg, value) in enumerate([(0, 40), (3, 60), (90, 200)]):
+        vec = [np.cos(np.radians(deg)), np.sin(np.radians(deg))]
+        store.add(np.full((20, 10, 3), value, np.uint8), vec, f"c{k}")
+    out = tmp_path / "montages"
+    rc, stdout, err = run_cli(cli, capsys, "learn", "clusters", "--store", str(tmp_path / "unknown"), "--out", str(out))
+    assert rc == 0, err
+    got = json.loads(stdout.strip().splitlines()[-1])
+    assert [(c["cluster"], c["size"], c["status"]) for c in got["clusters"]] == [(0, 2, "complete"), (1, 1, "open")]
+    assert got["threshold"] == 0.3 and got["min_size"] == 2 and got["purity"] is None
+    first = cv2.imread(got["clusters"][0]["montage"])
+    assert first.shape == (64, 128, 3)  # two tiles of 64 px in a row
+    # each crop fills its tile's middle (aspect kept): 32 x 64 px of its own grey, black around it
+    assert abs(int(first[32, 32, 0]) - 40) <= 2 and abs(int(first[32, 96, 0]) - 60) <= 2 and first[32, 2].sum() == 0
+    rc, stdout, err = run_cli(cli, capsys, "learn", "clusters", "--store", str(tmp_path / "nothing"))
+    assert rc == 2 and stdout == "" and "no store of unknown candidates" in err[-1]

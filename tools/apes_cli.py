@@ -592,6 +592,43 @@ def cmd_scene(args: argparse.Namespace) -> int:
     return emit(summary)
 
 
+DEFAULT_UNKNOWN_STORE = "~/.ros/apes/unknown"
+
+
+def cmd_learn(args: argparse.Namespace) -> int:
+    """./apes learn clusters [--store DIR] [--out DIR]: the clusters of unknown candidates a store holds
+    (object_recognition.unknown_store), with a montage PNG of each cluster's crops (thesis Fig. 4.4)."""
+    from apes_common.files import write_atomic
+    from object_recognition.unknown_store import StoreError, UnknownStore, montage
+
+    folder = Path(os.path.expanduser(args.store))
+    try:
+        store = UnknownStore.existing(folder)
+    except StoreError as err:
+        raise UsageError(str(err)) from None
+    clusters = store.listing()
+    if args.out:
+        import cv2
+
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for c in clusters:
+            ok, png = cv2.imencode(".png", cv2.cvtColor(montage(store.members(c["cluster"])), cv2.COLOR_RGB2BGR))
+            if ok:
+                c["montage"] = str(write_atomic(out / f"cluster_{c['cluster']:03d}.png", png.tobytes()))
+    done = sum(c["status"] == "complete" for c in clusters)
+    log(f"apes learn: {len(clusters)} clusters in {folder}, {done} complete")
+    return emit(
+        {
+            "store": str(folder),
+            "threshold": store.clusters.threshold,
+            "min_size": store.clusters.min_size,
+            "clusters": clusters,
+            "purity": None,  # the store holds no ground truth; the evaluation measures it
+        }
+    )
+
+
 def cmd_dataset(args: argparse.Namespace) -> int:
     """./apes dataset capture: crops of a scene's base points into an ImageFolder dataset (apes_eval.dataset)."""
     from apes_eval.dataset import capture
@@ -813,7 +850,7 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    commands = "{demo,rehearse,bench,eval,sweep,train,dataset,place,report,scene}"
+    commands = "{demo,rehearse,bench,eval,sweep,train,dataset,place,report,scene,learn}"
     sub = p.add_subparsers(dest="command", required=True, metavar=commands)
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
@@ -1052,6 +1089,12 @@ def parser() -> argparse.ArgumentParser:
     sc.add_argument("--seed", type=int, help="the place's seed (the same seed gives the same place)")
     sc.add_argument("--out", help="the scene file to write (default out/scenes/random_<seed>.yaml)")
     sc.set_defaults(func=cmd_scene)
+
+    ln = sub.add_parser("learn", help="unsupervised learning: learn clusters [--store DIR] [--out DIR]")
+    ln.add_argument("action", choices=["clusters"])
+    ln.add_argument("--store", default=DEFAULT_UNKNOWN_STORE, help="the store of unknown candidates")
+    ln.add_argument("--out", help="folder for a montage PNG of each cluster's crops")
+    ln.set_defaults(func=cmd_learn)
 
     ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
     ds.add_argument("action", choices=["capture"])

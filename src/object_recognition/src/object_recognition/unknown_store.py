@@ -76,6 +76,25 @@ class UnknownStore:
                 raise StoreError(f"{self.journal}: line {n + 2} names cluster {k} of {len(self.clusters.clusters)}")
             self.clusters.put(k, feature, key)
 
+    @classmethod
+    def existing(cls, folder: str | Path) -> UnknownStore:
+        """A store as it was built (its journal's threshold and cluster size); StoreError when folder holds none."""
+        journal = Path(folder) / "journal.jsonl"
+        try:
+            header = json.loads(journal.read_text().split("\n", 1)[0])
+            return cls(folder, float(header["threshold"]), int(header["min_size"]))
+        except FileNotFoundError:
+            raise StoreError(f"{folder}: no store of unknown candidates (no journal.jsonl)") from None
+        except (ValueError, KeyError, TypeError) as err:
+            raise StoreError(f"{journal}: not a store's journal ({err}); left as it is") from None
+
+    def listing(self) -> list[dict]:
+        """Each cluster: index, size, status (complete: ready to become a class; open: still growing)."""
+        return [
+            {"cluster": k, "size": c.size, "status": "complete" if c.complete else "open"}
+            for k, c in enumerate(self.clusters.clusters)
+        ]
+
     def crop_path(self, key: str) -> Path:
         return self.folder / "crops" / f"{key}.png"
 
@@ -113,3 +132,24 @@ class UnknownStore:
     def members(self, cluster: int) -> list[Path]:
         """The crops of a cluster, in the order they came."""
         return [self.crop_path(m) for m in self.clusters.clusters[cluster].members]
+
+
+def montage(paths, tile: int = 64, columns: int = 10) -> np.ndarray:
+    """The crops of paths as one RGB image, tile x tile pixels each (aspect kept, on black), columns a row, in
+    order (the thesis's Fig. 4.4); a crop that cannot be read is a grey tile."""
+    paths = list(paths)
+    rows = max(1, -(-len(paths) // columns))
+    out = np.zeros((rows * tile, min(columns, max(1, len(paths))) * tile, 3), np.uint8)
+    for n, path in enumerate(paths):
+        img = cv2.imread(str(path))
+        cell = np.full((tile, tile, 3), 96, np.uint8)
+        if img is not None:
+            h, w = img.shape[:2]
+            f = tile / max(h, w)
+            small = cv2.resize(img, (max(1, round(w * f)), max(1, round(h * f))), interpolation=cv2.INTER_AREA)
+            cell[:] = 0
+            y, x = (tile - small.shape[0]) // 2, (tile - small.shape[1]) // 2
+            cell[y : y + small.shape[0], x : x + small.shape[1]] = cv2.cvtColor(small, cv2.COLOR_BGR2RGB)
+        r, c = divmod(n, columns)
+        out[r * tile : (r + 1) * tile, c * tile : (c + 1) * tile] = cell
+    return out
