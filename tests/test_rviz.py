@@ -6,7 +6,6 @@ markers in their labels' colours (spm.display.label_rgba)."""
 import json
 import os
 import shutil
-import signal
 import subprocess
 import time
 from pathlib import Path
@@ -14,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from apes_common.processes import interrupt
 from spm.display import EXPLORATION_RGBAS, hue_deg, label_rgba
 
 # the exploration's marker colours: a label of a hue near one of these would not tell the place model apart
@@ -116,9 +116,7 @@ def screenshots_while(cmd, env, tmp_path, name, timeout_s=240.0):
         subprocess.run(["import", "-display", env["DISPLAY"], "-window", "root", str(shot)], env=env, timeout=20)
         if shot.is_file():
             shots.append(shot)
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=30)
+    interrupt(proc, timeout_s=30.0)
     log.close()
     images = [im for im in (cv2.imread(str(s)) for s in shots) if im is not None]
     return images, proc.returncode

@@ -9,7 +9,6 @@ import argparse
 import json
 import logging
 import os
-import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -647,12 +646,6 @@ def cmd_dataset(args: argparse.Namespace) -> int:
     )
 
 
-def _free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("localhost", 0))
-        return sock.getsockname()[1]
-
-
 def cmd_demo(args: argparse.Namespace) -> int:
     """The mission on the simulated robot, through roslaunch (a private master), outputs under --out."""
     out = Path(args.out).resolve()
@@ -665,7 +658,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in ("summary.json", "mission.bag", "mission.bag.active"):  # an earlier run's must not pass for this one's
         (out / old).unlink(missing_ok=True)
-    port = _free_port()
+    from apes_eval.replay import free_port  # spm.database with it: only for the commands that launch
+
+    port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
     cmd = [
         "roslaunch",
@@ -729,14 +724,10 @@ def _run_launch(cmd: list[str], env: dict, timeout: float) -> int | None:
     import signal
     import time
 
+    from apes_common.processes import interrupt
+
     def stop(proc: subprocess.Popen) -> None:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=40)  # roslaunch's own escalation: SIGINT, 15 s, SIGTERM, 2 s, SIGKILL
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        interrupt(proc, timeout_s=40.0)  # roslaunch's own escalation: SIGINT, 15 s, SIGTERM, 2 s, SIGKILL
 
     def terminated(signum, frame):
         raise KeyboardInterrupt
@@ -806,7 +797,9 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in REHEARSAL_STALE:  # the mission must start anew: a stored one would be over, or resumed
         (out / old).unlink(missing_ok=True)
-    port = _free_port()
+    from apes_eval.replay import free_port  # spm.database with it: only for the commands that launch
+
+    port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
     cmd = ["roslaunch", "-p", str(port), "apes_eval", "rehearse.launch", f"scene:={args.scene}"]
     cmd += [f"base_points:={json.dumps(bps)}", f"out_dir:={out}", f"head:={args.head}"]

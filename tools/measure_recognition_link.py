@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import io
 import os
-import signal
 import socket
 import statistics
 import subprocess
@@ -34,6 +33,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+
+from apes_common.processes import interrupt
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV_LOADER = ROOT / "tools" / "env-loader.sh"
@@ -153,13 +154,7 @@ class Recogniser:
         self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT)
 
     def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
+        interrupt(self.proc)
 
 
 def delays(msg, rgb, cands, n: int) -> list[tuple]:
@@ -227,11 +222,7 @@ def delays(msg, rgb, cands, n: int) -> list[tuple]:
                 node.stop()
     finally:
         rospy.signal_shutdown("done")
-        core.send_signal(signal.SIGINT)
-        try:
-            core.wait(15)
-        except subprocess.TimeoutExpired:
-            core.kill()
+        interrupt(core, timeout_s=15.0)
     return rows
 
 

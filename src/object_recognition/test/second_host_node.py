@@ -6,7 +6,6 @@ node at 127.0.0.2, and recognize_image and a published fixation give the labels 
 process, on a 640x480 image of six candidates."""
 
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -25,6 +24,7 @@ import yaml
 from sensor_msgs.msg import RegionOfInterest
 
 from apes_common.params import resolve_dataclasses
+from apes_common.processes import interrupt
 from apes_common.ros_msgs import image_msg
 from attentive_robot.msg import Fixation, ObjectCandidate
 from object_recognition.msg import LabelledCandidateArray
@@ -98,13 +98,7 @@ class SecondHost(unittest.TestCase):
 
     @classmethod
     def tearDownClass(cls):
-        if cls.proc.poll() is None:
-            cls.proc.send_signal(signal.SIGINT)
-            try:
-                cls.proc.wait(10)
-            except subprocess.TimeoutExpired:
-                cls.proc.kill()
-                cls.proc.wait()
+        interrupt(cls.proc)
 
     @classmethod
     def node_log(cls) -> str:

@@ -10,12 +10,12 @@ complete record of the mission.
 from __future__ import annotations
 
 import os
-import signal
 import socket
 import subprocess
 import time
 from pathlib import Path
 
+from apes_common.processes import interrupt
 from spm.database import DatabaseError, PlaceDatabase
 from spm.graph import SceneGraph
 
@@ -49,12 +49,7 @@ def replay_bag(bag: str | Path, out_dir: str | Path, merges: int, timeout_s: flo
                 if stored is not None:
                     break
         finally:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            interrupt(proc, timeout_s=30.0)
     return stored, log_path
 
 

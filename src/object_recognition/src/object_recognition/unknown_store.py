@@ -107,7 +107,7 @@ class UnknownStore:
         and changes nothing."""
         if not KEY.match(str(key)):
             raise ValueError(f"key {key!r} is not a file name stem (letters, digits, _ . -)")
-        if self.crop_path(key).exists() or any(key in c.members for c in self.clusters.clusters):
+        if self.crop_path(key).exists():  # every member has its crop (written before its journal line)
             raise ValueError(f"key {key!r} is stored already")
         crop = np.asarray(crop_rgb)
         if crop.ndim != 3 or crop.shape[2] != 3 or crop.dtype != np.uint8 or crop.size == 0:

@@ -24,6 +24,7 @@ from spm.graph import SceneGraph
 from spm.msg import MergeMatches, SceneEdge, SceneNode
 from spm.msg import SceneGraph as SceneGraphMsg
 from spm.query import vote_shares
+from spm.registration import base_pose
 
 EDGE_RGBA = (0.9, 0.9, 0.9, 0.8)
 TEXT_RGBA = (1.0, 1.0, 1.0, 1.0)
@@ -119,8 +120,6 @@ def spm_markers(
 
 def matches_msg(result, place: str, frame_id: str, stamp) -> MergeMatches:
     """A merge (spm.place_model.BasePointMerge) as a spm/MergeMatches message: its pairs and the base's pose."""
-    from spm.registration import base_pose
-
     reg = result.registration
     pairs = [] if reg is None else reg.pairs
     x, y, yaw, planar = base_pose(reg)
