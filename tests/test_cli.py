@@ -41,6 +41,9 @@ def test_help_lists_the_subcommands():
         (["eval", "spm", "--start-pans", "0,left"], "--start-pans 0,left: expected comma-separated degrees"),
         (["eval", "spm", "--start-pans", "0", "--out", "/tmp/x"], "--out: one mission's files; not with --start-pans"),
         (["dataset", "capture", "--scene", "no_such_scene", "--out", "/tmp/x"], "no_such_scene"),
+        (["dataset", "capture", "--out", "/tmp/x"], "dataset capture needs --scene S and --out DIR"),
+        (["dataset", "sizes"], "dataset sizes needs --data DIR"),
+        (["dataset", "sizes", "--data", "/nonexistent/data", "--scene", "lab"], "no capture manifest with records"),
         (["eval", "discovery", "--scene", "/nonexistent/scene.yaml", "--frames", "1"], "/nonexistent/scene.yaml"),
     ],
 )

@@ -444,24 +444,22 @@ def cmd_train(args: argparse.Namespace) -> int:
     from object_recognition.training import TrainParams, train
 
     if args.default:
-        # The shipped model, from scratch: the bundled scenes' training base points captured, then trained.
+        # The shipped model, from scratch: the training scenes captured, then trained.
         import tempfile
 
         from apes_eval.dataset import capture
-        from apes_eval.recognition import CAPTURE, RANDOM_PLACES, TRAINING, training_scene
-        from apes_sim.random_scene import write_random_scene
+        from apes_eval.recognition import CAPTURE, RANDOM_PLACES, training_scenes
 
         args.data = args.data or str(ROOT / "out" / "dataset")
         args.out = args.out or _default_bundle()
-        for name in TRAINING:
-            scene, base_points = training_scene(name)
-            log(f"apes train: capturing {name} at base points {base_points} into {args.data}")
-            capture(scene, args.data, base_points, progress=True, **CAPTURE)
         with tempfile.TemporaryDirectory(prefix="apes_train_") as tmp:
-            for seed in range(RANDOM_PLACES):
-                scene = write_random_scene(seed, Path(tmp) / f"random_{seed}.yaml")["scene"]
-                log(f"apes train: capturing random place {seed} ({seed + 1}/{RANDOM_PLACES}) into {args.data}")
-                capture(scene, args.data, progress=True)
+            for scene, base_points in training_scenes(tmp):
+                if base_points is not None:  # a bundled room with its added viewpoints, densely
+                    log(f"apes train: capturing {scene.name} at base points {base_points} into {args.data}")
+                    capture(scene, args.data, base_points, progress=True, **CAPTURE)
+                else:
+                    log(f"apes train: capturing {scene.name} (of {RANDOM_PLACES} random places) into {args.data}")
+                    capture(scene, args.data, progress=True)
     if not args.data or not args.out:
         raise UsageError("train needs --data DIR and --out BUNDLE (or --default)")
     if not Path(args.data).is_dir():
@@ -629,8 +627,26 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
 
 def cmd_dataset(args: argparse.Namespace) -> int:
-    """./apes dataset capture: crops of a scene's base points into an ImageFolder dataset (apes_eval.dataset)."""
-    from apes_eval.dataset import capture
+    """./apes dataset capture: crops of a scene's base points into an ImageFolder dataset; ./apes dataset sizes:
+    the view sizes of a dataset captured before they existed (apes_eval.dataset)."""
+    from apes_eval.dataset import add_view_sizes, capture
+
+    if args.action == "sizes":
+        import tempfile
+
+        from apes_eval.recognition import training_scenes
+        from apes_sim.scene import load_scene
+
+        if not args.data:
+            raise UsageError("dataset sizes needs --data DIR")
+        with tempfile.TemporaryDirectory(prefix="apes_sizes_") as tmp:
+            scenes = [load_scene(s) for s in args.scene] if args.scene else [s for s, _ in training_scenes(tmp)]
+            return emit(add_view_sizes(args.data, scenes, progress=True))
+    if not args.scene or not args.out:
+        raise UsageError("dataset capture needs --scene S and --out DIR")
+    if len(args.scene) > 1:
+        raise UsageError("dataset capture takes one --scene")
+    args.scene = args.scene[0]
 
     classes = [c.strip() for c in args.classes.split(",") if c.strip()] if args.classes else None
     given = {k: getattr(args, k) for k in ("frames", "step_deg", "every", "per_class", "seed")}
@@ -1089,10 +1105,18 @@ def parser() -> argparse.ArgumentParser:
     ln.add_argument("--out", help="folder for a montage PNG of each cluster's crops")
     ln.set_defaults(func=cmd_learn)
 
-    ds = sub.add_parser("dataset", help="dataset capture on the simulated robot: dataset capture --scene S --out DIR")
-    ds.add_argument("action", choices=["capture"])
-    ds.add_argument("--scene", required=True, help="bundled scene name or scene file")
-    ds.add_argument("--out", required=True, help="dataset folder (created; a capture adds to it)")
+    ds = sub.add_parser(
+        "dataset",
+        help="dataset capture on the simulated robot: dataset capture --scene S --out DIR | dataset sizes --data DIR",
+    )
+    ds.add_argument("action", choices=["capture", "sizes"])
+    ds.add_argument(
+        "--scene",
+        action="append",
+        help="bundled scene name or scene file (sizes: repeatable; default the shipped model's training scenes)",
+    )
+    ds.add_argument("--out", help="capture: dataset folder (created; a capture adds to it)")
+    ds.add_argument("--data", help="sizes: the dataset folder whose records get their view sizes")
     ds.add_argument("--base-points", help="comma-separated base points, e.g. 0,1 (default: all)")
     ds.add_argument("--frames", type=int, help="frames per base point (default: one sweep)")
     ds.add_argument("--step-deg", type=float, help="head motion per frame, deg")

@@ -30,6 +30,7 @@
     <arg name="bundle" value="$(arg bundle)"/>
   </include>
   <include file="$(find spm)/launch/spm.launch">
+    <arg name="bundle" value="$(arg bundle)"/>
     <arg name="database" value="$(arg database)"/>
     <arg name="place" value="$(arg place)"/>
   </include>

@@ -1,5 +1,6 @@
 """Dataset capture in simulation (apes_eval.dataset) on a tiny scene of plain objects."""
 
+import json
 import math
 import shutil
 from collections import Counter
@@ -15,6 +16,7 @@ from apes_eval.dataset import (
     SURFACE_LABELS,
     UNKNOWN,
     _candidate_objects,
+    add_view_sizes,
     capture,
     read_manifest,
     sweep_path,
@@ -261,3 +263,38 @@ def test_a_failed_commit_leaves_the_dataset_as_it_was(captured, scene_file, tmp_
     with pytest.raises(OSError):
         capture(scene_file, fresh, [1], **{**KW, "step_deg": 6.0})
     assert not fresh.exists()
+
+
+# The objects' sizes (tiny_scene): the larger side of the face the head sees, m.
+FACE_M = {"red": 0.8, "blue": 0.9, "green": 0.6}
+
+
+def test_view_sizes_are_the_objects_sizes_at_their_range(captured):
+    out, _ = captured
+    records = read_manifest(out)
+    whole = [r for r in records if r["source"] == "gt" and r["label"] in FACE_M]
+    assert whole and all("size_m" in r for r in whole)
+    for label, face in FACE_M.items():
+        sizes = [r["size_m"] for r in whole if r["label"] == label and 0 < r["bbox"][0] and r["bbox"][1] > 0]
+        # the bbox also holds the sides the head sees of a box (0.4 m deep), and a view cut by the border is smaller
+        assert 0.85 * face <= float(np.median(sizes)) <= 1.2 * face, (label, sizes)
+    assert not any("size_m" in r for r in records if r["source"] in ("part", "surface"))
+
+
+def test_dataset_sizes_renders_again_what_the_capture_measured(captured, scene_file, tmp_path):
+    out, _ = captured
+    copy = tmp_path / "ds"
+    shutil.copytree(out, copy)
+    records = read_manifest(copy)
+    measured = {r["file"]: r.pop("size_m") for r in records if "size_m" in r}
+    records.append({**records[0], "file": "red/other_bp0_f0000_gt_0.png", "scene": "other"})
+    (copy / MANIFEST).write_text(json.dumps(records))
+    summary = add_view_sizes(copy, [load_scene(scene_file)])
+    assert (
+        summary["sized"] == len(measured) and summary["scenes"] == ["tiny"] and summary["scenes_missing"] == ["other"]
+    )
+    again = {r["file"]: r.get("size_m") for r in read_manifest(copy)}
+    for f, size in measured.items():
+        assert again[f] == pytest.approx(size, abs=2e-4)
+    assert again["red/other_bp0_f0000_gt_0.png"] is None  # a record of a scene not given is left as it was
+    assert add_view_sizes(copy, [load_scene(scene_file)])["sized"] == 0  # nothing left to do

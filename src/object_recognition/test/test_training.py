@@ -120,6 +120,24 @@ def _bundle(tmp_path, labels=("a", "unknown"), f=3):
     return save_bundle(b, tmp_path / "bundle")
 
 
+def _with_meta(path, **changes):
+    meta = json.loads((path / "meta.json").read_text())
+    (path / "meta.json").write_text(json.dumps({**meta, **changes}))
+
+
+def test_class_sizes_are_read_from_meta_alone(tmp_path):
+    from object_recognition.bundle import read_class_sizes
+
+    path = _bundle(tmp_path)
+    assert read_class_sizes(path) == {}  # a bundle trained without view sizes
+    _with_meta(path, class_sizes_m={"a": 0.5})
+    (path / "classifier.pt").unlink()  # the tensors are not read
+    assert read_class_sizes(path) == {"a": 0.5}
+    (path / "meta.json").write_text('{"format": "other"}')
+    with pytest.raises(BundleError, match="not an APES recognition bundle"):
+        read_class_sizes(path)
+
+
 @pytest.mark.parametrize(
     "damage, message",
     [
@@ -132,6 +150,8 @@ def _bundle(tmp_path, labels=("a", "unknown"), f=3):
         (lambda p: torch.save({"weight": torch.ones(2, 3)}, p / "classifier.pt"), "expected the tensors"),
         (lambda p: torch.save([1, 2], p / "classifier.pt"), "expected the tensors"),
         (lambda p: shutil.rmtree(p), "no model bundle"),
+        (lambda p: _with_meta(p, class_sizes_m={"a": -1.0}), "class_sizes_m"),
+        (lambda p: _with_meta(p, class_sizes_m=[1.0]), "class_sizes_m"),
     ],
 )
 def test_bad_bundles_are_one_line_errors(tmp_path, damage, message):
@@ -317,3 +337,26 @@ def test_the_bundle_carries_the_clustering_threshold_calibrated_on_its_objects(d
     feats = ColourBackbone().features([cv2.imread(str(f))[:, :, ::-1] for f, k in zip(files, known, strict=True) if k])
     by_object = calibrate_cluster_threshold(feats, groups)
     assert 0 < by_object["threshold"] < by_object["between_median"]
+
+
+def test_class_view_sizes_are_medians_of_the_cand_crops(tmp_path):
+    from object_recognition.training import MIN_SIZE_VIEWS, class_view_sizes
+
+    classes = ["chair", "mug", "unknown"]
+    files, labels, manifest = [], [], []
+    sizes = {"chair": [0.5, 0.6, 0.7, 0.8, 0.9, 5.0], "mug": [0.2] * (MIN_SIZE_VIEWS - 1), "unknown": [3.0] * 9}
+    for label, values in sizes.items():
+        for n, size in enumerate(values):
+            rel = f"{label}/s_bp0_f{n:04d}_cand_0.png"
+            files.append(tmp_path / rel)
+            labels.append(classes.index(label))
+            manifest.append({"file": rel, "scene": "s", "base_point": 0, "source": "cand", "size_m": size})
+    # a gt crop of a chair (the whole object's mask, not a segment) does not count
+    files.append(tmp_path / "chair/s_bp0_f0099_gt_0.png")
+    labels.append(0)
+    manifest.append({"file": "chair/s_bp0_f0099_gt_0.png", "scene": "s", "base_point": 0, "source": "gt", "size_m": 9})
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    got = class_view_sizes(tmp_path, files, np.array(labels), classes)
+    assert got == {"chair": 0.75}  # median of six; mug has too few views; unknown is many things
+    (tmp_path / "manifest.json").write_text("[1, 2]")
+    assert class_view_sizes(tmp_path, files, np.array(labels), classes) == {}

@@ -74,6 +74,7 @@
     <arg name="machine" value="$(arg recognition_machine)"/>
   </include>
   <include file="$(find spm)/launch/spm.launch">
+    <arg name="bundle" value="$(arg bundle)"/>
     <arg name="place" value="$(arg place)"/>
     <arg name="database" value="$(arg database)"/>
   </include>

@@ -5,12 +5,14 @@
        Topics are remappable with the args below. -->
   <arg name="place" default="default" doc="the place merged into at start-up"/>
   <arg name="database" default="~/.ros/apes/places.db" doc="SQLite place database (~ is expanded)"/>
+  <arg name="bundle" default="" doc="the recogniser's model bundle (its class sizes); empty = the shipped default"/>
   <arg name="labelled_candidates" default="recognition/labelled_candidates"/>
   <arg name="done" default="exploration/done"/>
   <node pkg="spm" type="spm_node" name="spm" respawn="true" output="screen">
     <rosparam command="load" file="$(find spm)/config/spm.yaml"/>
     <param name="place" value="$(arg place)"/>
     <param name="database" value="$(arg database)"/>
+    <param name="bundle" value="$(arg bundle)"/>
     <remap from="recognition/labelled_candidates" to="$(arg labelled_candidates)"/>
     <remap from="exploration/done" to="$(arg done)"/>
   </node>

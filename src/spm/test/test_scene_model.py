@@ -278,3 +278,54 @@ def test_empty_inputs():
     model = BasePointModel()
     assert model.add(fixation([])) == []
     assert len(model.ssm()) == 0
+
+
+def sized_model(size_m, range_m=2.0, label="sofa", sizes=None, **params):
+    """A base point model of one track seen twice at range_m whose box makes its view size_m wide (rule 7's
+    measure: range x 2 tan of the larger half-extent; the half-height is a third of it)."""
+    p = SpmParams(**params)
+    model = BasePointModel(p, class_sizes={"sofa": 2.0} if sizes is None else sizes)
+    half = math.atan(size_m / (2.0 * range_m)) if math.isfinite(size_m) else math.nan
+    for _ in range(2):
+        g = temporary_ssm(np.array([[0.0, 0.0]]), [label], [0.9], None, p, [range_m])
+        model.add(g, [[half, half / 3.0]])
+    return model.ssm()
+
+
+def test_a_node_below_the_fraction_of_its_class_size_is_a_fragment():
+    # the sofa is 2.0 m typically, the fraction 0.5: 1.0 m is the limit (strictly below is dropped)
+    assert SpmParams().min_size_fraction == 0.5
+    assert len(sized_model(0.99)) == 0
+    assert len(sized_model(1.01)) == 1
+    assert len(sized_model(0.99, range_m=5.0)) == 0  # the size, not the angle: far and small is still small
+    assert len(sized_model(0.69, min_size_fraction=0.3)) == 1
+    assert len(sized_model(1.9)) == 1
+
+
+def test_the_size_rule_keeps_what_it_cannot_measure_or_compare():
+    assert len(sized_model(0.2, label="mug")) == 1  # no size for the class
+    assert len(sized_model(0.2, sizes={})) == 1  # a bundle without sizes
+    assert len(sized_model(0.2, range_m=math.nan)) == 1  # no range
+    assert len(sized_model(math.nan)) == 1  # no box
+    assert len(sized_model(0.2, min_size_fraction=0.0)) == 1  # the rule off
+    assert len(sized_model(0.2, use_ranges=False)) == 1  # directions only
+    assert SpmParams.thesis().min_size_fraction == 0.0
+
+
+def test_the_size_is_taken_after_the_same_label_merge():
+    # two views of one sofa 6 deg apart, 0.6 m (a fragment alone) and 1.2 m, the first's box holding the second's
+    # centre: rule 4 joins them first, so the fragment's observations count in the kept node (4, not 2)
+    p = SpmParams()
+    model = BasePointModel(p, class_sizes={"sofa": 2.0})
+    halves = [math.atan(s / 4.0) for s in (0.6, 1.2)]
+    for _ in range(2):
+        g = temporary_ssm(np.array([[0.0, 0.0], [D(6.0), 0.0]]), ["sofa"] * 2, [0.9] * 2, None, p, [2.0, 2.0])
+        model.add(g, [[halves[0], 0.05], [halves[1], 0.05]])
+    ssm = model.ssm()
+    assert len(ssm) == 1 and int(ssm.counts[0]) == 4
+
+
+def test_an_invalid_size_fraction_is_refused():
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ValueError, match="invalid SPM parameters"):
+            SpmParams(min_size_fraction=bad)

@@ -16,6 +16,7 @@ none and names those that do (``needs_ground_truth``).
 
 from __future__ import annotations
 
+import logging
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,9 +26,11 @@ import numpy as np
 
 from apes_common.image_conversion import image_to_numpy
 from apes_eval.place_model import MissionScorer, score_labelled_message
-from object_recognition.bundle import load_bundle
+from object_recognition.bundle import BundleError, class_sizes, load_bundle, read_class_sizes
 from object_recognition.recognizer import DEFAULT_BUNDLE
 from spm.params import SpmParams
+
+log = logging.getLogger(__name__)
 
 LABELLED = "/recognition/labelled_candidates"
 INSTANCES = "/ground_truth/instances"
@@ -218,7 +221,7 @@ def eval_place_model_bag(
         reader.close()
         if LABELLED not in topics:
             raise BagError(path, f"no {LABELLED} recorded (record it, as spm/record_mission does)")
-        return place_model_statistics_bag(path, params)
+        return place_model_statistics_bag(path, params, bundle)
     try:
         info = {}
         if INFO in topics:
@@ -227,7 +230,8 @@ def eval_place_model_bag(
             for conn, _, raw in reader.messages(connections=[topics[INFO]]):
                 info = json.loads(reader.deserialize(raw, conn.msgtype).data)
         bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
-        labels = list(load_bundle(bundle_path).labels)
+        loaded = load_bundle(bundle_path)
+        labels, sizes = list(loaded.labels), class_sizes(loaded.meta)
         unknown = "unknown"
         spm_params = params or _spm_params(info)
 
@@ -252,7 +256,7 @@ def eval_place_model_bag(
     finally:
         reader.close()
 
-    scorer = MissionScorer(objects, labels, unknown, spm_params)
+    scorer = MissionScorer(objects, labels, unknown, spm_params, class_sizes=sizes)
     order = list(dict.fromkeys(int(m.base_point) for m in labelled))
     missing = 0
     for b in order:
@@ -272,17 +276,25 @@ def eval_place_model_bag(
 PLACE_MODEL_TRUTH_FIGURES = ("label_accuracy", "duplicate_rate", "match_precision", "coverage")
 
 
-def place_model_statistics_bag(path: str | Path, params: SpmParams | None = None) -> dict[str, Any]:
+def place_model_statistics_bag(
+    path: str | Path, params: SpmParams | None = None, bundle: str | Path | None = None
+) -> dict[str, Any]:
     """The place model a bag's labelled fixations build (spm.place_model.PlaceModel, as the spm node builds it, base
-    points in the order they first appear) and its statistics, for a bag without ground truth (the robot's): nodes,
-    edges, labels, and per merge the SSM's nodes and its matches. The figures that need the true objects are named
-    in needs_ground_truth."""
+    points in the order they first appear, with the class sizes of bundle or of the recorded recogniser's) and its
+    statistics, for a bag without ground truth (the robot's): nodes, edges, labels, and per merge the SSM's nodes
+    and its matches. The figures that need the true objects are named in needs_ground_truth."""
     from spm.place_model import PlaceModel, fixation_inputs
 
     info, got = _read(Path(path), [LABELLED])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} message recorded")
-    model = PlaceModel(params or _spm_params(info))
+    bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+    try:
+        sizes = read_class_sizes(bundle_path)
+    except BundleError as err:
+        log.warning(f"no class sizes for the place model (its rule 7 is off): {err}")
+        sizes = {}
+    model = PlaceModel(params or _spm_params(info), class_sizes=sizes)
     order = list(dict.fromkeys(int(m.base_point) for _, m in got[LABELLED]))
     merges = []
     for b in order:

@@ -23,11 +23,17 @@ visible classes do not swamp small ones; the same scene, arguments and seed give
 Layout (docs/design.md, "Storage"): ImageFolder `<out>/<label>/<scene>_bp<b>_f<frame>_<source>_<n>.png`
 (n: the crop's index among those of its source in that frame) and `<out>/manifest.json`, a list of records
 {file (relative to out), scene, base_point, frame, pan, tilt (rad), source, label, object_id (-1: none),
-object_label (the GT label before mapping, "" for none), bbox [x, y, w, h] px}, sorted by file. A capture adds to
-an existing folder (several scenes into one dataset); each base point is committed on its own (its files, then
-the manifest, written atomically, then the files of the records it replaced that it did not rewrite, and class
-folders left empty), so a recapture of a scene's base point replaces it and a failure keeps the base points before
-it. Scenes are told apart by their `name`.
+object_label (the GT label before mapping, "" for none), bbox [x, y, w, h] px, and for `gt` and `cand` crops of an
+object, size_m: the view's metric size (`view_size_m`; absent where the depth image has no range)}, sorted by file.
+A capture adds to an existing folder (several scenes into one dataset); each base point is committed on its own
+(its files, then the manifest, written atomically, then the files of the records it replaced that it did not
+rewrite, and class folders left empty), so a recapture of a scene's base point replaces it and a failure keeps the
+base points before it. Scenes are told apart by their `name`.
+
+View sizes: `size_m` is the measure the place model's class-size rule compares a node with (spm.scene_model, rule
+7); `./apes train` keeps each class's median over its `cand` crops in the bundle. `./apes dataset sizes --data DIR
+[--scene S ...]` adds it to the records of a dataset captured before it existed, rendering each record's frame again
+(default scenes: those of the shipped model's training set, apes_eval.recognition.training_scenes).
 
 Run: `./apes dataset capture --scene S --out DIR [--base-points 0,1] [--frames N] [--per-class N] [--seed S]
 [--every K] [--classes a,b]`: progress is logged, the summary is one JSON object; bad arguments or inputs are an
@@ -50,7 +56,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from apes_common.depth import region_range
 from apes_common.files import write_atomic
+from apes_common.geometry import PinholeCamera
 from apes_eval.discovery_scene import serpentine_path
 from apes_sim.scene import Scene, load_scene
 from apes_sim.world import SimWorld
@@ -115,9 +123,32 @@ class _Item:
     area: int = 0  # gt: mask pixels in this frame
     touches_border: bool = False  # gt
     label: str = UNKNOWN
+    size_m: float = math.nan  # gt and cand of an object: view_size_m
 
     def name(self, scene: str, bp: int) -> str:
         return f"{scene}_bp{bp}_f{self.frame:04d}_{self.source}_{self.n}.png"
+
+
+def view_size_m(depth: np.ndarray, instance: np.ndarray, object_id: int, bbox, camera: PinholeCamera) -> float:
+    """The metric size (m) of one view of an object: its range (apes_common.depth.region_range over the object's
+    pixels inside bbox, as the spm node ranges a candidate) times 2 tan of the larger angular half-extent of bbox,
+    the measure of spm.scene_model's rule 7. NaN when the range is unknown."""
+    x, y, w, h = (int(v) for v in bbox)
+    mask = np.zeros(instance.shape, dtype=bool)
+    mask[y : y + h, x : x + w] = instance[y : y + h, x : x + w] == object_id
+    rng = region_range(depth, mask, camera)
+    half_w = (math.atan((x + w - camera.cx) / camera.fx) - math.atan((x - camera.cx) / camera.fx)) / 2.0
+    half_h = (math.atan((y + h - camera.cy) / camera.fy) - math.atan((y - camera.cy) / camera.fy)) / 2.0
+    return float(rng * 2.0 * math.tan(max(half_w, half_h)))
+
+
+def _sized(record: dict) -> bool:
+    """Whether a record is of the kind that carries size_m (a gt or cand crop of an object, not a surface)."""
+    return (
+        record.get("source") in ("gt", "cand")
+        and int(record.get("object_id", -1)) >= 0
+        and record.get("object_label", "") not in SURFACE_LABELS
+    )
 
 
 def _touches_border(bbox, width: int, height: int) -> bool:
@@ -458,6 +489,9 @@ def _capture_base_point(
             new.append(
                 _Item(i, fr.pan, fr.tilt, "cand", n, tuple(res.candidates[k].bbox), j, labels[j] if j >= 0 else "")
             )
+        for it in new:
+            if it.object_id >= 0 and it.object_label not in SURFACE_LABELS:
+                it.size_m = view_size_m(fr.depth, fr.instance, it.object_id, it.bbox, fr.camera)
         n = 0
         for _ in range(parts_per_frame if visible else 0):
             j = visible[int(rng.integers(len(visible)))]
@@ -514,4 +548,51 @@ def _capture_base_point(
                 "bbox": [int(v) for v in it.bbox],
             }
         )
+        if math.isfinite(it.size_m):
+            records[-1]["size_m"] = round(it.size_m, 4)
     return files, records
+
+
+def add_view_sizes(data_dir: str | Path, scenes, progress: bool = False) -> dict:
+    """Add size_m to the records of the dataset at data_dir that should carry it and do not (a dataset captured
+    before view sizes existed), rendering each such record's frame again in its scene. scenes: Scene objects,
+    matched to records by name (a record of another scene is left as it is). The manifest is rewritten atomically
+    after each scene, so an interruption keeps the scenes done. Returns {"sized", "frames", "unranged" (records
+    whose view has no range), "scenes", "scenes_missing" (names of records left without a scene)}."""
+    out = Path(data_dir)
+    records = read_manifest(out)
+    if not records:
+        raise ValueError(f"{out}: no capture manifest with records")
+    todo: dict[str, dict[tuple[int, int], list[int]]] = defaultdict(lambda: defaultdict(list))
+    for k, r in enumerate(records):
+        if _sized(r) and "size_m" not in r:
+            todo[str(r["scene"])][(int(r["base_point"]), int(r["frame"]))].append(k)
+    by_name = {re.sub(r"[^A-Za-z0-9_.-]+", "_", sc.name): sc for sc in scenes}
+    sized = frames = unranged = 0
+    done = []
+    for name in sorted(set(todo) & set(by_name)):
+        t0 = time.perf_counter()
+        with SimWorld(by_name[name]) as world:
+            for (bp, _frame), ks in sorted(todo[name].items()):
+                world.set_base_point(bp)
+                fr = world.render(float(records[ks[0]]["pan"]), float(records[ks[0]]["tilt"]))
+                frames += 1
+                for k in ks:
+                    r = records[k]
+                    size = view_size_m(fr.depth, fr.instance, int(r["object_id"]), r["bbox"], fr.camera)
+                    if math.isfinite(size):
+                        r["size_m"] = round(size, 4)
+                        sized += 1
+                    else:
+                        unranged += 1
+        write_atomic(out / MANIFEST, json.dumps(records, indent=1) + "\n")
+        done.append(name)
+        if progress:
+            log.info(f"[sizes] {name}: {len(todo[name])} frames ({time.perf_counter() - t0:.0f} s)")
+    return {
+        "sized": sized,
+        "frames": frames,
+        "unranged": unranged,
+        "scenes": done,
+        "scenes_missing": sorted(set(todo) - set(by_name)),
+    }

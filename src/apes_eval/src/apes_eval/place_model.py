@@ -52,6 +52,7 @@ from apes_eval.recognition import IOU, MIN_VISIBLE_FRAC, class_of, object_under,
 from apes_eval.recognition import figures as recognition_figures
 from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
+from object_recognition.bundle import class_sizes
 from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
 from spm.database import PlaceDatabase
 from spm.graph_file import write_graph
@@ -158,12 +159,24 @@ class MissionScorer:
     candidates it is the spm node's model), and keeps the ledgers. One class for the simulated mission of
     eval_place_model, the live demo mission and a recorded bag (apes_eval.bag_eval), so the three count alike.
 
-    objects: ground-truth id -> label; classes, unknown: the recogniser's."""
+    objects: ground-truth id -> label; classes, unknown, class_sizes: the recogniser's (its bundle's class sizes,
+    object_recognition.bundle.class_sizes: the place model's rule 7)."""
 
-    def __init__(self, objects: dict[int, str], classes, unknown: str = "unknown", params: SpmParams | None = None):
+    def __init__(
+        self,
+        objects: dict[int, str],
+        classes,
+        unknown: str = "unknown",
+        params: SpmParams | None = None,
+        class_sizes: dict[str, float] | None = None,
+    ):
         self.objects = dict(objects)
         self.classes, self.unknown = list(classes), unknown
-        self.models = {v: PlaceModel(params, label_coherence_disabled=off) for v, off in VARIANTS.items()}
+        self.class_sizes = dict(class_sizes or {})
+        self.models = {
+            v: PlaceModel(params, label_coherence_disabled=off, class_sizes=self.class_sizes)
+            for v, off in VARIANTS.items()
+        }
         surfaces = [o for o, label in self.objects.items() if label in SURFACE_LABELS]
         self.ledgers = {v: TruthLedger(surfaces) for v in VARIANTS}  # true objects with parts (module docstring)
         self.strict_ledgers = {v: TruthLedger(surfaces) for v in VARIANTS}  # by IoU alone
@@ -339,7 +352,9 @@ def eval_place_model(
     t0 = time.perf_counter()
     world = SimWorld(sc)
     try:
-        scorer = (scorer_factory or MissionScorer)({o.id: o.label for o in world.objects()}, classes, unk, params)
+        sizes = class_sizes(recognizer.bundle.meta) if getattr(recognizer.bundle, "meta", None) else {}
+        objects = {o.id: o.label for o in world.objects()}
+        scorer = (scorer_factory or MissionScorer)(objects, classes, unk, params, class_sizes=sizes)
         for b in bps:
 
             def on_movement(m, b=b):

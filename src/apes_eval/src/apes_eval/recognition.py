@@ -96,6 +96,18 @@ def training_scene(name: str, extra: int = EXTRA_VIEWPOINTS, seed: int = 0):
     return scene, [*TRAINING.get(name, ()), *range(n, n + extra)]
 
 
+def training_scenes(folder: str | Path):
+    """The scenes of the shipped model's training set, in capture order, as (Scene, base points to capture or None
+    for all): the bundled TRAINING scenes with their added viewpoints (training_scene), then the random places 0 to
+    RANDOM_PLACES - 1, whose scene files are written into folder."""
+    from apes_sim.random_scene import write_random_scene
+
+    for name in TRAINING:
+        yield training_scene(name)
+    for seed in range(RANDOM_PLACES):
+        yield load_scene(write_random_scene(seed, Path(folder) / f"random_{seed}.yaml")["scene"]), None
+
+
 def true_object(mask: np.ndarray, instance: np.ndarray, iou: float = IOU) -> int:
     """The id of the ground-truth object whose mask overlaps mask with IoU >= iou, or -1."""
     m = np.asarray(mask, dtype=bool)

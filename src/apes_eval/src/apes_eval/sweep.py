@@ -72,7 +72,9 @@ def replay(recorded: MissionScorer, calls: Sequence[tuple[str, tuple, dict]], pa
     """A fresh MissionScorer with params fed the recorded calls; (scorer, the tracked variant's SSMs, one per merged
     base point). What does not depend on the place model (the objects in view, the discovery frames) is the
     recording's."""
-    scorer = MissionScorer(recorded.objects, recorded.classes, recorded.unknown, params)
+    scorer = MissionScorer(
+        recorded.objects, recorded.classes, recorded.unknown, params, class_sizes=recorded.class_sizes
+    )
     ssms = []
     for name, args, kwargs in calls:
         result = getattr(scorer, name)(*args, **kwargs)

@@ -1,7 +1,8 @@
 """Model bundles (docs/design.md, "Storage"): a folder with the classifier's tensors (classifier.pt: the linear
 head's, and the hidden-layer head's when the bundle has one),
 labels.txt (one class per line, `unknown` among them) and meta.json (backbone, input size, normalisation, feature
-size, crop, unknown threshold, training command, seed, dataset hash, validation figures).
+size, crop, unknown threshold, clustering threshold, each class's typical view size, training command, seed,
+dataset hash, validation figures).
 
 Loading reads tensors only (torch.load(weights_only=True)) and checks every part against the others before anything
 is used: a missing, truncated or corrupt file, a class count that differs between the files, or a feature size that
@@ -20,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from scipy.special import softmax
 
+DEFAULT_BUNDLE = Path(__file__).resolve().parents[2] / "models" / "default"  # the shipped model
 FORMAT = "apes-recognition-bundle"
 VERSION = 2  # 2: an optional hidden-layer head beside the linear one
 READS = (1, 2)
@@ -128,6 +129,8 @@ def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
         tensors = {k: np.ascontiguousarray(getattr(bundle, k)) for k in TENSORS}
         if bundle.hidden is not None:
             tensors.update(zip(HIDDEN_TENSORS, (np.ascontiguousarray(a) for a in bundle.hidden), strict=True))
+        import torch  # here, not at the top: read_class_sizes serves the spm node without torch
+
         torch.save({k: torch.from_numpy(v) for k, v in tensors.items()}, tmp / FILES[0])
         (tmp / "labels.txt").write_text("".join(f"{label}\n" for label in bundle.labels))
         meta = dict(bundle.meta, format=FORMAT, version=VERSION, classes=len(bundle.labels))
@@ -144,6 +147,31 @@ def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def class_sizes(meta: dict, source: str = "meta.json") -> dict[str, float]:
+    """The bundle's typical view size of each class, m (meta's class_sizes_m, written by training: the place
+    model's rule 7); {} when the bundle has none; BundleError when it is not {class: positive number}."""
+    sizes = meta.get("class_sizes_m") or {}
+    if not isinstance(sizes, dict) or not all(
+        isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) and v > 0
+        for k, v in sizes.items()
+    ):
+        raise BundleError(f"{source}: class_sizes_m must map class names to sizes > 0 m")
+    return {k: float(v) for k, v in sizes.items()}
+
+
+def read_class_sizes(path: str | Path) -> dict[str, float]:
+    """class_sizes of the bundle in folder path from its meta.json alone (no tensors: the spm node reads it);
+    BundleError when meta.json is missing, unreadable or not a bundle's."""
+    meta_file = Path(path) / "meta.json"
+    try:
+        meta = json.loads(meta_file.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise BundleError(f"{meta_file}: cannot be read ({' '.join(str(err).split())})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise BundleError(f"{meta_file}: not an APES recognition bundle's")
+    return class_sizes(meta, str(meta_file))
 
 
 def load_bundle(path: str | Path) -> ModelBundle:
@@ -168,6 +196,8 @@ def load_bundle(path: str | Path) -> ModelBundle:
         raise BundleError(f"{root / 'labels.txt'}: unreadable ({err})") from None
     if meta.get("classes") != len(labels):
         raise BundleError(f"{root}: meta.json says {meta.get('classes')} classes, labels.txt has {len(labels)}")
+    import torch
+
     try:
         tensors = torch.load(root / FILES[0], map_location="cpu", weights_only=True)
     except Exception as err:  # truncated, corrupt, or not a tensor file: torch raises many kinds
@@ -182,6 +212,7 @@ def load_bundle(path: str | Path) -> ModelBundle:
         raise BundleError(f"{root / FILES[0]}: holds something that is not a tensor")
     arrays = {k: tensors[k].detach().cpu().numpy() for k in TENSORS}
     hidden = tuple(tensors[k].detach().cpu().numpy() for k in HIDDEN_TENSORS) if HIDDEN_TENSORS[0] in tensors else None
+    class_sizes(meta, str(root / "meta.json"))
     bundle = ModelBundle(labels, meta=meta, hidden=hidden, **arrays)
     if meta.get("feature_size") != bundle.feature_size:
         raise BundleError(

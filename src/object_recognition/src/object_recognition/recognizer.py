@@ -13,12 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from object_recognition.backbone import load_backbone
-from object_recognition.bundle import BundleError, ModelBundle, load_bundle
+from object_recognition.bundle import DEFAULT_BUNDLE, BundleError, ModelBundle, load_bundle
 from object_recognition.crops import crop
 from object_recognition.params import RecognitionParams
 
 # The bundle that ships with the package: the bundled class set, trained on the bundled scenes' capture.
-DEFAULT_BUNDLE = Path(__file__).resolve().parents[2] / "models" / "default"
 
 
 @dataclass(frozen=True)

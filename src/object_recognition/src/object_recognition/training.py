@@ -17,6 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
@@ -174,6 +175,31 @@ def object_groups(
     if all(n is not None for n in names) and names:
         return np.array(names), "objects"
     return np.array([classes[int(k)] for k in labels]), "classes"
+
+
+MIN_SIZE_VIEWS = 5  # a class's typical view size needs at least this many views
+
+
+def class_view_sizes(root: Path, files: Sequence[Path], labels: np.ndarray, classes: Sequence[str]) -> dict:
+    """{class: median size_m (m) of its `cand` crops} from the dataset's manifest.json (`./apes dataset capture`
+    writes size_m: apes_eval.dataset.view_size_m), for the classes other than unknown with MIN_SIZE_VIEWS views or
+    more; {} where the manifest has no sizes. The place model drops nodes far smaller than their class's typical
+    view (spm.scene_model, rule 7): a fragment of an object named as the whole."""
+    manifest = root / "manifest.json"
+    sizes: dict[str, float] = {}
+    if manifest.is_file():
+        try:
+            for m in json.loads(manifest.read_text()):
+                if m.get("source") == "cand" and isinstance(m.get("size_m"), (int, float)):
+                    sizes[m["file"]] = float(m["size_m"])
+        except (ValueError, KeyError, TypeError, AttributeError):
+            return {}  # a manifest of another kind: no sizes
+    views: dict[str, list[float]] = {}
+    for f, k in zip(files, labels, strict=True):
+        size = sizes.get(str(f.relative_to(root)))
+        if size is not None and math.isfinite(size) and size > 0 and classes[int(k)] != UNKNOWN:
+            views.setdefault(classes[int(k)], []).append(size)
+    return {c: round(float(np.median(v)), 4) for c, v in sorted(views.items()) if len(v) >= MIN_SIZE_VIEWS}
 
 
 def calibrate_cluster_threshold(features: np.ndarray, groups: np.ndarray) -> dict[str, float]:
@@ -407,6 +433,7 @@ def train(
         "unknown_threshold": params.unknown_threshold,
         "cluster_threshold": None if calibration is None else calibration["threshold"],
         "cluster_calibration": None if calibration is None else {**calibration, "groups": grouped_by},
+        "class_sizes_m": class_view_sizes(root, files, labels, classes),
         "training": {
             "command": command,
             "seed": params.seed,

@@ -17,7 +17,8 @@ class SpmNodeParams:
     its direction a node without a range is drawn, m;
     label_wait_s: when a base point is done, wait up to this long for the labels of all its fixations (the
     recogniser answers after the exploration's last fixation; the count is exploration/state's fixations) before
-    merging it."""
+    merging it; bundle: the recogniser's model bundle, whose class sizes the place model's rule 7 compares nodes
+    with (spm.scene_model; empty: the shipped bundle; one without sizes switches the rule off)."""
 
     place: str = "default"
     frame_id: str = "base_link"
@@ -25,6 +26,7 @@ class SpmNodeParams:
     head_height_m: float = 0.59
     marker_radius_m: float = 1.2
     label_wait_s: float = 10.0
+    bundle: str = ""
 
     def __post_init__(self):
         if not self.place:

@@ -11,9 +11,9 @@ class SpmParams:
     code converts to radians at use.
 
     Where the shipped values differ (label_coherence 2, match_threshold 1.0) and what the thesis lacks
-    (match_radius_deg, use_ranges, match_distance_m, upright_join_m, track_range_ratio), the reasons are in
-    docs/place_models.md, "The values that differ from the thesis", and the measurements in docs/results.md (P15,
-    P10, P33).
+    (match_radius_deg, use_ranges, match_distance_m, upright_join_m, track_range_ratio, min_size_fraction), the
+    reasons are in docs/place_models.md, "The values that differ from the thesis", and the measurements in
+    docs/results.md (P15, P10, P33, P36).
     """
 
     edge_radius_deg: float = 15.0  # tau_d: max angular distance of an SSM edge
@@ -27,6 +27,8 @@ class SpmParams:
     upright_join_m: float = 0.5  # with ranges: nodes of one label closer horizontally are one object (merge)
     track_range_ratio: float = 1.25  # with ranges: a candidate continues no track whose range is this many times
     # its own or more, or a fraction 1 / this or less (spm.scene_model rule 1); 0 switches the gate off
+    min_size_fraction: float = 0.5  # with ranges: an SSM node smaller than this fraction of its class's typical
+    # view size (the bundle's class_sizes_m) is a fragment and does not enter (spm.scene_model rule 7); 0 off
     literal_label_term: bool = False  # eq. 3.1's third term as printed (docs/design.md, gap 4), not the corrected one
     database: str = "~/.ros/apes/places.db"  # SQLite place database (WAL)
 
@@ -40,6 +42,7 @@ class SpmParams:
             or self.match_distance_m <= 0
             or self.upright_join_m < 0
             or (self.track_range_ratio != 0 and self.track_range_ratio <= 1)
+            or not 0 <= self.min_size_fraction < 1
         ):
             raise ValueError(f"invalid SPM parameters: {self}")
         if len(self.match_weights) != 3 or any(w < 0 for w in self.match_weights):
@@ -48,5 +51,7 @@ class SpmParams:
     @classmethod
     def thesis(cls) -> SpmParams:
         """The thesis's values (Table A.2 and ch. 3), eq. 3.1's label term as printed; the registration gate
-        match_radius_deg has no thesis value and keeps the shipped one."""
-        return replace(cls(), label_coherence=4, match_threshold=2.0, literal_label_term=True, use_ranges=False)
+        match_radius_deg has no thesis value and keeps the shipped one; without ranges nothing has a
+        size (min_size_fraction 0)."""
+        thesis = {"label_coherence": 4, "match_threshold": 2.0, "literal_label_term": True, "use_ranges": False}
+        return replace(cls(), **thesis, min_size_fraction=0.0)

@@ -93,7 +93,9 @@ class PlaceModel:
     """The SPM of a place and the open base points being explored (module docstring).
 
     params: SpmParams; spm: the stored SPM to continue (default empty); merged: how many base points it holds;
-    label_coherence_disabled: each base point's model takes every temporary label as it comes (BasePointModel)."""
+    label_coherence_disabled: each base point's model takes every temporary label as it comes (BasePointModel);
+    class_sizes: {label: typical view size, m}, the recognition bundle's (object_recognition.bundle.class_sizes),
+    for BasePointModel's rule 7 (None: the rule has nothing to compare with)."""
 
     def __init__(
         self,
@@ -101,8 +103,10 @@ class PlaceModel:
         spm: SceneGraph | None = None,
         merged: int = 0,
         label_coherence_disabled: bool = False,
+        class_sizes: dict[str, float] | None = None,
     ):
         self.params = params or SpmParams()
+        self.class_sizes = dict(class_sizes or {})
         self.spm = spm if spm is not None else SceneGraph.empty()
         self.merged = int(merged)
         self.label_coherence_disabled = label_coherence_disabled
@@ -127,7 +131,9 @@ class PlaceModel:
         temp = temporary_ssm(directions, labels, probabilities, features, self.params, ranges)
         model = self.open.get(base_point)
         if model is None:
-            model = BasePointModel(self.params, label_coherence_disabled=self.label_coherence_disabled)
+            model = BasePointModel(
+                self.params, label_coherence_disabled=self.label_coherence_disabled, class_sizes=self.class_sizes
+            )
         tracks = model.add(temp, extents)
         self.open[base_point] = model
         return tracks

@@ -71,6 +71,17 @@ Rules
    at least one non-``unknown`` observation, labelled with the majority of its non-``unknown`` votes (a tie goes to
    the first non-``unknown`` label observed when it is tied, else to the alphabetically first tied label).
 
+7. Class sizes (with ranges, ``params.use_ranges``; ``params.min_size_fraction``, 0 off; ``class_sizes``: {label:
+   typical view size, m}, the recognition bundle's class_sizes_m). After rule 4, a node whose size (its range times
+   2 tan of the larger half-extent of its box, the measure apes_eval.dataset.view_size_m gives each training crop)
+   is below ``min_size_fraction`` of its label's typical size does not enter the SSM: a fragment of an object named
+   as the whole (a sofa's armrest seen as a sofa, 1.4 m from the sofa's node, which rule 4 cannot join to it and
+   the SPM then counts twice). A node without a range or a box, or of a label without a size, is kept. The typical
+   size is the median of single training crops, so a node (its box the larger of its parts', rule 4) is mostly
+   larger. Why 0.5: on the validation places (random places 990-993) every fraction from 0.35 to 0.6 gives the same
+   place models, 0.7 drops whole views seen partly (coverage falls) and splits a bookshelf; 0.5 is the middle of
+   the range that changes nothing there (docs/results.md, P36).
+
 Features: either every non-empty temporary SSM has features (of one size) or none has; a mix is a ValueError.
 """
 
@@ -204,7 +215,7 @@ class BasePointModel:
     params: SpmParams (label_coherence, edge_radius_deg, max_edges); track_radius_deg: tracking radius in degrees
     (default 12.5, half the inhibition radius); merge_radius_deg: same-label merge radius in degrees for tracks
     without boxes (default 12.5, half the inhibition radius; rule 4); label_coherence_disabled: every
-    temporary label taken as it comes (rule 6).
+    temporary label taken as it comes (rule 6); class_sizes: {label: typical view size, m} (rule 7; None: none).
     """
 
     def __init__(
@@ -213,6 +224,7 @@ class BasePointModel:
         track_radius_deg: float = INHIBITION_RADIUS_DEG / 2.0,
         merge_radius_deg: float = INHIBITION_RADIUS_DEG / 2.0,
         label_coherence_disabled: bool = False,
+        class_sizes: dict[str, float] | None = None,
     ):
         if track_radius_deg <= 0 or merge_radius_deg < 0:
             raise ValueError(f"invalid radii: track {track_radius_deg}, merge {merge_radius_deg}")
@@ -220,6 +232,7 @@ class BasePointModel:
         self.track_radius = math.radians(track_radius_deg)
         self.merge_radius = math.radians(merge_radius_deg)
         self.label_coherence_disabled = label_coherence_disabled
+        self.class_sizes = dict(class_sizes or {})
         self.tracks: list[Track] = []
         self._has_features: bool | None = None
 
@@ -336,6 +349,20 @@ class BasePointModel:
             nodes.sort(key=lambda x: x.order)
         return nodes
 
+    def _whole_objects(self, nodes: list[_Node]) -> list[_Node]:
+        """Rule 7: the nodes not far smaller than their class's typical view."""
+        fraction = self.params.min_size_fraction
+        if not (self.params.use_ranges and fraction > 0 and self.class_sizes):
+            return nodes
+        kept = []
+        for x in nodes:
+            typical = self.class_sizes.get(x.label)
+            size = x.range * 2.0 * math.tan(float(np.max(x.extent))) if x.extent is not None else math.nan
+            if typical is not None and math.isfinite(size) and size < fraction * typical:
+                continue
+            kept.append(x)
+        return kept
+
     def pending(self) -> np.ndarray:
         """(k, 2) directions (pan, tilt) rad of the tracks seen with a label but on which no label has become
         coherent yet: what another look could name (unknown-only tracks are not pending; in
@@ -352,7 +379,7 @@ class BasePointModel:
     def build(self) -> tuple[SceneGraph, list[list[int]]]:
         """The SSM (as :meth:`ssm`) and, for each of its nodes, the indices of the tracks it is made of (the values
         :meth:`add` returned for its observations), ascending."""
-        nodes = self._merge_same_label(self._entering())
+        nodes = self._whole_objects(self._merge_same_label(self._entering()))
         if not nodes:
             return SceneGraph.empty(), []
         features = None if nodes[0].feature is None else np.array([x.feature for x in nodes])
