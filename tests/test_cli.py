@@ -530,3 +530,41 @@ def test_learn_clusters_lists_a_stores_clusters_with_a_montage_of_each(cli, caps
     assert abs(int(first[32, 32, 0]) - 40) <= 2 and abs(int(first[32, 96, 0]) - 60) <= 2 and first[32, 2].sum() == 0
     rc, stdout, err = run_cli(cli, capsys, "learn", "clusters", "--store", str(tmp_path / "nothing"))
     assert rc == 2 and stdout == "" and "no store of unknown candidates" in err[-1]
+
+
+def test_learn_rename_names_a_learned_class_in_the_bundle_and_the_place_database(tmp_path):
+    import json
+    from collections import Counter
+
+    import numpy as np
+
+    from object_recognition.bundle import DEFAULT_BUNDLE, load_bundle, save_bundle
+    from object_recognition.learning import learn_class
+    from spm.database import PlaceDatabase
+    from spm.graph import SceneGraph
+
+    shipped = load_bundle(DEFAULT_BUNDLE)
+    rng = np.random.default_rng(0)
+    feats = rng.normal(3.0, 0.2, (20, shipped.feature_size)).astype(np.float32)
+    bundle = save_bundle(learn_class(shipped, feats).bundle, tmp_path / "learned")
+    db = tmp_path / "places.db"
+    with PlaceDatabase(db) as d:
+        votes = [Counter(new_object_1=3), Counter(chair=2)]
+        d.save("kitchen", SceneGraph([[0.0, 0.0], [0.5, 0.0]], ["new_object_1", "chair"], [3, 2], votes, [0.9, 0.8]))
+    args = ["learn", "rename", "new_object_1", "kettle", "--bundle", str(bundle), "--database", str(db)]
+    proc = apes(*args)
+    assert proc.returncode == 0, proc.stderr[-800:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out["nodes_renamed"] == 1 and out["new"] == "kettle"
+    assert load_bundle(bundle).labels[-1] == "kettle"
+    with PlaceDatabase(db) as d:
+        assert list(d.load("kitchen").labels) == ["kettle", "chair"]
+    again = apes(*args)  # the class has its name already: the database is renamed (nothing left), the bundle kept
+    assert again.returncode == 0 and json.loads(again.stdout.strip().splitlines()[-1])["nodes_renamed"] == 0
+    for bad, message in [
+        (["learn", "rename", "new_object_1"], "learn rename takes two names"),
+        (["learn", "rename", "chair", "unknown", "--bundle", str(bundle), "--database", str(db)], "in use"),
+        (["learn", "rename", "a", "b", "--learning", str(tmp_path / "none")], "no learned bundle"),
+    ]:
+        proc = apes(*bad)
+        assert proc.returncode == 2 and message in proc.stderr.strip().splitlines()[-1], proc.stderr[-400:]

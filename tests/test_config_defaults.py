@@ -16,7 +16,7 @@ from attentive_robot.discovery.pipeline import DiscoveryParams
 from attentive_robot.exploration.explorer import ExplorerParams
 from attentive_robot.exploration.gaze_loop import GazeLoopParams
 from attentive_robot.node_params import DiscoveryNodeParams, ExplorationNodeParams
-from object_recognition.node_params import RecognizerNodeParams
+from object_recognition.node_params import LearnerNodeParams, RecognizerNodeParams
 from object_recognition.params import RecognitionParams
 from spm.mission import MissionParams
 from spm.node_params import PlaceMissionParams, SpmNodeParams
@@ -35,6 +35,7 @@ CONFIGS = {
     "src/apes_eval/config/demo_mission.yaml": (DemoMissionParams, MissionParams),
     "src/apes_eval/config/replay_start.yaml": (ReplayStartParams,),
     "src/object_recognition/config/recognition.yaml": (RecognitionParams, RecognizerNodeParams),
+    "src/object_recognition/config/learning.yaml": (LearnerNodeParams,),
     "src/spm/config/spm.yaml": (SpmParams, SpmNodeParams),
     "src/spm/config/place_mission.yaml": (PlaceMissionParams, MissionParams),
 }

@@ -594,7 +594,10 @@ DEFAULT_UNKNOWN_STORE = "~/.ros/apes/unknown"
 
 def cmd_learn(args: argparse.Namespace) -> int:
     """./apes learn clusters [--store DIR] [--out DIR]: the clusters of unknown candidates a store holds
-    (object_recognition.unknown_store), with a montage PNG of each cluster's crops (thesis Fig. 4.4)."""
+    (object_recognition.unknown_store), with a montage PNG of each cluster's crops (thesis Fig. 4.4).
+    ./apes learn rename NEW_OBJECT_N NAME: a learned class named, in its bundle and in the stored place models."""
+    if args.action == "rename":
+        return _learn_rename(args)
     from apes_common.files import write_atomic
     from object_recognition.unknown_store import StoreError, UnknownStore, montage
 
@@ -624,6 +627,32 @@ def cmd_learn(args: argparse.Namespace) -> int:
             "purity": None,  # the store holds no ground truth; the evaluation measures it
         }
     )
+
+
+def _learn_rename(args: argparse.Namespace) -> int:
+    from object_recognition.bundle import BundleError, load_bundle, save_bundle
+    from object_recognition.learning import rename_class, serving_bundle
+    from spm.database import DatabaseError, PlaceDatabase
+    from spm.params import SpmParams
+
+    if len(args.names) != 2:
+        raise UsageError("learn rename takes two names: the learned class (new_object_<n>) and its new name")
+    old, new = args.names
+    path = args.bundle or serving_bundle(os.path.expanduser(args.learning))
+    if not path:
+        raise UsageError(f"no learned bundle in {args.learning}: give --bundle DIR")
+    database = os.path.expanduser(args.database or SpmParams().database)
+    try:
+        bundle = load_bundle(path)
+        with PlaceDatabase(database) as db:  # opened (and checked) before the bundle changes
+            if not (new in bundle.labels and old not in bundle.labels):  # else done by an earlier, interrupted run
+                save_bundle(rename_class(bundle, old, new), path)
+            nodes = db.rename_label(old, new)
+    except (BundleError, DatabaseError, ValueError) as err:
+        raise UsageError(str(err)) from None
+    log(f"apes learn: {old} is now {new} in {path} and in {nodes} nodes of {database}")
+    log("apes learn: a running recogniser serves it after rosservice call /recognizer/load_bundle")
+    return emit({"bundle": str(path), "old": old, "new": new, "nodes_renamed": nodes, "database": database})
 
 
 def cmd_dataset(args: argparse.Namespace) -> int:
@@ -1099,8 +1128,14 @@ def parser() -> argparse.ArgumentParser:
     sc.add_argument("--out", help="the scene file to write (default out/scenes/random_<seed>.yaml)")
     sc.set_defaults(func=cmd_scene)
 
-    ln = sub.add_parser("learn", help="unsupervised learning: learn clusters [--store DIR] [--out DIR]")
-    ln.add_argument("action", choices=["clusters"])
+    ln = sub.add_parser(
+        "learn", help="unsupervised learning: learn clusters [--store DIR] [--out DIR] | learn rename NEW_OBJECT_N NAME"
+    )
+    ln.add_argument("action", choices=["clusters", "rename"])
+    ln.add_argument("names", nargs="*", help="rename: the learned class and its new name")
+    ln.add_argument("--bundle", help="rename: the bundle (default: the learning folder's last accepted)")
+    ln.add_argument("--learning", default="~/.ros/apes/learning", help="rename: the learning folder")
+    ln.add_argument("--database", help="rename: place database file (default: SpmParams' ~/.ros/apes/places.db)")
     ln.add_argument("--store", default=DEFAULT_UNKNOWN_STORE, help="the store of unknown candidates")
     ln.add_argument("--out", help="folder for a montage PNG of each cluster's crops")
     ln.set_defaults(func=cmd_learn)

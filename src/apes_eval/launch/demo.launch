@@ -13,6 +13,7 @@
   <arg name="rviz" default="$(arg gui)" doc="true: rviz with the shipped configuration (gui:=true is the same)"/>
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
   <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
+  <arg name="learning" default="false" doc="true: the learner turns unknown candidates into new classes (out_dir/unknown, out_dir/learning)"/>
   <arg name="record_depth" default="true"
        doc="with record: the depth image too, so that ./apes eval discovery --bag cuts at range jumps as the node did"/>
   <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
@@ -26,6 +27,10 @@
   <include file="$(find attentive_robot)/launch/discovery.launch"/>
   <include file="$(find attentive_robot)/launch/exploration.launch"/>
   <include file="$(find object_recognition)/launch/recognition.launch"/>
+  <include if="$(arg learning)" file="$(find object_recognition)/launch/clustering.launch">
+    <arg name="store" value="$(arg out_dir)/unknown"/>
+    <arg name="learning" value="$(arg out_dir)/learning"/>
+  </include>
   <include file="$(find spm)/launch/spm.launch">
     <arg name="database" value="$(arg database)"/>
   </include>

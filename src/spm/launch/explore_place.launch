@@ -31,6 +31,7 @@
   <arg name="recognition_machine" default="" doc="a declared machine to run the recogniser on; empty = here"/>
   <arg name="prompt" default="console" doc="console | topic (mission/next only)"/>
   <arg name="record" default="false" doc="true: record the mission to bag (rosbag, lz4)"/>
+  <arg name="learning" default="false" doc="true: the learner turns unknown candidates into new classes (~/.ros/apes/unknown, ~/.ros/apes/learning)"/>
   <arg name="record_depth" default="true"
        doc="with record: the depth image too (./apes eval discovery --bag then cuts at range jumps as the node did)"/>
   <arg name="bag" default="$(env HOME)/apes_$(arg place).bag" doc="the bag record:=true writes"/>
@@ -72,6 +73,9 @@
   <include file="$(find object_recognition)/launch/recognition.launch">
     <arg name="bundle" value="$(arg bundle)"/>
     <arg name="machine" value="$(arg recognition_machine)"/>
+  </include>
+  <include if="$(arg learning)" file="$(find object_recognition)/launch/clustering.launch">
+    <arg name="bundle" value="$(arg bundle)"/>
   </include>
   <include file="$(find spm)/launch/spm.launch">
     <arg name="bundle" value="$(arg bundle)"/>

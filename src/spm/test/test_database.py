@@ -411,3 +411,21 @@ def test_mission_is_stored_updated_and_forgotten_with_its_place(db_path):
         db.save("lab", make_graph(), base_point=0)
         assert db.reset("lab")
         assert db.mission("lab") is None and db.merged_base_points("lab") == []
+
+
+def test_a_label_renamed_in_every_place_with_its_votes(db_path):
+    g = make_graph(6, labels=("new_object_1", "table", "kettle"))
+    g.votes[0]["kettle"] += 3  # node 0 (new_object_1) also had votes for kettle: they add up
+    other = make_graph(3, labels=("new_object_1",), seed=1)
+    with PlaceDatabase(db_path) as db:
+        db.save("kitchen", g)
+        db.save("hall", other)
+        assert db.rename_label("new_object_1", "kettle") == 2 + 3
+        k, h = db.load("kitchen"), db.load("hall")
+        assert list(k.labels) == ["kettle", "table", "kettle", "kettle", "table", "kettle"]
+        assert k.votes[0] == Counter({"kettle": g.votes[0]["new_object_1"] + 3, "unknown": g.votes[0]["unknown"]})
+        assert all("new_object_1" not in v for v in k.votes + h.votes) and set(h.labels) == {"kettle"}
+        assert list(k.counts) == list(g.counts)  # a rename changes names, not counts
+        assert db.rename_label("new_object_1", "kettle") == 0  # nothing left of it
+        with pytest.raises(ValueError, match="two different labels"):
+            db.rename_label("kettle", "kettle")

@@ -148,3 +148,16 @@ def test_vectorised_registration_equals_the_loop_costs(seed):
     assert (fast.dpan, fast.dtilt) == pytest.approx((slow.dpan, slow.dtilt), abs=1e-12)
     assert [(i, j) for i, j, _ in fast.pairs] == [(i, j) for i, j, _ in slow.pairs]
     np.testing.assert_allclose([c for *_, c in fast.pairs], [c for *_, c in slow.pairs], atol=1e-9)
+
+
+def test_a_rename_reaches_the_spm_and_the_open_base_point():
+    objects = [(0, 0, "new_object_1"), (30, 0, "table")]
+    place = PlaceModel(SpmParams(use_ranges=False))
+    observe(place, 0, objects)
+    place.commit(place.merge_base_point(0))
+    observe(place, 1, objects)  # open: its tracks carry the old name
+    place.rename_label("new_object_1", "kettle")
+    assert list(place.spm.labels) == ["kettle", "table"] and place.spm.votes[0] == {"kettle": 2}
+    assert int(place.spm.counts[0]) == 2
+    place.commit(place.merge_base_point(1))
+    assert sorted(place.spm.labels) == ["kettle", "table"] and place.spm.votes[0] == {"kettle": 4}

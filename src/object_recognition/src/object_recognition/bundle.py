@@ -2,7 +2,9 @@
 head's, and the hidden-layer head's when the bundle has one),
 labels.txt (one class per line, `unknown` among them) and meta.json (backbone, input size, normalisation, feature
 size, crop, unknown threshold, clustering threshold, each class's typical view size, training command, seed,
-dataset hash, validation figures).
+dataset hash, validation figures), and optionally rehearsal.npz: backbone features of held-out crops of each class
+(float16, with their class names), what learning a new class keeps the old ones right with
+(object_recognition.learning).
 
 Loading reads tensors only (torch.load(weights_only=True)) and checks every part against the others before anything
 is used: a missing, truncated or corrupt file, a class count that differs between the files, or a feature size that
@@ -30,6 +32,7 @@ READS = (1, 2)
 FILES = ("classifier.pt", "labels.txt", "meta.json")
 TENSORS = ("weight", "bias", "feature_mean", "feature_scale")
 HIDDEN_TENSORS = ("hidden_weight", "hidden_bias", "hidden_out_weight", "hidden_out_bias")
+REHEARSAL = "rehearsal.npz"
 
 
 class BundleError(ValueError):
@@ -44,7 +47,8 @@ class ModelBundle:
 
     labels: class names (C); weight (C, F), bias (C), feature_mean and feature_scale (F) float32; hidden: None or
     the hidden head's (W1 (H, F), b1 (H), W2 (C, H), b2 (C)); meta: the manifest (backbone, input_size, crop_margin,
-    unknown_label, unknown_threshold, training, ...)."""
+    unknown_label, unknown_threshold, training, ...); rehearsal: None or (features (n, F) float32, class index (n,))
+    of held-out crops, for learning (object_recognition.learning)."""
 
     labels: list[str]
     weight: np.ndarray
@@ -53,6 +57,7 @@ class ModelBundle:
     feature_scale: np.ndarray
     meta: dict[str, Any] = field(default_factory=dict)
     hidden: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+    rehearsal: tuple[np.ndarray, np.ndarray] | None = None
 
     def __post_init__(self):
         c, f = np.shape(self.weight) if np.ndim(self.weight) == 2 else (None, None)
@@ -83,6 +88,13 @@ class ModelBundle:
                 if not np.all(np.isfinite(arr)):
                     raise BundleError(f"{name} holds non-finite values")
             self.hidden = tuple(np.asarray(a, dtype=np.float32) for a in self.hidden)
+        if self.rehearsal is not None:
+            feats, idx = np.asarray(self.rehearsal[0], dtype=np.float32), np.asarray(self.rehearsal[1])
+            if feats.ndim != 2 or feats.shape[1] != f or idx.shape != (len(feats),) or not np.all(np.isfinite(feats)):
+                raise BundleError(f"rehearsal must be finite (n, {f}) features and n class indices")
+            if idx.dtype.kind not in "iu" or (len(idx) and not (0 <= idx.min() and idx.max() < c)):
+                raise BundleError(f"rehearsal class indices must lie in 0..{c - 1}")
+            self.rehearsal = (feats, idx.astype(np.int64))
         unknown = self.meta.get("unknown_label", "unknown")
         if unknown not in self.labels:
             raise BundleError(f"the classes do not include the unknown class '{unknown}'")
@@ -133,6 +145,10 @@ def save_bundle(bundle: ModelBundle, out_dir: str | Path) -> Path:
 
         torch.save({k: torch.from_numpy(v) for k, v in tensors.items()}, tmp / FILES[0])
         (tmp / "labels.txt").write_text("".join(f"{label}\n" for label in bundle.labels))
+        if bundle.rehearsal is not None:
+            feats, idx = bundle.rehearsal
+            names = np.array([bundle.labels[int(k)] for k in idx], dtype=str)
+            np.savez(tmp / REHEARSAL, features=feats.astype(np.float16), labels=names)
         meta = dict(bundle.meta, format=FORMAT, version=VERSION, classes=len(bundle.labels))
         meta["feature_size"] = bundle.feature_size
         (tmp / "meta.json").write_text(json.dumps(meta, indent=1, sort_keys=True) + "\n")
@@ -174,6 +190,19 @@ def read_class_sizes(path: str | Path) -> dict[str, float]:
     return class_sizes(meta, str(meta_file))
 
 
+def _load_rehearsal(path: Path, labels: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            feats, names = z["features"].astype(np.float32), z["labels"].astype(str)
+    except Exception as err:  # truncated or not an npz: numpy and zipfile raise many kinds
+        raise BundleError(f"{path}: cannot be read ({type(err).__name__}: {' '.join(str(err).split())})") from None
+    unknown = sorted(set(names.tolist()) - set(labels))
+    if unknown:
+        raise BundleError(f"{path}: names classes the bundle does not have: {', '.join(unknown[:5])}")
+    index = {label: k for k, label in enumerate(labels)}
+    return feats, np.array([index[n] for n in names.tolist()], dtype=np.int64)
+
+
 def load_bundle(path: str | Path) -> ModelBundle:
     """The bundle in folder path, checked (BundleError otherwise)."""
     root = Path(path)
@@ -213,7 +242,8 @@ def load_bundle(path: str | Path) -> ModelBundle:
     arrays = {k: tensors[k].detach().cpu().numpy() for k in TENSORS}
     hidden = tuple(tensors[k].detach().cpu().numpy() for k in HIDDEN_TENSORS) if HIDDEN_TENSORS[0] in tensors else None
     class_sizes(meta, str(root / "meta.json"))
-    bundle = ModelBundle(labels, meta=meta, hidden=hidden, **arrays)
+    rehearsal = _load_rehearsal(root / REHEARSAL, labels) if (root / REHEARSAL).exists() else None
+    bundle = ModelBundle(labels, meta=meta, hidden=hidden, rehearsal=rehearsal, **arrays)
     if meta.get("feature_size") != bundle.feature_size:
         raise BundleError(
             f"{root}: meta.json says feature size {meta.get('feature_size')}, the classifier has {bundle.feature_size}"

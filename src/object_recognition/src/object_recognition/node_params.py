@@ -1,9 +1,11 @@
-"""The recogniser node's own parameters, beside RecognitionParams (which the node passes to its Recognizer). Each
-default is written here once; config/recognition.yaml equals them."""
+"""The recogniser node's own parameters, beside RecognitionParams (which the node passes to its Recognizer), and the
+learner node's. Each default is written here once; config/recognition.yaml and config/learning.yaml equal them."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from apes_common.params import require_at_least
 
 
 @dataclass(frozen=True)
@@ -13,3 +15,35 @@ class RecognizerNodeParams:
 
     bundle: str = ""
     use_masks: bool = False
+
+
+@dataclass(frozen=True)
+class LearnerNodeParams:
+    """The learner (object_recognition.learning; thesis ch. 4). store: the store of unknown candidates (crops,
+    features, journal); learning: the learned and refused bundles and the ledger; bundle: the bundle the recogniser
+    starts with ('' = the shipped one); cluster_threshold: tau_h as a chord distance (0: the bundle's calibrated
+    cluster_threshold); cluster_min_size: tau_c, members that make a cluster a class (the thesis's 150 counted every
+    candidate of a long run; a mission here sees an object in a few dozen candidates); max_size_m: an unknown
+    candidate larger than this (range x its larger angular extent) is a wall or a floor, not an object, and is not
+    stored (0: every size); load_service: the recogniser's LoadBundle service; images_kept: fixation images kept to
+    cut the crops of their labelled candidates when those arrive."""
+
+    store: str = "~/.ros/apes/unknown"
+    learning: str = "~/.ros/apes/learning"
+    bundle: str = ""
+    cluster_threshold: float = 0.0
+    cluster_min_size: int = 40
+    max_size_m: float = 1.5
+    load_service: str = "recognizer/load_bundle"
+    images_kept: int = 20
+
+    def __post_init__(self):
+        if not self.store or not self.learning:
+            raise ValueError("store and learning must be folders")
+        if not 0.0 <= self.cluster_threshold <= 2.0:
+            raise ValueError(
+                f"cluster_threshold is a chord distance in [0, 2] (0: the bundle's), got {self.cluster_threshold}"
+            )
+        require_at_least(self, ("cluster_min_size",), minimum=2)
+        require_at_least(self, ("max_size_m",))
+        require_at_least(self, ("images_kept",), minimum=1)

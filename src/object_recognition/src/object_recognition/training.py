@@ -177,6 +177,26 @@ def object_groups(
     return np.array([classes[int(k)] for k in labels]), "classes"
 
 
+REHEARSAL_PER_CLASS = 40  # held-out features per class kept in the bundle for learning new classes
+REHEARSAL_UNKNOWN = 160  # the unknown class is many things: more of it
+
+
+def rehearsal_set(
+    features: np.ndarray, labels: np.ndarray, held_out: np.ndarray, unknown: int, seed: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """(features, class index) of up to REHEARSAL_PER_CLASS held-out crops per class (REHEARSAL_UNKNOWN of the
+    unknown class), chosen with default_rng(seed): what object_recognition.learning keeps the old classes right
+    with and validates them on, crops the bundle was not trained on."""
+    rng = np.random.default_rng(seed)
+    keep = []
+    for c in np.unique(labels[held_out]):
+        members = held_out[labels[held_out] == c]
+        n = REHEARSAL_UNKNOWN if int(c) == unknown else REHEARSAL_PER_CLASS
+        keep += sorted(rng.choice(members, min(n, len(members)), replace=False).tolist())
+    idx = np.array(sorted(keep), dtype=np.int64)
+    return features[idx].astype(np.float32), labels[idx].astype(np.int64)
+
+
 MIN_SIZE_VIEWS = 5  # a class's typical view size needs at least this many views
 
 
@@ -450,7 +470,8 @@ def train(
             "val_crops": int(len(va)),
         },
     }
-    bundle = ModelBundle(list(classes), w, b, mean, scale, meta, hidden)
+    rehearsal = rehearsal_set(feats, labels, va, classes.index(UNKNOWN), params.seed) if len(va) else None
+    bundle = ModelBundle(list(classes), w, b, mean, scale, meta, hidden, rehearsal)
     train_fig = per_class_figures(labels[tr], predict(bundle, feats[tr])[0], classes)
     val_fig = per_class_figures(labels[va], predict(bundle, feats[va])[0], classes) if len(va) else None
     bundle.meta["training"]["train_accuracy"] = train_fig["accuracy"]

@@ -406,6 +406,28 @@ class PlaceDatabase:
             raise
         return row is not None
 
+    def rename_label(self, old: str, new: str) -> int:
+        """Call every node labelled old, in every place, new (a learned class the user named), and move old's
+        label votes to new (added to new's where a node has both), in one transaction; returns the nodes renamed."""
+        if not old or not new or old == new:
+            raise ValueError(f"rename needs two different labels, got {old!r} and {new!r}")
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            renamed = conn.execute("UPDATE nodes SET label = ? WHERE label = ?", (new, old)).rowcount
+            conn.execute(
+                "INSERT INTO observations (place_id, idx, label, n) SELECT place_id, idx, ?, n FROM observations "
+                "WHERE label = ? ON CONFLICT (place_id, idx, label) DO UPDATE SET n = n + excluded.n",
+                (new, old),
+            )
+            conn.execute("DELETE FROM observations WHERE label = ?", (old,))
+            conn.execute("COMMIT")
+        except BaseException:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+            raise
+        return int(renamed)
+
     def merged_base_points(self, place: str) -> list[int]:
         """The ids of the base points merged into a place, in the order they were merged (saves logged without an
         id are left out); [] for a place not stored."""

@@ -22,6 +22,7 @@ also in the first base point's SSM).
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -137,6 +138,27 @@ class PlaceModel:
         tracks = model.add(temp, extents)
         self.open[base_point] = model
         return tracks
+
+    def rename_label(self, old: str, new: str) -> None:
+        """Call label old new in the SPM (labels and votes) and in the open base points' tracks: a learned class the
+        user named (the place database renames its copy: spm.database.PlaceDatabase.rename_label)."""
+        g = self.spm
+        votes = [Counter({(new if k == old else k): 0 for k in v}) for v in g.votes]
+        for v, w in zip(votes, g.votes, strict=True):
+            for k, n in w.items():
+                v[new if k == old else k] += n
+        self.spm = SceneGraph(
+            g.directions,
+            [new if lab == old else str(lab) for lab in g.labels],
+            g.counts,
+            votes,
+            g.probabilities,
+            g.features,
+            g.edges,
+            g.ranges,
+        )
+        for model in self.open.values():
+            model.rename_label(old, new)
 
     def pending(self, base_point: int) -> np.ndarray:
         """(k, 2) directions (pan, tilt) rad worth another look at an open base point (BasePointModel.pending)."""

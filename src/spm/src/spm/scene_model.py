@@ -349,6 +349,15 @@ class BasePointModel:
             nodes.sort(key=lambda x: x.order)
         return nodes
 
+    def rename_label(self, old: str, new: str) -> None:
+        """Call label old new in every track (votes, runs, coherent labels): a learned class the user named."""
+        for t in self.tracks:
+            if old in t.votes:
+                t.votes[new] += t.votes.pop(old)
+            t.coherent = list(dict.fromkeys(new if lab == old else lab for lab in t.coherent))
+            t.run_label = new if t.run_label == old else t.run_label
+            t.first_known = new if t.first_known == old else t.first_known
+
     def _whole_objects(self, nodes: list[_Node]) -> list[_Node]:
         """Rule 7: the nodes not far smaller than their class's typical view."""
         fraction = self.params.min_size_fraction
