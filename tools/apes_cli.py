@@ -212,6 +212,35 @@ def _beside_thesis(shipped: dict, thesis: dict, stages) -> dict:
     return {**shipped, "thesis": thesis, "thesis_params": describe(stages), "thesis_compared": compared}
 
 
+def _eval_learning(args: argparse.Namespace) -> int:
+    """./apes eval learning --scene S --novel A,B (apes_eval.learning_eval)."""
+    from apes_eval.learning_eval import eval_learning
+    from apes_sim.scene import load_scene
+
+    if not args.novel:
+        raise UsageError("eval learning needs --novel LABEL[,LABEL...]: the labels the first model never sees")
+    scene = args.scene or "lab"
+    novel = [n.strip() for n in args.novel.split(",") if n.strip()]
+    labels = {o.label for o in load_scene(scene).objects}
+    absent = [n for n in novel if n not in labels]
+    if absent:
+        raise UsageError(f"--novel: {scene} has no {', '.join(absent)} (its labels: {', '.join(sorted(labels))})")
+    data = args.data or str(ROOT / "out" / "dataset")
+    if not args.first_bundle and not Path(data, "manifest.json").is_file():
+        raise UsageError(f"no dataset at {data} (./apes train --default captures it; or give --data DIR)")
+    return emit(
+        eval_learning(
+            scene,
+            novel,
+            data,
+            cluster_min_size=args.cluster_min_size,
+            quick=args.quick,
+            progress=True,
+            first_bundle=args.first_bundle,
+        )
+    )
+
+
 def cmd_eval(args: argparse.Namespace) -> int:
     args.scenes, args.scene = args.scene or [], (args.scene or [None])[0]
     if len(args.scenes) > 1 and args.what != "recognition":
@@ -224,6 +253,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         raise UsageError("--thesis is for eval discovery, and for eval exploration and spm in the simulator")
     if args.random_places is not None:
         return _eval_random_places(args)
+    if args.what == "learning":
+        return _eval_learning(args)
     if (args.explorer or args.seed is not None) and (args.what != "exploration" or args.bag):
         raise UsageError("--explorer and --seed are for eval exploration in the simulator")
     sets = _stage_sets(args)  # a bad --set, or one for a stage that does not reach the evaluation: exit 2 here
@@ -955,7 +986,11 @@ def parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=cmd_bench)
 
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
-    ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm", "places"])
+    ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm", "places", "learning"])
+    ev.add_argument("--novel", help="learning: comma-separated labels the first model never sees")
+    ev.add_argument("--cluster-min-size", type=int, default=40, help="learning: tau_c, members that make a class")
+    ev.add_argument("--data", help="learning: the dataset the first model is trained on (default out/dataset)")
+    ev.add_argument("--first-bundle", help="learning: a first model trained already without the novel labels")
     ev.add_argument(
         "--scene",
         action="append",

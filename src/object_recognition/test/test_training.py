@@ -360,3 +360,22 @@ def test_class_view_sizes_are_medians_of_the_cand_crops(tmp_path):
     assert got == {"chair": 0.75}  # median of six; mug has too few views; unknown is many things
     (tmp_path / "manifest.json").write_text("[1, 2]")
     assert class_view_sizes(tmp_path, files, np.array(labels), classes) == {}
+
+
+def test_without_objects_leaves_out_the_classes_and_every_crop_of_their_objects(tmp_path):
+    from object_recognition.training import without_objects
+
+    classes = ["chair", "robot", "unknown"]
+    rows = [("chair/a.png", 0, "chair"), ("robot/b.png", 1, "robot"), ("unknown/c.png", 2, "robot"),
+            ("unknown/d.png", 2, ""), ("unknown/e.png", 2, "wall")]  # fmt: skip
+    files = [tmp_path / f for f, _, _ in rows]
+    manifest = [{"file": f, "scene": "s", "base_point": 0, "object_label": o} for f, _, o in rows]
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    kept, labels, names = without_objects(tmp_path, files, np.array([k for _, k, _ in rows]), classes, {"robot"})
+    # a part of the robot cut as unknown goes too: the first model must never have seen the robot
+    assert [f.name for f in kept] == ["a.png", "d.png", "e.png"] and names == ["chair", "unknown"]
+    assert labels.tolist() == [0, 1, 1]
+    with pytest.raises(ValueError, match="no crops of zebra"):
+        without_objects(tmp_path, files, np.array([k for _, k, _ in rows]), classes, {"zebra"})
+    with pytest.raises(ValueError, match="fewer than two classes"):
+        without_objects(tmp_path, files, np.array([k for _, k, _ in rows]), classes, {"chair", "robot"})

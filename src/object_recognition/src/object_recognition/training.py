@@ -97,6 +97,29 @@ def scan_imagefolder(root: str | Path) -> tuple[list[Path], np.ndarray, list[str
     return files, np.array(labels, dtype=np.int64), classes
 
 
+def without_objects(root: Path, files, labels: np.ndarray, classes: Sequence[str], excluded: set[str]):
+    """(files, labels, classes) without the classes in excluded and without every crop whose object (the manifest's
+    object_label) is one of them; ValueError when nothing of them is in the dataset or too little is left."""
+    manifest = root / "manifest.json"
+    of_object = {}
+    if manifest.is_file():
+        of_object = {m["file"]: m.get("object_label", "") for m in json.loads(manifest.read_text())}
+    missing = sorted(excluded - set(classes) - set(of_object.values()))
+    if missing:
+        raise ValueError(f"{root}: no crops of {', '.join(missing)} to leave out")
+    keep = [
+        i
+        for i, f in enumerate(files)
+        if classes[int(labels[i])] not in excluded and of_object.get(str(f.relative_to(root))) not in excluded
+    ]
+    kept_classes = [c for c in classes if c not in excluded]
+    index = {c: k for k, c in enumerate(kept_classes)}
+    new_labels = np.array([index[classes[int(labels[i])]] for i in keep], dtype=np.int64)
+    if len(set(new_labels.tolist())) < 2:
+        raise ValueError(f"{root}: fewer than two classes left without {', '.join(sorted(excluded))}")
+    return [files[i] for i in keep], new_labels, kept_classes
+
+
 def file_digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
@@ -415,15 +438,21 @@ def train(
     command: str = "",
     crop_margin: float | None = None,
     progress: bool = False,
+    exclude_objects: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Train a bundle on the ImageFolder tree data_dir with the (loaded) backbone and write it to out_dir with
-    confusion.png and report.json beside its files. Returns the report (validation figures, sizes, times)."""
+    confusion.png and report.json beside its files. Returns the report (validation figures, sizes, times).
+    exclude_objects: labels whose objects the bundle must never have seen (./apes eval learning): their classes
+    and every crop of their objects (the manifest's object_label, parts and unknown crops of them included) are
+    left out."""
     from object_recognition.crops import CONTEXT_MARGIN
 
     params = params or TrainParams()
     root = Path(data_dir)
     t0 = time.perf_counter()
     files, labels, classes = scan_imagefolder(root)
+    if exclude_objects:
+        files, labels, classes = without_objects(root, files, labels, classes, set(exclude_objects))
     digests = [file_digest(f) for f in files]
     if progress:
         _log(f"[train] {len(files)} images in {len(classes)} classes under {root}")
@@ -466,6 +495,7 @@ def train(
             "hidden_epochs": params.hidden_epochs,
             "hidden_weight_decay": params.hidden_weight_decay,
             "dataset_hash": dataset_hash(root, files, digests),
+            "excluded_objects": sorted(exclude_objects),
             "train_crops": int(len(tr)),
             "val_crops": int(len(va)),
         },
