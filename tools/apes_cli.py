@@ -627,6 +627,16 @@ def cmd_learn(args: argparse.Namespace) -> int:
     """./apes learn clusters [--store DIR] [--out DIR]: the clusters of unknown candidates a store holds
     (object_recognition.unknown_store), with a montage PNG of each cluster's crops (thesis Fig. 4.4).
     ./apes learn rename NEW_OBJECT_N NAME: a learned class named, in its bundle and in the stored place models."""
+    if args.bag:
+        from apes_eval.learning_bag import learn_from_bag
+
+        if args.action or not args.out:
+            raise UsageError("learn --bag FILE takes --out DIR and no action")
+        out = learn_from_bag(args.bag, args.out, args.bundle, cluster_min_size=args.cluster_min_size)
+        log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
+        return emit(out)
+    if not args.action:
+        raise UsageError("learn needs an action (clusters, rename) or --bag FILE --out DIR")
     if args.action == "rename":
         return _learn_rename(args)
     from apes_common.files import write_atomic
@@ -1164,9 +1174,17 @@ def parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=cmd_scene)
 
     ln = sub.add_parser(
-        "learn", help="unsupervised learning: learn clusters [--store DIR] [--out DIR] | learn rename NEW_OBJECT_N NAME"
+        "learn",
+        help="unsupervised learning: learn clusters [--store DIR] [--out DIR] | learn rename NEW_OBJECT_N NAME | "
+        "learn --bag FILE --out DIR",
     )
-    ln.add_argument("action", choices=["clusters", "rename"])
+    ln.add_argument("action", nargs="?", choices=["clusters", "rename"])
+    ln.add_argument(
+        "--bag", help="a recorded mission: its unknown candidates clustered into --out (learn --bag F --out D)"
+    )
+    ln.add_argument(
+        "--cluster-min-size", type=int, default=40, help="--bag: tau_c, members that make a cluster complete"
+    )
     ln.add_argument("names", nargs="*", help="rename: the learned class and its new name")
     ln.add_argument("--bundle", help="rename: the bundle (default: the learning folder's last accepted)")
     ln.add_argument("--learning", default="~/.ros/apes/learning", help="rename: the learning folder")
