@@ -195,3 +195,22 @@ def test_fig_3_7_pairs_each_merge_with_the_place_models_before_and_after_and_dra
     # the match lines cross the gap between the SSM's panel (top) and the place model's (bottom)
     assert rows.min() < mosaic.height and rows.max() > mosaic.height + 12
     assert line[mosaic.height : mosaic.height + 12].any()
+
+
+def test_the_learning_section_shows_each_class_learned_with_its_crops(tmp_path):
+    from object_recognition.unknown_store import UnknownStore
+
+    assert "did not run" in html_report(tmp_path, SUMMARY)
+    store = UnknownStore(tmp_path / "unknown", threshold=0.5, min_size=3)
+    for i in range(3):
+        store.add(np.full((8, 8, 3), 200, np.uint8), np.eye(4)[0] + 0.01 * i, f"c{i}")
+    report = {"members": 3, "old_drop": 0.01, "new_recall": 0.9}
+    (tmp_path / "learning").mkdir()
+    lines = [{"cluster": 0, "name": "new_object_1", "accepted": True, "bundle": "b", "report": report}]
+    (tmp_path / "learning" / "ledger.jsonl").write_text("".join(json.dumps(e) + "\n" for e in lines))
+    page = html_report(tmp_path, SUMMARY)
+    parser = Images()
+    parser.feed(page)
+    assert "learning_new_object_1.png" in parser.src and (tmp_path / "learning_new_object_1.png").is_file()
+    row = parser.cells.index("new_object_1")
+    assert parser.cells[row : row + 5] == ["new_object_1", "3", "served", "0.010", "0.900"]

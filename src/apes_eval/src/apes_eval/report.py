@@ -6,7 +6,7 @@ Sections: the mission (scene, base points, time, outputs); the exploration figur
 each stage; object discovery at the fixations against Table 2.1; per base point the panorama with the scanpath
 against the shortest path through the same fixations (Figs. 2.6-2.7) and the APF surface (Fig. 2.3); the place model
 drawn over the first base point's panorama (Figs. 3.7-3.9) with its labels, against ground truth beside the thesis's
-Tables 3.3/3.4, and recognition beside Table 3.2; Table 4.1 (the thesis's figures only).
+Tables 3.3/3.4, and recognition beside Table 3.2; Table 4.1 beside the classes the mission's learner learned.
 """
 
 from __future__ import annotations
@@ -14,6 +14,8 @@ from __future__ import annotations
 import html
 import json
 from pathlib import Path
+
+import cv2
 
 from apes_common.files import write_atomic
 
@@ -245,16 +247,44 @@ def html_report(folder: str | Path, summary: dict) -> str:
     parts.append("<h2>Learning new classes (Table 4.1)</h2>")
     rows = [(k, *v) for k, v in THESIS["learning"].items()]
     parts.append(_table(rows, ("thesis: learning", "window", "robot")))
-    parts.append(
-        '<p class="note">Unsupervised learning of new classes is not part of this software yet: the table holds '
-        "the thesis's figures only.</p>"
-    )
+    parts.append(_learning_section(folder))
     outputs = summary.get("outputs", [])
     if outputs:
         links = " ".join(f'<a href="{html.escape(o)}">{html.escape(o)}</a>' for o in outputs)
         parts.append(f"<h2>Files</h2><p>{links}</p>")
     parts.append("</body></html>\n")
     return "".join(parts)
+
+
+def _learning_section(folder: Path) -> str:
+    """The classes the mission's learner learned or refused (folder/learning/ledger.jsonl, demo learning:=true) with a
+    montage of each one's crops (folder/unknown, written as learning_<name>.png); a note when it did not run."""
+    from object_recognition.learning import read_ledger
+
+    entries = read_ledger(folder / "learning")
+    if not entries:
+        return (
+            '<p class="note">The learner did not run in this mission (learning:=true runs it; ./apes eval learning '
+            "measures this table: docs/learning.md).</p>"
+        )
+    rows = [
+        (e["name"], e["report"]["members"], "served" if e["accepted"] else "refused", e["report"]["old_drop"],
+         e["report"]["new_recall"])
+        for e in entries
+    ]  # fmt: skip
+    out = [_table(rows, ("class learned", "crops", "", "old classes' accuracy drop", "held-out recall"))]
+    try:
+        from object_recognition.unknown_store import UnknownStore, montage
+
+        store = UnknownStore.existing(folder / "unknown")
+        for e in entries:
+            ok, png = cv2.imencode(".png", cv2.cvtColor(montage(store.members(int(e["cluster"]))), cv2.COLOR_RGB2BGR))
+            if ok:
+                write_atomic(folder / f"learning_{e['name']}.png", png.tobytes())
+                out.append(_image(folder, f"learning_{e['name']}.png", f"{e['name']}: its cluster's crops"))
+    except (ValueError, OSError, IndexError):  # no store beside the ledger: the table alone
+        pass
+    return "".join(out)
 
 
 def write_html_report(folder: str | Path, summary: dict | None = None) -> Path:
