@@ -234,6 +234,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
             novel,
             data,
             cluster_min_size=args.cluster_min_size,
+            max_size_m=args.max_size_m,
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
@@ -1000,7 +1001,10 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument("--novel", help="learning: comma-separated labels the first model never sees")
     ev.add_argument("--cluster-min-size", type=int, default=40, help="learning: tau_c, members that make a class")
     ev.add_argument("--data", help="learning: the dataset the first model is trained on (default out/dataset)")
-    ev.add_argument("--first-bundle", help="learning: a first model trained already without the novel labels")
+    ev.add_argument("--first-bundle", help="learning: a first model trained without the novel labels (trained there when missing)")
+    ev.add_argument(
+        "--max-size-m", type=float, default=1.5, help="learning: unknown candidates larger are not clustered (0: all)"
+    )
     ev.add_argument(
         "--scene",
         action="append",

@@ -104,8 +104,8 @@ def eval_learning(
     progress: bool = False,
     first_bundle: str | Path | None = None,
 ) -> dict[str, Any]:
-    """The module docstring's figures. first_bundle: a first model trained already without the novel labels
-    (default: trained here from data_dir)."""
+    """The module docstring's figures. first_bundle: a first model trained already without the novel labels, or
+    where to keep the one trained here from data_dir (None: trained here, not kept)."""
     from object_recognition.backbone import load_backbone
     from object_recognition.params import RecognitionParams
     from object_recognition.training import train
@@ -117,11 +117,11 @@ def eval_learning(
         raise ValueError(f"cluster_min_size must be at least 2, got {cluster_min_size}")
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="apes_learning_") as tmp:
-        if first_bundle is None:
+        if first_bundle is None or not Path(first_bundle).exists():
             rec = RecognitionParams()
             backbone = load_backbone(rec.backbone, input_size=rec.input_size)
             log.info(f"[learning] the first model, without {', '.join(novel)}, from {data_dir}")
-            first_bundle = Path(tmp) / "first"
+            first_bundle = Path(tmp) / "first" if first_bundle is None else Path(first_bundle)
             train(data_dir, first_bundle, backbone, exclude_objects=novel, progress=progress)
         first = load_bundle(first_bundle)
         present = [n for n in novel if n in first.labels]
@@ -208,6 +208,7 @@ def eval_learning(
         "scene": str(scene),
         "novel": novel,
         "cluster_min_size": cluster_min_size,
+        "max_size_m": max_size_m,
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),
