@@ -1001,7 +1001,9 @@ def parser() -> argparse.ArgumentParser:
     ev.add_argument("--novel", help="learning: comma-separated labels the first model never sees")
     ev.add_argument("--cluster-min-size", type=int, default=40, help="learning: tau_c, members that make a class")
     ev.add_argument("--data", help="learning: the dataset the first model is trained on (default out/dataset)")
-    ev.add_argument("--first-bundle", help="learning: a first model trained without the novel labels (trained there when missing)")
+    ev.add_argument(
+        "--first-bundle", help="learning: a first model trained without the novel labels (trained there when missing)"
+    )
     ev.add_argument(
         "--max-size-m", type=float, default=1.5, help="learning: unknown candidates larger are not clustered (0: all)"
     )
