@@ -37,7 +37,11 @@ def test_the_shipped_bundle_is_small_and_says_how_it_was_made():
     assert b.meta["training"]["seed"] == 0 and "./apes train" in b.meta["training"]["command"]
     assert len(b.meta["training"]["dataset_hash"]) == 64
     size = sum(f.stat().st_size for f in DEFAULT_BUNDLE.iterdir())
-    assert size < 3 * 2**20  # a few MB at most: the backbone comes from its package
+    # a few MB at most: the backbone comes from its package; the heads and the rehearsal set for learning
+    # (object_recognition.learning: 1000 held-out features in float16) are each under 3 MB
+    assert size < 6 * 2**20
+    assert b.rehearsal is not None and len(b.rehearsal[1]) <= 40 * len(b.labels) + 160
+    assert b.meta["class_sizes_m"] and set(b.meta["class_sizes_m"]) <= set(b.labels)
     assert set(HELD_OUT["lab"]).isdisjoint(TRAINING["lab"])
 
 
