@@ -68,6 +68,7 @@ class _Recorder(MissionScorer):
             self.views.append(
                 {
                     "label": str(label),
+                    "probability": float(probabilities[i]),
                     "feature": np.asarray(features[i], dtype=np.float32),
                     "truth": truth_label,
                     "whole": whole != NONE,
@@ -131,81 +132,100 @@ def eval_learning(
         stream = record_views(scene, first_bundle, 0.0, quick, progress)
         log.info("[learning] the test views: a mission starting elsewhere")
         test = record_views(scene, first_bundle, TEST_START_PAN_DEG, quick, progress)
+        out = learn_and_score(first, stream, test, novel, cluster_min_size, max_size_m, tmp)
+    return {"evaluation": "learning", "scene": str(scene), **out, "wall_s": round(time.perf_counter() - t_start, 1)}
 
-        unk = first.unknown_label
-        novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
-        novel_to_unknown = float(np.mean([v["label"] == unk for v in novel_views])) if novel_views else None
-        too_large = [bool(max_size_m and math.isfinite(v["size_m"]) and v["size_m"] > max_size_m) for v in stream]
-        stored = [v for v, large in zip(stream, too_large, strict=True) if v["label"] == unk and not large]
-        clusters = IncrementalClusters(float(first.meta["cluster_threshold"]), cluster_min_size)
-        order: list[int] = []
-        for i, v in enumerate(stored):
-            k, complete = clusters.add(v["feature"], i)
-            if complete:
-                order.append(k)
-        params = LearningParams()
-        current, learned, learn_s, complete_info = first, [], 0.0, []
-        for k in order:
-            members = clusters.clusters[k].members
-            truths = Counter(stored[i]["truth"] for i in members)
-            majority, n_major = truths.most_common(1)[0]
-            info = {"cluster": k, "size": len(members), "majority": majority, "purity": n_major / len(members)}
-            complete_info.append({**info, "truths": dict(truths)})
-            t0 = time.perf_counter()
-            result = learn_class(current, np.stack([stored[i]["feature"] for i in members]), params=params)
-            path = save_bundle(result.bundle, Path(tmp) / f"learned_{k}")
-            load_bundle(path)
-            learn_s = max(learn_s, time.perf_counter() - t0)
-            report = result.report
-            complete_info[-1].update(
-                name=report["name"],
-                accepted=result.accepted,
-                old_drop=report["old_drop"],
-                new_recall=report["new_recall"],
-            )
-            if result.accepted:
-                current = result.bundle
-                learned.append((result.report["name"], majority, len(members)))
-        # the same objects learned from labels, as many crops as the clusters mapped to them hold
-        supervised = first
-        for label in novel:
-            n = sum(size for _, major, size in learned if major == label) or cluster_min_size
-            feats = [v["feature"] for v in stream if v["truth"] == label and v["whole"]][:n]
-            if len(feats) >= 2:
-                supervised = learn_class(supervised, np.stack(feats), name=label, params=params).bundle
 
-        x = np.stack([v["feature"] for v in test]) if test else np.zeros((0, first.feature_size), np.float32)
-        truth = np.array([v["truth"] for v in test])  # a part counts as its object, as in the place model
+def learn_and_score(
+    first,
+    stream: list[dict],
+    test: list[dict],
+    novel: Sequence[str],
+    cluster_min_size: int,
+    max_size_m: float,
+    tmp,
+    max_unknown_probability: float = 1.0,
+) -> dict[str, Any]:
+    """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
+    the learned bundles (written and loaded, as the learner does); max_unknown_probability: an unknown candidate
+    whose unknown-class probability is above it is not clustered (1: every one)."""
+    novel = sorted(novel)
+    unk = first.unknown_label
+    novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
+    novel_to_unknown = float(np.mean([v["label"] == unk for v in novel_views])) if novel_views else None
+    too_large = [bool(max_size_m and math.isfinite(v["size_m"]) and v["size_m"] > max_size_m) for v in stream]
+    stored = [
+        v
+        for v, large in zip(stream, too_large, strict=True)
+        if v["label"] == unk and not large and v.get("probability", 0.0) <= max_unknown_probability
+    ]
+    clusters = IncrementalClusters(float(first.meta["cluster_threshold"]), cluster_min_size)
+    order: list[int] = []
+    for i, v in enumerate(stored):
+        k, complete = clusters.add(v["feature"], i)
+        if complete:
+            order.append(k)
+    params = LearningParams()
+    current, learned, learn_s, complete_info = first, [], 0.0, []
+    for k in order:
+        members = clusters.clusters[k].members
+        truths = Counter(stored[i]["truth"] for i in members)
+        majority, n_major = truths.most_common(1)[0]
+        info = {"cluster": k, "size": len(members), "majority": majority, "purity": n_major / len(members)}
+        complete_info.append({**info, "truths": dict(truths)})
+        t0 = time.perf_counter()
+        result = learn_class(current, np.stack([stored[i]["feature"] for i in members]), params=params)
+        path = save_bundle(result.bundle, Path(tmp) / f"learned_{k}")
+        load_bundle(path)
+        learn_s = max(learn_s, time.perf_counter() - t0)
+        report = result.report
+        complete_info[-1].update(
+            name=report["name"],
+            accepted=result.accepted,
+            old_drop=report["old_drop"],
+            new_recall=report["new_recall"],
+        )
+        if result.accepted:
+            current = result.bundle
+            learned.append((result.report["name"], majority, len(members)))
+    # the same objects learned from labels, as many crops as the clusters mapped to them hold
+    supervised = first
+    for label in novel:
+        n = sum(size for _, major, size in learned if major == label) or cluster_min_size
+        feats = [v["feature"] for v in stream if v["truth"] == label and v["whole"]][:n]
+        if len(feats) >= 2:
+            supervised = learn_class(supervised, np.stack(feats), name=label, params=params).bundle
 
-        def predictions(bundle):
-            return bundle.decide(bundle.probabilities(x)) if len(x) else np.zeros(0, dtype=int)
+    x = np.stack([v["feature"] for v in test]) if test else np.zeros((0, first.feature_size), np.float32)
+    truth = np.array([v["truth"] for v in test])  # a part counts as its object, as in the place model
 
-        pred_u, pred_s, pred_0 = predictions(current), predictions(supervised), predictions(first)
-        unsup = {}
-        for name, major, _ in learned:
-            k = current.labels.index(name)
-            unsup[name] = {
-                "majority": major,
-                "precision": _precision(pred_u, truth, k, major),
-                "named": int(np.sum(pred_u == k)),
-            }
-        sup = {}
-        for label in novel:
-            if label in supervised.labels:
-                k = supervised.labels.index(label)
-                sup[label] = {"precision": _precision(pred_s, truth, k, label), "named": int(np.sum(pred_s == k))}
-        old = [k for k, c in enumerate(first.labels) if c != unk]
-        before = [_precision(pred_0, truth, k, first.labels[k]) for k in old]
-        after = [_precision(pred_u, truth, current.labels.index(first.labels[k]), first.labels[k]) for k in old]
-        pairs = [(b, a) for b, a in zip(before, after, strict=True) if b is not None and a is not None]
+    def predictions(bundle):
+        return bundle.decide(bundle.probabilities(x)) if len(x) else np.zeros(0, dtype=int)
+
+    pred_u, pred_s, pred_0 = predictions(current), predictions(supervised), predictions(first)
+    unsup = {}
+    for name, major, _ in learned:
+        k = current.labels.index(name)
+        unsup[name] = {
+            "majority": major,
+            "precision": _precision(pred_u, truth, k, major),
+            "named": int(np.sum(pred_u == k)),
+        }
+    sup = {}
+    for label in novel:
+        if label in supervised.labels:
+            k = supervised.labels.index(label)
+            sup[label] = {"precision": _precision(pred_s, truth, k, label), "named": int(np.sum(pred_s == k))}
+    old = [k for k, c in enumerate(first.labels) if c != unk]
+    before = [_precision(pred_0, truth, k, first.labels[k]) for k in old]
+    after = [_precision(pred_u, truth, current.labels.index(first.labels[k]), first.labels[k]) for k in old]
+    pairs = [(b, a) for b, a in zip(before, after, strict=True) if b is not None and a is not None]
 
     def mean(values):
         values = [v for v in values if v is not None]
         return float(np.mean(values)) if values else None
 
     return {
-        "evaluation": "learning",
-        "scene": str(scene),
         "novel": novel,
         "cluster_min_size": cluster_min_size,
         "max_size_m": max_size_m,
@@ -223,5 +243,4 @@ def eval_learning(
         "stored_unknown": len(stored),
         "novel_candidates": len(novel_views),
         "test_candidates": len(test),
-        "wall_s": round(time.perf_counter() - t_start, 1),
     }
