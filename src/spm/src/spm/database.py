@@ -25,6 +25,7 @@ import sqlite3
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from urllib.parse import quote
 
@@ -218,25 +219,31 @@ class PlaceDatabase:
             raise
 
     # ----------------------------------------------------------------- lifecycle
+    @contextmanager
+    def _immediate(self):
+        """One write transaction (BEGIN IMMEDIATE): committed when the block ends, rolled back when it raises."""
+        conn = self._conn
+        conn.execute("BEGIN IMMEDIATE")
+        try:
+            yield conn
+            conn.execute("COMMIT")
+        except BaseException:
+            if conn.in_transaction:
+                conn.execute("ROLLBACK")
+            raise
+
     def _migrate(self) -> None:
         conn = self._conn
         version = conn.execute("PRAGMA user_version").fetchone()[0]
         if version > self.schema_version:  # another process may have upgraded it since the check
             raise DatabaseError(self.path, f"schema version {version} is newer than this code ({self.schema_version})")
         for target in range(version + 1, self.schema_version + 1):
-            conn.execute("BEGIN IMMEDIATE")
-            try:
+            with self._immediate():
                 if conn.execute("PRAGMA user_version").fetchone()[0] >= target:  # done by a concurrent opener
-                    conn.execute("COMMIT")
                     continue
                 migrate = self.migrations[target - 1]
                 migrate(conn)  # must not commit: the schema change and the version bump are one transaction
                 conn.execute(f"PRAGMA user_version = {int(target)}")
-                conn.execute("COMMIT")
-            except BaseException:
-                if conn.in_transaction:
-                    conn.execute("ROLLBACK")
-                raise
 
     def close(self) -> None:
         self._conn.close()
@@ -347,9 +354,7 @@ class PlaceDatabase:
         vote_rows = [(k, str(label), int(c)) for k, v in enumerate(graph.votes) for label, c in v.items()]
         edge_rows = sorted(graph.edges)
         now = time.time()
-        conn = self._conn
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with self._immediate() as conn:
             row = conn.execute("SELECT id FROM places WHERE name = ?", (place,)).fetchone()
             if row is None:
                 place_id = conn.execute(
@@ -382,28 +387,16 @@ class PlaceDatabase:
                 (place_id, int(scene_models), n, len(edge_rows), now, None if base_point is None else int(base_point))
                 + pose,
             )
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
 
     def reset(self, place: str) -> bool:
         """Forget a place (its SPM and its log), in one transaction; False when it was not stored."""
-        conn = self._conn
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with self._immediate() as conn:
             row = conn.execute("SELECT id FROM places WHERE name = ?", (place,)).fetchone()
             if row is not None:
                 for table in ("observations", "edges", "nodes", "scene_models"):
                     conn.execute(f"DELETE FROM {table} WHERE place_id = ?", (row[0],))
                 conn.execute("DELETE FROM places WHERE id = ?", (row[0],))
             conn.execute("DELETE FROM missions WHERE place = ?", (place,))
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
         return row is not None
 
     def rename_label(self, old: str, new: str) -> int:
@@ -411,9 +404,7 @@ class PlaceDatabase:
         label votes to new (added to new's where a node has both), in one transaction; returns the nodes renamed."""
         if not old or not new or old == new:
             raise ValueError(f"rename needs two different labels, got {old!r} and {new!r}")
-        conn = self._conn
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with self._immediate() as conn:
             renamed = conn.execute("UPDATE nodes SET label = ? WHERE label = ?", (new, old)).rowcount
             conn.execute(
                 "INSERT INTO observations (place_id, idx, label, n) SELECT place_id, idx, ?, n FROM observations "
@@ -421,11 +412,6 @@ class PlaceDatabase:
                 (new, old),
             )
             conn.execute("DELETE FROM observations WHERE label = ?", (old,))
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
         return int(renamed)
 
     def merged_base_points(self, place: str) -> list[int]:
@@ -478,9 +464,7 @@ class PlaceDatabase:
         if status is not None and status not in MISSION_STATUSES:
             raise ValueError(f"mission status must be one of {', '.join(MISSION_STATUSES)}, got {status!r}")
         now = time.time()
-        conn = self._conn
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with self._immediate() as conn:
             row = conn.execute("SELECT base_points, arrived_at, status FROM missions WHERE place = ?", (place,))
             row = row.fetchone()
             if row is None or new:
@@ -497,11 +481,6 @@ class PlaceDatabase:
                     "UPDATE missions SET base_points = ?, arrived_at = ?, status = ?, updated = ? WHERE place = ?",
                     (plan, row[1] if arrived_at is None else int(arrived_at), status or row[2], now, place),
                 )
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
         return self.mission(place)
 
     # ------------------------------------------------------------------ exports
