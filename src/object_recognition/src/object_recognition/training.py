@@ -14,6 +14,7 @@ simulated scenes the linear classifier already separates the classes (docs/recog
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import logging
@@ -97,13 +98,31 @@ def scan_imagefolder(root: str | Path) -> tuple[list[Path], np.ndarray, list[str
     return files, np.array(labels, dtype=np.int64), classes
 
 
+def manifest_records(root: Path) -> list[dict]:
+    """The records of root/manifest.json (`./apes dataset capture`), read once per version of the file (training
+    asks for them three times); [] when there is none or it is not a list of records with a file name."""
+    path = Path(root) / "manifest.json"
+    try:
+        stat = path.stat()
+    except OSError:
+        return []
+    return _manifest_records(str(path), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=2)
+def _manifest_records(path: str, _mtime_ns: int, _size: int) -> list[dict]:
+    try:
+        records = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return []
+    ok = isinstance(records, list) and all(isinstance(m, dict) and isinstance(m.get("file"), str) for m in records)
+    return records if ok else []
+
+
 def without_objects(root: Path, files, labels: np.ndarray, classes: Sequence[str], excluded: set[str]):
     """(files, labels, classes) without the classes in excluded and without every crop whose object (the manifest's
     object_label) is one of them; ValueError when nothing of them is in the dataset or too little is left."""
-    manifest = root / "manifest.json"
-    of_object = {}
-    if manifest.is_file():
-        of_object = {m["file"]: m.get("object_label", "") for m in json.loads(manifest.read_text())}
+    of_object = {m["file"]: m.get("object_label", "") for m in manifest_records(root)}
     missing = sorted(excluded - set(classes) - set(of_object.values()))
     if missing:
         raise ValueError(f"{root}: no crops of {', '.join(missing)} to leave out")
@@ -186,14 +205,12 @@ def object_groups(
     `./apes dataset capture` writes them), or (each crop's class, "classes") where a crop has none: what the
     clustering threshold is calibrated on (calibrate_cluster_threshold)."""
     by_file = {}
-    manifest = root / "manifest.json"
-    if manifest.is_file():
-        try:
-            for m in json.loads(manifest.read_text()):
-                if m.get("object_id", -1) is not None and int(m.get("object_id", -1)) >= 0:
-                    by_file[m["file"]] = f"{m.get('scene', '')}:{m['object_id']}"
-        except (ValueError, KeyError, TypeError, AttributeError):
-            by_file = {}  # a manifest of another kind: the classes stand in for the objects
+    try:
+        for m in manifest_records(root):
+            if m.get("object_id", -1) is not None and int(m.get("object_id", -1)) >= 0:
+                by_file[m["file"]] = f"{m.get('scene', '')}:{m['object_id']}"
+    except (ValueError, TypeError):
+        by_file = {}  # a manifest of another kind: the classes stand in for the objects
     names = [by_file.get(str(f.relative_to(root))) for f in files]
     if all(n is not None for n in names) and names:
         return np.array(names), "objects"
@@ -228,15 +245,11 @@ def class_view_sizes(root: Path, files: Sequence[Path], labels: np.ndarray, clas
     writes size_m: apes_eval.dataset.view_size_m), for the classes other than unknown with MIN_SIZE_VIEWS views or
     more; {} where the manifest has no sizes. The place model drops nodes far smaller than their class's typical
     view (spm.scene_model, rule 7): a fragment of an object named as the whole."""
-    manifest = root / "manifest.json"
-    sizes: dict[str, float] = {}
-    if manifest.is_file():
-        try:
-            for m in json.loads(manifest.read_text()):
-                if m.get("source") == "cand" and isinstance(m.get("size_m"), (int, float)):
-                    sizes[m["file"]] = float(m["size_m"])
-        except (ValueError, KeyError, TypeError, AttributeError):
-            return {}  # a manifest of another kind: no sizes
+    sizes = {
+        m["file"]: float(m["size_m"])
+        for m in manifest_records(root)
+        if m.get("source") == "cand" and isinstance(m.get("size_m"), (int, float))
+    }
     views: dict[str, list[float]] = {}
     for f, k in zip(files, labels, strict=True):
         size = sizes.get(str(f.relative_to(root)))
