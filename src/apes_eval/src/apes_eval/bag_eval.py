@@ -83,6 +83,12 @@ def _reader(path: Path):
     return AnyReader([path], default_typestore=get_typestore(Stores.ROS1_NOETIC))
 
 
+def bundle_of(info: dict, bundle: str | Path | None = None) -> str | Path:
+    """The bundle to evaluate a bag with: the one given, else the recorded recogniser's (mission_info), else the
+    shipped one."""
+    return bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+
+
 def _stamp(header) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
@@ -229,7 +235,7 @@ def eval_place_model_bag(
 
             for conn, _, raw in reader.messages(connections=[topics[INFO]]):
                 info = json.loads(reader.deserialize(raw, conn.msgtype).data)
-        bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+        bundle_path = bundle_of(info, bundle)
         loaded = load_bundle(bundle_path)
         labels, sizes = list(loaded.labels), class_sizes(loaded.meta)
         unknown = "unknown"
@@ -288,7 +294,7 @@ def place_model_statistics_bag(
     info, got = _read(Path(path), [LABELLED])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} message recorded")
-    bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+    bundle_path = bundle_of(info, bundle)
     try:
         sizes = read_class_sizes(bundle_path)
     except BundleError as err:
@@ -367,7 +373,7 @@ def eval_recognition_bag(path: str | Path, bundle: str | Path | None = None) -> 
         raise BagError(path, f"no {LABELLED} recorded (record it, as spm/record_mission does)")
     if not all(got[t] for t in GROUND_TRUTH):
         return _label_statistics(path, info, [m for _, m in got[LABELLED]])
-    bundle_path = bundle or (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle") or DEFAULT_BUNDLE
+    bundle_path = bundle_of(info, bundle)
     labels = list(load_bundle(bundle_path).labels)
     objects = {int(o.id): str(o.label) for _, m in got[OBJECTS] for o in m.objects}
     instances = {_stamp(m.header): m for _, m in got[INSTANCES]}

@@ -16,19 +16,28 @@ import numpy as np
 
 from apes_common.files import write_atomic
 from apes_common.image_conversion import ImageEncodingError, to_rgb8
-from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp
-from object_recognition.bundle import DEFAULT_BUNDLE, load_bundle
+from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp, bundle_of
+from object_recognition.bundle import load_bundle
 from object_recognition.crops import crop
-from object_recognition.learning import candidate_size_m
+from object_recognition.learning import candidate_size_m, too_large
+from object_recognition.node_params import LearnerNodeParams
 from object_recognition.unknown_store import UnknownStore, montage
+
+
+def _rgb(image):
+    """The RGB array of a recorded image, None where there is none or it is not a colour image."""
+    try:
+        return None if image is None else to_rgb8(image)
+    except (ImageEncodingError, ValueError):
+        return None
 
 
 def learn_from_bag(
     path: str | Path,
     out_dir: str | Path,
     bundle: str | Path | None = None,
-    cluster_min_size: int = 40,
-    max_size_m: float = 1.5,
+    cluster_min_size: int = LearnerNodeParams.cluster_min_size,
+    max_size_m: float = LearnerNodeParams.max_size_m,
 ) -> dict[str, Any]:
     """The clusters of a bag's unknown candidates (module docstring); bundle: the one whose threshold, crop and
     unknown label apply (default: the recorded recogniser's, else the shipped one). A run again over the same bag
@@ -36,23 +45,17 @@ def learn_from_bag(
     info, got = _read(Path(path), [LABELLED, FIXATIONS])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} recorded: nothing was labelled")
-    recorded = (info.get("parameters", {}).get("recognizer", {}) or {}).get("bundle")
-    b = load_bundle(bundle or recorded or DEFAULT_BUNDLE)
+    b = load_bundle(bundle_of(info, bundle))
     threshold = b.meta.get("cluster_threshold")
     if not threshold:
-        raise ValueError(f"{bundle or recorded or DEFAULT_BUNDLE}: no calibrated cluster_threshold")
+        raise ValueError(f"{bundle_of(info, bundle)}: no calibrated cluster_threshold")
     out = Path(out_dir)
     store = UnknownStore(out / "store", float(threshold), int(cluster_min_size))
-    images = {}
-    for _, msg in got[FIXATIONS]:
-        try:
-            images[_stamp(msg.header)] = to_rgb8(msg.image)
-        except (ImageEncodingError, ValueError):
-            continue  # a fixation without a usable image: its candidates cannot be cropped
+    images = {_stamp(msg.header): msg.image for _, msg in got[FIXATIONS]}  # converted when a crop needs one
     margin = float(b.meta.get("crop_margin", 0.15))
     stats = {"unknown": 0, "stored": 0, "too_large": 0, "without_image": 0, "stored_before": 0}
     for _, msg in got[LABELLED]:
-        rgb = images.get(_stamp(msg.header))
+        rgb = None
         for i, c in enumerate(msg.candidates):
             if c.label != b.unknown_label or not len(c.feature):
                 continue
@@ -61,9 +64,11 @@ def learn_from_bag(
             size = candidate_size_m(
                 cand.bbox.width, cand.bbox.height, cand.area_px, cand.solid_angle, getattr(cand, "range", np.nan)
             )
-            if max_size_m and np.isfinite(size) and size > max_size_m:
+            if too_large(size, max_size_m):
                 stats["too_large"] += 1
                 continue
+            if rgb is None:
+                rgb = _rgb(images.get(_stamp(msg.header)))
             if rgb is None:
                 stats["without_image"] += 1
                 continue

@@ -39,7 +39,8 @@ from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.place_model import NONE, MissionScorer, eval_place_model
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
-from object_recognition.learning import LearningParams, learn_class
+from object_recognition.learning import LearningParams, learn_class, too_large
+from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
 NO_OBJECT = "(none)"
@@ -99,8 +100,8 @@ def eval_learning(
     scene,
     novel: Sequence[str],
     data_dir: str | Path,
-    cluster_min_size: int = 40,
-    max_size_m: float = 1.5,
+    cluster_min_size: int = LearnerNodeParams.cluster_min_size,
+    max_size_m: float = LearnerNodeParams.max_size_m,
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
@@ -153,11 +154,12 @@ def learn_and_score(
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
     novel_to_unknown = float(np.mean([v["label"] == unk for v in novel_views])) if novel_views else None
-    too_large = [bool(max_size_m and math.isfinite(v["size_m"]) and v["size_m"] > max_size_m) for v in stream]
     stored = [
         v
-        for v, large in zip(stream, too_large, strict=True)
-        if v["label"] == unk and not large and v.get("probability", 0.0) <= max_unknown_probability
+        for v in stream
+        if v["label"] == unk
+        and not too_large(v["size_m"], max_size_m)
+        and v.get("probability", 0.0) <= max_unknown_probability
     ]
     clusters = IncrementalClusters(float(first.meta["cluster_threshold"]), cluster_min_size)
     order: list[int] = []

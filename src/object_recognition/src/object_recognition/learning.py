@@ -77,6 +77,12 @@ def candidate_size_m(width_px, height_px, area_px, solid_angle, range_m) -> floa
     return float(range_m * 2.0 * np.tan(min(half, 1.5)))
 
 
+def too_large(size_m: float, max_size_m: float) -> bool:
+    """The learner's size rule: a candidate larger than max_size_m is a wall or a floor, not an object, and is not
+    stored; a candidate without a size is kept, and max_size_m 0 keeps every one."""
+    return bool(max_size_m and np.isfinite(size_m) and size_m > max_size_m)
+
+
 def next_class_name(labels) -> str:
     """new_object_<n> with the smallest n >= 1 that no label has."""
     used = {int(m.group(1)) for m in (NEW_CLASS.match(str(label)) for label in labels) if m}
@@ -119,15 +125,16 @@ def _fit_row(z: np.ndarray, fixed_logits: np.ndarray, y: np.ndarray, weights: np
     return w.detach().numpy().copy(), b.detach().numpy().copy()
 
 
-def add_class(bundle: ModelBundle, features: np.ndarray, name: str, params: LearningParams | None = None):
-    """bundle with one more class, `name`, fitted on features (n, F) of its crops and on all of bundle's rehearsal
-    features (the module docstring); the old rows are unchanged. BundleError when the bundle cannot learn (no
-    rehearsal set) or the name is in use or unusable."""
-    params = params or LearningParams()
-    return _add_class(bundle, np.asarray(features, dtype=np.float32), name, params, None)
-
-
-def _add_class(bundle, features, name, params, rehearsal_fit):
+def add_class(
+    bundle: ModelBundle,
+    features: np.ndarray,
+    name: str,
+    params: LearningParams,
+    rehearsal_fit: np.ndarray | None = None,
+) -> ModelBundle:
+    """bundle with one more class, `name`, fitted on features (n, F) of its crops and on bundle's rehearsal features
+    (those at rehearsal_fit; None: all), as the module docstring says; the old rows are unchanged. BundleError when
+    the bundle cannot learn (no rehearsal set) or the name is in use or unusable."""
     if bundle.rehearsal is None:
         raise BundleError("the bundle has no rehearsal set (train it again with this version): it cannot learn")
     if not NAME.match(name) or name in bundle.labels:
@@ -196,7 +203,7 @@ def learn_class(
         fit_old += members[a].tolist()
         check_old += members[b].tolist()
     fit_new, check_new = _split(len(feats), params.held_out_fraction, rng)
-    new = _add_class(bundle, feats[fit_new], name, params, np.array(sorted(fit_old), dtype=np.int64))
+    new = add_class(bundle, feats[fit_new], name, params, np.array(sorted(fit_old), dtype=np.int64))
     check_old = np.array(sorted(check_old), dtype=np.int64)
     before = _accuracy(bundle, old_x[check_old], old_y[check_old])
     after = _accuracy(new, old_x[check_old], old_y[check_old])
@@ -277,7 +284,11 @@ def read_ledger(folder) -> list[dict]:
 
 def serving_bundle(folder) -> str | None:
     """The bundle of the last class a learning folder accepted (None: none yet)."""
-    accepted = [e for e in read_ledger(folder) if e["accepted"]]
+    return _last_accepted(read_ledger(folder))
+
+
+def _last_accepted(entries: list[dict]) -> str | None:
+    accepted = [e for e in entries if e["accepted"]]
     return accepted[-1]["bundle"] if accepted else None
 
 
@@ -304,7 +315,7 @@ class LearningLoop:
 
     def serving(self) -> str | None:
         """The bundle of the last class accepted (None: none yet, the one the recogniser started with)."""
-        return serving_bundle(self.folder)
+        return _last_accepted(self.entries)
 
     def learn(self, cluster: int, bundle: ModelBundle) -> dict:
         """Learn cluster's members as a new class of bundle (learn_class), write the bundle (learned/ or rejected/)
