@@ -59,9 +59,24 @@ class LearnerNode(unittest.TestCase):
         cls.pub = rospy.Publisher("exploration/fixation", Fixation, queue_size=20)
         rospy.wait_for_service("learner/rename", timeout=60.0)
         rospy.wait_for_service("recognizer/load_bundle", timeout=60.0)
-        deadline = time.time() + 30
+        deadline = time.time() + 120
         while cls.pub.get_num_connections() < 2 and time.time() < deadline:  # the recogniser and the learner
             time.sleep(0.1)
+        assert cls.pub.get_num_connections() >= 2, "the recogniser and the learner do not take fixations"
+        # a loaded machine: fixations without candidates until the recogniser answers one (the learner stores none)
+        while not cls.labels and time.time() < deadline:
+            probe = Fixation(index=10_000, base_point=0)
+            probe.header.stamp, probe.header.frame_id = rospy.Time.now(), "base_link"
+            probe.image = image_msg(
+                np.full((240, 320, 3), 175, np.uint8), "rgb8", probe.header.stamp, "camera_optical_frame"
+            )
+            cls.pub.publish(probe)
+            with cls.cond:
+                cls.cond.wait_for(lambda: cls.labels, 1.0)
+        assert cls.labels, "the recogniser answers no fixation"
+        time.sleep(1.0)  # its labels' connection to the learner
+        with cls.cond:
+            cls.labels.clear()
 
     @classmethod
     def tearDownClass(cls):
