@@ -43,12 +43,14 @@ def test_a_novel_object_becomes_a_pure_class_that_names_its_views(first, tmp_pat
     test = views(rng, 5, 40, "unknown", "kettle") + views(rng, 0, 40, "chair", "chair", probability=0.9)
     out = learn_and_score(first, stream, test, ["kettle"], 20, 1.5, tmp_path)
     assert out["novel_to_unknown"] == 1.0 and out["stored_unknown"] == 30  # the wall is too large to store
-    assert out["cluster_purity"] == 1.0 and out["surface_clusters"] == 0
+    assert out["cluster_purity"] == 1.0 and out["surface_clusters"] == 0 and out["novel_learned"] == ["kettle"]
     (learned,) = out["learned"].values()
     assert learned["majority"] == "kettle" and learned["precision"] == 1.0 and learned["named"] >= 36
     assert out["supervised"]["kettle"]["precision"] == 1.0
     assert out["unsupervised_precision"] == 1.0 and abs(out["old_classes_precision_drop"]) <= 0.02
     walls = learn_and_score(first, stream, test, ["kettle"], 20, 0.0, tmp_path / "all")  # no size rule
     assert walls["surface_clusters"] == 1 and walls["stored_unknown"] == 60
+    kettle_and_kiwi = learn_and_score(first, stream, test, ["kettle", "kiwi"], 20, 1.5, tmp_path / "two")
+    assert kettle_and_kiwi["novel_learned"] == ["kettle"]  # no class stands for the kiwi (none was seen)
     confident = learn_and_score(first, stream, test, ["kettle"], 20, 0.0, tmp_path / "p", max_unknown_probability=0.5)
     assert confident["stored_unknown"] == 30 and confident["surface_clusters"] == 0  # the walls were sure unknowns

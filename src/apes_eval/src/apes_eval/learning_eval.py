@@ -17,7 +17,8 @@
 Figures (last stdout line): novel_to_unknown (the novel objects' candidates the first model calls unknown: all that
 learning can see), unsupervised_precision (each learned class against the true label of its cluster's majority,
 on the test views; the mean over learned classes), supervised_precision (the novel classes learned from labels),
-cluster_purity (the complete clusters' majority share, mean), surface_clusters (complete clusters whose majority is
+novel_learned (the novel labels that are the majority of a learned class: a novel
+object not learned is missing here and nowhere else), cluster_purity (the complete clusters' majority share, mean), surface_clusters (complete clusters whose majority is
 no object), old_classes_precision_drop (the old classes' mean precision on the test views, first model minus the
 model with the learned classes), learn_s (the longest: a cluster complete -> the new bundle written and loaded).
 """
@@ -234,6 +235,8 @@ def learn_and_score(
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),
+        # a novel label no learned class stands for: the precisions above cannot see it
+        "novel_learned": sorted({major for _, major, _ in learned if major in novel}),
         "cluster_purity": mean(c["purity"] for c in complete_info),
         "surface_clusters": sum(c["majority"] == NO_OBJECT for c in complete_info),
         "old_classes_precision_drop": (float(np.mean([b - a for b, a in pairs])) if pairs else None),
