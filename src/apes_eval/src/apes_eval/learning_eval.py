@@ -17,10 +17,11 @@
 Figures (last stdout line): novel_to_unknown (the novel objects' candidates the first model calls unknown: all that
 learning can see), unsupervised_precision (each learned class against the true label of its cluster's majority,
 on the test views; the mean over learned classes), supervised_precision (the novel classes learned from labels),
-novel_learned (the novel labels that are the majority of a learned class: a novel
-object not learned is missing here and nowhere else), cluster_purity (the complete clusters' majority share, mean), surface_clusters (complete clusters whose majority is
-no object), old_classes_precision_drop (the old classes' mean precision on the test views, first model minus the
-model with the learned classes), learn_s (the longest: a cluster complete -> the new bundle written and loaded).
+novel_learned (the novel labels that are the majority of a learned class: a novel object not learned is missing
+here and nowhere else), cluster_purity (the complete clusters' majority share, mean), surface_clusters (complete
+clusters whose majority is no object), old_classes_precision_drop (the old classes' mean precision on the test
+views, first model minus the model with the learned classes), learn_s (the longest: a cluster complete -> the new
+bundle written and loaded).
 """
 
 from __future__ import annotations
