@@ -9,7 +9,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def apes(*args):
-    return subprocess.run([str(ROOT / "apes"), *args], capture_output=True, text=True, timeout=120)
+    # 300 s: on a loaded machine `train` alone (the backbone loaded, 18 crops) has taken two minutes
+    return subprocess.run([str(ROOT / "apes"), *args], capture_output=True, text=True, timeout=300)
 
 
 @pytest.mark.parametrize("args", [["frobnicate"], [], ["bench", "no-such-bench"], ["eval", "nothing"]])

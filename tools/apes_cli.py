@@ -235,6 +235,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
             data,
             cluster_min_size=args.cluster_min_size,
             max_size_m=args.max_size_m,
+            min_unknown_probability=args.min_unknown_probability,
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
@@ -633,7 +634,13 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
         if args.action or not args.out:
             raise UsageError("learn --bag FILE takes --out DIR and no action")
-        out = learn_from_bag(args.bag, args.out, args.bundle, cluster_min_size=args.cluster_min_size)
+        out = learn_from_bag(
+            args.bag,
+            args.out,
+            args.bundle,
+            cluster_min_size=args.cluster_min_size,
+            min_unknown_probability=args.min_unknown_probability,
+        )
         log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
         return emit(out)
     if not args.action:
@@ -1008,6 +1015,12 @@ def parser() -> argparse.ArgumentParser:
         "--max-size-m", type=float, default=1.5, help="learning: unknown candidates larger are not clustered (0: all)"
     )
     ev.add_argument(
+        "--min-unknown-probability",
+        type=float,
+        default=0.7,
+        help="learning: unknown candidates whose unknown class is less sure are not clustered (0: all)",
+    )
+    ev.add_argument(
         "--scene",
         action="append",
         help="bundled scene name or scene file (default lab); recognition: repeatable (default: the bundled scenes)",
@@ -1190,6 +1203,12 @@ def parser() -> argparse.ArgumentParser:
     )
     ln.add_argument(
         "--cluster-min-size", type=int, default=40, help="--bag: tau_c, members that make a cluster complete"
+    )
+    ln.add_argument(
+        "--min-unknown-probability",
+        type=float,
+        default=0.7,
+        help="--bag: unknown candidates whose unknown class is less sure are not clustered (0: all)",
     )
     ln.add_argument("names", nargs="*", help="rename: the learned class and its new name")
     ln.add_argument("--bundle", help="rename: the bundle (default: the learning folder's last accepted)")

@@ -33,9 +33,10 @@ def typestore():
     return ts
 
 
-def write_bag(path, n=12, big=2):
+def write_bag(path, n=12, big=2, unsure=3):
     """n fixations, each with one unknown candidate of one of two objects (features about two directions) and one
-    named chair, then big fixations whose unknown candidate is 3 m wide (40 px of 1 mrad at 75 m: a wall)."""
+    named chair, then big fixations whose unknown candidate is 3 m wide (40 px of 1 mrad at 75 m: a wall); the first
+    `unsure` fixations also call the chair unknown with probability 0.4."""
     ts = typestore()
     T = ts.types
     Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
@@ -76,8 +77,10 @@ def write_bag(path, n=12, big=2):
                 uninhibited_ids=np.zeros(0, np.uint32), candidates=cands, image=image(header, rgb), camera_info=info,
             )  # fmt: skip
             feature = axes[k % 2] + rng.normal(0, 0.05, F).astype(np.float32)
-            labelled = [LC(candidate=cands[0], label="unknown", probability=0.4, feature=feature),
+            labelled = [LC(candidate=cands[0], label="unknown", probability=0.9, feature=feature),
                         LC(candidate=cands[1], label="chair", probability=0.9, feature=feature)]  # fmt: skip
+            if k < unsure:  # the chair called unknown, the model unsure between classes: not stored
+                labelled.append(LC(candidate=cands[1], label="unknown", probability=0.4, feature=feature))
             msg = LCA(header=header, fixation_index=k, base_point=0, backbone="mobilenet_v2", candidates=labelled)
             w.write(c_fix, int(t * 1e9), ts.serialize_ros1(fix, Fix.__msgtype__))
             w.write(c_lab, int(t * 1e9) + 1000, ts.serialize_ros1(msg, LCA.__msgtype__))
@@ -87,7 +90,7 @@ def test_a_bags_unknown_candidates_become_clusters_with_montages(tmp_path):
     bag = tmp_path / "mission.bag"
     write_bag(bag)
     out = learn_from_bag(bag, tmp_path / "out", cluster_min_size=6)
-    assert out["unknown"] == 14 and out["too_large"] == 2 and out["stored"] == 12
+    assert out["unknown"] == 17 and out["too_large"] == 2 and out["unsure"] == 3 and out["stored"] == 12
     assert [(c["size"], c["status"]) for c in out["clusters"]] == [(6, "complete"), (6, "complete")]
     assert all(Path(c["montage"]).is_file() for c in out["clusters"]) and out["complete"] == 2
     again = learn_from_bag(bag, tmp_path / "out", cluster_min_size=6)

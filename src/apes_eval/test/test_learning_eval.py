@@ -1,6 +1,7 @@
 """The learning evaluation's scoring (apes_eval.learning_eval.learn_and_score) on views drawn from known Gaussians:
 a novel object's unknown candidates become one pure class that names its test views, walls become a no-object
-cluster, the same object learned from labels is the baseline, and the size rule keeps the walls out."""
+cluster, the same object learned from labels is the baseline, the size rule keeps the walls out and the unsure rule
+a known object's odd views."""
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ def first():
     return ModelBundle(LABELS, w, b, mean, scale, meta, None, rehearsal_set(x, y, va, 2, 0))
 
 
-def views(rng, centre, n, label, truth, size_m=0.5, probability=0.4):
+def views(rng, centre, n, label, truth, size_m=0.5, probability=0.9):
     return [
         {"label": label, "probability": probability, "feature": f, "truth": truth, "whole": truth != NO_OBJECT,
          "size_m": size_m}
@@ -38,9 +39,10 @@ def views(rng, centre, n, label, truth, size_m=0.5, probability=0.4):
 
 def test_a_novel_object_becomes_a_pure_class_that_names_its_views(first, tmp_path):
     rng = np.random.default_rng(1)
-    stream = views(rng, 5, 30, "unknown", "kettle") + views(rng, 0, 20, "chair", "chair", probability=0.9)
-    stream += views(rng, 9, 30, "unknown", NO_OBJECT, size_m=3.0, probability=0.9)  # a wall, 3 m wide
-    test = views(rng, 5, 40, "unknown", "kettle") + views(rng, 0, 40, "chair", "chair", probability=0.9)
+    stream = views(rng, 5, 30, "unknown", "kettle") + views(rng, 0, 20, "chair", "chair")
+    stream += views(rng, 9, 30, "unknown", NO_OBJECT, size_m=3.0)  # a wall, 3 m wide
+    stream += views(rng, 0, 25, "unknown", "chair", probability=0.4)  # odd views of a chair: unsure unknowns
+    test = views(rng, 5, 40, "unknown", "kettle") + views(rng, 0, 40, "chair", "chair")
     out = learn_and_score(first, stream, test, ["kettle"], 20, 1.5, tmp_path)
     assert out["novel_to_unknown"] == 1.0 and out["stored_unknown"] == 30  # the wall is too large to store
     assert out["cluster_purity"] == 1.0 and out["surface_clusters"] == 0 and out["novel_learned"] == ["kettle"]
@@ -50,7 +52,9 @@ def test_a_novel_object_becomes_a_pure_class_that_names_its_views(first, tmp_pat
     assert out["unsupervised_precision"] == 1.0 and abs(out["old_classes_precision_drop"]) <= 0.02
     walls = learn_and_score(first, stream, test, ["kettle"], 20, 0.0, tmp_path / "all")  # no size rule
     assert walls["surface_clusters"] == 1 and walls["stored_unknown"] == 60
+    assert out["min_unknown_probability"] == 0.7  # the learner's default: the chair's unsure views are left out
+    unsure_too = learn_and_score(first, stream, test, ["kettle"], 20, 1.5, tmp_path / "u", min_unknown_probability=0.0)
+    assert unsure_too["stored_unknown"] == 55
+    assert "chair" in [c["majority"] for c in unsure_too["clusters"]]  # a known class learned again
     kettle_and_kiwi = learn_and_score(first, stream, test, ["kettle", "kiwi"], 20, 1.5, tmp_path / "two")
     assert kettle_and_kiwi["novel_learned"] == ["kettle"]  # no class stands for the kiwi (none was seen)
-    confident = learn_and_score(first, stream, test, ["kettle"], 20, 0.0, tmp_path / "p", max_unknown_probability=0.5)
-    assert confident["stored_unknown"] == 30 and confident["surface_clusters"] == 0  # the walls were sure unknowns

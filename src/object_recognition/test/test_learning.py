@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
-from object_recognition.learning import LearningParams, learn_class, next_class_name, rename_class
+from object_recognition.learning import LearningParams, learn_class, next_class_name, rename_class, too_large, unsure
 from object_recognition.training import TrainParams, fit_hidden, fit_linear, rehearsal_set, stratified_split
 
 F = 16
@@ -176,3 +176,10 @@ def test_candidate_size_is_range_times_the_angle():
     assert candidate_size_m(100, 50, 4000, 0.004, 3.0) == pytest.approx(6.0 * np.tan(0.05))
     assert np.isnan(candidate_size_m(100, 50, 4000, 0.004, float("nan")))  # no range: no size
     assert np.isnan(candidate_size_m(100, 50, 0, 0.0, 2.0))
+
+
+def test_the_storage_rules_hold_exactly_at_their_bounds():
+    assert too_large(1.51, 1.5) and not too_large(1.5, 1.5) and not too_large(float("nan"), 1.5)
+    assert not too_large(99.0, 0.0)  # 0: every size
+    assert unsure(0.69, 0.7) and not unsure(0.7, 0.7) and not unsure(0.95, 0.7)
+    assert not unsure(0.0, 0.0)  # 0: every one

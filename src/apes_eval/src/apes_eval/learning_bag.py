@@ -1,9 +1,10 @@
 """Unsupervised learning offline, from a recorded mission (a robot's, without ground truth): `./apes learn --bag FILE
 --out DIR`. The learner's clustering (object_recognition.unknown_store, the bundle's calibrated threshold) runs
 over the bag's labelled candidates that the recogniser called unknown, each with its crop cut from its fixation's
-recorded image as the recogniser cut it, leaving out what is larger than max_size_m (walls, floors) as the learner
-does. DIR gets the store (store/: crops, features, journal) and a montage PNG of each cluster (cluster_<k>.png), for
-a user to name them and train a bundle for the robot with `./apes train` (docs/learning.md).
+recorded image as the recogniser cut it, leaving out what is larger than max_size_m (walls, floors) and what it called
+unknown with less than min_unknown_probability (parts of known objects, most often), as the learner does. DIR gets the
+store (store/: crops, features, journal) and a montage PNG of each cluster (cluster_<k>.png), for a user to name them
+and train a bundle for the robot with `./apes train` (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from apes_common.image_conversion import ImageEncodingError, to_rgb8
 from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp, bundle_of
 from object_recognition.bundle import load_bundle
 from object_recognition.crops import crop
-from object_recognition.learning import candidate_size_m, too_large
+from object_recognition.learning import candidate_size_m, too_large, unsure
 from object_recognition.node_params import LearnerNodeParams
 from object_recognition.unknown_store import UnknownStore, montage
 
@@ -38,6 +39,7 @@ def learn_from_bag(
     bundle: str | Path | None = None,
     cluster_min_size: int = LearnerNodeParams.cluster_min_size,
     max_size_m: float = LearnerNodeParams.max_size_m,
+    min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
 ) -> dict[str, Any]:
     """The clusters of a bag's unknown candidates (module docstring); bundle: the one whose threshold, crop and
     unknown label apply (default: the recorded recogniser's, else the shipped one). A run again over the same bag
@@ -53,7 +55,7 @@ def learn_from_bag(
     store = UnknownStore(out / "store", float(threshold), int(cluster_min_size))
     images = {_stamp(msg.header): msg.image for _, msg in got[FIXATIONS]}  # converted when a crop needs one
     margin = float(b.meta.get("crop_margin", 0.15))
-    stats = {"unknown": 0, "stored": 0, "too_large": 0, "without_image": 0, "stored_before": 0}
+    stats = {"unknown": 0, "stored": 0, "too_large": 0, "unsure": 0, "without_image": 0, "stored_before": 0}
     for _, msg in got[LABELLED]:
         rgb = None
         for i, c in enumerate(msg.candidates):
@@ -66,6 +68,9 @@ def learn_from_bag(
             )
             if too_large(size, max_size_m):
                 stats["too_large"] += 1
+                continue
+            if unsure(c.probability, min_unknown_probability):
+                stats["unsure"] += 1
                 continue
             if rgb is None:
                 rgb = _rgb(images.get(_stamp(msg.header)))

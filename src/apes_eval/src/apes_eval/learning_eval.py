@@ -5,10 +5,11 @@
    they are unseen by it, in no class, `unknown` included.
 2. A mission over the scene's base points with the first model (apes_eval.place_model.eval_place_model) gives the
    stream: every labelled candidate with its backbone feature and its true object (IoU >= 0.5, else the object it
-   is a part of, else none). What the learner would store, the candidates the first model calls unknown and not
-   larger than max_size_m, is clustered (object_recognition.clustering, the bundle's calibrated threshold,
-   cluster_min_size), and each complete cluster is learned (object_recognition.learning.learn_class), in the order
-   the clusters complete; a class that fails validation is not kept.
+   is a part of, else none). What the learner would store, the candidates the first model calls unknown, not larger than
+   max_size_m and with at least min_unknown_probability for the unknown class, is clustered
+   (object_recognition.clustering, the bundle's calibrated threshold, cluster_min_size), and each complete cluster is
+   learned (object_recognition.learning.learn_class), in the order the clusters complete; a class that fails
+   validation is not kept.
 3. The same novel objects learned from ground-truth labels: for each novel label, as many of its candidates of the
    stream as the clusters mapped to it hold (cluster_min_size where none is), learned by the same method.
 4. A second mission (the head starting elsewhere: other fixations, other views) gives the test views; both models'
@@ -41,7 +42,7 @@ from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.place_model import NONE, MissionScorer, eval_place_model
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
-from object_recognition.learning import LearningParams, learn_class, too_large
+from object_recognition.learning import LearningParams, learn_class, too_large, unsure
 from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
@@ -104,6 +105,7 @@ def eval_learning(
     data_dir: str | Path,
     cluster_min_size: int = LearnerNodeParams.cluster_min_size,
     max_size_m: float = LearnerNodeParams.max_size_m,
+    min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
@@ -119,6 +121,8 @@ def eval_learning(
         raise ValueError("--novel needs at least one label")
     if cluster_min_size < 2:
         raise ValueError(f"cluster_min_size must be at least 2, got {cluster_min_size}")
+    if not 0.0 <= min_unknown_probability <= 1.0:
+        raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {min_unknown_probability}")
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="apes_learning_") as tmp:
         if first_bundle is None or not Path(first_bundle).exists():
@@ -135,7 +139,7 @@ def eval_learning(
         stream = record_views(scene, first_bundle, 0.0, quick, progress)
         log.info("[learning] the test views: a mission starting elsewhere")
         test = record_views(scene, first_bundle, TEST_START_PAN_DEG, quick, progress)
-        out = learn_and_score(first, stream, test, novel, cluster_min_size, max_size_m, tmp)
+        out = learn_and_score(first, stream, test, novel, cluster_min_size, max_size_m, tmp, min_unknown_probability)
     return {"evaluation": "learning", "scene": str(scene), **out, "wall_s": round(time.perf_counter() - t_start, 1)}
 
 
@@ -147,11 +151,11 @@ def learn_and_score(
     cluster_min_size: int,
     max_size_m: float,
     tmp,
-    max_unknown_probability: float = 1.0,
+    min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
 ) -> dict[str, Any]:
     """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
-    the learned bundles (written and loaded, as the learner does); max_unknown_probability: an unknown candidate
-    whose unknown-class probability is above it is not clustered (1: every one)."""
+    the learned bundles (written and loaded, as the learner does); min_unknown_probability: an unknown candidate
+    whose unknown-class probability is below it is not clustered (learning.unsure; 0: every one)."""
     novel = sorted(novel)
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
@@ -161,7 +165,7 @@ def learn_and_score(
         for v in stream
         if v["label"] == unk
         and not too_large(v["size_m"], max_size_m)
-        and v.get("probability", 0.0) <= max_unknown_probability
+        and not unsure(v["probability"], min_unknown_probability)
     ]
     clusters = IncrementalClusters(float(first.meta["cluster_threshold"]), cluster_min_size)
     order: list[int] = []
@@ -233,6 +237,7 @@ def learn_and_score(
         "novel": novel,
         "cluster_min_size": cluster_min_size,
         "max_size_m": max_size_m,
+        "min_unknown_probability": min_unknown_probability,
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),

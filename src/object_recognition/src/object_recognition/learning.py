@@ -83,6 +83,15 @@ def too_large(size_m: float, max_size_m: float) -> bool:
     return bool(max_size_m and np.isfinite(size_m) and size_m > max_size_m)
 
 
+def unsure(unknown_probability: float, min_unknown_probability: float) -> bool:
+    """The learner's second rule: a candidate the model calls unknown with less than min_unknown_probability for its
+    unknown class is not stored. It is unknown because the model hesitates between known classes (most often a
+    part or an odd view of a known object), not because it looks like nothing the model knows, so it would spoil a
+    new class or learn a known one again; 0 keeps every one. (For a candidate labelled unknown the recogniser's
+    probability is the unknown class's: object_recognition.recognizer.)"""
+    return bool(unknown_probability < min_unknown_probability)
+
+
 def next_class_name(labels) -> str:
     """new_object_<n> with the smallest n >= 1 that no label has."""
     used = {int(m.group(1)) for m in (NEW_CLASS.match(str(label)) for label in labels) if m}

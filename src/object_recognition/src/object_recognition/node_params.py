@@ -25,8 +25,10 @@ class LearnerNodeParams:
     cluster_threshold); cluster_min_size: tau_c, members that make a cluster a class (the thesis's 150 counted every
     candidate of a long run; a mission here sees an object in a few dozen candidates); max_size_m: an unknown
     candidate larger than this (range x its larger angular extent) is a wall or a floor, not an object, and is not
-    stored (0: every size); load_service: the recogniser's LoadBundle service; images_kept: fixation images kept to
-    cut the crops of their labelled candidates when those arrive."""
+    stored (0: every size); min_unknown_probability: an unknown candidate whose unknown class has less probability
+    than this is not stored (it is unknown because the model hesitates between known classes: a part of a known
+    object, most often; 0: every one; learning.unsure); load_service: the recogniser's LoadBundle service;
+    images_kept: fixation images kept to cut the crops of their labelled candidates when those arrive."""
 
     store: str = "~/.ros/apes/unknown"
     learning: str = "~/.ros/apes/learning"
@@ -34,6 +36,7 @@ class LearnerNodeParams:
     cluster_threshold: float = 0.0
     cluster_min_size: int = 40
     max_size_m: float = 1.5
+    min_unknown_probability: float = 0.7
     load_service: str = "recognizer/load_bundle"
     images_kept: int = 20
 
@@ -47,3 +50,5 @@ class LearnerNodeParams:
         require_at_least(self, ("cluster_min_size",), minimum=2)
         require_at_least(self, ("max_size_m",))
         require_at_least(self, ("images_kept",), minimum=1)
+        if not 0.0 <= self.min_unknown_probability <= 1.0:
+            raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {self.min_unknown_probability}")
