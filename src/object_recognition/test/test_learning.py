@@ -2,6 +2,9 @@
 Gaussians: the old rows stay, the new class is named where its features are, a cluster of an old class's features
 is refused, and a rename reaches labels, meta and a saved bundle."""
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -156,6 +159,25 @@ def test_the_loop_learns_each_complete_cluster_once_and_survives_a_restart(bundl
     with (tmp_path / "learning" / LEDGER).open("a") as f:
         f.write('{"cluster": 3, "na')  # a line cut short by a kill
     assert LearningLoop(store, tmp_path / "learning").entries == again.entries
+
+
+def test_a_corrupt_learned_bundle_leaves_the_one_before_serving(bundle, tmp_path):
+    from object_recognition.learning import LearningLoop, serving_bundle
+
+    old, cs = bundle
+    store = store_with_cluster(tmp_path / "store", cs[4], 30, 30, np.random.default_rng(7))
+    for i, f in enumerate(gaussian(np.random.default_rng(8), cs[5], 30, spread=0.3)):
+        store.add(np.zeros((8, 8, 3), dtype=np.uint8), f, f"d{i:03d}")  # a second object: a second cluster
+    loop = LearningLoop(store, tmp_path / "learning")
+    assert loop.pending() == [0, 1]
+    first = loop.learn(0, old)
+    second = loop.learn(1, load_bundle(first["bundle"]))
+    assert first["accepted"] and second["accepted"] and loop.serving() == second["bundle"]
+    (Path(second["bundle"]) / "classifier.pt").write_bytes(b"\x00" * 64)  # corrupted after it was written
+    assert loop.serving() == first["bundle"] and serving_bundle(tmp_path / "learning") == first["bundle"]
+    assert LearningLoop(store, tmp_path / "learning").serving() == first["bundle"]  # after a restart too
+    shutil.rmtree(first["bundle"])
+    assert loop.serving() is None  # the recogniser keeps the bundle it started with
 
 
 def test_a_refused_class_is_kept_aside_and_not_served(bundle, tmp_path):

@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from object_recognition.bundle import BundleError, ModelBundle, save_bundle
+from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
 from object_recognition.training import REHEARSAL_PER_CLASS, TrainParams, class_weights
 
 NEW_CLASS = re.compile(r"^new_object_(\d+)$")
@@ -292,13 +292,21 @@ def read_ledger(folder) -> list[dict]:
 
 
 def serving_bundle(folder) -> str | None:
-    """The bundle of the last class a learning folder accepted (None: none yet)."""
+    """The bundle of the last class a learning folder accepted that still loads (None: none)."""
     return _last_accepted(read_ledger(folder))
 
 
 def _last_accepted(entries: list[dict]) -> str | None:
-    accepted = [e for e in entries if e["accepted"]]
-    return accepted[-1]["bundle"] if accepted else None
+    """The newest accepted entry's bundle that loads: one corrupted or deleted since leaves the one before serving."""
+    for e in reversed(entries):
+        if not e["accepted"]:
+            continue
+        try:
+            load_bundle(e["bundle"])
+        except (BundleError, OSError, ValueError):
+            continue
+        return e["bundle"]
+    return None
 
 
 class LearningLoop:
@@ -323,7 +331,7 @@ class LearningLoop:
         return [k for k in self.store.clusters.complete() if k not in done]
 
     def serving(self) -> str | None:
-        """The bundle of the last class accepted (None: none yet, the one the recogniser started with)."""
+        """The bundle of the last class accepted that loads (None: none, the one the recogniser started with)."""
         return _last_accepted(self.entries)
 
     def learn(self, cluster: int, bundle: ModelBundle) -> dict:
