@@ -533,6 +533,46 @@ def test_learn_clusters_lists_a_stores_clusters_with_a_montage_of_each(cli, caps
     assert rc == 2 and stdout == "" and "no store of unknown candidates" in err[-1]
 
 
+def test_learn_export_copies_a_clusters_crops_into_a_dataset_class(cli, capsys, tmp_path):
+    import json
+
+    import cv2
+    import numpy as np
+
+    from object_recognition.unknown_store import UnknownStore
+
+    store = UnknownStore(tmp_path / "unknown", threshold=0.3, min_size=2)
+    for k, (deg, value) in enumerate([(0, 40), (3, 60), (90, 200)]):
+        vec = [np.cos(np.radians(deg)), np.sin(np.radians(deg))]
+        store.add(np.full((20, 10, 3), value, np.uint8), vec, f"c{k}")
+    data = tmp_path / "dataset"
+    args = ["learn", "export", "0", "kettle", "--store", str(tmp_path / "unknown"), "--data", str(data)]
+    rc, stdout, err = run_cli(cli, capsys, *args)
+    assert rc == 0, err
+    got = json.loads(stdout.strip().splitlines()[-1])
+    assert (
+        got["crops"] == 2
+        and got["added"] == 2
+        and sorted(p.name for p in (data / "kettle").iterdir())
+        == [
+            "c0.png",
+            "c1.png",
+        ]
+    )
+    assert int(cv2.imread(str(data / "kettle" / "c1.png"))[5, 5, 0]) == 60  # the crop itself
+    rc, stdout, err = run_cli(cli, capsys, *args)
+    assert rc == 0 and json.loads(stdout.strip().splitlines()[-1])["added"] == 0  # nothing twice
+    for bad, message in (
+        (["learn", "export", "7", "kettle"], "has clusters 0..1, not 7"),
+        (["learn", "export", "x", "kettle"], "the cluster is a number"),
+        (["learn", "export", "0", "../up"], "not a class name"),
+        (["learn", "export", "0"], "takes a cluster and a class name"),
+    ):
+        rc, stdout, err = run_cli(cli, capsys, *bad, "--store", str(tmp_path / "unknown"), "--data", str(data))
+        assert rc == 2 and stdout == "" and message in err[-1], err
+    assert sorted(p.name for p in data.iterdir()) == ["kettle"]  # the bad ones changed nothing
+
+
 def test_learn_rename_names_a_learned_class_in_the_bundle_and_the_place_database(tmp_path):
     import json
     from collections import Counter

@@ -644,9 +644,11 @@ def cmd_learn(args: argparse.Namespace) -> int:
         log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
         return emit(out)
     if not args.action:
-        raise UsageError("learn needs an action (clusters, rename) or --bag FILE --out DIR")
+        raise UsageError("learn needs an action (clusters, export, rename) or --bag FILE --out DIR")
     if args.action == "rename":
         return _learn_rename(args)
+    if args.action == "export":
+        return _learn_export(args)
     from apes_common.files import write_atomic
     from object_recognition.unknown_store import StoreError, UnknownStore, montage
 
@@ -676,6 +678,41 @@ def cmd_learn(args: argparse.Namespace) -> int:
             "purity": None,  # the store holds no ground truth; the evaluation measures it
         }
     )
+
+
+def _learn_export(args: argparse.Namespace) -> int:
+    """./apes learn export K NAME --store DIR --data DATASET: cluster K's crops into DATASET/NAME/, a class of an
+    ImageFolder dataset for ./apes train (a cluster the user named; crops there already are kept)."""
+    import shutil
+
+    from object_recognition.unknown_store import StoreError, UnknownStore
+
+    if len(args.names) != 2 or not args.data:
+        raise UsageError("learn export takes a cluster and a class name, and --data DATASET")
+    cluster, name = args.names
+    if not cluster.isdigit():
+        raise UsageError(f"learn export: the cluster is a number (./apes learn clusters lists them), not {cluster!r}")
+    if not name or name in {".", ".."} or "/" in name or name.startswith("new_object_"):
+        raise UsageError(f"learn export: {name!r} is not a class name to train (a folder name, no new_object_<n>)")
+    folder = Path(os.path.expanduser(args.store))
+    try:
+        store = UnknownStore.existing(folder)
+    except StoreError as err:
+        raise UsageError(str(err)) from None
+    k = int(cluster)
+    if k >= len(store.clusters.clusters):
+        raise UsageError(f"learn export: {folder} has clusters 0..{len(store.clusters.clusters) - 1}, not {k}")
+    crops = [p for p in store.members(k) if p.is_file()]
+    target = Path(os.path.expanduser(args.data)) / name
+    target.mkdir(parents=True, exist_ok=True)
+    added = 0
+    for crop_file in crops:
+        dest = target / crop_file.name
+        if not dest.exists():
+            shutil.copyfile(crop_file, dest)
+            added += 1
+    log(f"apes learn: cluster {k}: {added} crops added to {target} ({len(crops) - added} there already)")
+    return emit({"cluster": k, "class": name, "folder": str(target), "crops": len(crops), "added": added})
 
 
 def _learn_rename(args: argparse.Namespace) -> int:
@@ -1194,10 +1231,10 @@ def parser() -> argparse.ArgumentParser:
 
     ln = sub.add_parser(
         "learn",
-        help="unsupervised learning: learn clusters [--store DIR] [--out DIR] | learn rename NEW_OBJECT_N NAME | "
-        "learn --bag FILE --out DIR",
+        help="unsupervised learning: learn clusters [--store DIR] [--out DIR] | learn export K NAME --data DATASET | "
+        "learn rename NEW_OBJECT_N NAME | learn --bag FILE --out DIR",
     )
-    ln.add_argument("action", nargs="?", choices=["clusters", "rename"])
+    ln.add_argument("action", nargs="?", choices=["clusters", "export", "rename"])
     ln.add_argument(
         "--bag", help="a recorded mission: its unknown candidates clustered into --out (learn --bag F --out D)"
     )
@@ -1210,7 +1247,10 @@ def parser() -> argparse.ArgumentParser:
         default=0.7,
         help="--bag: unknown candidates whose unknown class is less sure are not clustered (0: all)",
     )
-    ln.add_argument("names", nargs="*", help="rename: the learned class and its new name")
+    ln.add_argument(
+        "names", nargs="*", help="rename: the learned class and its new name; export: the cluster and a class name"
+    )
+    ln.add_argument("--data", help="export: the dataset (ImageFolder) the cluster's crops go into, as DATA/NAME/")
     ln.add_argument("--bundle", help="rename: the bundle (default: the learning folder's last accepted)")
     ln.add_argument("--learning", default="~/.ros/apes/learning", help="rename: the learning folder")
     ln.add_argument("--database", help="rename: place database file (default: SpmParams' ~/.ros/apes/places.db)")
