@@ -44,17 +44,18 @@ def test_a_novel_object_becomes_a_pure_class_that_names_its_views(first, tmp_pat
     stream += views(rng, 0, 25, "unknown", "chair", probability=0.4)  # odd views of a chair: unsure unknowns
     test = views(rng, 5, 40, "unknown", "kettle") + views(rng, 0, 40, "chair", "chair")
     out = learn_and_score(first, stream, test, ["kettle"], 20, 1.5, tmp_path)
-    assert out["novel_to_unknown"] == 1.0 and out["stored_unknown"] == 30  # the wall is too large to store
+    assert out["novel_to_unknown"] == 1.0 and out["stored_unknown"] == 20  # the wall is too large to store
+    assert out["named_by_learned"] == 10  # the kettle's views after its cluster completed: named new_object_1
     assert out["cluster_purity"] == 1.0 and out["surface_clusters"] == 0 and out["novel_learned"] == ["kettle"]
     (learned,) = out["learned"].values()
     assert learned["majority"] == "kettle" and learned["precision"] == 1.0 and learned["named"] >= 36
     assert out["supervised"]["kettle"]["precision"] == 1.0
     assert out["unsupervised_precision"] == 1.0 and abs(out["old_classes_precision_drop"]) <= 0.02
     walls = learn_and_score(first, stream, test, ["kettle"], 20, 0.0, tmp_path / "all")  # no size rule
-    assert walls["surface_clusters"] == 1 and walls["stored_unknown"] == 60
+    assert walls["surface_clusters"] == 1 and walls["stored_unknown"] + walls["named_by_learned"] == 60
     assert out["min_unknown_probability"] == 0.7  # the learner's default: the chair's unsure views are left out
     unsure_too = learn_and_score(first, stream, test, ["kettle"], 20, 1.5, tmp_path / "u", min_unknown_probability=0.0)
-    assert unsure_too["stored_unknown"] == 55
+    assert unsure_too["stored_unknown"] + unsure_too["named_by_learned"] == 55
     assert "chair" in [c["majority"] for c in unsure_too["clusters"]]  # a known class learned again
     kettle_and_kiwi = learn_and_score(first, stream, test, ["kettle", "kiwi"], 20, 1.5, tmp_path / "two")
     assert kettle_and_kiwi["novel_learned"] == ["kettle"]  # no class stands for the kiwi (none was seen)

@@ -8,8 +8,9 @@
    is a part of, else none). What the learner would store, the candidates the first model calls unknown, not larger than
    max_size_m and with at least min_unknown_probability for the unknown class, is clustered
    (object_recognition.clustering, the bundle's calibrated threshold, cluster_min_size), and each complete cluster is
-   learned (object_recognition.learning.learn_class), in the order the clusters complete; a class that fails
-   validation is not kept.
+   learned (object_recognition.learning.learn_class) when it completes, as the learner node does while it runs: a
+   later candidate that a class learned already names is not unknown any more and is not stored (named_by_learned);
+   a class that fails validation is not kept.
 3. The same novel objects learned from ground-truth labels: for each novel label, as many of its candidates of the
    stream as the clusters mapped to it hold (cluster_min_size where none is), learned by the same method.
 4. A second mission (the head starting elsewhere: other fixations, other views) gives the test views; both models'
@@ -160,22 +161,22 @@ def learn_and_score(
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
     novel_to_unknown = float(np.mean([v["label"] == unk for v in novel_views])) if novel_views else None
-    stored = [
-        v
-        for v in stream
-        if v["label"] == unk
-        and not too_large(v["size_m"], max_size_m)
-        and not unsure(v["probability"], min_unknown_probability)
-    ]
     clusters = IncrementalClusters(float(first.meta["cluster_threshold"]), cluster_min_size)
-    order: list[int] = []
-    for i, v in enumerate(stored):
-        k, complete = clusters.add(v["feature"], i)
-        if complete:
-            order.append(k)
     params = LearningParams()
     current, learned, learn_s, complete_info = first, [], 0.0, []
-    for k in order:
+    stored: list[dict] = []
+    named_by_learned = 0
+    for v in stream:  # in the order the mission saw them, learning as the learner does while it runs
+        if v["label"] != unk or too_large(v["size_m"], max_size_m) or unsure(v["probability"], min_unknown_probability):
+            continue
+        if current is not first:  # a class learned earlier in the stream names it now: it is not unknown any more
+            if int(current.decide(current.probabilities(v["feature"][None]))[0]) >= len(first.labels):
+                named_by_learned += 1
+                continue
+        stored.append(v)
+        k, complete = clusters.add(v["feature"], len(stored) - 1)
+        if not complete:
+            continue
         members = clusters.clusters[k].members
         truths = Counter(stored[i]["truth"] for i in members)
         majority, n_major = truths.most_common(1)[0]
@@ -252,6 +253,7 @@ def learn_and_score(
         "clusters": complete_info,
         "stream_candidates": len(stream),
         "stored_unknown": len(stored),
+        "named_by_learned": named_by_learned,
         "novel_candidates": len(novel_views),
         "test_candidates": len(test),
     }
