@@ -239,6 +239,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
+            missions=args.missions,
         )
     )
 
@@ -1050,6 +1051,9 @@ def parser() -> argparse.ArgumentParser:
     )
     ev.add_argument(
         "--max-size-m", type=float, default=1.5, help="learning: unknown candidates larger are not clustered (0: all)"
+    )
+    ev.add_argument(
+        "--missions", type=int, default=1, help="learning: missions that make the stream (the robot exploring again)"
     )
     ev.add_argument(
         "--min-unknown-probability",

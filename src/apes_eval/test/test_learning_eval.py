@@ -59,3 +59,14 @@ def test_a_novel_object_becomes_a_pure_class_that_names_its_views(first, tmp_pat
     assert "chair" in [c["majority"] for c in unsure_too["clusters"]]  # a known class learned again
     kettle_and_kiwi = learn_and_score(first, stream, test, ["kettle", "kiwi"], 20, 1.5, tmp_path / "two")
     assert kettle_and_kiwi["novel_learned"] == ["kettle"]  # no class stands for the kiwi (none was seen)
+
+
+def test_the_streams_missions_start_spread_over_the_pan_range_away_from_the_tests():
+    from apes_eval.learning_eval import stream_starts
+
+    assert stream_starts([-90, 90], 1) == [0.0]
+    assert stream_starts([-90, 90], 2) == [0.0, -45.0]  # 45 is the test mission's start
+    assert stream_starts([-90, 90], 3) == [0.0, -30.0, -60.0]  # 30 and 60 lie within 20 degrees of it
+    assert stream_starts([-10, 10], 3) == pytest.approx([0.0, -10 / 3, 10 / 3])
+    with pytest.raises(ValueError, match="at least 1"):
+        stream_starts([-90, 90], 0)

@@ -3,14 +3,14 @@
 1. The first model is trained on the dataset (default out/dataset, the shipped model's) without the novel labels:
    their classes and every crop of their objects are left out (object_recognition.training.without_objects), so
    they are unseen by it, in no class, `unknown` included.
-2. A mission over the scene's base points with the first model (apes_eval.place_model.eval_place_model) gives the
-   stream: every labelled candidate with its backbone feature and its true object (IoU >= 0.5, else the object it
-   is a part of, else none). What the learner would store, the candidates the first model calls unknown, not larger than
-   max_size_m and with at least min_unknown_probability for the unknown class, is clustered
-   (object_recognition.clustering, the bundle's calibrated threshold, cluster_min_size), and each complete cluster is
-   learned (object_recognition.learning.learn_class) when it completes, as the learner node does while it runs: a
-   later candidate that a class learned already names is not unknown any more and is not stored (named_by_learned);
-   a class that fails validation is not kept.
+2. Missions over the scene's base points with the first model (apes_eval.place_model.eval_place_model; one, or
+   `missions` from the starts of stream_starts) give the stream: every labelled candidate with its backbone feature
+   and its true object (IoU >= 0.5, else the object it is a part of, else none). What the learner would store, the
+   candidates the first model calls unknown, not larger than max_size_m and with at least min_unknown_probability
+   for the unknown class, is clustered (object_recognition.clustering, the bundle's calibrated threshold,
+   cluster_min_size), and each complete cluster is learned (object_recognition.learning.learn_class) when it
+   completes, as the learner node does while it runs: a later candidate that a class learned already names is not
+   unknown any more and is not stored (named_by_learned); a class that fails validation is not kept.
 3. The same novel objects learned from ground-truth labels: for each novel label, as many of its candidates of the
    stream as the clusters mapped to it hold (cluster_min_size where none is), learned by the same method.
 4. A second mission (the head starting elsewhere: other fixations, other views) gives the test views; both models'
@@ -41,6 +41,7 @@ import numpy as np
 
 from apes_eval.dataset import SURFACE_LABELS
 from apes_eval.place_model import NONE, MissionScorer, eval_place_model
+from apes_sim.scene import load_scene
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
 from object_recognition.learning import LearningParams, learn_class, too_large, unsure
@@ -95,6 +96,20 @@ def record_views(scene, bundle, start_pan_deg: float, quick: bool, progress: boo
     return recorder["r"].views
 
 
+def stream_starts(pan_limits_deg: Sequence[float], missions: int) -> list[float]:
+    """Where the head starts in each of the stream's missions, degrees: 0 first, then the nearest of 2 * missions + 1
+    pans spread evenly over the pan limits, none within 20 degrees of the test mission's start (its views stay
+    other views)."""
+    if missions < 1:
+        raise ValueError(f"missions must be at least 1, got {missions}")
+    lo, hi = (float(a) for a in pan_limits_deg)
+    grid = sorted(np.linspace(lo, hi, 2 * missions + 1), key=lambda a: (abs(a), a))
+    starts = [0.0] + [float(a) for a in grid if a != 0.0 and abs(a - TEST_START_PAN_DEG) >= 20.0]
+    if len(starts) < missions:
+        raise ValueError(f"pan limits [{lo:g}, {hi:g}] deg leave no {missions} starts away from the test's")
+    return starts[:missions]
+
+
 def _precision(pred: np.ndarray, truth: np.ndarray, cls: int, label: str) -> float | None:
     named = pred == cls
     return float(np.mean(truth[named] == label)) if named.any() else None
@@ -110,8 +125,10 @@ def eval_learning(
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
+    missions: int = 1,
 ) -> dict[str, Any]:
-    """The module docstring's figures. first_bundle: a first model trained already without the novel labels, or
+    """The module docstring's figures; missions: how many missions make the stream (stream_starts), the robot
+    exploring again until clusters form. first_bundle: a first model trained already without the novel labels, or
     where to keep the one trained here from data_dir (None: trained here, not kept)."""
     from object_recognition.backbone import load_backbone
     from object_recognition.params import RecognitionParams
@@ -136,12 +153,16 @@ def eval_learning(
         present = [n for n in novel if n in first.labels]
         if present:
             raise ValueError(f"{first_bundle}: the first model knows {', '.join(present)}: not unseen")
-        log.info("[learning] the stream: a mission with the first model")
-        stream = record_views(scene, first_bundle, 0.0, quick, progress)
+        starts = stream_starts(load_scene(scene).head.pan_limits_deg, missions)
+        stream = []
+        for pan in starts:
+            log.info(f"[learning] the stream: a mission with the first model, the head starting at {pan:g} deg")
+            stream += record_views(scene, first_bundle, pan, quick, progress)
         log.info("[learning] the test views: a mission starting elsewhere")
         test = record_views(scene, first_bundle, TEST_START_PAN_DEG, quick, progress)
         out = learn_and_score(first, stream, test, novel, cluster_min_size, max_size_m, tmp, min_unknown_probability)
-    return {"evaluation": "learning", "scene": str(scene), **out, "wall_s": round(time.perf_counter() - t_start, 1)}
+    out = {"evaluation": "learning", "scene": str(scene), "stream_starts_deg": starts, **out}
+    return {**out, "wall_s": round(time.perf_counter() - t_start, 1)}
 
 
 def learn_and_score(
