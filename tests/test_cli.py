@@ -507,18 +507,25 @@ def test_rehearse_that_runs_past_its_timeout_is_a_one_line_failure(cli, capsys, 
     assert err[-1] == "apes rehearse: error: the rehearsal did not finish within 5 s"
 
 
-def test_learn_clusters_lists_a_stores_clusters_with_a_montage_of_each(cli, capsys, tmp_path):
-    import json
-
-    import cv2
+def two_clusters_store(folder):
+    """A store of three grey crops at 0, 3 and 90 degrees: cluster 0 (c0, c1, complete at 2) and cluster 1 (c2)."""
     import numpy as np
 
     from object_recognition.unknown_store import UnknownStore
 
-    store = UnknownStore(tmp_path / "unknown", threshold=0.3, min_size=2)
+    store = UnknownStore(folder, threshold=0.3, min_size=2)
     for k, (deg, value) in enumerate([(0, 40), (3, 60), (90, 200)]):
         vec = [np.cos(np.radians(deg)), np.sin(np.radians(deg))]
         store.add(np.full((20, 10, 3), value, np.uint8), vec, f"c{k}")
+    return store
+
+
+def test_learn_clusters_lists_a_stores_clusters_with_a_montage_of_each(cli, capsys, tmp_path):
+    import json
+
+    import cv2
+
+    two_clusters_store(tmp_path / "unknown")
     out = tmp_path / "montages"
     rc, stdout, err = run_cli(cli, capsys, "learn", "clusters", "--store", str(tmp_path / "unknown"), "--out", str(out))
     assert rc == 0, err
@@ -537,14 +544,8 @@ def test_learn_export_copies_a_clusters_crops_into_a_dataset_class(cli, capsys, 
     import json
 
     import cv2
-    import numpy as np
 
-    from object_recognition.unknown_store import UnknownStore
-
-    store = UnknownStore(tmp_path / "unknown", threshold=0.3, min_size=2)
-    for k, (deg, value) in enumerate([(0, 40), (3, 60), (90, 200)]):
-        vec = [np.cos(np.radians(deg)), np.sin(np.radians(deg))]
-        store.add(np.full((20, 10, 3), value, np.uint8), vec, f"c{k}")
+    two_clusters_store(tmp_path / "unknown")
     data = tmp_path / "dataset"
     args = ["learn", "export", "0", "kettle", "--store", str(tmp_path / "unknown"), "--data", str(data)]
     rc, stdout, err = run_cli(cli, capsys, *args)

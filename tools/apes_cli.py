@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from apes_eval.cli import CommandFailed, UsageError, configure_logging, emit, run_command
+from object_recognition.node_params import LearnerNodeParams
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -973,6 +974,22 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
     return emit(result)
 
 
+def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
+    """--cluster-min-size and --min-unknown-probability with the learner node's defaults (LearnerNodeParams)."""
+    p.add_argument(
+        "--cluster-min-size",
+        type=int,
+        default=LearnerNodeParams.cluster_min_size,
+        help=f"{scope}: tau_c, members that make a cluster complete, a class",
+    )
+    p.add_argument(
+        "--min-unknown-probability",
+        type=float,
+        default=LearnerNodeParams.min_unknown_probability,
+        help=f"{scope}: unknown candidates whose unknown class is less sure are not clustered (0: all)",
+    )
+
+
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
     commands = "{demo,rehearse,bench,eval,sweep,train,dataset,place,report,scene,learn}"
@@ -1044,23 +1061,20 @@ def parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="evaluations against simulator ground truth")
     ev.add_argument("what", choices=["discovery", "exploration", "recognition", "spm", "places", "learning"])
     ev.add_argument("--novel", help="learning: comma-separated labels the first model never sees")
-    ev.add_argument("--cluster-min-size", type=int, default=40, help="learning: tau_c, members that make a class")
     ev.add_argument("--data", help="learning: the dataset the first model is trained on (default out/dataset)")
     ev.add_argument(
         "--first-bundle", help="learning: a first model trained without the novel labels (trained there when missing)"
     )
     ev.add_argument(
-        "--max-size-m", type=float, default=1.5, help="learning: unknown candidates larger are not clustered (0: all)"
+        "--max-size-m",
+        type=float,
+        default=LearnerNodeParams.max_size_m,
+        help="learning: unknown candidates larger are not clustered (0: all)",
     )
     ev.add_argument(
         "--missions", type=int, default=1, help="learning: missions that make the stream (the robot exploring again)"
     )
-    ev.add_argument(
-        "--min-unknown-probability",
-        type=float,
-        default=0.7,
-        help="learning: unknown candidates whose unknown class is less sure are not clustered (0: all)",
-    )
+    add_learner_rules(ev, "learning")
     ev.add_argument(
         "--scene",
         action="append",
@@ -1242,15 +1256,7 @@ def parser() -> argparse.ArgumentParser:
     ln.add_argument(
         "--bag", help="a recorded mission: its unknown candidates clustered into --out (learn --bag F --out D)"
     )
-    ln.add_argument(
-        "--cluster-min-size", type=int, default=40, help="--bag: tau_c, members that make a cluster complete"
-    )
-    ln.add_argument(
-        "--min-unknown-probability",
-        type=float,
-        default=0.7,
-        help="--bag: unknown candidates whose unknown class is less sure are not clustered (0: all)",
-    )
+    add_learner_rules(ln, "--bag")
     ln.add_argument(
         "names", nargs="*", help="rename: the learned class and its new name; export: the cluster and a class name"
     )

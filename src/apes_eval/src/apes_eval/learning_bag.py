@@ -20,7 +20,7 @@ from apes_common.image_conversion import ImageEncodingError, to_rgb8
 from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp, bundle_of
 from object_recognition.bundle import load_bundle
 from object_recognition.crops import crop
-from object_recognition.learning import candidate_size_m, too_large, unsure
+from object_recognition.learning import candidate_size_m, left_out
 from object_recognition.node_params import LearnerNodeParams
 from object_recognition.unknown_store import UnknownStore, montage
 
@@ -66,11 +66,9 @@ def learn_from_bag(
             size = candidate_size_m(
                 cand.bbox.width, cand.bbox.height, cand.area_px, cand.solid_angle, getattr(cand, "range", np.nan)
             )
-            if too_large(size, max_size_m):
-                stats["too_large"] += 1
-                continue
-            if unsure(c.probability, min_unknown_probability):
-                stats["unsure"] += 1
+            why = left_out(size, c.probability, max_size_m, min_unknown_probability)
+            if why:
+                stats[why] += 1
                 continue
             if rgb is None:
                 rgb = _rgb(images.get(_stamp(msg.header)))

@@ -44,7 +44,7 @@ from apes_eval.place_model import NONE, MissionScorer, eval_place_model
 from apes_sim.scene import load_scene
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
-from object_recognition.learning import LearningParams, learn_class, too_large, unsure
+from object_recognition.learning import LearningParams, learn_class, left_out
 from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
@@ -177,7 +177,7 @@ def learn_and_score(
 ) -> dict[str, Any]:
     """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
     the learned bundles (written and loaded, as the learner does); min_unknown_probability: an unknown candidate
-    whose unknown-class probability is below it is not clustered (learning.unsure; 0: every one)."""
+    whose unknown-class probability is below it is not clustered (learning.left_out; 0: every one)."""
     novel = sorted(novel)
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
@@ -188,7 +188,7 @@ def learn_and_score(
     stored: list[dict] = []
     named_by_learned = 0
     for v in stream:  # in the order the mission saw them, learning as the learner does while it runs
-        if v["label"] != unk or too_large(v["size_m"], max_size_m) or unsure(v["probability"], min_unknown_probability):
+        if v["label"] != unk or left_out(v["size_m"], v["probability"], max_size_m, min_unknown_probability):
             continue
         if current is not first:  # a class learned earlier in the stream names it now: it is not unknown any more
             if int(current.decide(current.probabilities(v["feature"][None]))[0]) >= len(first.labels):

@@ -92,6 +92,18 @@ def unsure(unknown_probability: float, min_unknown_probability: float) -> bool:
     return bool(unknown_probability < min_unknown_probability)
 
 
+def left_out(
+    size_m: float, unknown_probability: float, max_size_m: float, min_unknown_probability: float
+) -> str | None:
+    """Why the learner does not store an unknown candidate: "too_large" (too_large), "unsure" (unsure), or None
+    when it stores it. The one rule of the learner node, a bag's clustering and the evaluation."""
+    if too_large(size_m, max_size_m):
+        return "too_large"
+    if unsure(unknown_probability, min_unknown_probability):
+        return "unsure"
+    return None
+
+
 def next_class_name(labels) -> str:
     """new_object_<n> with the smallest n >= 1 that no label has."""
     used = {int(m.group(1)) for m in (NEW_CLASS.match(str(label)) for label in labels) if m}
@@ -293,19 +305,20 @@ def read_ledger(folder) -> list[dict]:
 
 def serving_bundle(folder) -> str | None:
     """The bundle of the last class a learning folder accepted that still loads (None: none)."""
-    return _last_accepted(read_ledger(folder))
+    last = _last_accepted(read_ledger(folder))
+    return last[0] if last else None
 
 
-def _last_accepted(entries: list[dict]) -> str | None:
-    """The newest accepted entry's bundle that loads: one corrupted or deleted since leaves the one before serving."""
+def _last_accepted(entries: list[dict]) -> tuple[str, ModelBundle] | None:
+    """The newest accepted entry's bundle that loads, with the bundle loaded: one corrupted or deleted since leaves
+    the one before serving."""
     for e in reversed(entries):
         if not e["accepted"]:
             continue
         try:
-            load_bundle(e["bundle"])
+            return e["bundle"], load_bundle(e["bundle"])
         except (BundleError, OSError, ValueError):
             continue
-        return e["bundle"]
     return None
 
 
@@ -332,6 +345,11 @@ class LearningLoop:
 
     def serving(self) -> str | None:
         """The bundle of the last class accepted that loads (None: none, the one the recogniser started with)."""
+        last = self.serving_loaded()
+        return last[0] if last else None
+
+    def serving_loaded(self) -> tuple[str, ModelBundle] | None:
+        """serving's bundle and the bundle itself, loaded once."""
         return _last_accepted(self.entries)
 
     def learn(self, cluster: int, bundle: ModelBundle) -> dict:
