@@ -237,6 +237,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
             cluster_min_size=args.cluster_min_size,
             max_size_m=args.max_size_m,
             min_unknown_probability=args.min_unknown_probability,
+            min_height_m=args.min_height_m,
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
@@ -642,6 +643,8 @@ def cmd_learn(args: argparse.Namespace) -> int:
             args.bundle,
             cluster_min_size=args.cluster_min_size,
             min_unknown_probability=args.min_unknown_probability,
+            min_height_m=args.min_height_m,
+            head_height_m=args.head_height_m,
         )
         log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
         return emit(out)
@@ -975,7 +978,8 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
 
 
 def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
-    """--cluster-min-size and --min-unknown-probability with the learner node's defaults (LearnerNodeParams)."""
+    """--cluster-min-size, --min-unknown-probability and --min-height-m with the learner node's defaults
+    (LearnerNodeParams)."""
     p.add_argument(
         "--cluster-min-size",
         type=int,
@@ -987,6 +991,12 @@ def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
         type=float,
         default=LearnerNodeParams.min_unknown_probability,
         help=f"{scope}: unknown candidates whose unknown class is less sure are not clustered (0: all)",
+    )
+    p.add_argument(
+        "--min-height-m",
+        type=float,
+        default=LearnerNodeParams.min_height_m,
+        help=f"{scope}: unknown candidates whose point lies lower above the floor are not clustered (0: off)",
     )
 
 
@@ -1257,6 +1267,12 @@ def parser() -> argparse.ArgumentParser:
         "--bag", help="a recorded mission: its unknown candidates clustered into --out (learn --bag F --out D)"
     )
     add_learner_rules(ln, "--bag")
+    ln.add_argument(
+        "--head-height-m",
+        type=float,
+        default=LearnerNodeParams.head_height_m,
+        help="--bag: the head's centre above the floor on the robot that recorded it (apes.urdf: 0.6)",
+    )
     ln.add_argument(
         "names", nargs="*", help="rename: the learned class and its new name; export: the cluster and a class name"
     )

@@ -15,6 +15,8 @@ file(GLOB NODES LIST_DIRECTORIES false ${CMAKE_CURRENT_SOURCE_DIR}/nodes/*)  # n
 if(NODES)
   catkin_install_python(PROGRAMS ${NODES} DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endif()
+# scripts/: launch-time helpers, no nodes (scene_description prints the simulated robot's URDF)
+catkin_install_python(PROGRAMS scripts/scene_description DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)

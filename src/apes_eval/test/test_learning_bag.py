@@ -98,6 +98,16 @@ def test_a_bags_unknown_candidates_become_clusters_with_montages(tmp_path):
     assert math.isclose(out["threshold"], load_bundle(DEFAULT_BUNDLE).meta["cluster_threshold"])
 
 
+def test_a_bags_candidates_on_the_floor_are_not_clustered(tmp_path):
+    bag = tmp_path / "mission.bag"
+    write_bag(bag)
+    # a head 3 cm above the floor: every candidate (straight ahead, 1 m away) lies 3 cm up, on the floor
+    out = learn_from_bag(bag, tmp_path / "out", cluster_min_size=6, head_height_m=0.03)
+    assert out["unknown"] == 17 and out["too_large"] == 2 and out["on_floor"] == 15 and out["stored"] == 0
+    kept = learn_from_bag(bag, tmp_path / "kept", cluster_min_size=6, head_height_m=0.03, min_height_m=0.0)
+    assert kept["on_floor"] == 0 and kept["stored"] == 12
+
+
 def test_a_bag_without_labelled_candidates_is_a_one_line_error(tmp_path):
     from apes_eval.bag_eval import BagError
 

@@ -8,6 +8,9 @@
   <arg name="base_point" default="0" doc="where the robot stands at launch"/>
   <arg name="camera_width" default="0" doc="image width (same optics); 0 = the scene's"/>
   <arg name="camera_rate" default="0.0" doc="camera rate in Hz; 0 = the scene's"/>
+  <!-- the head where the scene's camera renders from (head.height_m): replaces head.launch's robot description -->
+  <param name="robot_description"
+         command="$(find apes_sim)/scripts/scene_description $(find apes_head)/urdf/apes.urdf $(arg scene)"/>
   <node pkg="apes_sim" type="sim_camera" name="sim_camera" respawn="true" output="screen">
     <rosparam command="load" file="$(find apes_sim)/config/sim.yaml"/>
     <param name="scene" value="$(arg scene)"/>

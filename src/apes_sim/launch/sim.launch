@@ -14,6 +14,9 @@
     <arg name="rtf" value="$(arg rtf)"/>
   </include>
 
+  <!-- the head where the scene's camera renders from (head.height_m): replaces head.launch's robot description -->
+  <param name="robot_description"
+         command="$(find apes_sim)/scripts/scene_description $(find apes_head)/urdf/apes.urdf $(arg scene)"/>
   <node pkg="apes_sim" type="sim_camera" name="sim_camera" respawn="true" output="screen">
     <rosparam command="load" file="$(find apes_sim)/config/sim.yaml"/>
     <param name="scene" value="$(arg scene)"/>

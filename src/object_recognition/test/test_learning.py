@@ -9,7 +9,17 @@ import numpy as np
 import pytest
 
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
-from object_recognition.learning import LearningParams, learn_class, next_class_name, rename_class, too_large, unsure
+from object_recognition.learning import (
+    LearningParams,
+    height_above_floor_m,
+    learn_class,
+    left_out,
+    next_class_name,
+    on_floor,
+    rename_class,
+    too_large,
+    unsure,
+)
 from object_recognition.training import TrainParams, fit_hidden, fit_linear, rehearsal_set, stratified_split
 
 F = 16
@@ -205,3 +215,19 @@ def test_the_storage_rules_hold_exactly_at_their_bounds():
     assert not too_large(99.0, 0.0)  # 0: every size
     assert unsure(0.69, 0.7) and not unsure(0.7, 0.7) and not unsure(0.95, 0.7)
     assert not unsure(0.0, 0.0)  # 0: every one
+    assert on_floor(0.049, 0.05) and not on_floor(0.05, 0.05) and not on_floor(float("nan"), 0.05)
+    assert not on_floor(-1.0, 0.0)  # 0: off
+    # the order of the reasons: too large, then on the floor, then unsure
+    assert left_out(2.0, 0.1, 1.5, 0.7, 0.0, 0.05) == "too_large"
+    assert left_out(1.0, 0.1, 1.5, 0.7, 0.0, 0.05) == "on_floor"
+    assert left_out(1.0, 0.1, 1.5, 0.7, 0.3, 0.05) == "unsure"
+    assert left_out(1.0, 0.9, 1.5, 0.7, 0.3, 0.05) is None
+    assert left_out(1.0, 0.9, 1.5, 0.7) is None  # no height: kept
+
+
+def test_a_candidates_height_above_the_floor():
+    # head 1.0 m up, looking 30 deg down at a point 2 m away: 1 - 2 sin 30 = 0 (on the floor)
+    assert height_above_floor_m(2.0, -np.pi / 6, 1.0) == pytest.approx(0.0, abs=1e-12)
+    assert height_above_floor_m(3.0, np.arcsin(0.1), 0.6) == pytest.approx(0.9)
+    assert np.isnan(height_above_floor_m(float("nan"), 0.0, 0.6))
+    assert np.isnan(height_above_floor_m(0.0, 0.0, 0.6))  # 0: no depth return

@@ -6,8 +6,9 @@
 2. Missions over the scene's base points with the first model (apes_eval.place_model.eval_place_model; one, or
    `missions` from the starts of stream_starts) give the stream: every labelled candidate with its backbone feature
    and its true object (IoU >= 0.5, else the object it is a part of, else none). What the learner would store, the
-   candidates the first model calls unknown, not larger than max_size_m and with at least min_unknown_probability
-   for the unknown class, is clustered (object_recognition.clustering, the bundle's calibrated threshold,
+   candidates the first model calls unknown, not larger than max_size_m, not lower than min_height_m above the
+   floor (the scene's head height, as tf gives the learner) and with at least min_unknown_probability for the
+   unknown class, is clustered (object_recognition.clustering, the bundle's calibrated threshold,
    cluster_min_size), and each complete cluster is learned (object_recognition.learning.learn_class) when it
    completes, as the learner node does while it runs: a later candidate that a class learned already names is not
    unknown any more and is not stored (named_by_learned); a class that fails validation is not kept.
@@ -44,7 +45,7 @@ from apes_eval.place_model import NONE, MissionScorer, eval_place_model
 from apes_sim.scene import load_scene
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
-from object_recognition.learning import LearningParams, learn_class, left_out
+from object_recognition.learning import LearningParams, height_above_floor_m, learn_class, left_out
 from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
@@ -79,6 +80,8 @@ class _Recorder(MissionScorer):
                     "truth": truth_label,
                     "whole": whole != NONE,
                     "size_m": size,
+                    "range_m": float(ranges[i]) if ranges is not None else math.nan,
+                    "tilt": float(directions[i][1]),
                 }
             )
         return super().fixation(base_point, directions, labels, probabilities, features, truth, *rest, **kwargs)
@@ -122,6 +125,7 @@ def eval_learning(
     cluster_min_size: int = LearnerNodeParams.cluster_min_size,
     max_size_m: float = LearnerNodeParams.max_size_m,
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
+    min_height_m: float = LearnerNodeParams.min_height_m,
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
@@ -153,14 +157,18 @@ def eval_learning(
         present = [n for n in novel if n in first.labels]
         if present:
             raise ValueError(f"{first_bundle}: the first model knows {', '.join(present)}: not unseen")
-        starts = stream_starts(load_scene(scene).head.pan_limits_deg, missions)
+        head = load_scene(scene).head
+        starts = stream_starts(head.pan_limits_deg, missions)
         stream = []
         for pan in starts:
             log.info(f"[learning] the stream: a mission with the first model, the head starting at {pan:g} deg")
             stream += record_views(scene, first_bundle, pan, quick, progress)
         log.info("[learning] the test views: a mission starting elsewhere")
         test = record_views(scene, first_bundle, TEST_START_PAN_DEG, quick, progress)
-        out = learn_and_score(first, stream, test, novel, cluster_min_size, max_size_m, tmp, min_unknown_probability)
+        rules = {"min_unknown_probability": min_unknown_probability, "min_height_m": min_height_m}
+        out = learn_and_score(
+            first, stream, test, novel, cluster_min_size, max_size_m, tmp, head_height_m=head.height_m, **rules
+        )
     out = {"evaluation": "learning", "scene": str(scene), "stream_starts_deg": starts, **out}
     return {**out, "wall_s": round(time.perf_counter() - t_start, 1)}
 
@@ -174,10 +182,13 @@ def learn_and_score(
     max_size_m: float,
     tmp,
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
+    min_height_m: float = LearnerNodeParams.min_height_m,
+    head_height_m: float = LearnerNodeParams.head_height_m,
 ) -> dict[str, Any]:
     """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
-    the learned bundles (written and loaded, as the learner does); min_unknown_probability: an unknown candidate
-    whose unknown-class probability is below it is not clustered (learning.left_out; 0: every one)."""
+    the learned bundles (written and loaded, as the learner does); the learner's storage rules (learning.left_out):
+    min_unknown_probability (0: every one), min_height_m above the floor with the head head_height_m above it (0:
+    off; views without range_m and tilt have no height and are kept)."""
     novel = sorted(novel)
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
@@ -188,7 +199,10 @@ def learn_and_score(
     stored: list[dict] = []
     named_by_learned = 0
     for v in stream:  # in the order the mission saw them, learning as the learner does while it runs
-        if v["label"] != unk or left_out(v["size_m"], v["probability"], max_size_m, min_unknown_probability):
+        height = height_above_floor_m(v.get("range_m", math.nan), v.get("tilt", math.nan), head_height_m)
+        if v["label"] != unk or left_out(
+            v["size_m"], v["probability"], max_size_m, min_unknown_probability, height, min_height_m
+        ):
             continue
         if current is not first:  # a class learned earlier in the stream names it now: it is not unknown any more
             if int(current.decide(current.probabilities(v["feature"][None]))[0]) >= len(first.labels):
@@ -260,6 +274,7 @@ def learn_and_score(
         "cluster_min_size": cluster_min_size,
         "max_size_m": max_size_m,
         "min_unknown_probability": min_unknown_probability,
+        "min_height_m": min_height_m,
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),

@@ -92,13 +92,36 @@ def unsure(unknown_probability: float, min_unknown_probability: float) -> bool:
     return bool(unknown_probability < min_unknown_probability)
 
 
+def height_above_floor_m(range_m: float, tilt: float, head_height_m: float) -> float:
+    """Height above the floor of a candidate's point, its range along its viewing direction (tilt: elevation, rad,
+    from the head's centre, head_height_m above the floor); NaN without a range."""
+    if not (np.isfinite(range_m) and range_m > 0 and np.isfinite(tilt) and np.isfinite(head_height_m)):
+        return float("nan")
+    return float(head_height_m + range_m * np.sin(tilt))
+
+
+def on_floor(height_m: float, min_height_m: float) -> bool:
+    """The learner's floor rule: a candidate whose point lies less than min_height_m above the floor
+    (height_above_floor_m) is a patch of the floor, or of floor and an object's foot together, not an object; one
+    without a height is kept, and min_height_m 0 keeps every one."""
+    return bool(min_height_m and np.isfinite(height_m) and height_m < min_height_m)
+
+
 def left_out(
-    size_m: float, unknown_probability: float, max_size_m: float, min_unknown_probability: float
+    size_m: float,
+    unknown_probability: float,
+    max_size_m: float,
+    min_unknown_probability: float,
+    height_m: float = float("nan"),
+    min_height_m: float = 0.0,
 ) -> str | None:
-    """Why the learner does not store an unknown candidate: "too_large" (too_large), "unsure" (unsure), or None
-    when it stores it. The one rule of the learner node, a bag's clustering and the evaluation."""
+    """Why the learner does not store an unknown candidate: "too_large" (too_large), "on_floor" (on_floor, height_m
+    from height_above_floor_m), "unsure" (unsure), or None when it stores it. The one rule of the learner node, a
+    bag's clustering and the evaluation."""
     if too_large(size_m, max_size_m):
         return "too_large"
+    if on_floor(height_m, min_height_m):
+        return "on_floor"
     if unsure(unknown_probability, min_unknown_probability):
         return "unsure"
     return None

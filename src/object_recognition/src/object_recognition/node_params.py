@@ -27,7 +27,11 @@ class LearnerNodeParams:
     candidate larger than this (range x its larger angular extent) is a wall or a floor, not an object, and is not
     stored (0: every size); min_unknown_probability: an unknown candidate whose unknown class has less probability
     than this is not stored (it is unknown because the model hesitates between known classes: a part of a known
-    object, most often; 0: every one; learning.unsure); load_service: the recogniser's LoadBundle service;
+    object, most often; 0: every one; learning.unsure); min_height_m: an unknown candidate whose point (its range
+    along its direction) lies less than this above the floor is the floor, not stored (0: off; learning.on_floor);
+    floor_frame, head_frame: the head's height above the floor is head_frame's origin (the pan and tilt axes, the
+    centre of the candidates' directions) in floor_frame on tf at the candidates' stamp, head_height_m where tf has
+    none; load_service: the recogniser's LoadBundle service;
     images_kept: fixation images kept to cut the crops of their labelled candidates when those arrive."""
 
     store: str = "~/.ros/apes/unknown"
@@ -37,6 +41,10 @@ class LearnerNodeParams:
     cluster_min_size: int = 40
     max_size_m: float = 1.5
     min_unknown_probability: float = 0.7
+    min_height_m: float = 0.05
+    floor_frame: str = "base_footprint"
+    head_frame: str = "head_tilt_link"
+    head_height_m: float = 0.6
     load_service: str = "recognizer/load_bundle"
     images_kept: int = 20
 
@@ -48,7 +56,9 @@ class LearnerNodeParams:
                 f"cluster_threshold is a chord distance in [0, 2] (0: the bundle's), got {self.cluster_threshold}"
             )
         require_at_least(self, ("cluster_min_size",), minimum=2)
-        require_at_least(self, ("max_size_m",))
+        require_at_least(self, ("max_size_m", "min_height_m", "head_height_m"))
         require_at_least(self, ("images_kept",), minimum=1)
+        if not self.floor_frame or not self.head_frame:
+            raise ValueError("floor_frame and head_frame must name tf frames")
         if not 0.0 <= self.min_unknown_probability <= 1.0:
             raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {self.min_unknown_probability}")
