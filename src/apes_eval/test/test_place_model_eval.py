@@ -271,3 +271,20 @@ def test_parts_count_as_their_object_and_no_match_on_a_wall_is_right():
     assert fig["match_precision_strict"] == 0.0  # no true object at all by IoU alone
     assert fig["label_accuracy"] == pytest.approx(0.5)  # table right, picture (on the wall) wrong
     assert fig["label_accuracy_strict"] == 0.0
+
+
+def test_a_learned_class_is_scored_on_what_it_names():
+    # new_object_1 names a sofa (no class of the bundle: it counts as the sofa, not unknown) twice, its part once
+    # and the wall once: the sofa is its majority, precision 3/4; a known class's figures are untouched
+    objects = {1: "sofa", 2: "chair", 9: "wall"}
+    scorer = MissionScorer(objects, ["chair", "unknown"], "unknown", SpmParams(use_ranges=False))
+    labels = ["new_object_1", "new_object_1", "new_object_1", "new_object_1", "chair"]
+    truth, under = [1, 1, NONE, 9, 2], [1, 1, 1, 9, 2]
+    directions = [(0.1 * k, 0.0) for k in range(5)]
+    scorer.fixation(0, directions, labels, [0.9] * 5, None, truth, False, None, None, under)
+    rec = scorer.figures()["recognition"]
+    assert rec["learned"] == {"new_object_1": {"majority": "sofa", "precision": 0.75, "named": 4}}
+    assert rec["per_class"]["chair"]["recall"] == 1.0
+    plain = MissionScorer(objects, ["chair", "unknown"], "unknown", SpmParams(use_ranges=False))
+    plain.fixation(0, directions[:1], ["chair"], [0.9], None, [2], False, None, None, [2])
+    assert "learned" not in plain.figures()["recognition"]  # no class learned: no such figure

@@ -214,3 +214,13 @@ def test_the_learning_section_shows_each_class_learned_with_its_crops(tmp_path):
     assert "learning_new_object_1.png" in parser.src and (tmp_path / "learning_new_object_1.png").is_file()
     row = parser.cells.index("new_object_1")
     assert parser.cells[row : row + 5] == ["new_object_1", "3", "served", "0.010", "0.900"]
+    assert "measured: class learned" not in page  # the summary has no measured figure of it
+    measured = {"new_object_1": {"majority": "sofa", "precision": 0.75, "named": 4}}
+    summary = json.loads(json.dumps(SUMMARY))
+    recognition = {"per_class": {}, "mean_recall": 0.0, "objects": 0, "mean_precision": None, "unknown_precision": None}
+    summary["spm_figures"] = {"recognition": recognition | {"learned": measured}}
+    page = html_report(tmp_path, summary)
+    parser = Images()
+    parser.feed(page)
+    row = parser.cells.index("measured: class learned")
+    assert parser.cells[row + 4 : row + 8] == ["new_object_1", "sofa", "0.750", "4"]

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from apes_eval.dataset import SURFACE_LABELS
-from apes_eval.place_model import NONE, MissionScorer, eval_place_model
+from apes_eval.place_model import NO_OBJECT, NONE, MissionScorer, eval_place_model
 from apes_sim.scene import load_scene
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
@@ -49,7 +49,6 @@ from object_recognition.learning import LearningParams, height_above_floor_m, le
 from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
-NO_OBJECT = "(none)"
 TEST_START_PAN_DEG = 45.0  # the test mission's head starts here: other fixations than the stream's
 
 

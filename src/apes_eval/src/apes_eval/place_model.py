@@ -53,6 +53,7 @@ from apes_eval.recognition import figures as recognition_figures
 from apes_sim.scene import load_scene
 from apes_sim.world import SimWorld
 from object_recognition.bundle import class_sizes
+from object_recognition.learning import NEW_CLASS
 from object_recognition.recognizer import DEFAULT_BUNDLE, Recognizer
 from spm.database import PlaceDatabase
 from spm.graph_file import write_graph
@@ -65,6 +66,7 @@ VARIANTS = {"": False, "untracked_": True}  # figure prefix -> label_coherence_d
 
 
 log = logging.getLogger(__name__)
+NO_OBJECT = "(none)"  # the true label of a candidate on no object
 
 
 def majority(observations: Sequence[int]) -> int:
@@ -185,6 +187,7 @@ class MissionScorer:
         self._fixations: dict[int, list[int]] = {}  # base point -> [fixations, second looks]
         # (true class, label, class of the object it is a part of or None) of every labelled candidate
         self.labelled: list[tuple[str, str, str | None]] = []
+        self.learned_named: dict[str, Counter] = defaultdict(Counter)  # a learned class -> what it named, truly
         self.discovery_frames = []  # discovery_scoring.FrameScore of each explored fixation's candidates
 
     def view(self, instance: np.ndarray) -> None:
@@ -227,6 +230,9 @@ class MissionScorer:
             true_class = class_of(self.objects[oid], self.classes, self.unknown) if oid != NONE else self.unknown
             part = class_of(self.objects[on], self.classes, self.unknown) if oid == NONE and on != NONE else None
             self.labelled.append((true_class, str(label), None if part == self.unknown else part))
+            if NEW_CLASS.match(str(label)):  # a class the learner made: what it names, whatever the classes
+                name = self.objects[oid] if oid != NONE else self.objects[on] if on != NONE else None
+                self.learned_named[str(label)][NO_OBJECT if name is None or name in SURFACE_LABELS else name] += 1
         for v, model in self.models.items():
             tracks = model.add_fixation(base_point, directions, labels, probabilities, features, ranges, extents)
             self.ledgers[v].observe(base_point, tracks, truth if under is None else under)
@@ -272,7 +278,18 @@ class MissionScorer:
         keep = ("mean_precision", "precision_all_labels", "precision_all_labels_strict", "per_class_all_labels")
         keep += ("mean_recall", "unknown_precision")
         keep += ("per_class", "objects", "non_objects")
-        return {k: fig[k] for k in keep}
+        return {k: fig[k] for k in keep} | ({"learned": self.learned()} if self.learned_named else {})
+
+    def learned(self) -> dict[str, dict[str, Any]]:
+        """Each class the learner made that named candidates of the mission: the true label of the most it named
+        (its object, part or whole, or (none)), its precision (that label's share) and how many it named: thesis
+        Table 4.1's figure, measured on the views after it was learned."""
+        out = {}
+        for name, named in sorted(self.learned_named.items()):
+            majority, n = named.most_common(1)[0]
+            total = sum(named.values())
+            out[name] = {"majority": majority, "precision": n / total, "named": total}
+        return out
 
 
 def mask_of(candidate, shape) -> np.ndarray:

@@ -247,7 +247,7 @@ def html_report(folder: str | Path, summary: dict) -> str:
     parts.append("<h2>Learning new classes (Table 4.1)</h2>")
     rows = [(k, *v) for k, v in THESIS["learning"].items()]
     parts.append(_table(rows, ("thesis: learning", "window", "robot")))
-    parts.append(_learning_section(folder))
+    parts.append(_learning_section(folder, ((fig.get("recognition") or {}).get("learned")) or {}))
     outputs = summary.get("outputs", [])
     if outputs:
         links = " ".join(f'<a href="{html.escape(o)}">{html.escape(o)}</a>' for o in outputs)
@@ -256,9 +256,11 @@ def html_report(folder: str | Path, summary: dict) -> str:
     return "".join(parts)
 
 
-def _learning_section(folder: Path) -> str:
+def _learning_section(folder: Path, measured: dict) -> str:
     """The classes the mission's learner learned or refused (folder/learning/ledger.jsonl, demo learning:=true) with a
-    montage of each one's crops (folder/unknown, written as learning_<name>.png); a note when it did not run."""
+    montage of each one's crops (folder/unknown, written as learning_<name>.png), and measured: each learned class's
+    precision on the mission's later views (MissionScorer.learned, from the simulator's ground truth), Table 4.1's
+    figure; a note when the learner did not run."""
     from object_recognition.learning import read_ledger
 
     entries = read_ledger(folder / "learning")
@@ -273,6 +275,14 @@ def _learning_section(folder: Path) -> str:
         for e in entries
     ]  # fmt: skip
     out = [_table(rows, ("class learned", "crops", "", "old classes' accuracy drop", "held-out recall"))]
+    if measured:
+        rows = [(k, m["majority"], m["precision"], m["named"]) for k, m in sorted(measured.items())]
+        out.append(_table(rows, ("measured: class learned", "what it names most (truth)", "precision", "named")))
+        out.append(
+            '<p class="note">Measured on the candidates each learned class named after it was learned in this '
+            "mission, against the simulator's ground truth ((none): no object). ./apes eval learning measures "
+            "the same classes learned from labels beside them (docs/learning.md).</p>"
+        )
     try:
         from object_recognition.unknown_store import UnknownStore, montage
 
