@@ -103,3 +103,34 @@ def test_private_params_resolve_the_node_namespace(monkeypatch):
     assert ros_node.private_params(Params, ignore=("state",)) == (Params(5.0),)
     with pytest.raises(ParameterError, match="state"):  # not ignored: an unknown key
         ros_node.private_params(Params)
+
+
+def test_end_launch_does_nothing_without_a_roslaunch_parent(monkeypatch):
+    sent = []
+    monkeypatch.setattr(ros_node.os, "kill", lambda pid, sig: sent.append((pid, sig)))
+    assert ros_node.end_launch(wait_s=0.1) is False and sent == []  # pytest's parent is no roslaunch
+
+
+def test_end_launch_sends_sigint_to_a_roslaunch_parent(tmp_path):
+    import subprocess
+    import sys
+    import textwrap
+
+    # a stand-in roslaunch: an executable of that name that starts a node calling end_launch, and records the
+    # SIGINT it gets (as roslaunch's handler would start its shutdown)
+    child = tmp_path / "node.py"
+    child.write_text("from apes_common import ros_node\nprint(ros_node.end_launch(wait_s=0.2))\n")
+    launcher = tmp_path / "roslaunch"
+    launcher.write_text(
+        textwrap.dedent(f"""\
+            #!{sys.executable}
+            import signal, subprocess, sys
+            got = []
+            signal.signal(signal.SIGINT, lambda *a: got.append("SIGINT"))
+            out = subprocess.run([sys.executable, {str(child)!r}], capture_output=True, text=True).stdout
+            print(out.strip(), got)
+            """)
+    )
+    launcher.chmod(0o755)
+    out = subprocess.run([str(launcher)], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "True ['SIGINT']", out.stderr

@@ -74,6 +74,36 @@ def test_file_is_wal_with_schema_version(db_path):
     conn.close()
 
 
+def _tables_and_places(path) -> tuple[list, list]:
+    """What plain SQLite reads from the file alone (a copy without its -wal beside it)."""
+    conn = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+        places = [r[0] for r in conn.execute("SELECT name FROM places")] if "places" in tables else []
+    finally:
+        conn.close()
+    return tables, places
+
+
+def test_the_db_file_alone_holds_every_saved_place_open_or_closed(db_path, tmp_path):
+    db = PlaceDatabase(db_path)
+    db.save("lab", make_graph(6))
+    db.save("lounge", make_graph(4, seed=1))
+    copy = tmp_path / "copy" / "places.db"
+    copy.parent.mkdir()
+    copy.write_bytes(db_path.read_bytes())  # as a user copies a live (or killed) node's database: the .db alone
+    tables, places = _tables_and_places(copy)
+    assert "nodes" in tables and places == ["lab", "lounge"]
+    with PlaceDatabase(copy) as again:
+        assert_same(make_graph(6), again.load("lab"))
+    db.close()
+    db.close()  # twice: nothing more
+    wal = db_path.with_name("places.db-wal")
+    assert not wal.exists() or wal.stat().st_size == 0  # checkpointed into the file and truncated
+    with pytest.raises(DatabaseError, match="closed"):
+        db.save("x", make_graph(2))
+
+
 def test_graph_without_features_and_empty_graph(db_path):
     with PlaceDatabase(db_path) as db:
         g = make_graph(4, feature_dim=None)

@@ -6,7 +6,11 @@ of a node, written once so that the nodes keep only their wiring.
 
 from __future__ import annotations
 
+import os
+import signal
+import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import diagnostic_updater
@@ -15,7 +19,7 @@ import rospy
 from apes_common.errors import one_line
 from apes_common.params import ParameterError, resolve_dataclasses
 
-__all__ = ["KindWarnings", "diagnostics", "one_line", "private_params", "run_node"]
+__all__ = ["KindWarnings", "diagnostics", "end_launch", "one_line", "private_params", "run_node"]
 
 
 def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseException], ...] = ()) -> Any:
@@ -41,6 +45,24 @@ def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseExceptio
         if callable(shutdown):
             shutdown()
     return node
+
+
+def end_launch(wait_s: float = 10.0) -> bool:
+    """A node whose task is done ends the roslaunch that started it, as Ctrl-C does (every node stops cleanly, no
+    "REQUIRED process has died" banner): SIGINT to its parent when that is roslaunch, then it waits for its own
+    shutdown, at most wait_s. False (nothing done) when no roslaunch started it (rosrun, a test)."""
+    parent = os.getppid()
+    try:
+        cmdline = Path(f"/proc/{parent}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return False
+    if not any(Path(part.decode(errors="replace")).name == "roslaunch" for part in cmdline[:2]):
+        return False
+    os.kill(parent, signal.SIGINT)
+    deadline = time.monotonic() + wait_s
+    while not rospy.is_shutdown() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return True
 
 
 def private_params(*classes: type, ignore: tuple[str, ...] = (), **kw) -> tuple:

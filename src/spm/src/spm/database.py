@@ -221,8 +221,12 @@ class PlaceDatabase:
     # ----------------------------------------------------------------- lifecycle
     @contextmanager
     def _immediate(self):
-        """One write transaction (BEGIN IMMEDIATE): committed when the block ends, rolled back when it raises."""
+        """One write transaction (BEGIN IMMEDIATE): committed when the block ends, rolled back when it raises. The
+        commit is then checkpointed into the database file (as far as no reader holds the log), so that the file
+        alone holds it even when the process is killed before close."""
         conn = self._conn
+        if conn is None:
+            raise DatabaseError(self.path, "closed")
         conn.execute("BEGIN IMMEDIATE")
         try:
             yield conn
@@ -231,6 +235,10 @@ class PlaceDatabase:
             if conn.in_transaction:
                 conn.execute("ROLLBACK")
             raise
+        try:
+            conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+        except sqlite3.Error:  # busy: the next checkpoint or the close carries it
+            pass
 
     def _migrate(self) -> None:
         conn = self._conn
@@ -246,7 +254,16 @@ class PlaceDatabase:
                 conn.execute(f"PRAGMA user_version = {int(target)}")
 
     def close(self) -> None:
+        """Checkpoint the write-ahead log into the database file and close: the .db file alone then holds every
+        place (a copy of it is whole). Closing twice does nothing."""
+        if self._conn is None:
+            return
+        try:
+            self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+        except sqlite3.Error:  # a reader holds the log: SQLite checkpoints it when the last connection closes
+            pass
         self._conn.close()
+        self._conn = None
 
     def __enter__(self) -> PlaceDatabase:
         return self
