@@ -35,6 +35,11 @@ def test_help_lists_the_subcommands():
     [
         (["train", "--data", "/nonexistent/data", "--out", "/tmp/x"], "no dataset folder /nonexistent/data"),
         (["train"], "train needs --data DIR and --out BUNDLE"),
+        (["train", "--data", "src", "--out", "src"], "--out src would replace the input src"),
+        (["train", "--data", "src", "--out", "src/spm"], "--out src/spm would replace the input src"),
+        (["train", "--data", "src/spm", "--out", "src"], "--out src would replace the input src/spm"),
+        (["train", "--data", "src", "--out", "README.md"], "--out README.md is an existing file"),
+        (["train", "--data", "src/spm", "--out", "docs"], "--out docs is a folder of something else"),
         (["eval", "recognition", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
         (["eval", "spm", "--bundle", "/nonexistent/bundle"], "no model bundle at /nonexistent/bundle"),
         (["eval", "spm", "--scene", "lab", "--base-points", "7"], "lab has base points 0..1, not 7"),
@@ -74,6 +79,10 @@ def test_train_writes_a_bundle_from_an_imagefolder_tree(tmp_path):
     meta = json.loads((tmp_path / "m" / "meta.json").read_text())
     assert meta["training"]["seed"] == 3 and meta["training"]["command"].startswith("./apes train --data")
     assert meta["backbone"] == "mobilenet_v2" and meta["feature_size"] == 1280
+    before = {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()}
+    again = apes("train", "--data", str(tmp_path / "data"), "--out", str(tmp_path / "m"))
+    assert again.returncode == 2 and f"--out {tmp_path / 'm'} exists: --force replaces it" in again.stderr
+    assert {p.name: p.read_bytes() for p in (tmp_path / "m").iterdir()} == before  # nothing replaced
 
 
 def test_place_commands_read_the_database_without_a_master(tmp_path):

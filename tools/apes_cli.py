@@ -11,6 +11,7 @@ import logging
 import os
 import subprocess
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from apes_eval.cli import CommandFailed, UsageError, configure_logging, emit, run_command
@@ -474,6 +475,24 @@ def _default_bundle() -> str:
     return str(DEFAULT_BUNDLE)
 
 
+def _check_output_folder(out: str, inputs: Sequence[str], force: bool, replaceable: Callable[[Path], bool]) -> None:
+    """An output folder that would replace or delete what the user did not ask for is a usage error: an existing
+    file, one of the inputs or a folder holding or inside one, a folder of something else (not replaceable(path)),
+    and, without --force, even a folder it may replace."""
+    path = Path(out).expanduser().resolve()
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--out {out} is an existing file: give a folder")
+    for given in inputs:
+        source = Path(given).expanduser().resolve()
+        if path == source or source in path.parents or path in source.parents:
+            raise UsageError(f"--out {out} would replace the input {given}: give another folder")
+    if path.is_dir() and any(path.iterdir()):
+        if not replaceable(path):
+            raise UsageError(f"--out {out} is a folder of something else: give a new or empty folder")
+        if not force:
+            raise UsageError(f"--out {out} exists: --force replaces it")
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """./apes train: a model bundle from an ImageFolder tree (object_recognition.training)."""
     from object_recognition.backbone import load_backbone
@@ -500,6 +519,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("train needs --data DIR and --out BUNDLE (or --default)")
     if not Path(args.data).is_dir():
         raise UsageError(f"no dataset folder {args.data}")
+    # --default rebuilds the shipped bundle in place: asked for by the command itself
+    _check_output_folder(args.out, [args.data], args.force or args.default, lambda p: (p / "meta.json").is_file())
     from object_recognition.params import RecognitionParams
 
     given = {"epochs": args.epochs, "seed": args.seed, "unknown_threshold": args.unknown_threshold}
@@ -1207,7 +1228,7 @@ def parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train", help="train a recognition model bundle on an ImageFolder tree (with unknown/)")
     tr.add_argument("--data", help="dataset folder: <data>/<class>/*.png, unknown/ among the classes")
-    tr.add_argument("--out", help="bundle folder to write (replaced whole)")
+    tr.add_argument("--out", help="bundle folder to write (an existing bundle: with --force, replaced whole)")
     tr.add_argument(
         "--default",
         action="store_true",
@@ -1225,6 +1246,7 @@ def parser() -> argparse.ArgumentParser:
     tr.add_argument("--backbone", help="mobilenet_v2, efficientnet_lite0, googlenet (default: RecognitionParams)")
     tr.add_argument("--input-size", type=int, help="network input, px (default: RecognitionParams)")
     tr.add_argument("--weights", help="backbone weights file (googlenet: required)")
+    tr.add_argument("--force", action="store_true", help="replace an existing bundle at --out")
     tr.set_defaults(func=cmd_train)
 
     pl = sub.add_parser(
