@@ -39,11 +39,11 @@ def demo(tmp_path_factory):
         timeout=300,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    return out, json.loads(proc.stdout.strip().splitlines()[-1])
+    return out, json.loads(proc.stdout.strip().splitlines()[-1]), proc.stdout + proc.stderr
 
 
 def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(demo):
-    out, summary = demo
+    out, summary, _ = demo
     assert summary["scene"] == "lab" and summary["movements"] == 3
     # Both base points, in order; the un-suffixed files are the first's.
     assert [b["base_point"] for b in summary["base_points"]] == [0, 1]
@@ -74,8 +74,19 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
         assert pano[y, x].sum() > 0, (p, t)
     assert (pano.sum(axis=2) > 0).mean() > 0.1
     assert np.abs(figure.astype(int) - pano.astype(int)).sum() > 0  # the paths are drawn over it
-    # The place model: both base points merged into the place of the scene, stored, exported and drawn.
+    # The place model: both base points merged into the place of the scene, stored, exported and drawn. The .db
+    # file alone holds it (a copy without the -wal beside it, as users copy it): the spm node closed it.
+    import shutil
+    import sqlite3
+
     from spm.database import PlaceDatabase
+
+    copy = out.parent / "copied.db"
+    shutil.copyfile(out / "places.db", copy)
+    conn = sqlite3.connect(f"file:{copy}?mode=ro", uri=True)
+    assert conn.execute("SELECT name FROM places").fetchall() == [("lab",)]
+    conn.close()
+    assert not any(name.endswith(("-wal", "-shm")) for name in summary["outputs"])
 
     with PlaceDatabase(out / "places.db") as db:
         (place,) = [p for p in db.places() if p["name"] == "lab"]
@@ -169,12 +180,19 @@ def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):
     assert json.loads((out / "summary.json").read_text())["base_points"] == []
 
 
+def test_a_mission_that_ends_normally_ends_quietly(demo):
+    # no red line of roslaunch's, no traceback, no lost serial link at the end: the mission ended the launch
+    _, _, output = demo
+    for alarm in ("has died", "Traceback", "reconnecting"):
+        assert alarm not in output, output[output.find(alarm) - 500 : output.find(alarm) + 500]
+
+
 def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     """replay.launch: the recorded fixations through a fresh recogniser and spm node in simulated time give the
     mission's place model again (the same labels, so the same model)."""
     from apes_eval.replay import replay_bag
 
-    out, summary = demo
+    out, summary, _ = demo
     stored, log = replay_bag(out / "mission.bag", tmp_path / "replay", merges=2)
     assert stored is not None, "the replay did not merge both base points: " + log.read_text()[-2000:]
     assert len(stored) == summary["spm"]["nodes"]

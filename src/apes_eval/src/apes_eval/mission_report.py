@@ -246,8 +246,11 @@ def write_report(
         save_rgb(out_dir / f"merge_b{m['base_point']}.png", figure)
         row = {"base_point": m["base_point"], "ssm_nodes": len(m["ssm"]), "matches": len(m["pairs"])}
         summary["merges"].append(row)
-    # a bag still being closed by rosbag record is listed under the name it will have
+    # a bag still being closed by rosbag record is listed under the name it will have; a live database's log files
+    # are not (the spm node folds them into the .db file when it closes)
+    transient = ("-wal", "-shm", "-journal")
     names = {p.name.removesuffix(".active") for p in out_dir.iterdir() if not p.name.startswith(".")}
+    names = {n for n in names if not n.endswith(transient)}
     names |= {"summary.json", "report.html"}
     summary["outputs"] = sorted(names)
     write_atomic(out_dir / "summary.json", json.dumps(summary, indent=1).encode())
