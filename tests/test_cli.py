@@ -619,3 +619,27 @@ def test_learn_rename_names_a_learned_class_in_the_bundle_and_the_place_database
     ]:
         proc = apes(*bad)
         assert proc.returncode == 2 and message in proc.stderr.strip().splitlines()[-1], proc.stderr[-400:]
+
+
+def test_place_commands_write_nothing_to_a_file_that_is_no_place_database(tmp_path):
+    import sqlite3
+
+    empty, foreign = tmp_path / "empty.db", tmp_path / "other.sqlite"
+    empty.touch()
+    conn = sqlite3.connect(foreign)
+    conn.execute("CREATE TABLE songs (title TEXT)")
+    conn.execute("PRAGMA user_version = 3")
+    conn.commit()
+    conn.close()
+    kept = foreign.read_bytes()
+    for path, message in ((empty, "an empty file"), (foreign, "not an APES place database")):
+        for action in ("list", "show"):
+            proc = (
+                apes("place", action, "lab", "--database", str(path))
+                if action == "show"
+                else apes("place", action, "--database", str(path))
+            )
+            assert proc.returncode == 2 and proc.stdout == "" and message in proc.stderr
+            assert len(proc.stderr.strip().splitlines()) == 1
+    assert empty.stat().st_size == 0 and foreign.read_bytes() == kept
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["empty.db", "other.sqlite"]

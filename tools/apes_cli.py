@@ -559,7 +559,7 @@ def cmd_place(args: argparse.Namespace) -> int:
     if args.action == "recognize" and not args.ssm:
         raise UsageError("place recognize needs --ssm FILE")
     ssm = read_graph(args.ssm)[0] if args.action == "recognize" else None  # a bad file fails before the database
-    db = PlaceDatabase(path)
+    db = PlaceDatabase(path, read_only=True)  # these commands only read: nothing is written to or beside the file
     if args.action == "list":
         return emit({"database": str(path), "places": db.places()})
     if args.action == "recognize":
@@ -624,7 +624,7 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise UsageError(f"no place database at {path}")
     if not args.out:
         raise UsageError("report --place needs --out DIR")
-    with PlaceDatabase(path) as db:
+    with PlaceDatabase(path, read_only=True) as db:
         try:
             graph = db.load(args.place)
         except KeyError as err:

@@ -459,3 +459,36 @@ def test_a_label_renamed_in_every_place_with_its_votes(db_path):
         assert db.rename_label("new_object_1", "kettle") == 0  # nothing left of it
         with pytest.raises(ValueError, match="two different labels"):
             db.rename_label("kettle", "kettle")
+
+
+def test_read_only_opens_write_nothing_and_refuse_what_is_no_place_database(tmp_path):
+    path = tmp_path / "places.db"
+    with PlaceDatabase(path) as db:
+        db.save("lab", make_graph(5))
+    before = path.read_bytes()
+    with PlaceDatabase(path, read_only=True) as db:
+        assert [p["name"] for p in db.places()] == ["lab"]
+        assert_same(make_graph(5), db.load("lab"))
+        with pytest.raises(DatabaseError, match="read-only"):
+            db.save("lounge", make_graph(3))
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["places.db"]
+    # another application's SQLite file with a schema version of its own: refused, byte for byte unchanged
+    foreign = tmp_path / "other.sqlite"
+    conn = sqlite3.connect(foreign)
+    conn.execute("CREATE TABLE songs (title TEXT)")
+    conn.execute("PRAGMA user_version = 2")
+    conn.commit()
+    conn.close()
+    kept = foreign.read_bytes()
+    for read_only in (True, False):
+        with pytest.raises(DatabaseError, match="not an APES place database"):
+            PlaceDatabase(foreign, read_only=read_only)
+    assert foreign.read_bytes() == kept and not (tmp_path / "other.sqlite-wal").exists()
+    empty = tmp_path / "empty.db"
+    empty.touch()
+    with pytest.raises(DatabaseError, match="an empty file"):
+        PlaceDatabase(empty, read_only=True)
+    assert empty.stat().st_size == 0
+    with pytest.raises(DatabaseError, match="no such file"):
+        PlaceDatabase(tmp_path / "missing.db", read_only=True)
+    assert not (tmp_path / "missing.db").exists()

@@ -179,6 +179,7 @@ def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
         if result != ["ok"]:
             raise DatabaseError(path, f"corrupt (quick_check: {'; '.join(map(str, result[:3]))})")
         version = conn.execute("PRAGMA user_version").fetchone()[0]
+        names = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         tables = conn.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
     except sqlite3.Error as e:
         raise DatabaseError(path, f"corrupt ({e})") from None
@@ -188,16 +189,26 @@ def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
         raise DatabaseError(path, f"schema version {version} is newer than this code ({schema_version}); not opened")
     if version == 0 and tables:
         raise DatabaseError(path, "a SQLite database but not an APES place database (no schema version)")
+    if version > 0 and not {"places", "nodes", "edges"} <= names:
+        raise DatabaseError(path, "a SQLite database but not an APES place database (no places, nodes, edges tables)")
     return version
 
 
 class PlaceDatabase:
     """Semantic place models stored in one SQLite file (WAL). Use as a context manager or call close()."""
 
-    def __init__(self, path: str | Path = DEFAULT_PATH, migrations: Sequence[Migration] | None = None):
+    def __init__(
+        self, path: str | Path = DEFAULT_PATH, migrations: Sequence[Migration] | None = None, read_only: bool = False
+    ):
+        """read_only: open an existing database of this schema version without writing anything to it or beside
+        it (a listing, an export); an empty or older file is then an error, not a database to create or upgrade."""
         self.path = Path(os.path.expanduser(str(path)))
         self.migrations = list(MIGRATIONS if migrations is None else migrations)
         self.schema_version = len(self.migrations)
+        self.read_only = read_only
+        if read_only:
+            self._conn = self._open_read_only()
+            return
         if self.path.exists():
             check_file(self.path, self.schema_version)  # raises before anything is written
         else:
@@ -218,6 +229,27 @@ class PlaceDatabase:
             self._conn.close()
             raise
 
+    def _open_read_only(self) -> sqlite3.Connection:
+        if not self.path.is_file():
+            raise DatabaseError(self.path, "no such file")
+        version = check_file(self.path, self.schema_version)
+        if version == 0:
+            raise DatabaseError(self.path, "an empty file: no place database in it")
+        if version < self.schema_version:
+            raise DatabaseError(
+                self.path,
+                f"schema version {version} is older than this code's ({self.schema_version}): "
+                "open it for writing once (the spm node, ./apes demo) to upgrade it",
+            )
+        # as check_file: immutable without a -wal beside it (nothing created next to it), through the -wal with one
+        immutable = "" if Path(f"{self.path}-wal").exists() else "&immutable=1"
+        try:
+            return sqlite3.connect(
+                f"file:{quote(str(self.path.resolve()))}?mode=ro{immutable}", uri=True, check_same_thread=False
+            )
+        except sqlite3.Error as e:
+            raise DatabaseError(self.path, f"cannot open read-only: {e}") from None
+
     # ----------------------------------------------------------------- lifecycle
     @contextmanager
     def _immediate(self):
@@ -227,6 +259,8 @@ class PlaceDatabase:
         conn = self._conn
         if conn is None:
             raise DatabaseError(self.path, "closed")
+        if self.read_only:
+            raise DatabaseError(self.path, "opened read-only: not written")
         conn.execute("BEGIN IMMEDIATE")
         try:
             yield conn
@@ -257,6 +291,10 @@ class PlaceDatabase:
         """Checkpoint the write-ahead log into the database file and close: the .db file alone then holds every
         place (a copy of it is whole). Closing twice does nothing."""
         if self._conn is None:
+            return
+        if self.read_only:
+            self._conn.close()
+            self._conn = None
             return
         try:
             self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
