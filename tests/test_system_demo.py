@@ -166,18 +166,24 @@ def test_demo_explores_two_base_points_and_writes_the_panorama_and_fixations(dem
     assert stitched is not None and (stitched.sum(axis=2) > 0).mean() > 0.1
 
 
-def test_a_base_point_the_scene_lacks_is_a_one_line_error(tmp_path):
+@pytest.mark.parametrize(
+    "given, error",
+    [
+        ("[7]", "--base-points 7: lab has base points 0..1, not 7"),
+        ("[0, 99]", "--base-points 0, 99: lab has base points 0..1, not 99"),
+    ],
+)
+def test_a_base_point_the_scene_lacks_is_a_one_line_error_before_anything_starts(tmp_path, given, error):
     out = tmp_path / "demo"
     proc = subprocess.run(
-        [str(ROOT / "apes"), "demo", "--head", "ideal", "--base-points", "[7]", "--out", str(out), "--timeout", "120"],
+        [str(ROOT / "apes"), "demo", "--head", "ideal", "--base-points", given, "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=180,
     )
-    assert proc.returncode != 0 and proc.stdout.strip() == ""
-    last = proc.stderr.strip().splitlines()[-1]
-    assert last.startswith("apes demo: error:") and "no base point 7 (scene has 2)" in last
-    assert json.loads((out / "summary.json").read_text())["base_points"] == []
+    assert proc.returncode == 2 and proc.stdout.strip() == ""
+    assert proc.stderr.strip().splitlines() == [f"apes demo: error: {error}"]
+    assert not out.exists() and "roslaunch" not in proc.stderr  # nothing launched, nothing written
 
 
 def test_a_mission_that_ends_normally_ends_quietly(demo):

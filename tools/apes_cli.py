@@ -808,10 +808,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
     out = Path(args.out).resolve()
     if not args.hold >= 0:
         raise UsageError(f"--hold must be >= 0 s, got {args.hold}")
+    if not args.timeout > 0:
+        raise UsageError(f"--timeout must be > 0 s, got {args.timeout}")
     if args.base_points == "all":
         from apes_sim.scene import load_scene
 
         args.base_points = json.dumps(list(range(len(load_scene(args.scene).base_points))))
+    # checked against the scene before anything starts: [0, 1] or 0,1
+    bps = _base_points_of(args.scene, args.base_points.strip().removeprefix("[").removesuffix("]"))
+    args.base_points = json.dumps(bps)
     out.mkdir(parents=True, exist_ok=True)
     for old in ("summary.json", "mission.bag", "mission.bag.active"):  # an earlier run's must not pass for this one's
         (out / old).unlink(missing_ok=True)

@@ -25,7 +25,7 @@ def first():
     y = np.repeat(np.arange(3), [150, 150, 300])
     tr, va = stratified_split(y, 0.2, 0)
     w, b, mean, scale = fit_linear(x[tr], y[tr], 3, TrainParams(unknown_class=2))
-    meta = {"unknown_threshold": 0.6, "cluster_threshold": 0.6}
+    meta = {"backbone": "gauss", "input_size": 224, "unknown_threshold": 0.6, "cluster_threshold": 0.6}
     return ModelBundle(LABELS, w, b, mean, scale, meta, None, rehearsal_set(x, y, va, 2, 0))
 
 

@@ -224,3 +224,14 @@ def test_the_learning_section_shows_each_class_learned_with_its_crops(tmp_path):
     parser.feed(page)
     row = parser.cells.index("measured: class learned")
     assert parser.cells[row + 4 : row + 8] == ["new_object_1", "sofa", "0.750", "4"]
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [("[]", "a JSON list, not an object"), ('{"scene": 3}', "a field of the wrong kind"), ("{x", "not a mission")],
+)
+def test_a_summary_that_is_no_mission_summary_is_a_one_line_error_and_writes_nothing(tmp_path, text, message):
+    (tmp_path / "summary.json").write_text(text)
+    with pytest.raises(ValueError, match=message) as err:
+        write_html_report(tmp_path)
+    assert "\n" not in str(err.value) and not (tmp_path / "report.html").exists()

@@ -46,7 +46,7 @@ def bundle():
     tr, va = stratified_split(y, 0.2, 0)
     w, b, mean, scale = fit_linear(x[tr], y[tr], 4, params)
     hidden = fit_hidden(x[tr], y[tr], 4, params, mean, scale)
-    meta = {"backbone": "gauss", "unknown_threshold": 0.6, "class_sizes_m": {"a": 0.5}}
+    meta = {"backbone": "gauss", "input_size": 224, "unknown_threshold": 0.6, "class_sizes_m": {"a": 0.5}}
     return ModelBundle(LABELS, w, b, mean, scale, meta, hidden, rehearsal_set(x, y, va, 3, 0)), cs
 
 

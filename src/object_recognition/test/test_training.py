@@ -116,7 +116,9 @@ def test_the_bundle_round_trips_and_classifies_as_trained(dataset, tmp_path):
 
 def _bundle(tmp_path, labels=("a", "unknown"), f=3):
     c = len(labels)
-    b = ModelBundle(list(labels), np.ones((c, f)), np.zeros(c), np.zeros(f), np.ones(f), {"backbone": "colour"})
+    b = ModelBundle(
+        list(labels), np.ones((c, f)), np.zeros(c), np.zeros(f), np.ones(f), {"backbone": "colour", "input_size": 64}
+    )
     return save_bundle(b, tmp_path / "bundle")
 
 
@@ -152,6 +154,14 @@ def test_class_sizes_are_read_from_meta_alone(tmp_path):
         (lambda p: shutil.rmtree(p), "no model bundle"),
         (lambda p: _with_meta(p, class_sizes_m={"a": -1.0}), "class_sizes_m"),
         (lambda p: _with_meta(p, class_sizes_m=[1.0]), "class_sizes_m"),
+        (lambda p: (p / "meta.json").write_text("[1, 2]"), "not an APES recognition bundle \\(a JSON list\\)"),
+        (lambda p: _with_meta(p, input_size=None), "input_size must be"),
+        (lambda p: _with_meta(p, input_size=True), "input_size must be"),
+        (lambda p: _with_meta(p, input_size="224"), "input_size must be"),
+        (lambda p: _with_meta(p, backbone=""), "backbone must name"),
+        (lambda p: _with_meta(p, unknown_threshold=1.5), "unknown_threshold must be a number in \\[0, 1\\]"),
+        (lambda p: _with_meta(p, crop_margin="wide"), "crop_margin must be"),
+        (lambda p: _with_meta(p, unknown_label=3), "unknown_label must be"),
     ],
 )
 def test_bad_bundles_are_one_line_errors(tmp_path, damage, message):
@@ -268,7 +278,9 @@ def test_the_hidden_head_is_averaged_with_the_linear_one_by_hand(tmp_path):
     w, b = np.array([[1.0, 0.0], [0.0, 1.0]]), np.zeros(2)
     w1, b1 = np.array([[1.0, -1.0]]), np.array([0.0])  # one unit: relu(x0 - x1)
     w2, b2 = np.array([[2.0], [0.0]]), np.zeros(2)
-    bundle = ModelBundle(["a", "unknown"], w, b, np.zeros(2), np.ones(2), {}, (w1, b1, w2, b2))
+    bundle = ModelBundle(
+        ["a", "unknown"], w, b, np.zeros(2), np.ones(2), {"backbone": "x", "input_size": 64}, (w1, b1, w2, b2)
+    )
     x = np.array([[2.0, 1.0], [0.0, 3.0]])
     lin = np.exp(x) / np.exp(x).sum(1, keepdims=True)
     h = np.maximum(x[:, 0] - x[:, 1], 0.0)  # 1, 0

@@ -308,6 +308,13 @@ def write_html_report(folder: str | Path, summary: dict | None = None) -> Path:
             summary = json.loads(path.read_text())
         except (ValueError, UnicodeDecodeError) as err:
             raise ValueError(f"{path}: not a mission summary ({str(err).splitlines()[0]})") from None
+        if not isinstance(summary, dict):
+            raise ValueError(f"{path}: not a mission summary (a JSON {type(summary).__name__}, not an object)")
+        try:
+            page = html_report(folder, summary)
+        except (TypeError, AttributeError, KeyError, IndexError, ValueError) as err:  # a field of the wrong kind
+            raise ValueError(f"{path}: not a mission summary (a field of the wrong kind: {err!r})") from None
+        return write_atomic(folder / "report.html", page)
     return write_atomic(folder / "report.html", html_report(folder, summary))
 
 

@@ -203,6 +203,21 @@ def _load_rehearsal(path: Path, labels: list[str]) -> tuple[np.ndarray, np.ndarr
     return feats, np.array([index[n] for n in names.tolist()], dtype=np.int64)
 
 
+def _check_meta(meta: dict, where: Path) -> None:
+    """What the recogniser reads from meta.json is there and of its kind (BundleError naming the key)."""
+    if not isinstance(meta.get("backbone"), str) or not meta["backbone"]:
+        raise BundleError(f"{where}: backbone must name the backbone, got {meta.get('backbone')!r}")
+    size = meta.get("input_size")
+    if isinstance(size, bool) or not isinstance(size, int) or not 16 <= size <= 4096:
+        raise BundleError(f"{where}: input_size must be the network's input in pixels (16-4096), got {size!r}")
+    for key, lo, hi in (("unknown_threshold", 0.0, 1.0), ("crop_margin", 0.0, 10.0)):
+        value = meta.get(key, lo)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
+            raise BundleError(f"{where}: {key} must be a number in [{lo:g}, {hi:g}], got {value!r}")
+    if not isinstance(meta.get("unknown_label", "unknown"), str):
+        raise BundleError(f"{where}: unknown_label must be a class name, got {meta.get('unknown_label')!r}")
+
+
 def load_bundle(path: str | Path) -> ModelBundle:
     """The bundle in folder path, checked (BundleError otherwise)."""
     root = Path(path)
@@ -215,8 +230,11 @@ def load_bundle(path: str | Path) -> ModelBundle:
         meta = json.loads((root / "meta.json").read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
         raise BundleError(f"{root / 'meta.json'}: not valid JSON ({err})") from None
-    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+    if not isinstance(meta, dict):
+        raise BundleError(f"{root / 'meta.json'}: not an APES recognition bundle (a JSON {type(meta).__name__})")
+    if meta.get("format") != FORMAT:
         raise BundleError(f"{root / 'meta.json'}: not an APES recognition bundle (format {meta.get('format')!r})")
+    _check_meta(meta, root / "meta.json")
     if meta.get("version") not in READS:
         raise BundleError(f"{root}: bundle version {meta.get('version')!r}, this software reads {list(READS)}")
     try:
