@@ -58,6 +58,11 @@ def test_the_database_export_reads_back(tmp_path):
             ' "edges": [[0, 3]]}',
             "does not join",
         ),
+        (
+            '{"nodes": [{"id": 0, "label": "a", "pan_deg": 0, "tilt_deg": 0, "count": 1e999, "probability": 1}]}',
+            "infinity",
+        ),
+        ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
     ],
 )
 def test_malformed_files_are_one_line_errors(tmp_path, text, why):

@@ -98,7 +98,9 @@ def read_graph(path: str | Path) -> tuple[SceneGraph, dict]:
         if not isinstance(doc, dict):
             raise ValueError("not a JSON object")
         graph = graph_from_dict(doc)
-    except (ValueError, KeyError, TypeError, UnicodeDecodeError) as err:
+    except RecursionError:
+        raise GraphFileError(p, "not a scene graph file (nested too deeply)") from None
+    except (ValueError, KeyError, TypeError, UnicodeDecodeError, OverflowError) as err:
         what = f"missing key {err}" if isinstance(err, KeyError) else str(err).splitlines()[0]
         raise GraphFileError(p, f"not a scene graph file ({what})") from None
     return graph, {k: v for k, v in doc.items() if k not in ("nodes", "edges")}
