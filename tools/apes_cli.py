@@ -818,7 +818,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     bps = _base_points_of(args.scene, args.base_points.strip().removeprefix("[").removesuffix("]"))
     args.base_points = json.dumps(bps)
     out.mkdir(parents=True, exist_ok=True)
-    for old in ("summary.json", "mission.bag", "mission.bag.active"):  # an earlier run's must not pass for this one's
+    # an earlier run's must not pass for this one's
+    for old in ("summary.json", "mission.bag", "mission.bag.active", "missions.jsonl"):
         (out / old).unlink(missing_ok=True)
     from apes_eval.replay import free_port  # spm.database with it: only for the commands that launch
 
@@ -852,6 +853,75 @@ def cmd_demo(args: argparse.Namespace) -> int:
         raise CommandFailed(f"{'; '.join(figures['errors'])} (outputs of the base points before it in {out})")
     log(f"apes demo: outputs in {out}")
     return emit(figures)
+
+
+def cmd_soak(args: argparse.Namespace) -> int:
+    """Missions back to back (demo.launch missions:=0) for --minutes, every node's RSS and open descriptors sampled
+    (apes_eval.soak); soak.csv, soak.png and the growths after the first mission."""
+    import time
+
+    from apes_common.files import write_atomic
+    from apes_common.processes import interrupt
+    from apes_eval import soak
+    from apes_sim.scene import load_scene
+
+    if not args.minutes > 0 or not args.sample_s > 0:
+        raise UsageError(f"--minutes and --sample-s must be > 0, got {args.minutes} and {args.sample_s}")
+    load_scene(args.scene)  # a bad scene: exit 2 before anything starts
+    out = Path(args.out).resolve()
+    _check_output_folder(str(out), [], True, lambda p: (p / "soak.json").is_file() or (p / "missions.jsonl").is_file())
+    out.mkdir(parents=True, exist_ok=True)
+    for old in ("missions.jsonl", "soak.json", "soak.csv", "soak.png", "summary.json"):
+        (out / old).unlink(missing_ok=True)
+    from apes_eval.replay import free_port
+
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={args.scene}", f"out_dir:={out}"]
+    cmd += [f"head:={args.head}", "missions:=0", "record:=false"]
+    log(f"apes soak: {' '.join(cmd)} (output in {out / 'soak.log'})")
+    samples: list = []
+    with open(out / "soak.log", "w") as launch_log:
+        proc = subprocess.Popen(cmd, stdout=launch_log, stderr=subprocess.STDOUT, env=env)
+        try:
+            end = time.monotonic() + 60.0 * args.minutes
+            while time.monotonic() < end and proc.poll() is None:
+                samples += soak.sample_tree(proc.pid, time.time())
+                time.sleep(args.sample_s)
+        finally:
+            interrupt(proc, timeout_s=40.0)  # every node stops as by Ctrl-C
+    missions = []
+    if (out / "missions.jsonl").is_file():
+        missions = [json.loads(line) for line in (out / "missions.jsonl").read_text().splitlines() if line.strip()]
+    if proc.returncode not in (0, None) and not missions:
+        raise CommandFailed(f"the launch ended (exit {proc.returncode}) before a mission did: see {out / 'soak.log'}")
+    if not missions:
+        raise CommandFailed(f"no mission ended within {args.minutes:g} min: see {out / 'soak.log'}")
+    marks = [m["time"] for m in missions]
+    figures = soak.growth(samples, since=marks[0])
+    write_atomic(out / "soak.csv", soak.samples_csv(samples))
+    ok, png = cv2_png(soak.draw(samples, marks))
+    if ok:
+        write_atomic(out / "soak.png", png)
+    result = {
+        "minutes": args.minutes,
+        "scene": args.scene,
+        "missions": len(missions),
+        "mission_errors": sum(len(m.get("errors") or []) for m in missions),
+        "samples": len(samples),
+        **figures,
+        "outputs": [str(out / n) for n in ("soak.csv", "soak.png", "soak.json")],
+    }
+    write_atomic(out / "soak.json", json.dumps(result, indent=1) + "\n")
+    return emit(result)
+
+
+def cv2_png(rgb) -> tuple[bool, bytes]:
+    """An RGB image as PNG bytes (cv2 writes BGR)."""
+    import cv2
+
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    return ok, buf.tobytes()
 
 
 # The files of an earlier rehearsal that must not pass for this one's: its summary, its bag and its place database
@@ -1028,7 +1098,7 @@ def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    commands = "{demo,rehearse,bench,eval,sweep,train,dataset,place,report,scene,learn}"
+    commands = "{demo,rehearse,soak,bench,eval,sweep,train,dataset,place,report,scene,learn}"
     sub = p.add_subparsers(dest="command", required=True, metavar=commands)
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
@@ -1052,6 +1122,14 @@ def parser() -> argparse.ArgumentParser:
         help="seconds to keep the robot and rviz up after the mission (Ctrl-C: sooner)",
     )
     demo.set_defaults(func=cmd_demo)
+
+    sk = sub.add_parser("soak", help="missions back to back for --minutes; RSS and descriptors of every node")
+    sk.add_argument("--minutes", type=float, required=True, help="how long the missions run")
+    sk.add_argument("--scene", default="lab", help="bundled scene name or scene file")
+    sk.add_argument("--out", default=str(ROOT / "out" / "soak"), help="output folder (soak.json, soak.csv, soak.png)")
+    sk.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
+    sk.add_argument("--sample-s", type=float, default=5.0, help="seconds between samples")
+    sk.set_defaults(func=cmd_soak)
 
     rh = sub.add_parser(
         "rehearse",

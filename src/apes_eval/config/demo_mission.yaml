@@ -7,6 +7,7 @@ stitch_every: 2       # every n-th camera frame goes into the panorama
 deg_per_px: 0.25      # panorama resolution
 label_wait_s: 10.0    # after a base point, wait this long for the labels of its last fixations
 hold_s: 0.0           # once the outputs are written, keep the robot and rviz up this long (Ctrl-C ends it sooner)
+missions: 1           # missions one after the other, each from an emptied place; 0 = until stopped (./apes soak)
 start_wait_s: 30.0    # a base point whose exploration has not started by then is an error
 timeout_s: 900.0      # a base point not done by then is an error
 merge_wait_s: 60.0    # how long the place model may take to merge a base point

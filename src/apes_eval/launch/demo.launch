@@ -17,6 +17,7 @@
   <arg name="record_depth" default="true"
        doc="with record: the depth image too, so that ./apes eval discovery --bag cuts at range jumps as the node did"/>
   <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
+  <arg name="missions" default="1" doc="missions one after the other, each from an emptied place; 0 = until stopped (./apes soak)"/>
 
   <include file="$(find apes_sim)/launch/sim.launch">
     <arg name="scene" value="$(arg scene)"/>
@@ -50,6 +51,7 @@
     <param name="out_dir" value="$(arg out_dir)"/>
     <param name="scene" value="$(arg scene)"/>
     <param name="hold_s" value="$(arg hold_s)"/>
+    <param name="missions" value="$(arg missions)"/>
     <rosparam param="base_points" subst_value="true">$(arg base_points)</rosparam>
   </node>
 </launch>

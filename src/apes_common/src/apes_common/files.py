@@ -29,3 +29,19 @@ def write_atomic(path: str | Path, data: bytes | str) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def append_line(path: str | Path, record: dict) -> Path:
+    """Append record as one JSON line to path (a journal: one write of a whole line, flushed to the disk, so a reader
+    or a crash sees whole lines only); returns the path."""
+    import json
+
+    path = Path(path)
+    line = (json.dumps(record, sort_keys=True) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+    try:
+        os.write(fd, line)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+    return path

@@ -16,7 +16,9 @@ class DemoMissionParams:
     goes into the panorama; deg_per_px: the panorama's resolution; label_wait_s: once a base point is done, how long
     to wait for the labels of its last fixations (the recogniser answers a moment later) before the report's record
     of it is closed; hold_s: once the outputs are written, keep the simulated robot (and rviz) up this long before
-    ending the launch, to look at the final place model (Ctrl-C ends it sooner)."""
+    ending the launch, to look at the final place model (Ctrl-C ends it sooner); missions: how many missions, one
+    after the other, each from an emptied place (0: until the launch is stopped: ./apes soak), each a line of
+    out_dir/missions.jsonl."""
 
     out_dir: str = "out/demo"
     scene: str = "lab"
@@ -25,13 +27,14 @@ class DemoMissionParams:
     deg_per_px: float = DEG_PER_PX
     label_wait_s: float = 10.0
     hold_s: float = 0.0
+    missions: int = 1
 
     def __post_init__(self):
         if not all(isinstance(b, int) and not isinstance(b, bool) and b >= 0 for b in self.base_points):
             raise ValueError(f"base_points must be base point indices >= 0, got {list(self.base_points)}")
         require_at_least(self, ("stitch_every",), minimum=1)
         require_at_least(self, ("deg_per_px",), strict=True)
-        require_at_least(self, ("label_wait_s", "hold_s"))
+        require_at_least(self, ("label_wait_s", "hold_s", "missions"))
 
 
 @dataclass(frozen=True)
