@@ -20,6 +20,9 @@ import cv2
 import numpy as np
 
 PROC = Path("/proc")
+# distinct line colours (RGB), one per node
+PALETTE = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+           (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (0, 0, 0), (255, 215, 0)]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -67,7 +70,8 @@ def descendants(root: int, proc: Path = PROC) -> list[int]:
 
 
 def process_name(pid: int, proc: Path = PROC) -> str:
-    """The ROS node name of pid (`__name:=NAME`), or of its nearest ancestor that has one; else its executable."""
+    """The ROS node name of pid (`__name:=NAME`), or of its nearest ancestor that has one; else its executable (its
+    script for an interpreter)."""
     p: int | None = pid
     while p and p > 1:
         for arg in _cmdline(p, proc):
@@ -76,7 +80,11 @@ def process_name(pid: int, proc: Path = PROC) -> str:
                 return name if p == pid else f"{name}/{Path(_cmdline(pid, proc)[0]).name}"
         p = _parent(p, proc)
     args = _cmdline(pid, proc)
-    return Path(args[0]).name if args else str(pid)
+    if not args:
+        return str(pid)
+    if Path(args[0]).name.startswith("python") and len(args) > 1:  # a script: its own name (rosmaster)
+        return Path(args[1]).name
+    return Path(args[0]).name
 
 
 def sample(pid: int, t: float, proc: Path = PROC) -> ProcessSample | None:
@@ -136,8 +144,7 @@ def draw(samples: Sequence[ProcessSample], marks: Sequence[float] = (), width: i
     panel_h, left, top, gap = 260, 70, 24, 40
     legend_w = 230
     img = np.full((top + 2 * panel_h + gap + 40, width + legend_w, 3), 255, np.uint8)
-    rng = np.random.default_rng(7)
-    colours = {n: tuple(int(c) for c in rng.integers(0, 200, 3)) for n in names}
+    colours = {n: PALETTE[i % len(PALETTE)] for i, n in enumerate(names)}
     for k, (what, key, unit) in enumerate((("RSS", "rss", "MB"), ("open descriptors", "fds", ""))):
         y0 = top + k * (panel_h + gap)
         values = [s.rss_bytes / 2**20 if key == "rss" else s.fds for s in samples]
