@@ -585,6 +585,13 @@ def cmd_place(args: argparse.Namespace) -> int:
                 for k in range(len(g))
             ]
             return emit({"place": args.place, "nodes": nodes, "edges": sorted([list(e) for e in g.edges])})
+        if not args.out:
+            from spm.database import check_place_name
+
+            try:  # the default file is named after the place: a name that would leave this folder needs --out
+                check_place_name(args.place)
+            except ValueError as err:
+                raise UsageError(f"{err}: give --out FILE") from None
         out = Path(args.out or f"{args.place}.{args.format}")
         (db.export_graphml if args.format == "graphml" else db.export_json)(args.place, out)
         log(f"apes place: wrote {out}")
@@ -821,10 +828,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
     # an earlier run's must not pass for this one's
     for old in ("summary.json", "mission.bag", "mission.bag.active", "missions.jsonl"):
         (out / old).unlink(missing_ok=True)
-    from apes_eval.replay import free_port  # spm.database with it: only for the commands that launch
+    from apes_eval.replay import free_port, private_ros_env  # spm.database with it: only for the commands that launch
 
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    env = private_ros_env(port)
     cmd = [
         "roslaunch",
         "-p",
@@ -873,10 +880,10 @@ def cmd_soak(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in ("missions.jsonl", "soak.json", "soak.csv", "soak.png", "summary.json"):
         (out / old).unlink(missing_ok=True)
-    from apes_eval.replay import free_port
+    from apes_eval.replay import free_port, private_ros_env
 
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    env = private_ros_env(port)
     cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={args.scene}", f"out_dir:={out}"]
     cmd += [f"head:={args.head}", "missions:=0", "record:=false"]
     log(f"apes soak: {' '.join(cmd)} (output in {out / 'soak.log'})")
@@ -1029,10 +1036,10 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in REHEARSAL_STALE:  # the mission must start anew: a stored one would be over, or resumed
         (out / old).unlink(missing_ok=True)
-    from apes_eval.replay import free_port  # spm.database with it: only for the commands that launch
+    from apes_eval.replay import free_port, private_ros_env  # spm.database with it: only for the commands that launch
 
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    env = private_ros_env(port)
     cmd = ["roslaunch", "-p", str(port), "apes_eval", "rehearse.launch", f"scene:={args.scene}"]
     cmd += [f"base_points:={json.dumps(bps)}", f"out_dir:={out}", f"head:={args.head}"]
     cmd += [f"max_movements:={args.max_movements}", f"camera_width:={args.camera_width}"]

@@ -492,3 +492,18 @@ def test_read_only_opens_write_nothing_and_refuse_what_is_no_place_database(tmp_
     with pytest.raises(DatabaseError, match="no such file"):
         PlaceDatabase(tmp_path / "missing.db", read_only=True)
     assert not (tmp_path / "missing.db").exists()
+
+
+@pytest.mark.parametrize("name", ["", "../etc", "a/b", "a\\b", ".", "..", "tab\there", "x" * 201, 3])
+def test_a_place_name_that_is_no_plain_name_is_refused_and_nothing_is_written(db_path, name):
+    with PlaceDatabase(db_path) as db:
+        with pytest.raises(ValueError, match="place name"):
+            db.save(name, make_graph(3))
+        assert db.places() == []
+
+
+def test_plain_place_names_are_kept_as_given(db_path):
+    with PlaceDatabase(db_path) as db:
+        for name in ("lab", "Küche 2", "room-3.b", "x" * 200):
+            db.save(name, make_graph(2))
+        assert sorted(p["name"] for p in db.places()) == sorted(["lab", "Küche 2", "room-3.b", "x" * 200])

@@ -28,13 +28,21 @@ def free_port() -> int:
         return sock.getsockname()[1]
 
 
+def private_ros_env(port: int) -> dict:
+    """The environment of a private ROS graph on this machine: its master on localhost:port, and every node and the
+    master bound to the loopback interface only (ROS_HOSTNAME=localhost; rosgraph then binds to 127.0.0.1), so a
+    simulated mission is not reachable from the network."""
+    env = {k: v for k, v in os.environ.items() if k != "ROS_IP"}
+    return env | {"ROS_MASTER_URI": f"http://localhost:{port}", "ROS_HOSTNAME": "localhost"}
+
+
 def replay_bag(bag: str | Path, out_dir: str | Path, merges: int, timeout_s: float = 150.0, rate: float = 2.0):
     """Replay bag into out_dir until the replayed place holds merges base points (or timeout_s passes, or the
     launch ends); returns (the stored SceneGraph or None, the path of the launch's log)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     port = free_port()
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}")
+    env = private_ros_env(port)
     cmd = ["roslaunch", "-p", str(port), "apes_eval", "replay.launch", f"bag:={Path(bag).resolve()}"]
     cmd += [f"out_dir:={out.resolve()}", f"rate:={rate}"]
     log_path = out / "replay.log"

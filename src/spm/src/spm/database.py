@@ -152,6 +152,16 @@ MISSION_STATUSES = ("running", "finished", "ended")
 SCHEMA_VERSION = len(MIGRATIONS)
 
 
+def check_place_name(place) -> str:
+    """A place name is also a file name (an export's default, a report's folder): non-empty, at most 200
+    characters, no path separator, no control character, not . or ..; ValueError otherwise."""
+    if not isinstance(place, str) or not place:
+        raise ValueError(f"place name must be a non-empty string, got {place!r}")
+    if len(place) > 200 or place in {".", ".."} or any(c in place for c in "/\\") or not place.isprintable():
+        raise ValueError(f"place name {place[:60]!r} is not a plain name (no /, \\, control characters, . or ..)")
+    return place
+
+
 def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
     """Check an existing database file without writing to it; returns its schema version (0: empty file).
 
@@ -388,8 +398,7 @@ class PlaceDatabase:
         pose = (None, None, None) if base_pose is None else tuple(float(v) for v in base_pose)
         if len(pose) != 3:
             raise ValueError(f"base_pose must be (x, y, yaw), got {base_pose!r}")
-        if not isinstance(place, str) or not place:
-            raise ValueError(f"place name must be a non-empty string, got {place!r}")
+        check_place_name(place)
         n = len(graph)
         feature_dim = None if graph.features is None else int(graph.features.shape[1])
         feats = None if graph.features is None else np.ascontiguousarray(graph.features, dtype="<f4")
