@@ -923,6 +923,28 @@ def cmd_soak(args: argparse.Namespace) -> int:
     return emit(result)
 
 
+def cmd_faults(args: argparse.Namespace) -> int:
+    """Faults injected into simulated missions, against a fault-free run (apes_eval.faults)."""
+    from apes_eval.faults import run_faults
+    from apes_sim.scene import load_scene
+
+    if args.missions < 1:
+        raise UsageError(f"--missions must be at least 1, got {args.missions}")
+    load_scene(args.scene)  # a bad scene: exit 2 before anything starts
+    out = Path(args.out).resolve()
+    _check_output_folder(str(out), [], True, lambda p: (p / "faults.json").is_file() or (p / "reference").is_dir())
+    import shutil
+
+    for old in ("reference", "faulted", "work", "faults.json"):  # an earlier run's must not pass for this one's
+        target = out / old
+        shutil.rmtree(target) if target.is_dir() else target.unlink(missing_ok=True)
+    try:
+        result = run_faults(out, ROOT, seed=args.seed, scene=args.scene, missions=args.missions, progress=log)
+    except RuntimeError as err:
+        raise CommandFailed(str(err)) from None
+    return emit({k: v for k, v in result.items() if k != "records"})
+
+
 def cv2_png(rgb) -> tuple[bool, bytes]:
     """An RGB image as PNG bytes (cv2 writes BGR)."""
     import cv2
@@ -1105,7 +1127,7 @@ def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="apes", description="APES: semantic place models from visual exploration.")
-    commands = "{demo,rehearse,soak,bench,eval,sweep,train,dataset,place,report,scene,learn}"
+    commands = "{demo,rehearse,soak,faults,bench,eval,sweep,train,dataset,place,report,scene,learn}"
     sub = p.add_subparsers(dest="command", required=True, metavar=commands)
 
     demo = sub.add_parser("demo", help="run the mission on the simulated robot, outputs under out/demo/")
@@ -1137,6 +1159,13 @@ def parser() -> argparse.ArgumentParser:
     sk.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
     sk.add_argument("--sample-s", type=float, default=5.0, help="seconds between samples")
     sk.set_defaults(func=cmd_soak)
+
+    fl = sub.add_parser("faults", help="faults injected into a simulated mission against a fault-free one")
+    fl.add_argument("--seed", type=int, default=0, help="the schedule's seed (the same seed, the same schedule)")
+    fl.add_argument("--scene", default="lab", help="bundled scene name or scene file")
+    fl.add_argument("--missions", type=int, default=2, help="missions in each run (the faults spread over them)")
+    fl.add_argument("--out", default=str(ROOT / "out" / "faults"), help="output folder (faults.json, the runs)")
+    fl.set_defaults(func=cmd_faults)
 
     rh = sub.add_parser(
         "rehearse",
