@@ -78,3 +78,15 @@ def test_the_figure_and_the_csv():
     assert lines[0] == "t_s,name,pid,rss_mb,fds" and lines[1] == "0.0,a,1,50.00,10" and len(lines) == 11
     with pytest.raises(ValueError, match="no samples"):
         draw([])
+
+
+def test_a_process_that_is_ending_is_still_named(tmp_path):
+    # a fake /proc: a node (with __name:=) whose child has no command line any more (a zombie)
+    from apes_eval.soak import process_name
+
+    for pid, parent, cmd in ((10, 1, b"python3\0node\0__name:=simavr_head\0"), (11, 10, b"")):
+        d = tmp_path / str(pid)
+        d.mkdir()
+        (d / "cmdline").write_bytes(cmd)
+        (d / "stat").write_text(f"{pid} (x) S {parent} 0 0")
+    assert process_name(10, tmp_path) == "simavr_head" and process_name(11, tmp_path) == "simavr_head/11"

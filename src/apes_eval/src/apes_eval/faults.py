@@ -180,7 +180,15 @@ def _corrupt_bundle(folder: Path) -> Path:
 
 
 def inject(launch: Launch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
-    """Inject fault into the running launch and judge whether what it hit came back (fault.recovered)."""
+    """Inject fault into the running launch and judge whether what it hit came back (fault.recovered); an error of
+    the injection itself is not recovered, with its reason."""
+    try:
+        _inject(launch, fault, recover_s, stall_s, work)
+    except Exception as err:  # the run goes on; the fault says what went wrong
+        fault.recovered, fault.note = False, f"injection failed: {type(err).__name__}: {err}"
+
+
+def _inject(launch: Launch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
     kind, target = fault.kind, fault.target
     if kind in ("node_killed", "serial_port_vanished", "firmware_reset"):
         name = {"serial_port_vanished": "simavr_head", "firmware_reset": SIMULATOR}.get(kind, target)

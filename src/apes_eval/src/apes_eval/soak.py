@@ -77,7 +77,8 @@ def process_name(pid: int, proc: Path = PROC) -> str:
         for arg in _cmdline(p, proc):
             if arg.startswith("__name:="):
                 name = arg.removeprefix("__name:=")
-                return name if p == pid else f"{name}/{Path(_cmdline(pid, proc)[0]).name}"
+                own = _cmdline(pid, proc)  # empty for a process that is ending
+                return name if p == pid else f"{name}/{Path(own[0]).name if own else pid}"
         p = _parent(p, proc)
     args = _cmdline(pid, proc)
     if not args:
