@@ -876,7 +876,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
         raise UsageError(f"--minutes and --sample-s must be > 0, got {args.minutes} and {args.sample_s}")
     load_scene(args.scene)  # a bad scene: exit 2 before anything starts
     out = Path(args.out).resolve()
-    _check_output_folder(str(out), [], True, lambda p: (p / "soak.json").is_file() or (p / "missions.jsonl").is_file())
+    _check_output_folder(args.out, [], True, lambda p: (p / "soak.json").is_file() or (p / "missions.jsonl").is_file())
     out.mkdir(parents=True, exist_ok=True)
     for old in ("missions.jsonl", "soak.json", "soak.csv", "soak.png", "summary.json"):
         (out / old).unlink(missing_ok=True)
@@ -932,7 +932,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
         raise UsageError(f"--missions must be at least 1, got {args.missions}")
     load_scene(args.scene)  # a bad scene: exit 2 before anything starts
     out = Path(args.out).resolve()
-    _check_output_folder(str(out), [], True, lambda p: (p / "faults.json").is_file() or (p / "reference").is_dir())
+    _check_output_folder(args.out, [], True, lambda p: (p / "faults.json").is_file() or (p / "reference").is_dir())
     import shutil
 
     for old in ("reference", "faulted", "work", "faults.json"):  # an earlier run's must not pass for this one's
