@@ -117,3 +117,24 @@ def test_a_bag_without_labelled_candidates_is_a_one_line_error(tmp_path):
         w.add_connection("/exploration/fixation", ts.types["attentive_robot/msg/Fixation"].__msgtype__, typestore=ts)
     with pytest.raises(BagError, match="labelled_candidates"):
         learn_from_bag(bag, tmp_path / "out")
+
+
+def test_a_bag_without_any_expected_topic_is_a_one_line_error(tmp_path):
+    # a bag of another robot: nothing of ours on it (rosbags would read every message for an empty topic list)
+    from apes_eval.bag_eval import BagError, open_bag
+
+    ts = typestore()
+    String = ts.types["std_msgs/msg/String"]
+    bag = tmp_path / "other.bag"
+    with Writer(bag) as w:
+        conn = w.add_connection("/chatter", String.__msgtype__, typestore=ts)
+        w.write(conn, 1_000_000_000, ts.serialize_ros1(String(data="hello"), String.__msgtype__))
+    reader = open_bag(bag)
+    try:
+        assert list(reader.messages(connections=[])) == []
+        assert len(list(reader.messages())) == 1
+    finally:
+        reader.close()
+    with pytest.raises(BagError, match="no /recognition/labelled_candidates recorded") as err:
+        learn_from_bag(bag, tmp_path / "out")
+    assert "\n" not in str(err.value) and not (tmp_path / "out").exists()

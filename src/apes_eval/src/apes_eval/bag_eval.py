@@ -175,6 +175,8 @@ class CanonicalBag:
         self.renamed = {t: n for t, n in names.items() if t != n}
 
     def messages(self, connections=None):
+        if connections is not None and not list(connections):
+            return  # none asked for: none read (rosbags reads every message for an empty list)
         chosen = None if connections is None else [getattr(c, "original", c) for c in connections]
         for conn, t, raw in self.reader.messages(connections=chosen):
             yield self._by_original.get(id(conn), conn), t, raw
