@@ -11,4 +11,5 @@ missions: 1           # missions one after the other, each from an emptied place
 start_wait_s: 30.0    # a base point whose exploration has not started by then is an error
 timeout_s: 900.0      # a base point not done by then is an error
 merge_wait_s: 60.0    # how long the place model may take to merge a base point
+explore_again: 1      # a done base point not merged (the place model crashed) is explored again this often
 recognizer_wait_s: 300.0  # at the start, wait this long for the recogniser's model (recognize_image served); 0: not

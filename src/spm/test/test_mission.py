@@ -114,7 +114,30 @@ def test_a_base_point_not_merged_is_reported_and_the_mission_goes_on():
     robot = FakeRobot(skip_merge={2})
     result = run_mission(robot.io(), [0, 2, 1], MissionParams(merge_wait_s=1.0))
     assert result.done == [0, 1]
+    assert result.errors == ["base point 2: not merged into the place model within 1 s"]  # explored twice, once said
+    assert robot.commands.count(("start", 2)) == 2
+
+
+def test_a_base_point_whose_merge_was_lost_is_explored_again_once():
+    robot = FakeRobot(skip_merge={2})
+    io = robot.io()
+    start = io.start
+
+    def start_and_mend(b):  # the place model crashed with base point 2's fixations: the second exploration merges
+        if robot.commands.count(("start", 2)) == 1 and b == 2:
+            robot.skip_merge.discard(2)
+        start(b)
+
+    io.start = start_and_mend
+    result = run_mission(io, [0, 2, 1], MissionParams(merge_wait_s=1.0))
+    assert result.done == [0, 2, 1] and result.errors == []
+    assert robot.commands.count(("start", 2)) == 2 and robot.count == 3
+    assert "base point 2: not merged into the place model within 1 s; exploring it again" in robot.logs
+    # explore_again 0: reported at once, explored once
+    never = FakeRobot(skip_merge={2})
+    result = run_mission(never.io(), [0, 2], MissionParams(merge_wait_s=1.0, explore_again=0))
     assert result.errors == ["base point 2: not merged into the place model within 1 s"]
+    assert never.commands.count(("start", 2)) == 1
 
 
 def test_a_base_point_not_done_is_stopped_and_the_operator_can_end_the_mission():

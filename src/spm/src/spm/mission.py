@@ -40,16 +40,18 @@ class MissionParams:
     reported; merge_wait_s: how long the place model may take to merge a done base point; recognizer_wait_s: how long
     the node waits at the start for the recogniser to serve recognize_image (its model loaded; the first load on a
     machine exports it to ONNX) before the first base point, whose fixations would otherwise go unlabelled; 0: do not
-    wait."""
+    wait. explore_again: a done base point the place model did not merge (it lost the base point's fixations when
+    it crashed) is explored again this many times before it is reported."""
 
     start_wait_s: float = 30.0
     timeout_s: float = 900.0
     merge_wait_s: float = 60.0
     recognizer_wait_s: float = 300.0
+    explore_again: int = 1
 
     def __post_init__(self):
         require_at_least(self, ("start_wait_s", "timeout_s", "merge_wait_s"), strict=True)
-        require_at_least(self, ("recognizer_wait_s",))
+        require_at_least(self, ("recognizer_wait_s", "explore_again"))
 
 
 @dataclass
@@ -107,32 +109,44 @@ def run_mission(io: MissionIO, base_points: Sequence[int], params: MissionParams
         if io.shutdown():
             break
         io.went(b)
-        before = io.merged() or 0
-        io.log(f"base point {b}: exploring")
-        io.start(b)
-        if not _wait(io, lambda b=b: _started(io.state(), b), p.start_wait_s):
-            result.errors.append(f"base point {b}: the exploration did not start")
-            io.log(result.errors[-1])
-            continue
-        restarts: list[float] = []
-        if not _wait(io, lambda b=b, r=restarts: _done(io.state(), b) or _restart_if_idle(io, b, r), p.timeout_s):
-            io.stop()
-            result.errors.append(f"base point {b}: not done within {p.timeout_s:.0f} s")
-            io.log(result.errors[-1])
-            continue
-        io.explored(b)
-        state = io.state()
-        io.log(
-            f"base point {b}: explored ({state.fixations} fixations, {state.reason}); merging it into the place model"
-        )
-        if not _wait(io, lambda before=before: (io.merged() or 0) > before, p.merge_wait_s):
-            result.errors.append(f"base point {b}: not merged into the place model within {p.merge_wait_s:.0f} s")
+        error, again = None, p.explore_again
+        while True:
+            error = _explore_and_merge(io, b, p)
+            if error != _not_merged(p) or again == 0 or io.shutdown():
+                break  # merged, or a failure exploring again would not mend
+            again -= 1
+            io.log(f"base point {b}: {error}; exploring it again")
+        if error is not None:
+            result.errors.append(f"base point {b}: {error}")
             io.log(result.errors[-1])
             continue
         result.done.append(int(b))
         io.merged_into(b)
         io.log(f"base point {b}: merged ({io.merged()} base points in the place)")
     return result
+
+
+def _explore_and_merge(io: MissionIO, b: int, p: MissionParams) -> str | None:
+    """Explore base point b and wait for its merge; None when merged, else what went wrong."""
+    before = io.merged() or 0
+    io.log(f"base point {b}: exploring")
+    io.start(b)
+    if not _wait(io, lambda: _started(io.state(), b), p.start_wait_s):
+        return "the exploration did not start"
+    restarts: list[float] = []
+    if not _wait(io, lambda: _done(io.state(), b) or _restart_if_idle(io, b, restarts), p.timeout_s):
+        io.stop()
+        return f"not done within {p.timeout_s:.0f} s"
+    io.explored(b)
+    state = io.state()
+    io.log(f"base point {b}: explored ({state.fixations} fixations, {state.reason}); merging it into the place model")
+    if not _wait(io, lambda: (io.merged() or 0) > before, p.merge_wait_s):
+        return _not_merged(p)
+    return None
+
+
+def _not_merged(p: MissionParams) -> str:
+    return f"not merged into the place model within {p.merge_wait_s:.0f} s"
 
 
 RESTART_AFTER_S = 5.0  # an idle exploration is commanded again at most this often (it takes a moment to start)
