@@ -100,7 +100,8 @@ def read_graph(path: str | Path) -> tuple[SceneGraph, dict]:
         graph = graph_from_dict(doc)
     except RecursionError:
         raise GraphFileError(p, "not a scene graph file (nested too deeply)") from None
-    except (ValueError, KeyError, TypeError, UnicodeDecodeError, OverflowError) as err:
-        what = f"missing key {err}" if isinstance(err, KeyError) else str(err).splitlines()[0]
+    except (ValueError, KeyError, TypeError, AttributeError, IndexError, UnicodeDecodeError, OverflowError) as err:
+        # a field of the wrong kind (a list where an object belongs, ...) is a malformed file too
+        what = f"missing key {err}" if isinstance(err, KeyError) else (str(err).splitlines() or [type(err).__name__])[0]
         raise GraphFileError(p, f"not a scene graph file ({what})") from None
     return graph, {k: v for k, v in doc.items() if k not in ("nodes", "edges")}
