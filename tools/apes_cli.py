@@ -868,8 +868,9 @@ def cmd_soak(args: argparse.Namespace) -> int:
     import time
 
     from apes_common.files import write_atomic
-    from apes_common.processes import interrupt
     from apes_eval import soak
+    from apes_eval.replay import DemoLaunch
+    from apes_eval.stitching import save_rgb
     from apes_sim.scene import load_scene
 
     if not args.minutes > 0 or not args.sample_s > 0:
@@ -880,26 +881,18 @@ def cmd_soak(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in ("missions.jsonl", "soak.json", "soak.csv", "soak.png", "summary.json"):
         (out / old).unlink(missing_ok=True)
-    from apes_eval.replay import free_port, private_ros_env
-
-    port = free_port()
-    env = private_ros_env(port)
-    cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={args.scene}", f"out_dir:={out}"]
-    cmd += [f"head:={args.head}", "missions:=0", "record:=false"]
-    log(f"apes soak: {' '.join(cmd)} (output in {out / 'soak.log'})")
+    launch = DemoLaunch(out, args.scene, missions=0, record=False, head=args.head, log_name="soak.log")
+    log(f"apes soak: {' '.join(launch.cmd)} (output in {out / 'soak.log'})")
     samples: list = []
-    with open(out / "soak.log", "w") as launch_log:
-        proc = subprocess.Popen(cmd, stdout=launch_log, stderr=subprocess.STDOUT, env=env)
-        try:
-            end = time.monotonic() + 60.0 * args.minutes
-            while time.monotonic() < end and proc.poll() is None:
-                samples += soak.sample_tree(proc.pid, time.time())
-                time.sleep(args.sample_s)
-        finally:
-            interrupt(proc, timeout_s=40.0)  # every node stops as by Ctrl-C
-    missions = []
-    if (out / "missions.jsonl").is_file():
-        missions = [json.loads(line) for line in (out / "missions.jsonl").read_text().splitlines() if line.strip()]
+    try:
+        end = time.monotonic() + 60.0 * args.minutes
+        while time.monotonic() < end and launch.alive():
+            samples += soak.sample_tree(launch.proc.pid, time.time())
+            time.sleep(args.sample_s)
+    finally:
+        launch.stop()  # every node stops as by Ctrl-C
+    proc = launch.proc
+    missions = launch.missions()
     if proc.returncode not in (0, None) and not missions:
         raise CommandFailed(f"the launch ended (exit {proc.returncode}) before a mission did: see {out / 'soak.log'}")
     if not missions:
@@ -907,9 +900,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
     marks = [m["time"] for m in missions]
     figures = soak.growth(samples, since=marks[0])
     write_atomic(out / "soak.csv", soak.samples_csv(samples))
-    ok, png = cv2_png(soak.draw(samples, marks))
-    if ok:
-        write_atomic(out / "soak.png", png)
+    save_rgb(out / "soak.png", soak.draw(samples, marks))
     result = {
         "minutes": args.minutes,
         "scene": args.scene,
@@ -943,14 +934,6 @@ def cmd_faults(args: argparse.Namespace) -> int:
     except RuntimeError as err:
         raise CommandFailed(str(err)) from None
     return emit({k: v for k, v in result.items() if k != "records"})
-
-
-def cv2_png(rgb) -> tuple[bool, bytes]:
-    """An RGB image as PNG bytes (cv2 writes BGR)."""
-    import cv2
-
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-    return ok, buf.tobytes()
 
 
 # The files of an earlier rehearsal that must not pass for this one's: its summary, its bag and its place database

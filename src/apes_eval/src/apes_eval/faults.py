@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from apes_eval.soak import descendants, process_name
+from apes_eval.replay import DemoLaunch
 
 NODES = (
     "discovery",
@@ -122,44 +122,6 @@ def compare(reference: Path, faulted: Path) -> dict[str, Any]:
     return {"reference": ref, "faulted": got, "lost_records": lost, "corrupted_records": corrupted}
 
 
-class Launch:
-    """One demo.launch on a private master, its output in a log file; its processes found by node name."""
-
-    def __init__(self, out: Path, scene: str, missions: int, record: bool):
-        from apes_eval.replay import free_port, private_ros_env
-
-        self.out = out
-        out.mkdir(parents=True, exist_ok=True)
-        port = free_port()
-        self.env = private_ros_env(port)
-        cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={scene}", f"out_dir:={out}"]
-        cmd += [f"missions:={missions}", f"record:={'true' if record else 'false'}", "head:=simavr"]
-        self.log = open(out / "launch.log", "w")  # noqa: SIM115 (closed in stop)
-        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=self.env)
-        self.t0 = time.monotonic()
-
-    def pids(self, name: str) -> list[int]:
-        return [p for p in descendants(self.proc.pid) if process_name(p) == name]
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def ros(self, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
-        return subprocess.run(list(args), env=self.env, capture_output=True, text=True, timeout=timeout)
-
-    def wait(self, timeout_s: float) -> int | None:
-        try:
-            return self.proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            return None
-
-    def stop(self) -> None:
-        from apes_common.processes import interrupt
-
-        interrupt(self.proc, timeout_s=40.0)
-        self.log.close()
-
-
 def _kill(pid: int) -> None:
     """SIGKILL pid, gone already or not."""
     try:
@@ -179,7 +141,7 @@ def _corrupt_bundle(folder: Path) -> Path:
     return folder
 
 
-def inject(launch: Launch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
+def inject(launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
     """Inject fault into the running launch and judge whether what it hit came back (fault.recovered); an error of
     the injection itself is not recovered, with its reason."""
     try:
@@ -188,7 +150,7 @@ def inject(launch: Launch, fault: Fault, recover_s: float, stall_s: float, work:
         fault.recovered, fault.note = False, f"injection failed: {type(err).__name__}: {err}"
 
 
-def _inject(launch: Launch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
+def _inject(launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
     kind, target = fault.kind, fault.target
     if kind in ("node_killed", "serial_port_vanished", "firmware_reset"):
         name = {"serial_port_vanished": "simavr_head", "firmware_reset": SIMULATOR}.get(kind, target)
@@ -280,10 +242,10 @@ def run_faults(
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.monotonic()
     progress(f"faults: the fault-free reference ({missions} missions) in {out / 'reference'}")
-    ref = Launch(out / "reference", scene, missions, record=False)
+    ref = DemoLaunch(out / "reference", scene, missions, record=False)
     ref_status = ref.wait(timeout_s)
     ref.stop()
-    ref_missions = _missions(out / "reference")
+    ref_missions = ref.missions()
     if ref_status is None or len(ref_missions) < missions or any(m.get("errors") for m in ref_missions):
         raise RuntimeError(f"the fault-free reference did not end well: see {out / 'reference' / 'launch.log'}")
     mission_s = max(m["wall_s"] for m in ref_missions)
@@ -291,7 +253,7 @@ def run_faults(
     progress(f"faults: {len(faults)} live faults over ~{missions * mission_s:.0f} s, then the offline ones")
     work = out / "work"
     work.mkdir(exist_ok=True)
-    run = Launch(out / "faulted", scene, missions, record=True)
+    run = DemoLaunch(out / "faulted", scene, missions, record=True)
     try:
         for fault in faults:
             while time.monotonic() - run.t0 < fault.at_s and run.alive():
@@ -306,7 +268,7 @@ def run_faults(
         status = run.wait(max(timeout_s - (time.monotonic() - run.t0), 1.0))
     finally:
         run.stop()
-    got = _missions(out / "faulted")
+    got = run.missions()
     ended = status is not None and len(got) == missions and not any(m.get("errors") for m in got)
     if not ended:
         for fault in faults:
@@ -330,10 +292,3 @@ def run_faults(
     }
     (out / "faults.json").write_text(json.dumps(result, indent=1) + "\n")
     return result
-
-
-def _missions(folder: Path) -> list[dict]:
-    path = folder / "missions.jsonl"
-    if not path.is_file():
-        return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]

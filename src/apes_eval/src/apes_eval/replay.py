@@ -9,6 +9,7 @@ complete record of the mission.
 
 from __future__ import annotations
 
+import json
 import os
 import socket
 import subprocess
@@ -34,6 +35,52 @@ def private_ros_env(port: int) -> dict:
     simulated mission is not reachable from the network."""
     env = {k: v for k, v in os.environ.items() if k != "ROS_IP"}
     return env | {"ROS_MASTER_URI": f"http://localhost:{port}", "ROS_HOSTNAME": "localhost"}
+
+
+class DemoLaunch:
+    """demo.launch on a private master (private_ros_env), its output in out/log_name; its processes found by node
+    name (apes_eval.soak), its missions read from out/missions.jsonl (./apes soak, ./apes faults)."""
+
+    def __init__(self, out: Path, scene: str, missions: int, record: bool, head: str = "simavr", log_name="launch.log"):
+        self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
+        port = free_port()
+        self.env = private_ros_env(port)
+        self.cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={scene}", f"out_dir:={self.out}"]
+        self.cmd += [f"missions:={missions}", f"record:={'true' if record else 'false'}", f"head:={head}"]
+        self.log = open(self.out / log_name, "w")  # noqa: SIM115 (closed in stop)
+        self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT, env=self.env)
+        self.t0 = time.monotonic()
+
+    def pids(self, name: str) -> list[int]:
+        from apes_eval.soak import descendants, process_name
+
+        return [p for p in descendants(self.proc.pid) if process_name(p) == name]
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def ros(self, *args: str, timeout: float = 30.0) -> subprocess.CompletedProcess:
+        """A ROS command-line tool (rostopic, rosservice) on this launch's master."""
+        return subprocess.run(list(args), env=self.env, capture_output=True, text=True, timeout=timeout)
+
+    def wait(self, timeout_s: float) -> int | None:
+        try:
+            return self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self) -> None:
+        """Stopped as by Ctrl-C (roslaunch stops its nodes), then the log closed."""
+        interrupt(self.proc, timeout_s=40.0)
+        self.log.close()
+
+    def missions(self) -> list[dict]:
+        """The missions demo_mission has ended so far, one line each of missions.jsonl."""
+        path = self.out / "missions.jsonl"
+        if not path.is_file():
+            return []
+        return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
 def replay_bag(bag: str | Path, out_dir: str | Path, merges: int, timeout_s: float = 150.0, rate: float = 2.0):
