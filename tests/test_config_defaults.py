@@ -95,6 +95,7 @@ def test_thesis_values_of_the_design_table():
         (HeadParams, {"backend": "servo"}),
         (GazeLoopParams, {"dwell_s": -1.0}),
         (ExplorationNodeParams, {"image_buffer": 0}),
+        (LearnerNodeParams, {"max_below_floor_m": -0.1}),
         (BridgeParams, {"retry_s": 0.0}),
         (DemoMissionParams, {"base_points": (0, -1)}),
         (DemoMissionParams, {"base_points": (0.5,)}),

@@ -239,6 +239,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
             max_size_m=args.max_size_m,
             min_unknown_probability=args.min_unknown_probability,
             min_height_m=args.min_height_m,
+            max_below_floor_m=args.max_below_floor_m,
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
@@ -673,6 +674,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
             min_unknown_probability=args.min_unknown_probability,
             min_height_m=args.min_height_m,
             head_height_m=args.head_height_m,
+            max_below_floor_m=args.max_below_floor_m,
         )
         log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
         return emit(out)
@@ -1086,8 +1088,8 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
 
 
 def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
-    """--cluster-min-size, --min-unknown-probability and --min-height-m with the learner node's defaults
-    (LearnerNodeParams)."""
+    """--cluster-min-size, --min-unknown-probability, --min-height-m and --max-below-floor-m with the learner node's
+    defaults (LearnerNodeParams)."""
     p.add_argument(
         "--cluster-min-size",
         type=int,
@@ -1105,6 +1107,12 @@ def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
         type=float,
         default=LearnerNodeParams.min_height_m,
         help=f"{scope}: unknown candidates whose point lies lower above the floor are not clustered (0: off)",
+    )
+    p.add_argument(
+        "--max-below-floor-m",
+        type=float,
+        default=LearnerNodeParams.max_below_floor_m,
+        help=f"{scope}: nor those whose lower edge, upright at their range, lies more below the floor (0: off)",
     )
 
 

@@ -106,6 +106,12 @@ def test_a_bags_candidates_on_the_floor_are_not_clustered(tmp_path):
     assert out["unknown"] == 17 and out["too_large"] == 2 and out["on_floor"] == 15 and out["stored"] == 0
     kept = learn_from_bag(bag, tmp_path / "kept", cluster_min_size=6, head_height_m=0.03, min_height_m=0.0)
     assert kept["on_floor"] == 0 and kept["stored"] == 12
+    # the head at the floor's height, the centre rule off: each candidate's lower edge (0.02 rad below its centre,
+    # 1 m away) lies 2 cm under the floor: left out below a margin of 1 cm, kept at 3 cm
+    low = dict(cluster_min_size=6, head_height_m=0.0, min_height_m=0.0)
+    below = learn_from_bag(bag, tmp_path / "below", max_below_floor_m=0.01, **low)
+    assert below["on_floor"] == 15 and below["stored"] == 0
+    assert learn_from_bag(bag, tmp_path / "above", max_below_floor_m=0.03, **low)["stored"] == 12
 
 
 def test_a_bag_without_labelled_candidates_is_a_one_line_error(tmp_path):

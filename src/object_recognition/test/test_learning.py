@@ -11,9 +11,12 @@ import pytest
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
 from object_recognition.learning import (
     LearningParams,
+    StorageRules,
+    angular_half_height,
     height_above_floor_m,
     learn_class,
     left_out,
+    lower_edge_height_m,
     next_class_name,
     on_floor,
     rename_class,
@@ -223,6 +226,11 @@ def test_the_storage_rules_hold_exactly_at_their_bounds():
     assert left_out(1.0, 0.1, 1.5, 0.7, 0.3, 0.05) == "unsure"
     assert left_out(1.0, 0.9, 1.5, 0.7, 0.3, 0.05) is None
     assert left_out(1.0, 0.9, 1.5, 0.7) is None  # no height: kept
+    # the lower edge: at the bound kept, below it left out, NaN kept, 0 off
+    assert not on_floor(0.3, 0.05, -0.1, 0.1) and on_floor(0.3, 0.05, -0.1001, 0.1)
+    assert not on_floor(0.3, 0.05, float("nan"), 0.1) and not on_floor(0.3, 0.05, -5.0, 0.0)
+    assert left_out(1.0, 0.9, 1.5, 0.7, 0.3, 0.05, -0.2, 0.1) == "on_floor"
+    assert left_out(2.0, 0.9, 1.5, 0.7, 0.3, 0.05, -0.2, 0.1) == "too_large"
 
 
 def test_a_candidates_height_above_the_floor():
@@ -231,3 +239,50 @@ def test_a_candidates_height_above_the_floor():
     assert height_above_floor_m(3.0, np.arcsin(0.1), 0.6) == pytest.approx(0.9)
     assert np.isnan(height_above_floor_m(float("nan"), 0.0, 0.6))
     assert np.isnan(height_above_floor_m(0.0, 0.0, 0.6))  # 0: no depth return
+
+
+def _seen(head_h, near, far):
+    """(range, tilt, half-height) of the segment between two points, near and far, each (distance along the
+    floor, height): its centre direction halfway between theirs, its range where that ray meets the surface
+    between them (what a median depth of its pixels gives), found by intersecting the ray with the segment."""
+    a = [np.arctan2(z - head_h, d) for d, z in (near, far)]
+    tilt, half = (a[0] + a[1]) / 2, abs(a[0] - a[1]) / 2
+    (d0, z0), (d1, z1) = near, far
+    ray = np.array([np.cos(tilt), np.sin(tilt)])
+    # solve head + r ray = p0 + s (p1 - p0) for r, s
+    r, _ = np.linalg.solve(np.column_stack([ray, -np.array([d1 - d0, z1 - z0])]), np.array([d0, z0 - head_h]))
+    return r, tilt, half
+
+
+def test_a_floor_patch_reaches_below_the_floor_an_upright_object_does_not():
+    # the floor from 2 to 3 m ahead of a head 1 m up: upright at its range, its lower edge is 17 cm under the floor
+    r, tilt, half = _seen(1.0, (2.0, 0.0), (3.0, 0.0))
+    assert height_above_floor_m(r, tilt, 1.0) == pytest.approx(0.0, abs=1e-9)  # its centre lies on the floor
+    edge = lower_edge_height_m(r, tilt, half, 1.0)
+    assert edge == pytest.approx(1.0 - r * np.sin(np.arctan2(1.0, 2.0)), abs=1e-9) and edge < -0.1
+    # the front of a box standing 2 m ahead, from the floor to 0.6 m up: its lower edge stays above the floor
+    r, tilt, half = _seen(1.0, (2.0, 0.0), (2.0, 0.6))
+    assert 0.0 <= lower_edge_height_m(r, tilt, half, 1.0) < 0.1
+    # a picture on a wall 3 m away, 1.2 to 1.6 m up (the head looks up at it): well above the floor
+    r, tilt, half = _seen(1.0, (3.0, 1.2), (3.0, 1.6))
+    assert lower_edge_height_m(r, tilt, half, 1.0) == pytest.approx(1.2, abs=0.01)
+    assert np.isnan(lower_edge_height_m(float("nan"), tilt, half, 1.0))
+    assert np.isnan(lower_edge_height_m(r, tilt, float("nan"), 1.0))
+
+
+def test_the_storage_rules_of_a_candidate_as_the_message_gives_it():
+    rules = StorageRules(max_size_m=1.5, min_unknown_probability=0.7, min_height_m=0.05, max_below_floor_m=0.1)
+    # 1e-3 rad per pixel (4000 px in 0.004 sr); 100 px high: a half-height of 0.05 rad
+    assert angular_half_height(100, 4000, 0.004) == pytest.approx(0.05)
+    assert np.isnan(angular_half_height(100, 0, 0.0))
+    tilt = -np.arcsin(0.5)  # 2 m away, 30 deg down from 1.0 m: the centre on the floor (min_height_m)
+    assert rules.why(100, 100, 4000, 0.004, 2.0, tilt, 0.9, 1.0) == "on_floor"
+    # centre 0.2 m up but the lower edge 0.2 rad lower: 1 - 2.0 sin(0.4115 + 0.2) < -0.1
+    tilt = -np.arcsin(0.4)
+    assert 1.0 + 2.0 * np.sin(tilt - 0.2) < -0.1
+    assert rules.why(100, 400, 4000, 0.004, 2.0, tilt, 0.9, 1.0) == "on_floor"
+    assert rules.why(100, 100, 4000, 0.004, 2.0, tilt, 0.9, 1.0) is None  # half-height 0.05: 1 - 2 sin(0.46) > 0
+    assert rules.why(100, 100, 4000, 0.004, 2.0, tilt, 0.5, 1.0) == "unsure"
+    assert rules.why(2000, 100, 4000, 0.004, 2.0, tilt, 0.9, 1.0) == "too_large"
+    off = StorageRules(max_size_m=1.5, min_unknown_probability=0.7, min_height_m=0.05, max_below_floor_m=0.0)
+    assert off.why(100, 400, 4000, 0.004, 2.0, tilt, 0.9, 1.0) is None

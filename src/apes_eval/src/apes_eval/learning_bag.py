@@ -1,11 +1,11 @@
 """Unsupervised learning offline, from a recorded mission (a robot's, without ground truth): `./apes learn --bag FILE
 --out DIR`. The learner's clustering (object_recognition.unknown_store, the bundle's calibrated threshold) runs over
 the bag's labelled candidates that the recogniser called unknown, each with its crop cut from its fixation's
-recorded image as the recogniser cut it, leaving out what is larger than max_size_m (walls, floors), what lies less
-than min_height_m above the floor and what it called unknown with less than min_unknown_probability (parts of known
-objects, most often), as the learner does. DIR gets the store (store/: crops, features, journal) and a montage PNG
-of each cluster (cluster_<k>.png), for a user to name them and train a bundle for the robot with `./apes train`
-(docs/learning.md).
+recorded image as the recogniser cut it, leaving out what the learner leaves out (object_recognition.learning
+.StorageRules: larger than max_size_m, walls and floors; less than min_height_m above the floor or reaching more
+than max_below_floor_m below it; called unknown with less than min_unknown_probability, parts of known objects most
+often). DIR gets the store (store/: crops, features, journal) and a montage PNG of each cluster (cluster_<k>.png),
+for a user to name them and train a bundle for the robot with `./apes train` (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from apes_common.image_conversion import ImageEncodingError, to_rgb8
 from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp, bundle_of
 from object_recognition.bundle import load_bundle
 from object_recognition.crops import crop
-from object_recognition.learning import candidate_size_m, height_above_floor_m, left_out
+from object_recognition.learning import StorageRules
 from object_recognition.node_params import LearnerNodeParams
 from object_recognition.unknown_store import UnknownStore, montage
 
@@ -43,11 +43,12 @@ def learn_from_bag(
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
     min_height_m: float = LearnerNodeParams.min_height_m,
     head_height_m: float = LearnerNodeParams.head_height_m,
+    max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
 ) -> dict[str, Any]:
     """The clusters of a bag's unknown candidates (module docstring); bundle: the one whose threshold, crop and
-        unknown label apply (default: the recorded recogniser's, else the shipped one); head_height_m: the head's
-    centre above the floor on the robot that recorded it, for the floor rule. A run again over the same bag
-        and DIR adds nothing twice (a candidate's key is its fixation's stamp and its index)."""
+    unknown label apply (default: the recorded recogniser's, else the shipped one); head_height_m: the head's
+    centre above the floor on the robot that recorded it, for the floor rules. A run again over the same bag
+    and DIR adds nothing twice (a candidate's key is its fixation's stamp and its index)."""
     info, got = _read(Path(path), [LABELLED, FIXATIONS])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} recorded: nothing was labelled")
@@ -59,6 +60,7 @@ def learn_from_bag(
     store = UnknownStore(out / "store", float(threshold), int(cluster_min_size))
     images = {_stamp(msg.header): msg.image for _, msg in got[FIXATIONS]}  # converted when a crop needs one
     margin = float(b.meta.get("crop_margin", 0.15))
+    rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)
     stats = {
         "unknown": 0,
         "stored": 0,
@@ -75,11 +77,10 @@ def learn_from_bag(
                 continue
             stats["unknown"] += 1
             cand = c.candidate
-            size = candidate_size_m(
-                cand.bbox.width, cand.bbox.height, cand.area_px, cand.solid_angle, getattr(cand, "range", np.nan)
-            )
-            height = height_above_floor_m(getattr(cand, "range", np.nan), cand.tilt, head_height_m)
-            why = left_out(size, c.probability, max_size_m, min_unknown_probability, height, min_height_m)
+            why = rules.why(
+                cand.bbox.width, cand.bbox.height, cand.area_px, cand.solid_angle, getattr(cand, "range", np.nan),
+                cand.tilt, c.probability, head_height_m,
+            )  # fmt: skip
             if why:
                 stats[why] += 1
                 continue

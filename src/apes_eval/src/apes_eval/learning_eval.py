@@ -7,11 +7,12 @@
    `missions` from the starts of stream_starts) give the stream: every labelled candidate with its backbone feature
    and its true object (IoU >= 0.5, else the object it is a part of, else none). What the learner would store, the
    candidates the first model calls unknown, not larger than max_size_m, not lower than min_height_m above the
-   floor (the scene's head height, as tf gives the learner) and with at least min_unknown_probability for the
-   unknown class, is clustered (object_recognition.clustering, the bundle's calibrated threshold,
-   cluster_min_size), and each complete cluster is learned (object_recognition.learning.learn_class) when it
-   completes, as the learner node does while it runs: a later candidate that a class learned already names is not
-   unknown any more and is not stored (named_by_learned); a class that fails validation is not kept.
+   floor nor reaching more than max_below_floor_m below it (the scene's head height, as tf gives the learner) and
+   with at least min_unknown_probability for the unknown class, is clustered (object_recognition.clustering, the
+   bundle's calibrated threshold, cluster_min_size), and each complete cluster is learned
+   (object_recognition.learning.learn_class) when it completes, as the learner node does while it runs: a later
+   candidate that a class learned already names is not unknown any more and is not stored (named_by_learned); a
+   class that fails validation is not kept.
 3. The same novel objects learned from ground-truth labels: for each novel label, as many of its candidates of the
    stream as the clusters mapped to it hold (cluster_min_size where none is), learned by the same method.
 4. A second mission (the head starting elsewhere: other fixations, other views) gives the test views; both models'
@@ -45,7 +46,13 @@ from apes_eval.place_model import NO_OBJECT, NONE, MissionScorer, eval_place_mod
 from apes_sim.scene import load_scene
 from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
-from object_recognition.learning import LearningParams, height_above_floor_m, learn_class, left_out
+from object_recognition.learning import (
+    LearningParams,
+    height_above_floor_m,
+    learn_class,
+    left_out,
+    lower_edge_height_m,
+)
 from object_recognition.node_params import LearnerNodeParams
 
 log = logging.getLogger(__name__)
@@ -53,7 +60,8 @@ TEST_START_PAN_DEG = 45.0  # the test mission's head starts here: other fixation
 
 
 class _Recorder(MissionScorer):
-    """A MissionScorer that keeps every labelled candidate: label, feature, true label, metric size."""
+    """A MissionScorer that keeps every labelled candidate: label, feature, true label, metric size, range, tilt and
+    angular half-height (the learner's storage rules)."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -81,6 +89,7 @@ class _Recorder(MissionScorer):
                     "size_m": size,
                     "range_m": float(ranges[i]) if ranges is not None else math.nan,
                     "tilt": float(directions[i][1]),
+                    "half_height": float(extents[i][1]) if extents is not None else math.nan,
                 }
             )
         return super().fixation(base_point, directions, labels, probabilities, features, truth, *rest, **kwargs)
@@ -125,6 +134,7 @@ def eval_learning(
     max_size_m: float = LearnerNodeParams.max_size_m,
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
     min_height_m: float = LearnerNodeParams.min_height_m,
+    max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
@@ -164,7 +174,11 @@ def eval_learning(
             stream += record_views(scene, first_bundle, pan, quick, progress)
         log.info("[learning] the test views: a mission starting elsewhere")
         test = record_views(scene, first_bundle, TEST_START_PAN_DEG, quick, progress)
-        rules = {"min_unknown_probability": min_unknown_probability, "min_height_m": min_height_m}
+        rules = {
+            "min_unknown_probability": min_unknown_probability,
+            "min_height_m": min_height_m,
+            "max_below_floor_m": max_below_floor_m,
+        }
         out = learn_and_score(
             first, stream, test, novel, cluster_min_size, max_size_m, tmp, head_height_m=head.height_m, **rules
         )
@@ -183,11 +197,13 @@ def learn_and_score(
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
     min_height_m: float = LearnerNodeParams.min_height_m,
     head_height_m: float = LearnerNodeParams.head_height_m,
+    max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
 ) -> dict[str, Any]:
     """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
     the learned bundles (written and loaded, as the learner does); the learner's storage rules (learning.left_out):
-    min_unknown_probability (0: every one), min_height_m above the floor with the head head_height_m above it (0:
-    off; views without range_m and tilt have no height and are kept)."""
+    min_unknown_probability (0: every one), min_height_m above the floor with the head head_height_m above it and
+    the lower edge at most max_below_floor_m below it (0: off; views without range_m, tilt or half_height have no
+    height or lower edge and are kept)."""
     novel = sorted(novel)
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
@@ -198,9 +214,16 @@ def learn_and_score(
     stored: list[dict] = []
     named_by_learned = 0
     for v in stream:  # in the order the mission saw them, learning as the learner does while it runs
-        height = height_above_floor_m(v.get("range_m", math.nan), v.get("tilt", math.nan), head_height_m)
+        range_m, tilt = v.get("range_m", math.nan), v.get("tilt", math.nan)
         if v["label"] != unk or left_out(
-            v["size_m"], v["probability"], max_size_m, min_unknown_probability, height, min_height_m
+            v["size_m"],
+            v["probability"],
+            max_size_m,
+            min_unknown_probability,
+            height_above_floor_m(range_m, tilt, head_height_m),
+            min_height_m,
+            lower_edge_height_m(range_m, tilt, v.get("half_height", math.nan), head_height_m),
+            max_below_floor_m,
         ):
             continue
         if current is not first:  # a class learned earlier in the stream names it now: it is not unknown any more
@@ -274,6 +297,7 @@ def learn_and_score(
         "max_size_m": max_size_m,
         "min_unknown_probability": min_unknown_probability,
         "min_height_m": min_height_m,
+        "max_below_floor_m": max_below_floor_m,
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),

@@ -67,14 +67,28 @@ class LearnedClass:
     report: dict[str, Any]
 
 
+def _rad_per_px(area_px, solid_angle) -> float:
+    """The image scale at a candidate, rad per pixel: sqrt(solid_angle / area_px) (no camera model needed); NaN when
+    the area or solid angle is unknown."""
+    if not (area_px > 0 and solid_angle > 0 and np.isfinite(solid_angle)):
+        return float("nan")
+    return float(np.sqrt(solid_angle / area_px))
+
+
 def candidate_size_m(width_px, height_px, area_px, solid_angle, range_m) -> float:
     """A candidate's metric size: its range times 2 tan of its larger angular half-extent, the image scale at the
     candidate being sqrt(solid_angle / area_px) rad per pixel (as spm.scene_model.candidate_extents); NaN when the
     range, area or solid angle is unknown. What the learner keeps walls and floors out with."""
-    if not (area_px > 0 and solid_angle > 0 and np.isfinite(solid_angle) and np.isfinite(range_m) and range_m > 0):
+    scale = _rad_per_px(area_px, solid_angle)
+    if not (np.isfinite(scale) and np.isfinite(range_m) and range_m > 0):
         return float("nan")
-    half = 0.5 * max(width_px, height_px) * float(np.sqrt(solid_angle / area_px))
+    half = 0.5 * max(width_px, height_px) * scale
     return float(range_m * 2.0 * np.tan(min(half, 1.5)))
+
+
+def angular_half_height(height_px, area_px, solid_angle) -> float:
+    """A candidate's angular half-height, rad (its bbox height at the image scale of _rad_per_px); NaN unknown."""
+    return float(0.5 * height_px * _rad_per_px(area_px, solid_angle))
 
 
 def too_large(size_m: float, max_size_m: float) -> bool:
@@ -100,11 +114,26 @@ def height_above_floor_m(range_m: float, tilt: float, head_height_m: float) -> f
     return float(head_height_m + range_m * np.sin(tilt))
 
 
-def on_floor(height_m: float, min_height_m: float) -> bool:
+def lower_edge_height_m(range_m: float, tilt: float, half_height: float, head_height_m: float) -> float:
+    """Height above the floor of a candidate's lower edge put upright at its range: the point at range_m along the
+    direction half_height (rad) below its centre's tilt. An object standing on the floor, or on something, has it at
+    or above the floor; a patch of the floor, which recedes from the camera, has it below (the lower rays meet the
+    floor nearer than the range). NaN without a range or a half-height."""
+    if not (np.isfinite(half_height) and half_height >= 0):
+        return float("nan")
+    return height_above_floor_m(range_m, tilt - half_height, head_height_m)
+
+
+def on_floor(
+    height_m: float, min_height_m: float, lower_edge_m: float = float("nan"), max_below_floor_m: float = 0.0
+) -> bool:
     """The learner's floor rule: a candidate whose point lies less than min_height_m above the floor
-    (height_above_floor_m) is a patch of the floor, or of floor and an object's foot together, not an object; one
-    without a height is kept, and min_height_m 0 keeps every one."""
-    return bool(min_height_m and np.isfinite(height_m) and height_m < min_height_m)
+    (height_above_floor_m), or whose lower edge put upright at its range lies more than max_below_floor_m below it
+    (lower_edge_height_m), is a patch of the floor, or of floor and an object's foot together, not an object. A
+    measure that is NaN keeps the candidate, and a bound of 0 is off."""
+    low = bool(min_height_m and np.isfinite(height_m) and height_m < min_height_m)
+    receding = bool(max_below_floor_m and np.isfinite(lower_edge_m) and lower_edge_m < -max_below_floor_m)
+    return low or receding
 
 
 def left_out(
@@ -114,17 +143,47 @@ def left_out(
     min_unknown_probability: float,
     height_m: float = float("nan"),
     min_height_m: float = 0.0,
+    lower_edge_m: float = float("nan"),
+    max_below_floor_m: float = 0.0,
 ) -> str | None:
     """Why the learner does not store an unknown candidate: "too_large" (too_large), "on_floor" (on_floor, height_m
-    from height_above_floor_m), "unsure" (unsure), or None when it stores it. The one rule of the learner node, a
-    bag's clustering and the evaluation."""
+    from height_above_floor_m, lower_edge_m from lower_edge_height_m), "unsure" (unsure), or None when it stores it.
+    The one rule of the learner node, a bag's clustering and the evaluation."""
     if too_large(size_m, max_size_m):
         return "too_large"
-    if on_floor(height_m, min_height_m):
+    if on_floor(height_m, min_height_m, lower_edge_m, max_below_floor_m):
         return "on_floor"
     if unsure(unknown_probability, min_unknown_probability):
         return "unsure"
     return None
+
+
+@dataclass(frozen=True)
+class StorageRules:
+    """The learner's rules for which unknown candidates it stores (left_out; LearnerNodeParams documents each):
+    max_size_m, min_unknown_probability, min_height_m, max_below_floor_m; 0 turns a rule off. The defaults are the
+    node's (LearnerNodeParams.storage_rules)."""
+
+    max_size_m: float
+    min_unknown_probability: float
+    min_height_m: float
+    max_below_floor_m: float
+
+    def why(
+        self, width_px, height_px, area_px, solid_angle, range_m, tilt, unknown_probability, head_height_m
+    ) -> str | None:
+        """left_out of one candidate from what ObjectCandidate gives (bbox size px, area px, solid angle sr, range
+        m, tilt rad), its unknown class's probability and the head's height above the floor (m)."""
+        return left_out(
+            candidate_size_m(width_px, height_px, area_px, solid_angle, range_m),
+            unknown_probability,
+            self.max_size_m,
+            self.min_unknown_probability,
+            height_above_floor_m(range_m, tilt, head_height_m),
+            self.min_height_m,
+            lower_edge_height_m(range_m, tilt, angular_half_height(height_px, area_px, solid_angle), head_height_m),
+            self.max_below_floor_m,
+        )
 
 
 def next_class_name(labels) -> str:
