@@ -134,3 +134,42 @@ def test_end_launch_sends_sigint_to_a_roslaunch_parent(tmp_path):
     launcher.chmod(0o755)
     out = subprocess.run([str(launcher)], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "True ['SIGINT']", out.stderr
+
+
+@pytest.fixture
+def sim_clock():
+    """Simulated time in this process, as /clock would set it (rospy's own setter; no master)."""
+    import rospy.rostime as rostime
+
+    saved = (rostime._rostime_initialized, rostime._rostime_current)
+    rostime.set_rostime_initialized(True)
+    rostime._set_rostime(rospy.Time(1000))
+    yield lambda secs: rostime._set_rostime(rospy.Time.from_sec(secs))
+    rostime._rostime_initialized, rostime._rostime_current = saved
+
+
+def _run_clock(set_time, times, wall_s=0.03):
+    import time
+
+    for t in times:
+        set_time(t)
+        time.sleep(wall_s)
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")  # the plain timer dying
+def test_a_periodic_timer_goes_on_after_simulated_time_jumps_back(sim_clock):
+    ticks, plain_ticks = [], []
+    timer = ros_node.PeriodicTimer(rospy.Duration(1.0), lambda e: ticks.append(e.current_real.to_sec()))
+    plain = rospy.Timer(rospy.Duration(1.0), lambda e: plain_ticks.append(e.current_real.to_sec()))
+    try:
+        _run_clock(sim_clock, [1000 + 0.5 * k for k in range(1, 9)])  # 4 s of simulated time
+        assert len(ticks) >= 3 and len(plain_ticks) >= 3
+        _run_clock(sim_clock, [500 + 0.5 * k for k in range(0, 9)])  # the clock jumps 504 s back, runs 4 s
+        after = [t for t in ticks if t < 1000]
+        assert len(after) >= 3 and after == sorted(after)  # ticking again on the new time
+        assert all(t >= 1000 for t in plain_ticks) and not plain.is_alive()  # rospy's own timer died there
+    finally:
+        timer.shutdown()
+        plain.shutdown()
+        sim_clock(2000)  # wake the sleeping thread so it sees its shutdown
+        timer.join(2.0)  # before the fixture takes simulated time away from it

@@ -5,7 +5,17 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from apes_eval.faults import KINDS, NODES, STALLS, compare, schedule
+from apes_eval.faults import (
+    DISK_KINDS,
+    KINDS,
+    NODES,
+    OFFLINE_KINDS,
+    STALLS,
+    DatabaseVolume,
+    _clock_s,
+    compare,
+    schedule,
+)
 from spm.database import PlaceDatabase
 from spm.graph import SceneGraph
 
@@ -22,7 +32,7 @@ def test_the_schedule_holds_every_live_kind_and_node_once_seeded_and_spaced():
     kinds = Counter(f.kind for f in faults)
     assert kinds["node_killed"] == 2 * len(NODES)  # every node once in each of the two rounds
     assert Counter(f.target for f in faults if f.kind == "node_killed") == Counter({n: 2 for n in NODES})
-    assert set(kinds) == set(KINDS) - {"corrupt_bag"} and all(kinds[k] == 1 for k in STALLS)
+    assert set(kinds) == set(KINDS) - set(OFFLINE_KINDS) and all(kinds[k] == 1 for k in STALLS)
     times = [f.at_s for f in faults]
     assert times == sorted(times) and 25.0 <= times[0] and times[-1] <= 300.0
     assert min(b - a for a, b in zip(times, times[1:], strict=False)) >= 3.0  # 4 s slots, up to 1 s jitter
@@ -46,3 +56,51 @@ def test_lost_and_corrupted_records_against_the_reference(tmp_path):
     data[4096:8192] = b"\xa5" * 4096
     same.write_bytes(bytes(data))
     assert compare(ref, same)["corrupted_records"] >= 1
+
+
+def test_the_disk_kinds_are_scheduled_only_with_a_volume_for_them():
+    with_disk = {f.kind for f in schedule(3, (25.0, 300.0))}
+    without = {f.kind for f in schedule(3, (25.0, 300.0), disk=False)}
+    assert with_disk - without == set(DISK_KINDS)
+
+
+def test_a_full_database_volume_refuses_a_save_and_takes_it_once_freed(tmp_path):
+    from spm.database import DatabaseError
+
+    volume, why = DatabaseVolume.mount(tmp_path / "vol")
+    if volume is None:
+        pytest.skip(why)
+    rng = np.random.default_rng(0)
+
+    def big(n):  # nodes with 1280-d features: a save far larger than the write-ahead log's free pages
+        g = graph(n)
+        return SceneGraph(g.directions, g.labels, g.counts, g.votes, g.probabilities, rng.standard_normal((n, 1280)))
+
+    try:
+        db_path = volume.folder / "places.db"
+        with PlaceDatabase(db_path) as db:
+            db.save("lab", graph(3), base_point=0)
+        assert volume.fill() > 0
+        with pytest.raises(DatabaseError, match="places.db") as err:  # no room to open it: one line
+            PlaceDatabase(db_path)
+        assert "\n" not in str(err.value)
+        volume.free()
+        with PlaceDatabase(db_path) as db:
+            volume.fill()
+            with pytest.raises(DatabaseError):
+                db.save("lab", big(400), base_point=1)
+            volume.free()
+            db.save("lab", big(400), base_point=1)
+        keep = tmp_path / "kept" / "places.db"
+        keep.parent.mkdir()
+        volume.unmount(keep=keep)
+        volume = None
+        assert PlaceDatabase(keep, read_only=True).merged_base_points("lab") == [0, 1]  # nothing lost
+    finally:
+        if volume is not None:
+            volume.unmount(keep=tmp_path / "lost.db")
+
+
+def test_the_clock_read_from_rostopic_echo():
+    assert _clock_s("clock: \n  secs: 1766649600\n  nsecs: 500000000\n---\n") == 1766649600.5
+    assert _clock_s("") is None and _clock_s("clock:\n  secs: x\n  nsecs: 0\n") is None

@@ -15,6 +15,18 @@ from dataclasses import dataclass
 from apes_arduino import protocol
 from apes_arduino.node_params import BridgeParams
 
+MAX_TARGET_DEG = 9999.99  # a target field holds +-999999 centidegrees (the firmware clamps to its limits)
+
+
+def target_error(pan_rad: float, tilt_rad: float) -> str:
+    """Why a setpoint cannot be sent, in one line; "" when it can (finite, within the wire's range)."""
+    for name, value in (("pan", pan_rad), ("tilt", tilt_rad)):
+        if not math.isfinite(value):
+            return f"non-finite setpoint {name} {value}"
+        if abs(math.degrees(value)) > MAX_TARGET_DEG:  # encode_target would raise
+            return f"setpoint {name} {value:g} rad beyond the wire's +-{MAX_TARGET_DEG:g} deg"
+    return ""
+
 
 @dataclass
 class BridgeStats:
@@ -23,7 +35,7 @@ class BridgeStats:
     junk_bytes: int = 0
     naks: int = 0
     targets_sent: int = 0
-    targets_rejected: int = 0  # non-finite targets never sent
+    targets_rejected: int = 0  # non-finite or out-of-range targets never sent
     connects: int = 0
     rtt_ms: float = math.nan  # last command -> ACK round trip
     last_nak: str = ""
@@ -112,8 +124,9 @@ class HeadBridge:
             return ok
 
     def send_target(self, pan_rad: float, tilt_rad: float) -> bool:
-        """Forward a setpoint; non-finite values are refused (and counted), never sent."""
-        if not (math.isfinite(pan_rad) and math.isfinite(tilt_rad)):
+        """Forward a setpoint; non-finite and out-of-range values (target_error) are refused (and counted), never
+        sent."""
+        if target_error(pan_rad, tilt_rad):
             self.stats.targets_rejected += 1
             return False
         ok = self._write(protocol.encode_target(math.degrees(pan_rad), math.degrees(tilt_rad)))

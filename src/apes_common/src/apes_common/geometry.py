@@ -24,6 +24,7 @@ XTION_WIDTH = 640
 XTION_HEIGHT = 480
 XTION_HFOV_DEG = 58.0
 XTION_VFOV_DEG = 45.0
+MIN_FOV_DEG, MAX_FOV_DEG = 0.1, 179.0  # what a camera_info may give (a rectified pinhole camera)
 
 
 @dataclass(frozen=True)
@@ -51,10 +52,22 @@ class PinholeCamera:
 
     @classmethod
     def from_camera_info(cls, width: int, height: int, k: list[float] | tuple[float, ...]) -> PinholeCamera:
-        """From CameraInfo's width, height and row-major 3x3 K."""
-        if len(k) != 9 or k[0] <= 0 or k[4] <= 0:
-            raise ValueError(f"invalid camera matrix K={list(k)}")
-        return cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+        """From CameraInfo's width, height and row-major 3x3 K. ValueError (one line) for an empty image, or a K
+        that no camera has: fx or fy not positive, a principal point outside the image, a field of view outside
+        MIN_FOV_DEG..MAX_FOV_DEG (the pixel footprints would under- or overflow)."""
+        if not (int(width) > 0 and int(height) > 0):  # scaled() divides by them
+            raise ValueError(f"invalid camera size {width}x{height}")
+        if len(k) != 9:
+            raise ValueError(f"invalid camera matrix K={list(k)}: {len(k)} entries, not 9")
+        cam = cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+        # written so that NaN fails every comparison
+        if not (cam.fx > 0 and cam.fy > 0 and 0 <= cam.cx <= cam.width and 0 <= cam.cy <= cam.height):
+            raise ValueError(f"invalid camera matrix K={list(k)} for a {width}x{height} image")
+        fov = sorted(math.degrees(a) for a in (cam.hfov, cam.vfov))
+        if not (MIN_FOV_DEG <= fov[0] and fov[1] <= MAX_FOV_DEG):
+            limits = f"{MIN_FOV_DEG:g} to {MAX_FOV_DEG:g}"
+            raise ValueError(f"camera matrix K={list(k)}: field of view {fov[0]:.3g} to {fov[1]:.3g} deg, not {limits}")
+        return cam
 
     def scaled(self, width: int, height: int) -> PinholeCamera:
         """The same camera at another image resolution."""

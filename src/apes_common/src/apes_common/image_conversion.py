@@ -41,7 +41,8 @@ class ImageFields:
 def image_to_numpy(msg) -> np.ndarray:
     """An (h, w, 3) or (h, w) array in native byte order; step padding is dropped. Raises ImageEncodingError."""
     if msg.encoding not in ENCODINGS:
-        raise ImageEncodingError(f"unsupported image encoding '{msg.encoding}' (supported: {', '.join(ENCODINGS)})")
+        # repr: an encoding of any characters stays one line
+        raise ImageEncodingError(f"unsupported image encoding {msg.encoding!r} (supported: {', '.join(ENCODINGS)})")
     dtype, channels = ENCODINGS[msg.encoding]
     h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h <= 0 or w <= 0:
@@ -62,7 +63,7 @@ def image_to_numpy(msg) -> np.ndarray:
 def numpy_to_image(array: np.ndarray, encoding: str, step: int | None = None, bigendian: bool = False) -> ImageFields:
     """The fields of a sensor_msgs/Image holding array; rows may be padded to step bytes."""
     if encoding not in ENCODINGS:
-        raise ImageEncodingError(f"unsupported image encoding '{encoding}' (supported: {', '.join(ENCODINGS)})")
+        raise ImageEncodingError(f"unsupported image encoding {encoding!r} (supported: {', '.join(ENCODINGS)})")
     dtype, channels = ENCODINGS[encoding]
     arr = np.asarray(array)
     expected_ndim = 3 if channels == 3 else 2

@@ -43,11 +43,25 @@ def camera_info_msg(camera: PinholeCamera, stamp=None, frame_id: str = "") -> Ca
     return info
 
 
+def head_joints(msg, finite: bool = True) -> tuple[float, float] | None:
+    """(pan, tilt) rad of a JointState's head joints; None when it lacks either joint or carries no positions
+    (another part's joint states, efforts only). ValueError (one line) for a position list of another length than
+    the names, or, with finite, a non-finite angle."""
+    names, positions = list(msg.name), list(msg.position)
+    if not positions or not all(j in names for j in HEAD_JOINTS):
+        return None
+    if len(positions) != len(names):
+        raise ValueError(f"joint state with {len(names)} names and {len(positions)} positions")
+    pan, tilt = (float(positions[names.index(j)]) for j in HEAD_JOINTS)
+    if finite and not (math.isfinite(pan) and math.isfinite(tilt)):
+        raise ValueError(f"non-finite head joint state (pan {pan}, tilt {tilt})")
+    return pan, tilt
+
+
 def head_angles(msg) -> tuple[float, float] | None:
     """(pan, tilt) rad of a JointState that carries both head joints with finite positions, else None (another
-    part's joint states, a short position list, NaN)."""
+    part's joint states, a position list that does not fit the names, NaN)."""
     try:
-        pan, tilt = (float(msg.position[msg.name.index(j)]) for j in HEAD_JOINTS)
-    except (ValueError, IndexError):
+        return head_joints(msg)
+    except ValueError:
         return None
-    return (pan, tilt) if math.isfinite(pan) and math.isfinite(tilt) else None

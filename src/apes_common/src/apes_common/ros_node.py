@@ -19,7 +19,7 @@ import rospy
 from apes_common.errors import one_line
 from apes_common.params import ParameterError, resolve_dataclasses
 
-__all__ = ["KindWarnings", "diagnostics", "end_launch", "one_line", "private_params", "run_node"]
+__all__ = ["KindWarnings", "PeriodicTimer", "diagnostics", "end_launch", "one_line", "private_params", "run_node"]
 
 
 def run_node(name: str, make: Callable[[], Any], errors: tuple[type[BaseException], ...] = ()) -> Any:
@@ -90,6 +90,19 @@ class KindWarnings:
         return True
 
 
+class PeriodicTimer(rospy.Timer):
+    """rospy.Timer(period, callback) that survives simulated time jumping back (a bag replayed with --loop, a
+    restarted clock): rospy's timer thread ends there with ROSTimeMovedBackwardsException, silently stopping what
+    it drove (saves retried, /diagnostics); this one starts its period again from the new time."""
+
+    def run(self):
+        while not rospy.core.is_shutdown() and not self._shutdown:
+            try:
+                return super().run()
+            except rospy.exceptions.ROSTimeMovedBackwardsException:
+                continue
+
+
 def diagnostics(
     task: str, hardware_id: str, fill: Callable[[diagnostic_updater.DiagnosticStatusWrapper], None], period_s=1.0
 ) -> diagnostic_updater.Updater:
@@ -99,5 +112,5 @@ def diagnostics(
     updater.setHardwareID(hardware_id)
     updater.add(task, fill)
     # force_update: update() would skip a tick whenever the timer fires a moment before the updater's own period.
-    rospy.Timer(rospy.Duration(period_s), lambda _event: updater.force_update())
+    PeriodicTimer(rospy.Duration(period_s), lambda _event: updater.force_update())
     return updater

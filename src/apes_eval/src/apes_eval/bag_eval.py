@@ -76,6 +76,27 @@ class BagError(ValueError):
         super().__init__(f"{path}: {reason}")
 
 
+def mission_info(path, text) -> dict:
+    """A bag's /apes/mission_info (JSON: scene, revision, topics, parameters of each node), checked as far as the
+    readers take it apart: an object whose topics, parameters and each node's parameters are objects (or null);
+    BagError (one line) otherwise."""
+    import json
+
+    try:
+        info = json.loads(text)
+    except (ValueError, TypeError) as err:
+        raise BagError(path, f"{INFO} is not JSON ({_why(err)})") from None
+    params = info.get("parameters") if isinstance(info, dict) else None
+    if (
+        not isinstance(info, dict)
+        or not isinstance(info.get("topics") or {}, dict)
+        or not isinstance(params or {}, dict)
+        or not all(isinstance(v or {}, dict) for v in (params or {}).values())
+    ):
+        raise BagError(path, f"{INFO} is not a mission_info (an object whose topics and parameters are objects)")
+    return info
+
+
 def _reader(path: Path):
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -164,12 +185,17 @@ class _Connection:
         return getattr(self.original, name)
 
 
+def _why(err: Exception) -> str:
+    """The first line of an error, or its type's name."""
+    return str(err).splitlines()[0] if str(err).strip() else type(err).__name__
+
+
 class CanonicalBag:
     """A rosbags reader whose connections carry the names the tools use (canonical_topics): a remapped topic reads
-    as the recorded name. messages() and deserialize() as the reader's."""
+    as the recorded name. messages() and deserialize() as the reader's, a damaged record a BagError naming path."""
 
-    def __init__(self, reader, names: dict[str, str]):
-        self.reader = reader
+    def __init__(self, reader, names: dict[str, str], path: str | Path = "bag"):
+        self.reader, self.path = reader, path
         self.connections = [_Connection(c, names.get(c.topic, c.topic)) for c in reader.connections]
         self._by_original = {id(c.original): c for c in self.connections}
         self.renamed = {t: n for t, n in names.items() if t != n}
@@ -178,11 +204,21 @@ class CanonicalBag:
         if connections is not None and not list(connections):
             return  # none asked for: none read (rosbags reads every message for an empty list)
         chosen = None if connections is None else [getattr(c, "original", c) for c in connections]
-        for conn, t, raw in self.reader.messages(connections=chosen):
+        records = iter(self.reader.messages(connections=chosen))
+        while True:
+            try:
+                conn, t, raw = next(records)
+            except StopIteration:
+                return
+            except Exception as err:  # a damaged record: rosbags' ReaderError, or a KeyError, UnicodeDecodeError, ...
+                raise BagError(self.path, f"damaged: a record cannot be read ({_why(err)})") from None
             yield self._by_original.get(id(conn), conn), t, raw
 
     def deserialize(self, raw, msgtype):
-        return self.reader.deserialize(raw, msgtype)
+        try:
+            return self.reader.deserialize(raw, msgtype)
+        except Exception as err:  # a damaged message: rosbags' AnyReaderError, or what its decoders raise
+            raise BagError(self.path, f"a damaged {msgtype} message ({_why(err)})") from None
 
     def close(self):
         self.reader.close()
@@ -200,8 +236,7 @@ def open_bag(path: str | Path):
         reader = _reader(path)
         reader.open()
     except Exception as err:  # rosbags raises its own errors for a file that is not a bag
-        why = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise BagError(path, f"not a readable bag ({why})") from None
+        raise BagError(path, f"not a readable bag ({_why(err)})") from None
     state = [c.msgtype for c in reader.connections if c.topic == STATE and c.msgtype != STATE_TYPE]
     if state:
         reader.close()
@@ -210,12 +245,15 @@ def open_bag(path: str | Path):
     recorded = {}
     info = [c for c in reader.connections if canonical_topics(pairs).get(c.topic) == INFO]
     if info:
+        plain = CanonicalBag(reader, {}, path)  # a damaged record: a BagError (a ValueError), not rosbags' own
         try:
-            for conn, _, raw in reader.messages(connections=info):
-                recorded = json.loads(reader.deserialize(raw, conn.msgtype).data).get("topics") or {}
+            for conn, _, raw in plain.messages(connections=info):
+                recorded = json.loads(plain.deserialize(raw, conn.msgtype).data).get("topics") or {}
         except (ValueError, AttributeError):
             recorded = {}  # a mission_info that is not ours: found by type alone
-    return CanonicalBag(reader, canonical_topics(pairs, recorded))
+        if not isinstance(recorded, dict):
+            recorded = {}
+    return CanonicalBag(reader, canonical_topics(pairs, recorded), path)
 
 
 def eval_place_model_bag(
@@ -233,10 +271,8 @@ def eval_place_model_bag(
     try:
         info = {}
         if INFO in topics:
-            import json
-
             for conn, _, raw in reader.messages(connections=[topics[INFO]]):
-                info = json.loads(reader.deserialize(raw, conn.msgtype).data)
+                info = mission_info(path, reader.deserialize(raw, conn.msgtype).data)
         bundle_path = bundle_of(info, bundle)
         loaded = load_bundle(bundle_path)
         labels, sizes = list(loaded.labels), class_sizes(loaded.meta)
@@ -345,7 +381,6 @@ def _spm_params(info: dict) -> SpmParams:
 
 def _read(path: Path, topics: Sequence[str]) -> tuple[dict, dict[str, list]]:
     """(mission_info, topic -> [(bag time ns, message)]) of the given topics, in bag order."""
-    import json
 
     reader = open_bag(path)
     out: dict[str, list] = {t: [] for t in topics}
@@ -355,7 +390,7 @@ def _read(path: Path, topics: Sequence[str]) -> tuple[dict, dict[str, list]]:
         for conn, t, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
             if conn.topic == INFO:
-                info = json.loads(msg.data)
+                info = mission_info(path, msg.data)
             else:
                 out[conn.topic].append((t, msg))
     finally:

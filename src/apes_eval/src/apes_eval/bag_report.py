@@ -32,6 +32,7 @@ from apes_eval.bag_eval import (
     eval_place_model_bag,
     exploring_base_point,
     head_angles,
+    mission_info,
     open_bag,
     stamp_s,
 )
@@ -41,7 +42,6 @@ from apes_eval.stitching import EquirectMosaic
 
 def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2, deg_per_px: float = 0.25) -> dict:
     """Write the mission's outputs and report.html for a bag into out_dir; returns the summary."""
-    import json
 
     from spm.ros_msgs import graph_from_msg  # message classes on import: here, not for the module's importers
 
@@ -66,7 +66,7 @@ def report_from_bag(path: str | Path, out_dir: str | Path, stitch_every: int = 2
             msg = reader.deserialize(raw, conn.msgtype)
             topic = conn.topic
             if topic == INFO:
-                info = json.loads(msg.data)
+                info = mission_info(path, msg.data)
                 ex = (info.get("parameters", {}) or {}).get("exploration", {}) or {}
                 pan, tilt = ex.get("pan_limits_deg", [-90.0, 90.0]), ex.get("tilt_limits_deg", [-60.0, 60.0])
                 hfov, vfov = float(ex.get("hfov_deg", 58.0)), float(ex.get("vfov_deg", 45.0))

@@ -9,7 +9,6 @@ saw it. Run: `./apes eval discovery --bag FILE`: progress on stderr, the JSON fi
 from __future__ import annotations
 
 import dataclasses
-import json
 import logging
 import math
 
@@ -28,6 +27,7 @@ from apes_eval.bag_eval import (
     camera_from_info,
     exploring_base_point,
     head_angles,
+    mission_info,
     open_bag,
     stamp_s,
 )
@@ -153,7 +153,7 @@ def eval_bag(path: str, params: DiscoveryParams | None = None, max_frames: int |
             elif conn.topic == CAMERA_INFO and camera is None:
                 camera = camera_from_info(msg)
             elif conn.topic == INFO:
-                info = json.loads(msg.data)
+                info = mission_info(path, msg.data)
             elif conn.topic == STATE and exploring_base_point(msg) is not None:
                 base_point = exploring_base_point(msg)
                 if base_point not in started:  # a base point's first EXPLORING: its exploration starts

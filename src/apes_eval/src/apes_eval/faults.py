@@ -11,19 +11,29 @@ again while the faults of a seeded schedule are injected from outside, as they h
 - camera_stalled, recognizer_slow, spm_stalled, exploration_stalled, discovery_stalled: the process stopped
   (SIGSTOP) for a few seconds, then continued;
 - corrupt_bundle_reload: recognizer/load_bundle asked to load a truncated bundle: refused, the old model serves;
-- corrupt_bag: the mission's bag truncated and replayed offline (./apes eval spm --bag): a one-line error, exit 2.
+- database_full: the place database's disk filled up from before the next base point's end until 15 s after
+  it, then freed: the base point's merge is stored, on the full disk where SQLite finds room, else once it has
+  room (the faulted run's database lies on a small tmpfs of its own for this, so root only; elsewhere the kind is
+  reported as skipped, with why);
+- corrupt_bag: the mission's bag truncated and replayed offline (./apes eval spm --bag): a one-line error, exit 2;
+- clock_jump: the mission's bag replayed (replay.launch, simulated time) while /clock is set a minute back for a
+  second, mid-replay (as a bag replayed with --loop does): the replay merges every base point the bag ends, and
+  the recogniser and the spm node still publish /diagnostics after the jump (their timers go on).
 
 A fault is recovered when what it hit is alive again (a killed node under a new pid) within recover_s, the mission
-still ends with every base point merged, and, for the two refusals, the refusal is clean. Records: the base
-points the reference stored in its place database; lost_records are those the faulted run's database lacks,
-corrupted_records those it holds but cannot load, or 1 when its integrity check fails.
+still ends with every base point merged, for the two refusals the refusal is clean, and for the full disk the
+merge lands in the database. Records: the base points the reference stored in its place database; lost_records
+are those the faulted run's database lacks, corrupted_records those it holds but cannot load, or 1 when its
+integrity check fails.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import random
+import shutil
 import signal
 import sqlite3
 import subprocess
@@ -53,8 +63,13 @@ STALLS = {  # kind -> the node stopped
     "discovery_stalled": "discovery",
 }
 LIVE_KINDS = ("firmware_reset", "serial_port_vanished", "serial_garbage", "host_silent", "corrupt_bundle_reload")
-KINDS = ("node_killed", *LIVE_KINDS, *STALLS, "corrupt_bag")
+DISK_KINDS = ("database_full",)  # need a volume of their own for the database (DatabaseVolume)
+OFFLINE_KINDS = ("corrupt_bag", "clock_jump")  # on the faulted mission's bag, after it
+KINDS = ("node_killed", *LIVE_KINDS, *STALLS, *DISK_KINDS, *OFFLINE_KINDS)
 SIMULATOR = "simavr_head/pantilt_sim"  # the simulated Arduino: simavr running the firmware, under its node
+FULL_AFTER_DONE_S = 15.0  # the disk stays full this long after a base point's end: its merge's save fails
+VOLUME_MB = 64
+CLOCK_BACK_S = 60  # the clock jump's size
 GARBAGE = b"\x00\xffnoise!" + b"$PTTGT,-8000,80" + b"$PTTGT," + b"9" * 120 + b"\r\n" + b"$PTSTOP*00\r\n"
 
 
@@ -68,14 +83,14 @@ class Fault:
     details: dict = field(default_factory=dict)
 
 
-def schedule(seed: int, window_s: tuple[float, float], rounds: int = 2) -> list[Fault]:
+def schedule(seed: int, window_s: tuple[float, float], rounds: int = 2, disk: bool = True) -> list[Fault]:
     """The live faults of the faulted run, in time order: every node killed once per round (a round a mission)
-    and every other live kind once, at seeded random moments within window_s (seconds after the start), at
-    least 3 s apart."""
+    and every other live kind once (the disk kinds only with disk), at seeded random moments within window_s
+    (seconds after the start), at least 3 s apart."""
     rng = random.Random(seed)
     faults = [Fault(0.0, "node_killed", n) for _ in range(rounds) for n in NODES]
     faults += [Fault(0.0, kind, STALLS[kind]) for kind in STALLS]
-    faults += [Fault(0.0, kind, kind) for kind in LIVE_KINDS]
+    faults += [Fault(0.0, kind, kind) for kind in LIVE_KINDS + (DISK_KINDS if disk else ())]
     lo, hi = window_s
     if hi - lo < 4.0 * len(faults):
         raise ValueError(f"a window of {hi - lo:.0f} s holds no {len(faults)} faults 4 s apart")
@@ -122,6 +137,111 @@ def compare(reference: Path, faulted: Path) -> dict[str, Any]:
     return {"reference": ref, "faulted": got, "lost_records": lost, "corrupted_records": corrupted}
 
 
+class DatabaseVolume:
+    """A small tmpfs of the faulted run's own for its place database, so that its disk can be filled without
+    filling the machine's. Mounting needs root: mount() gives None and why where it cannot."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.filler = folder / "filler"
+
+    @classmethod
+    def mount(cls, folder: Path) -> tuple[DatabaseVolume | None, str]:
+        folder.mkdir(parents=True, exist_ok=True)
+        if os.geteuid() != 0:
+            return None, "mounting a tmpfs for the database needs root"
+        proc = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={VOLUME_MB}m", "apes_faults", str(folder)],
+            capture_output=True,
+            text=True,
+        )
+        if proc.returncode != 0:
+            return None, f"cannot mount a tmpfs: {proc.stderr.strip() or proc.returncode}"
+        return cls(folder), ""
+
+    def fill(self) -> int:
+        """Write the volume full (until ENOSPC); returns the bytes written."""
+        written, block = 0, b"\0" * (1 << 20)
+        with self.filler.open("wb", buffering=0) as f:
+            while True:
+                try:
+                    written += f.write(block)
+                except OSError as err:
+                    if err.errno != errno.ENOSPC:
+                        raise
+                    break
+        for size in (1 << 16, 1 << 12, 1):  # the last pages too
+            with self.filler.open("ab", buffering=0) as f:
+                try:
+                    while True:
+                        written += f.write(b"\0" * size)
+                except OSError as err:
+                    if err.errno != errno.ENOSPC:
+                        raise
+        return written
+
+    def free(self) -> None:
+        self.filler.unlink(missing_ok=True)
+
+    def unmount(self, keep: Path) -> None:
+        """The database's files copied to keep (places.db and its -wal, -shm), then the volume unmounted."""
+        self.free()
+        for f in self.folder.glob("places.db*"):
+            shutil.copy2(f, keep.parent / f.name.replace("places.db", keep.name, 1))
+        subprocess.run(["umount", str(self.folder)], capture_output=True)
+
+
+def merged_count(db_path: Path) -> int:
+    """The base points merged in every place of a place database (read-only), 0 without one."""
+    records, _, _ = stored_records(db_path)
+    return sum(len(bps) for bps in records.values())
+
+
+def _next_done(launch: DemoLaunch, timeout_s: float) -> bool:
+    """Wait until the exploration node ends a base point (exploration/done is latched: a message there already is
+    the last one, so the next is the second)."""
+    try:
+        launch.ros("rostopic", "echo", "-n", "1", "/exploration/done", timeout=4.0)
+        n = "2"
+    except subprocess.TimeoutExpired:
+        n = "1"
+    try:
+        return launch.ros("rostopic", "echo", "-n", n, "/exploration/done", timeout=timeout_s).returncode == 0
+    except subprocess.TimeoutExpired:
+        return False
+
+
+def _disk_full(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover_s: float) -> None:
+    db = volume.folder / "places.db"
+    spm = launch.pids("spm")
+    before = merged_count(db)
+    t0 = time.monotonic()
+    written = volume.fill()
+    try:
+        done = _next_done(launch, timeout_s=300.0)
+        time.sleep(FULL_AFTER_DONE_S)
+        during = merged_count(db)
+    finally:
+        volume.free()
+    full_s = time.monotonic() - t0
+    fault.details = {"filled_bytes": written, "full_s": round(full_s, 1), "base_point_ended": done}
+    if not done:
+        fault.recovered, fault.note = bool(spm) and launch.pids("spm") == spm, "no base point ended while full"
+        return
+    # SQLite may take a save on a full disk (its write-ahead log reuses its pages after a checkpoint): then the
+    # merge is stored already; else it must be once the disk has room
+    fault.details.update(saved_while_full=during > before)
+    deadline = time.monotonic() + recover_s
+    while time.monotonic() < deadline:
+        if merged_count(db) > before:
+            fault.details.update(stored_after_s=round(recover_s - (deadline - time.monotonic()), 1))
+            fault.details.update(spm_restarted=launch.pids("spm") != spm)
+            fault.recovered = True
+            return
+        time.sleep(1.0)
+    fault.recovered, fault.note = False, f"the base point's merge not stored within {recover_s:.0f} s of room"
+
+
 def _kill(pid: int) -> None:
     """SIGKILL pid, gone already or not."""
     try:
@@ -141,17 +261,26 @@ def _corrupt_bundle(folder: Path) -> Path:
     return folder
 
 
-def inject(launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
+def inject(
+    launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path, volume: DatabaseVolume | None
+) -> None:
     """Inject fault into the running launch and judge whether what it hit came back (fault.recovered); an error of
     the injection itself is not recovered, with its reason."""
     try:
-        _inject(launch, fault, recover_s, stall_s, work)
+        _inject(launch, fault, recover_s, stall_s, work, volume)
     except Exception as err:  # the run goes on; the fault says what went wrong
         fault.recovered, fault.note = False, f"injection failed: {type(err).__name__}: {err}"
 
 
-def _inject(launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path) -> None:
+def _inject(
+    launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path, volume: DatabaseVolume | None
+) -> None:
     kind, target = fault.kind, fault.target
+    if kind == "database_full":
+        if volume is None:
+            raise ValueError("database_full needs the database's own volume")
+        _disk_full(launch, fault, volume, recover_s)
+        return
     if kind in ("node_killed", "serial_port_vanished", "firmware_reset"):
         name = {"serial_port_vanished": "simavr_head", "firmware_reset": SIMULATOR}.get(kind, target)
         before = launch.pids(name)
@@ -227,6 +356,75 @@ def corrupt_bag_fault(bag: Path, work: Path, root: Path) -> Fault:
     return fault
 
 
+def _clock_s(text: str) -> float | None:
+    """The time of `rostopic echo -n 1 /clock`'s output (secs:, nsecs: lines), None without one."""
+    lines = [line.strip() for line in text.splitlines()]
+    fields = dict(line.split(":", 1) for line in lines if line.startswith(("secs:", "nsecs:")))
+    try:
+        return int(fields["secs"]) + int(fields["nsecs"]) * 1e-9
+    except (KeyError, ValueError):
+        return None
+
+
+def _jump_clock(env: dict, seen: dict, settle_s: float = 8.0) -> None:
+    """Once the replay's clock runs (and settle_s after), publish /clock CLOCK_BACK_S back for a second (the
+    player's own ticks bring it forward again at once), then note which nodes' /diagnostics come after it."""
+
+    def ros(*args: str, timeout: float) -> subprocess.CompletedProcess:
+        return subprocess.run(list(args), env=env, capture_output=True, text=True, timeout=timeout)
+
+    deadline = time.monotonic() + 120.0
+    now = None
+    while now is None and time.monotonic() < deadline:
+        try:
+            now = _clock_s(ros("rostopic", "echo", "-n", "1", "/clock", timeout=10.0).stdout)
+        except subprocess.TimeoutExpired:
+            pass
+    if now is None:
+        seen["error"] = "the replay's clock never ran"
+        return
+    time.sleep(settle_s)
+    now = _clock_s(ros("rostopic", "echo", "-n", "1", "/clock", timeout=10.0).stdout) or now
+    back = int(now) - CLOCK_BACK_S
+    try:
+        ros("rostopic", "pub", "-r", "20", "/clock", "rosgraph_msgs/Clock", f"clock: {{secs: {back}, nsecs: 0}}",
+            timeout=1.5)  # fmt: skip
+    except subprocess.TimeoutExpired:
+        pass  # pub -r runs until stopped: a second of it
+    seen["jumped_to_s"] = back
+    time.sleep(5.0)
+    try:
+        out = ros("rostopic", "echo", "-n", "20", "/diagnostics", timeout=25.0).stdout
+    except subprocess.TimeoutExpired as err:
+        out = (err.stdout or b"").decode() if isinstance(err.stdout, bytes) else (err.stdout or "")
+    names = {line.split(":", 1)[1].strip().strip('"') for line in out.splitlines() if line.strip().startswith("name:")}
+    seen["diagnostics_after"] = sorted(names)
+
+
+def clock_jump_fault(bag: Path, work: Path, timeout_s: float = 900.0) -> Fault:
+    """The offline clock fault (module docstring): the faulted mission's bag replayed with a jump back in time."""
+    from apes_eval.bag_eval import _read
+    from apes_eval.replay import replay_bag
+
+    fault = Fault(0.0, "clock_jump", str(bag))
+    if not bag.is_file():
+        fault.recovered, fault.note = False, "no bag recorded"
+        return fault
+    _, got = _read(bag, ["/exploration/done"])
+    merges = len(got["/exploration/done"])
+    seen: dict = {}
+    stored, log_path = replay_bag(
+        bag, work / "clock_jump", merges, timeout_s=timeout_s, while_playing=lambda env: _jump_clock(env, seen)
+    )
+    after = seen.get("diagnostics_after", [])
+    timers = {node: any(name.startswith(f"{node}:") for name in after) for node in ("recognizer", "spm")}
+    fault.details = {"merges": merges, "stored": stored is not None, "timers_alive": timers, **seen}
+    fault.recovered = stored is not None and "jumped_to_s" in seen and all(timers.values())
+    if not fault.recovered:
+        fault.note = seen.get("error") or f"see {log_path}"
+    return fault
+
+
 def run_faults(
     out: Path,
     root: Path,
@@ -249,11 +447,16 @@ def run_faults(
     if ref_status is None or len(ref_missions) < missions or any(m.get("errors") for m in ref_missions):
         raise RuntimeError(f"the fault-free reference did not end well: see {out / 'reference' / 'launch.log'}")
     mission_s = max(m["wall_s"] for m in ref_missions)
-    faults = schedule(seed, (25.0, 25.0 + missions * mission_s * 0.85), rounds=missions)
-    progress(f"faults: {len(faults)} live faults over ~{missions * mission_s:.0f} s, then the offline ones")
     work = out / "work"
     work.mkdir(exist_ok=True)
-    run = DemoLaunch(out / "faulted", scene, missions, record=True)
+    volume, why_not = DatabaseVolume.mount(out / "faulted_db")
+    skipped = [] if volume else [{"kind": k, "why": why_not} for k in DISK_KINDS]
+    faults = schedule(seed, (25.0, 25.0 + missions * mission_s * 0.85), rounds=missions, disk=volume is not None)
+    progress(f"faults: {len(faults)} live faults over ~{missions * mission_s:.0f} s, then the offline ones")
+    for skip in skipped:
+        progress(f"faults: {skip['kind']} skipped: {skip['why']}")
+    faulted_db = out / "faulted" / "places.db"
+    run = DemoLaunch(out / "faulted", scene, missions, record=True, database=volume and volume.folder / "places.db")
     try:
         for fault in faults:
             while time.monotonic() - run.t0 < fault.at_s and run.alive():
@@ -262,12 +465,14 @@ def run_faults(
                 fault.recovered, fault.note = False, "the launch had ended"
                 continue
             progress(f"faults: {time.monotonic() - run.t0:6.1f} s {fault.kind} {fault.target}")
-            worker = threading.Thread(target=inject, args=(run, fault, recover_s, stall_s, work))
+            worker = threading.Thread(target=inject, args=(run, fault, recover_s, stall_s, work, volume))
             worker.start()
-            worker.join(recover_s + stall_s + 30.0)
+            worker.join(recover_s + stall_s + 330.0)
         status = run.wait(max(timeout_s - (time.monotonic() - run.t0), 1.0))
     finally:
         run.stop()
+        if volume:
+            volume.unmount(keep=faulted_db)
     got = run.missions()
     ended = status is not None and len(got) == missions and not any(m.get("errors") for m in got)
     if not ended:
@@ -275,7 +480,9 @@ def run_faults(
             fault.recovered = False
             fault.note = fault.note or "the faulted mission did not end with every base point merged"
     faults.append(corrupt_bag_fault(out / "faulted" / "mission.bag", work, root))
-    figures = compare(out / "reference" / "places.db", out / "faulted" / "places.db")
+    progress("faults: the bag replayed with a jump back in simulated time")
+    faults.append(clock_jump_fault(out / "faulted" / "mission.bag", work))
+    figures = compare(out / "reference" / "places.db", faulted_db)
     result = {
         "seed": seed,
         "scene": scene,
@@ -286,6 +493,7 @@ def run_faults(
         "lost_records": figures["lost_records"],
         "corrupted_records": figures["corrupted_records"],
         "faulted_missions_ended": ended,
+        "skipped": skipped,
         "records": {"reference": figures["reference"], "faulted": figures["faulted"]},
         "faults": [asdict(f) for f in faults],
         "wall_s": round(time.monotonic() - t_start, 1),

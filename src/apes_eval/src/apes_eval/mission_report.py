@@ -19,7 +19,7 @@ from apes_common.files import write_atomic
 from apes_common.geometry import angular_distance
 from apes_eval.report import write_html_report
 from apes_eval.stitching import EquirectMosaic, save_rgb, scanpath_figure
-from attentive_robot.exploration.apf import Candidates, PotentialField
+from attentive_robot.exploration.apf import Candidates, PotentialField, usable_candidate
 from attentive_robot.exploration.baselines import objects_found
 from attentive_robot.exploration.scanpath import path_length, path_ratio, shortest_open_path
 from spm.display import label_rgba
@@ -45,12 +45,15 @@ class BasePointRecord:
     times_s: dict[str, float] = field(default_factory=dict)
 
     def add_fixation(self, msg) -> None:
-        """Record an attentive_robot/Fixation (a rospy or a rosbags message: the fields are the same)."""
+        """Record an attentive_robot/Fixation (a rospy or a rosbags message: the fields are the same). ValueError
+        (one line, nothing recorded) for a direction off the viewing sphere: the figures would fail at the end."""
+        if not (abs(msg.pan) <= math.pi and abs(msg.tilt) <= math.pi / 2):  # NaN fails too
+            raise ValueError(f"fixation {msg.index}: direction ({msg.pan}, {msg.tilt}) rad is off the viewing sphere")
         self.fixations.append((float(msg.pan), float(msg.tilt)))
         self.sources.append(str(getattr(msg, "source", "")))
         self.candidates.append(len(msg.candidates))
         for c in msg.candidates:
-            if c.angular_radius > 0 and c.solid_angle > 0:
+            if usable_candidate(c.pan, c.tilt, c.angular_radius, c.solid_angle):  # apf_figure's Candidates
                 self.seen[int(c.id)] = (float(c.pan), float(c.tilt), float(c.angular_radius), float(c.solid_angle))
 
     @property
@@ -146,7 +149,8 @@ def merge_records(ssms: dict, spms: dict, matches: list) -> list[dict]:
         ssm, spm = ssms.get(int(b)), spms.get(k + 1)
         if ssm is None or spm is None or len(merged) != len(ssm):
             continue
-        pairs = [(int(i), int(merged[int(i)])) for i in matched if int(i) < len(merged)]
+        # only pairs of nodes both graphs have: the figure indexes them
+        pairs = [(int(i), int(merged[int(i)])) for i in matched if int(i) < len(merged) and merged[int(i)] < len(spm)]
         out.append({"base_point": int(b), "ssm": ssm, "spm": spm, "pairs": pairs})
     return out
 

@@ -299,23 +299,33 @@ def mask_of(candidate, shape) -> np.ndarray:
 
     b = candidate.bbox
     if candidate.mask.width == 0 or candidate.mask.height == 0:
-        crop = np.ones((int(b.height), int(b.width)), dtype=bool)
+        # no larger than the image: a uint32 bbox would allocate gigabytes
+        crop = np.ones((min(int(b.height), shape[0]), min(int(b.width), shape[1])), dtype=bool)
     else:
         crop = image_to_numpy(candidate.mask) > 0
+        if crop.ndim != 2:  # paste_mask would fail to broadcast it
+            raise ValueError(f"candidate mask {candidate.mask.encoding!r} is not a single-channel image")
     return paste_mask(crop, b.x_offset, b.y_offset, shape)
 
 
 def score_labelled_message(scorer: MissionScorer, msg, instance: np.ndarray, second_look: bool = False) -> None:
-    """One recognition/labelled_candidates message and the instance image of its fixation's frame (ids, -1 none)."""
-    scorer.view(instance)
+    """One recognition/labelled_candidates message and the instance image of its fixation's frame (ids, -1 none).
+    ValueError (one line) for a message fixation_inputs refuses, a mask that does not decode, or an instance image
+    naming objects the scorer does not know; the scorer is then unchanged (everything is checked first)."""
+    if instance.ndim != 2:
+        raise ValueError(f"an instance image must be 2-D, got shape {instance.shape}")
+    unknown_ids = sorted(set(np.unique(instance[instance >= 0]).tolist()) - set(scorer.objects))
+    if unknown_ids:
+        raise ValueError(f"the instance image names objects {unknown_ids[:5]} the ground truth lacks")
     cands = msg.candidates
     masks = [mask_of(c.candidate, instance.shape) for c in cands]
+    f = fixation_inputs(msg) if cands else None
+    scorer.view(instance)
     scorer.candidates_at_fixation(masks, instance, second_look)
     if not cands:
         return
     truth = [true_object(m, instance, IOU) for m in masks]
     under = [object_under(m, instance, IOU, whole=t) for m, t in zip(masks, truth, strict=True)]
-    f = fixation_inputs(msg)
     scorer.fixation(int(msg.base_point), *f[:4], truth, second_look, f.ranges, f.extents, under)
 
 

@@ -13,7 +13,9 @@ import json
 import os
 import socket
 import subprocess
+import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from apes_common.processes import interrupt
@@ -41,13 +43,25 @@ class DemoLaunch:
     """demo.launch on a private master (private_ros_env), its output in out/log_name; its processes found by node
     name (apes_eval.soak), its missions read from out/missions.jsonl (./apes soak, ./apes faults)."""
 
-    def __init__(self, out: Path, scene: str, missions: int, record: bool, head: str = "simavr", log_name="launch.log"):
+    def __init__(
+        self,
+        out: Path,
+        scene: str,
+        missions: int,
+        record: bool,
+        head: str = "simavr",
+        log_name="launch.log",
+        database: Path | None = None,
+    ):
+        """database: the place database (None: out/places.db)."""
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         port = free_port()
         self.env = private_ros_env(port)
         self.cmd = ["roslaunch", "-p", str(port), "apes_eval", "demo.launch", f"scene:={scene}", f"out_dir:={self.out}"]
         self.cmd += [f"missions:={missions}", f"record:={'true' if record else 'false'}", f"head:={head}"]
+        if database is not None:
+            self.cmd.append(f"database:={database}")
         self.log = open(self.out / log_name, "w")  # noqa: SIM115 (closed in stop)
         self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT, env=self.env)
         self.t0 = time.monotonic()
@@ -83,9 +97,17 @@ class DemoLaunch:
         return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
 
 
-def replay_bag(bag: str | Path, out_dir: str | Path, merges: int, timeout_s: float = 150.0, rate: float = 2.0):
+def replay_bag(
+    bag: str | Path,
+    out_dir: str | Path,
+    merges: int,
+    timeout_s: float = 150.0,
+    rate: float = 2.0,
+    while_playing: Callable[[dict], None] | None = None,
+):
     """Replay bag into out_dir until the replayed place holds merges base points (or timeout_s passes, or the
-    launch ends); returns (the stored SceneGraph or None, the path of the launch's log)."""
+    launch ends); returns (the stored SceneGraph or None, the path of the launch's log). while_playing(env): run
+    in a thread beside the replay, with the environment of its master (./apes faults's clock jump)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     port = free_port()
@@ -95,6 +117,8 @@ def replay_bag(bag: str | Path, out_dir: str | Path, merges: int, timeout_s: flo
     log_path = out / "replay.log"
     with log_path.open("w") as log:  # a file, not a pipe: a full pipe would stall roslaunch
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT)
+        if while_playing is not None:
+            threading.Thread(target=while_playing, args=(env,), daemon=True).start()
         stored = None
         try:
             deadline = time.time() + timeout_s

@@ -122,6 +122,16 @@ class LookAtTracker:
         return LookAtOutcome(reached, False, pan, tilt, err, reason)
 
 
+def telemetry_reading(msg) -> tuple[tuple[float, float], list[str]]:
+    """The measured (pan, tilt) rad and the faults ("watchdog", "overcurrent") of an apes_arduino/HeadTelemetry (read
+    by field name); ValueError (one line) for an angle that is non-finite or beyond half a turn (a corrupt reading:
+    the head's range is +-90 deg, and the node would hold the head there)."""
+    pan, tilt = float(msg.pan), float(msg.tilt)
+    if not (abs(pan) <= math.pi and abs(tilt) <= math.pi):  # NaN fails too
+        raise ValueError(f"head telemetry pan {pan}, tilt {tilt} rad: non-finite or beyond half a turn")
+    return (pan, tilt), [n for n, on in (("watchdog", msg.watchdog), ("overcurrent", msg.overcurrent)) if on]
+
+
 class IdealHead:
     """A kinematic head for fast tests: each axis follows its setpoint at up to max_speed, exactly, no dynamics."""
 

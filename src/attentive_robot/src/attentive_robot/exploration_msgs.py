@@ -14,7 +14,7 @@ from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
 from apes_common.geometry import direction_to_vector
-from attentive_robot.exploration.apf import Candidates
+from attentive_robot.exploration.apf import Candidates, usable_candidate
 from attentive_robot.exploration.display import (
     CANDIDATE_RGBA,
     FIXATION_RGBA,
@@ -27,21 +27,23 @@ from attentive_robot.exploration.display import (
     sphere_points,
     z_to_direction_quaternion,
 )
+from attentive_robot.msg import ExplorationCommand, ExplorationState
 from attentive_robot.ros_msgs import candidate_views
+
+STATE_NAMES = {
+    ExplorationState.IDLE: "idle",
+    ExplorationState.EXPLORING: "exploring",
+    ExplorationState.PAUSED: "paused",
+    ExplorationState.DONE: "done",
+}
+MAX_LOOK_TARGETS = 1000  # directions of one LookTargets: the second looks compare every pair (cover_directions)
 
 
 def candidates_from_msg(msg) -> Candidates:
-    """The APF's view of an ObjectCandidateArray (directions in the base frame). Candidates with a non-finite
-    direction or a non-positive extent are dropped: Candidates() would reject the whole set for one of them."""
+    """The APF's view of an ObjectCandidateArray (directions in the base frame). Candidates with a field outside
+    apf.CANDIDATE_RANGES (NaN included) are dropped: Candidates() would reject the whole set for one of them."""
     views = [
-        v
-        for v in candidate_views(msg.candidates)
-        if math.isfinite(v.pan)
-        and math.isfinite(v.tilt)
-        and v.angular_radius > 0
-        and v.solid_angle > 0
-        and math.isfinite(v.angular_radius)
-        and math.isfinite(v.solid_angle)
+        v for v in candidate_views(msg.candidates) if usable_candidate(v.pan, v.tilt, v.angular_radius, v.solid_angle)
     ]
     return Candidates(
         np.array([(v.pan, v.tilt) for v in views], dtype=float).reshape(-1, 2),
@@ -49,6 +51,34 @@ def candidates_from_msg(msg) -> Candidates:
         np.array([v.solid_angle for v in views], dtype=float),
         np.array([v.id for v in views], dtype=np.int64),
     )
+
+
+def look_targets(msg) -> list[tuple[float, float]]:
+    """The directions (pan, tilt) rad of an attentive_robot/LookTargets; ValueError (one line) for pan and tilt
+    lists of different lengths, more than MAX_LOOK_TARGETS, or a non-finite direction (the head would be sent
+    there)."""
+    pan, tilt = list(msg.pan), list(msg.tilt)
+    if len(pan) != len(tilt):
+        raise ValueError(f"LookTargets with {len(pan)} pans and {len(tilt)} tilts")
+    if len(pan) > MAX_LOOK_TARGETS:
+        raise ValueError(f"LookTargets with {len(pan)} directions, more than {MAX_LOOK_TARGETS}")
+    out = [(float(p), float(t)) for p, t in zip(pan, tilt, strict=True)]
+    bad = next((k for k, d in enumerate(out) if not all(math.isfinite(a) for a in d)), None)
+    if bad is not None:
+        raise ValueError(f"LookTargets direction {bad} is not finite: {out[bad]}")
+    return out
+
+
+def check_command(state: int, command: int) -> None:
+    """ValueError (one line) unless an attentive_robot/ExplorationCommand can be carried out in that
+    ExplorationState: START and STOP always, PAUSE while exploring, RESUME while paused; any other value never."""
+    c = ExplorationCommand
+    if command not in (c.START, c.PAUSE, c.RESUME, c.STOP):
+        raise ValueError(f"expected START ({c.START}), PAUSE ({c.PAUSE}), RESUME ({c.RESUME}), STOP ({c.STOP})")
+    if command == c.PAUSE and state != ExplorationState.EXPLORING:
+        raise ValueError(f"nothing to pause (state {STATE_NAMES.get(state, state)})")
+    if command == c.RESUME and state != ExplorationState.PAUSED:
+        raise ValueError(f"nothing to resume (state {STATE_NAMES.get(state, state)})")
 
 
 def _colour(rgba) -> ColorRGBA:

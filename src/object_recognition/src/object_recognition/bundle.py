@@ -193,9 +193,15 @@ def read_class_sizes(path: str | Path) -> dict[str, float]:
 def _load_rehearsal(path: Path, labels: list[str]) -> tuple[np.ndarray, np.ndarray]:
     try:
         with np.load(path, allow_pickle=False) as z:
-            feats, names = z["features"].astype(np.float32), z["labels"].astype(str)
+            feats, names = z["features"], z["labels"]
     except Exception as err:  # truncated or not an npz: numpy and zipfile raise many kinds
         raise BundleError(f"{path}: cannot be read ({type(err).__name__}: {' '.join(str(err).split())})") from None
+    if feats.dtype.kind != "f" or names.dtype.kind != "U" or feats.ndim != 2 or names.shape != (len(feats),):
+        raise BundleError(
+            f"{path}: expected (n, F) float features and n class names, got {feats.dtype} {feats.shape} and "
+            f"{names.dtype} {names.shape}"
+        )
+    feats = feats.astype(np.float32)
     unknown = sorted(set(names.tolist()) - set(labels))
     if unknown:
         raise BundleError(f"{path}: names classes the bundle does not have: {', '.join(unknown[:5])}")
@@ -257,11 +263,20 @@ def load_bundle(path: str | Path) -> ModelBundle:
         )
     if not all(isinstance(t, torch.Tensor) for t in tensors.values()):
         raise BundleError(f"{root / FILES[0]}: holds something that is not a tensor")
-    arrays = {k: tensors[k].detach().cpu().numpy() for k in TENSORS}
-    hidden = tuple(tensors[k].detach().cpu().numpy() for k in HIDDEN_TENSORS) if HIDDEN_TENSORS[0] in tensors else None
+    for k, t in tensors.items():  # numpy() fails on bfloat16 and sparse tensors; ints, bools, complex are no weights
+        if t.layout != torch.strided or not t.is_floating_point():
+            raise BundleError(f"{root / FILES[0]}: {k} is a {t.dtype} {t.layout} tensor, not dense floating point")
+    # float32 here, as ModelBundle keeps them: numpy has no bfloat16
+    arrays = {k: tensors[k].detach().cpu().float().numpy() for k in TENSORS}
+    hidden = None
+    if HIDDEN_TENSORS[0] in tensors:
+        hidden = tuple(tensors[k].detach().cpu().float().numpy() for k in HIDDEN_TENSORS)
     class_sizes(meta, str(root / "meta.json"))
     rehearsal = _load_rehearsal(root / REHEARSAL, labels) if (root / REHEARSAL).exists() else None
-    bundle = ModelBundle(labels, meta=meta, hidden=hidden, rehearsal=rehearsal, **arrays)
+    try:
+        bundle = ModelBundle(labels, meta=meta, hidden=hidden, rehearsal=rehearsal, **arrays)
+    except BundleError as err:  # the parts do not fit together: say which bundle
+        raise BundleError(f"{root}: {err}") from None
     if meta.get("feature_size") != bundle.feature_size:
         raise BundleError(
             f"{root}: meta.json says feature size {meta.get('feature_size')}, the classifier has {bundle.feature_size}"

@@ -51,6 +51,8 @@ def crop(
         raise ValueError(f"expected an (H, W, 3) uint8 image, got {img.shape} {img.dtype}")
     h, w = img.shape[:2]
     x0, y0, x1, y1 = context_window(bbox, w, h, margin)
+    if bbox[2] > w or bbox[3] > h:  # no object is larger than its image: the padding would be unbounded
+        raise ValueError(f"box {tuple(bbox)} is larger than the {w}x{h} image")
     if mask is not None:
         m = np.asarray(mask, dtype=bool)
         if m.shape != (h, w):

@@ -150,6 +150,7 @@ Migration = Callable[[sqlite3.Connection], None]
 MIGRATIONS: list[Migration] = [_migrate_to_1, _migrate_to_2, _migrate_to_3]
 MISSION_STATUSES = ("running", "finished", "ended")
 SCHEMA_VERSION = len(MIGRATIONS)
+MAX_FEATURE_DIM = 1 << 16  # more than any backbone's; a stored feature_dim above it is corrupt
 
 
 def check_place_name(place) -> str:
@@ -191,7 +192,7 @@ def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
         version = conn.execute("PRAGMA user_version").fetchone()[0]
         names = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         tables = conn.execute("SELECT count(*) FROM sqlite_master").fetchone()[0]
-    except sqlite3.Error as e:
+    except (sqlite3.Error, UnicodeDecodeError) as e:  # a damaged schema or message text is not UTF-8
         raise DatabaseError(path, f"corrupt ({e})") from None
     finally:
         conn.close()
@@ -235,6 +236,9 @@ class PlaceDatabase:
             self._conn.execute("PRAGMA foreign_keys=ON")
             self._conn.execute("PRAGMA busy_timeout=5000")
             self._migrate()
+        except sqlite3.DatabaseError as e:  # damage quick_check let through shows when the schema is first parsed
+            self._conn.close()
+            raise DatabaseError(self.path, f"cannot open: {e}") from None
         except BaseException:
             self._conn.close()
             raise
@@ -271,13 +275,15 @@ class PlaceDatabase:
             raise DatabaseError(self.path, "closed")
         if self.read_only:
             raise DatabaseError(self.path, "opened read-only: not written")
-        conn.execute("BEGIN IMMEDIATE")
         try:
+            conn.execute("BEGIN IMMEDIATE")
             yield conn
             conn.execute("COMMIT")
-        except BaseException:
+        except BaseException as e:
             if conn.in_transaction:
                 conn.execute("ROLLBACK")
+            if isinstance(e, sqlite3.Error):  # disk full, I/O error, locked: one line, nothing written
+                raise DatabaseError(self.path, f"not written: {e}") from None
             raise
         try:
             conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
@@ -320,66 +326,99 @@ class PlaceDatabase:
         self.close()
 
     # ------------------------------------------------------------------ queries
+    @contextmanager
+    def _reading(self, what: str):
+        """Reads of stored rows: a damaged file that quick_check let through or a table gone (sqlite3.Error), or a
+        stored value not of its column's kind (SQLite keeps a value of any type), is a DatabaseError naming the file,
+        not a traceback."""
+        try:
+            yield
+        except DatabaseError:
+            raise
+        except sqlite3.Error as e:
+            raise DatabaseError(self.path, f"{what}: cannot be read ({e})") from None
+        except (TypeError, ValueError, IndexError, OverflowError) as e:
+            raise DatabaseError(
+                self.path, f"{what}: a stored value is not of its kind ({type(e).__name__}: {e})"
+            ) from None
+
     def _place_row(self, place: str) -> tuple:
-        row = self._conn.execute(
-            "SELECT id, feature_dim, scene_models, updated FROM places WHERE name = ?", (place,)
-        ).fetchone()
+        with self._reading(f"place {place!r}"):
+            row = self._conn.execute(
+                "SELECT id, feature_dim, scene_models, updated FROM places WHERE name = ?", (place,)
+            ).fetchone()
+            if row is None:
+                known = [str(r[0]) for r in self._conn.execute("SELECT name FROM places ORDER BY name")]
         if row is None:
-            known = [r[0] for r in self._conn.execute("SELECT name FROM places ORDER BY name")]
             raise UnknownPlaceError(place, known)
         return row
 
     def places(self) -> list[dict]:
         """Every stored place: name, nodes, edges, scene_models (merged into it), updated (Unix time), by name."""
-        rows = self._conn.execute(
-            """SELECT name,
-                      (SELECT count(*) FROM nodes n WHERE n.place_id = p.id),
-                      (SELECT count(*) FROM edges e WHERE e.place_id = p.id),
-                      scene_models, updated
-               FROM places p ORDER BY name"""
-        ).fetchall()
+        with self._reading("the places"):
+            rows = self._conn.execute(
+                """SELECT name,
+                          (SELECT count(*) FROM nodes n WHERE n.place_id = p.id),
+                          (SELECT count(*) FROM edges e WHERE e.place_id = p.id),
+                          scene_models, updated
+                   FROM places p ORDER BY name"""
+            ).fetchall()
         return [dict(name=r[0], nodes=r[1], edges=r[2], scene_models=r[3], updated=r[4]) for r in rows]
 
     def __contains__(self, place: str) -> bool:
-        return self._conn.execute("SELECT 1 FROM places WHERE name = ?", (place,)).fetchone() is not None
+        with self._reading("the places"):
+            return self._conn.execute("SELECT 1 FROM places WHERE name = ?", (place,)).fetchone() is not None
 
     def load(self, place: str) -> SceneGraph:
         """The stored SPM of a place; UnknownPlaceError (a KeyError) when there is none."""
         conn = self._conn
-        conn.execute("BEGIN")  # one snapshot for all the reads
-        try:
-            place_id, feature_dim, _, _ = self._place_row(place)
-            nodes = conn.execute(
-                "SELECT idx, pan, tilt, label, count, probability, feature, range FROM nodes WHERE place_id = ?"
-                " ORDER BY idx",
-                (place_id,),
-            ).fetchall()
-            edges = conn.execute("SELECT i, j FROM edges WHERE place_id = ?", (place_id,)).fetchall()
-            obs = conn.execute("SELECT idx, label, n FROM observations WHERE place_id = ?", (place_id,)).fetchall()
-        finally:
-            conn.execute("COMMIT")
-        n = len(nodes)
-        if any(row[0] != k for k, row in enumerate(nodes)):
-            raise DatabaseError(self.path, f"place {place!r}: node indices are not 0..{n - 1}")
-        votes = [Counter() for _ in range(n)]
-        for idx, label, count in obs:
-            votes[idx][label] = count
-        features = None
-        if feature_dim is not None:
-            features = np.zeros((n, feature_dim))
-            for k, row in enumerate(nodes):
-                if row[6] is not None:
-                    features[k] = np.frombuffer(row[6], dtype="<f4")
-        return SceneGraph(
-            np.array([[r[1], r[2]] for r in nodes], dtype=float).reshape(n, 2),
-            np.array([r[3] for r in nodes], dtype=str),
-            np.array([r[4] for r in nodes], dtype=np.int64),
-            votes,
-            np.array([r[5] for r in nodes], dtype=float),
-            features,
-            {(int(i), int(j)) for i, j in edges},
-            np.array([math.nan if r[7] is None else r[7] for r in nodes], dtype=float),
-        )
+        with self._reading(f"place {place!r}"):
+            conn.execute("BEGIN")  # one snapshot for all the reads
+            try:
+                place_id, feature_dim, _, _ = self._place_row(place)
+                nodes = conn.execute(
+                    "SELECT idx, pan, tilt, label, count, probability, feature, range FROM nodes WHERE place_id = ?"
+                    " ORDER BY idx",
+                    (place_id,),
+                ).fetchall()
+                edges = conn.execute("SELECT i, j FROM edges WHERE place_id = ?", (place_id,)).fetchall()
+                obs = conn.execute("SELECT idx, label, n FROM observations WHERE place_id = ?", (place_id,))
+                obs = obs.fetchall()
+            finally:
+                if conn.in_transaction:
+                    conn.execute("COMMIT")
+            n = len(nodes)
+            if any(row[0] != k for k, row in enumerate(nodes)):
+                raise DatabaseError(self.path, f"place {place!r}: node indices are not 0..{n - 1}")
+            votes = [Counter() for _ in range(n)]
+            for idx, label, count in obs:
+                if not (isinstance(idx, int) and 0 <= idx < n):  # votes[-1] would take another node's
+                    raise DatabaseError(self.path, f"place {place!r}: label votes of node {idx!r}, not one of {n}")
+                votes[idx][str(label)] = int(count)
+            features = None
+            if feature_dim is not None:
+                # checked before the array is made: a corrupt feature_dim must not allocate without bound
+                if not isinstance(feature_dim, int) or not 0 <= feature_dim <= MAX_FEATURE_DIM:
+                    raise DatabaseError(self.path, f"place {place!r}: feature size {feature_dim!r}")
+                for k, row in enumerate(nodes):
+                    if row[6] is not None and (not isinstance(row[6], bytes) or len(row[6]) != 4 * feature_dim):
+                        raise DatabaseError(
+                            self.path, f"place {place!r}: node {k}'s feature is not {feature_dim} floats"
+                        )
+                features = np.zeros((n, feature_dim))
+                for k, row in enumerate(nodes):
+                    if row[6] is not None:
+                        features[k] = np.frombuffer(row[6], dtype="<f4")
+            return SceneGraph(
+                np.array([[r[1], r[2]] for r in nodes], dtype=float).reshape(n, 2),
+                np.array([r[3] for r in nodes], dtype=str),
+                np.array([r[4] for r in nodes], dtype=np.int64),
+                votes,
+                np.array([r[5] for r in nodes], dtype=float),
+                features,
+                {(int(i), int(j)) for i, j in edges},
+                np.array([math.nan if r[7] is None else r[7] for r in nodes], dtype=float),
+            )
 
     # ------------------------------------------------------------------- writes
     def save(
@@ -481,36 +520,46 @@ class PlaceDatabase:
     def merged_base_points(self, place: str) -> list[int]:
         """The ids of the base points merged into a place, in the order they were merged (saves logged without an
         id are left out); [] for a place not stored."""
-        rows = self._conn.execute(
-            "SELECT s.base_point FROM scene_models s JOIN places p ON p.id = s.place_id"
-            " WHERE p.name = ? AND s.base_point IS NOT NULL AND s.merged > 0 ORDER BY s.id",
-            (place,),
-        ).fetchall()
-        return [int(r[0]) for r in rows]
+        with self._reading(f"the scene models of place {place!r}"):
+            rows = self._conn.execute(
+                "SELECT s.base_point FROM scene_models s JOIN places p ON p.id = s.place_id"
+                " WHERE p.name = ? AND s.base_point IS NOT NULL AND s.merged > 0 ORDER BY s.id",
+                (place,),
+            ).fetchall()
+            return [int(r[0]) for r in rows]
 
     def last_base_pose(self, place: str) -> tuple[float, float, float] | None:
         """(x, y, yaw) of the base in the place frame at the last merge that logged one; None when none did."""
-        row = self._conn.execute(
-            "SELECT s.base_x, s.base_y, s.base_yaw FROM scene_models s JOIN places p ON p.id = s.place_id"
-            " WHERE p.name = ? AND s.base_x IS NOT NULL ORDER BY s.id DESC LIMIT 1",
-            (place,),
-        ).fetchone()
-        return None if row is None else (float(row[0]), float(row[1]), float(row[2]))
+        with self._reading(f"the scene models of place {place!r}"):
+            row = self._conn.execute(
+                "SELECT s.base_x, s.base_y, s.base_yaw FROM scene_models s JOIN places p ON p.id = s.place_id"
+                " WHERE p.name = ? AND s.base_x IS NOT NULL ORDER BY s.id DESC LIMIT 1",
+                (place,),
+            ).fetchone()
+            return None if row is None else (float(row[0]), float(row[1]), float(row[2]))
 
     # ----------------------------------------------------------------- missions
     def mission(self, place: str) -> dict | None:
         """The operator's mission over a place: base_points (list), arrived_at (int or None), status, started,
         updated; None when no mission was started there."""
-        row = self._conn.execute(
-            "SELECT base_points, arrived_at, status, started, updated FROM missions WHERE place = ?", (place,)
-        ).fetchone()
+        with self._reading(f"the mission of place {place!r}"):
+            row = self._conn.execute(
+                "SELECT base_points, arrived_at, status, started, updated FROM missions WHERE place = ?", (place,)
+            ).fetchone()
         if row is None:
             return None
         try:
-            base_points = [int(b) for b in json.loads(row[0])]
+            base_points = json.loads(row[0])
         except (ValueError, TypeError) as e:
             reason = f"mission of place {place!r}: base_points is not a list of ids ({e})"
             raise DatabaseError(self.path, reason) from None
+        # set_mission stores a list of ints: anything else (a float, inf, a dict) is corrupt, not an id to round
+        if not isinstance(base_points, list) or not all(type(b) is int for b in base_points):
+            reason = f"mission of place {place!r}: base_points is not a list of ids ({str(base_points)[:60]})"
+            raise DatabaseError(self.path, reason)
+        if (row[1] is not None and type(row[1]) is not int) or row[2] not in MISSION_STATUSES:
+            reason = f"mission of place {place!r}: arrived_at {row[1]!r} or status {row[2]!r} is not of its kind"
+            raise DatabaseError(self.path, reason)
         return dict(base_points=base_points, arrived_at=row[1], status=row[2], started=row[3], updated=row[4])
 
     def set_mission(
@@ -567,5 +616,7 @@ class PlaceDatabase:
         """Write the SPM as JSON {place, scene_models, feature_dim, nodes: [...], edges: [[i, j], ...]}, atomically."""
         graph = self.load(place)
         _, feature_dim, scene_models, updated = self._place_row(place)
+        if not all(isinstance(v, (int, float)) for v in (scene_models, updated)):  # not JSON's otherwise
+            raise DatabaseError(self.path, f"place {place!r}: scene_models {scene_models!r} or updated {updated!r}")
         meta = dict(place=place, scene_models=scene_models, updated=updated, feature_dim=feature_dim)
         return write_graph(path, graph, **meta)

@@ -52,8 +52,13 @@ class FixationInputs(NamedTuple):
 def fixation_inputs(msg) -> FixationInputs:
     """add_fixation's inputs from an object_recognition/LabelledCandidateArray (read by field name, so this module
     needs no message classes): features only when every candidate has one of one size; ranges NaN where a message
-    recorded before ranges existed has none; extents from each candidate's bbox, area and solid angle."""
+    recorded before ranges existed has none; extents from each candidate's bbox, area and solid angle. ValueError
+    (one line) for a candidate whose direction is not finite or off the sphere (|pan| > pi, |tilt| > pi / 2)."""
     cands = msg.candidates
+    for k, c in enumerate(cands):  # NaN or off-sphere directions spoil the tracks' means and the merge
+        pan, tilt = c.candidate.pan, c.candidate.tilt
+        if not (abs(pan) <= math.pi and abs(tilt) <= math.pi / 2):
+            raise ValueError(f"candidate {k}: direction ({pan}, {tilt}) rad is off the viewing sphere")
     feats = [list(c.feature) for c in cands]
     features = np.array(feats, dtype=float) if cands and all(len(f) == len(feats[0]) > 0 for f in feats) else None
     return FixationInputs(

@@ -11,6 +11,8 @@ The SPM is drawn in the place frame, a base point's SSM in base_link; :func:`mat
 
 from __future__ import annotations
 
+import json
+import math
 from collections import Counter
 
 import numpy as np
@@ -56,8 +58,12 @@ def graph_to_msg(graph: SceneGraph, place: str, kind: int, base_point: int, fram
 
 
 def graph_from_msg(msg: SceneGraphMsg) -> SceneGraph:
-    """A SceneGraph from a message (no features; each node's votes: its observations for its label)."""
+    """A SceneGraph from a message (no features; each node's votes: its observations for its label). ValueError (one
+    line) for a node whose direction is not finite or off the viewing sphere, or an edge naming no node."""
     n = len(msg.nodes)
+    for k, x in enumerate(msg.nodes):  # SceneGraph takes any direction: registration and merges then give NaN
+        if not (abs(x.pan) <= math.pi and abs(x.tilt) <= math.pi / 2):
+            raise ValueError(f"node {k}: direction ({x.pan}, {x.tilt}) rad is off the viewing sphere")
     return SceneGraph(
         np.array([[x.pan, x.tilt] for x in msg.nodes], dtype=float).reshape(n, 2),
         [x.label for x in msg.nodes],
@@ -68,6 +74,27 @@ def graph_from_msg(msg: SceneGraphMsg) -> SceneGraph:
         {(int(e.source), int(e.target)) for e in msg.edges},
         [x.range for x in msg.nodes],
     )
+
+
+def merged_count(msg: SceneGraphMsg) -> int:
+    """The base points merged into the place of an spm/graph message (an SPM's base_point); ValueError (one line)
+    for a graph of another kind (an SSM's base_point is its id, not a count)."""
+    if msg.kind != SceneGraphMsg.SPM:
+        raise ValueError(f"a scene graph of kind {msg.kind}, not an SPM ({SceneGraphMsg.SPM})")
+    return int(msg.base_point)
+
+
+def renamed_labels(data: str) -> tuple[str, str]:
+    """(old, new) of a learning/renamed message's JSON, {"old": ..., "new": ...}: two different, non-empty class
+    names; ValueError (one line) otherwise."""
+    try:
+        names = json.loads(data)
+        old, new = names["old"], names["new"]
+    except (ValueError, KeyError, TypeError, IndexError, RecursionError) as err:  # RecursionError: nested deep
+        raise ValueError(f"not a JSON object with old and new: {type(err).__name__} {err}") from None
+    if not (isinstance(old, str) and isinstance(new, str) and old and new and old != new):
+        raise ValueError(f"old and new must be two different class names, got {repr(old)[:40]} and {repr(new)[:40]}")
+    return old, new
 
 
 def _marker(ns: str, mid: int, kind: int, frame_id: str, stamp, scale, rgba) -> Marker:

@@ -80,6 +80,22 @@ class Candidates:
         return Candidates(self.directions[mask], self.angular_radius[mask], self.solid_angle[mask], self.ids[mask])
 
 
+# What a candidate's geometry may be: a direction on the sphere, an extent from about a pixel to the whole sphere
+# (rho or a closer to 0 overflows 1 / rho^2 and 1 / a into NaN targets).
+CANDIDATE_RANGES = {
+    "pan": (-math.pi, math.pi),
+    "tilt": (-math.pi / 2, math.pi / 2),
+    "angular_radius": (1e-6, math.pi),
+    "solid_angle": (1e-12, 4 * math.pi),
+}
+
+
+def usable_candidate(pan: float, tilt: float, angular_radius: float, solid_angle: float) -> bool:
+    """Each within CANDIDATE_RANGES (NaN is not): what a candidate from a message must be for the APF."""
+    values = {"pan": pan, "tilt": tilt, "angular_radius": angular_radius, "solid_angle": solid_angle}
+    return all(lo <= values[k] <= hi for k, (lo, hi) in CANDIDATE_RANGES.items())
+
+
 def candidate_weights(tilt, solid_angle) -> np.ndarray:
     """Unnormalised weights w = 1 / (exp(|tilt|) * a): near-horizon and small candidates weigh more."""
     return 1.0 / (np.exp(np.abs(np.asarray(tilt, dtype=float))) * np.asarray(solid_angle, dtype=float))
