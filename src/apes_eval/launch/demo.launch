@@ -14,6 +14,7 @@
   <arg name="database" default="$(arg out_dir)/places.db" doc="the place database the mission's place model goes to"/>
   <arg name="record" default="false" doc="true: record the mission to out_dir/mission.bag (rosbag, lz4)"/>
   <arg name="learning" default="false" doc="true: the learner turns unknown candidates into new classes (out_dir/unknown, out_dir/learning)"/>
+  <arg name="cluster_min_size" default="0" doc="learning: members that make a cluster a class; 0 = learning.yaml's"/>
   <arg name="record_depth" default="true"
        doc="with record: the depth image too, so that ./apes eval discovery --bag cuts at range jumps as the node did"/>
   <arg name="hold_s" default="0.0" doc="once the outputs are written, keep everything (rviz too) up this long"/>
@@ -37,6 +38,7 @@
   </include>
   <rosparam param="exploration/tilt_limits_deg" subst_value="true">$(arg tilt_limits_deg)</rosparam>
   <param if="$(eval arg('max_movements') != 0)" name="exploration/max_movements" value="$(arg max_movements)"/>
+  <param if="$(eval arg('cluster_min_size') != 0)" name="learner/cluster_min_size" value="$(arg cluster_min_size)"/>
 
   <!-- The recording: spm/config/recorded_topics.yaml's topics (ground truth included, for offline evaluation);
        /apes/mission_info comes from demo_mission (the scene, its YAML, parameters, code revision). -->

@@ -8,12 +8,14 @@ import pytest
 from apes_eval.faults import (
     DISK_KINDS,
     KINDS,
+    LEARNER_KIND,
     NODES,
     OFFLINE_KINDS,
     STALLS,
     DatabaseVolume,
     _clock_s,
     compare,
+    learning_records,
     schedule,
 )
 from spm.database import PlaceDatabase
@@ -32,7 +34,8 @@ def test_the_schedule_holds_every_live_kind_and_node_once_seeded_and_spaced():
     kinds = Counter(f.kind for f in faults)
     assert kinds["node_killed"] == 2 * len(NODES)  # every node once in each of the two rounds
     assert Counter(f.target for f in faults if f.kind == "node_killed") == Counter({n: 2 for n in NODES})
-    assert set(kinds) == set(KINDS) - set(OFFLINE_KINDS) and all(kinds[k] == 1 for k in STALLS)
+    scheduled = set(KINDS) - set(OFFLINE_KINDS) - {LEARNER_KIND}  # the learner's waits for its first retraining
+    assert set(kinds) == scheduled and all(kinds[k] == 1 for k in STALLS)
     times = [f.at_s for f in faults]
     assert times == sorted(times) and 25.0 <= times[0] and times[-1] <= 300.0
     assert min(b - a for a, b in zip(times, times[1:], strict=False)) >= 3.0  # 4 s slots, up to 1 s jitter
@@ -101,6 +104,73 @@ def test_a_full_database_volume_refuses_a_save_and_takes_it_once_freed(tmp_path)
             volume.unmount(keep=tmp_path / "lost.db")
 
 
+def test_a_database_on_a_disk_that_fails_read_only_saves_again_once_it_is_repaired(tmp_path):
+    from spm.database import DatabaseError
+
+    volume, why = DatabaseVolume.mount(tmp_path / "vol")
+    if volume is None:
+        pytest.skip(why)
+    try:
+        db_path = volume.folder / "places.db"
+        db = PlaceDatabase(db_path)
+        db.save("lab", graph(3), base_point=0)
+        volume.read_only()
+        with pytest.raises(DatabaseError, match="not written") as err:
+            db.save("lab", graph(4), base_point=1)
+        assert "\n" not in str(err.value)
+        # the refused write let go of the files: the disk unmounts (a held file would keep it busy)
+        assert volume.repair(timeout_s=5.0) is not None
+        db.save("lab", graph(4), base_point=1)  # opened again on the repaired disk
+        assert db.merged_base_points("lab") == [0, 1]
+        db.close()
+        volume.read_only()
+        with pytest.raises(DatabaseError) as err:  # a read-only disk: a read-write open fails, in one line
+            PlaceDatabase(db_path)
+        assert "\n" not in str(err.value)
+    finally:
+        keep = tmp_path / "kept" / "places.db"
+        keep.parent.mkdir()
+        volume.unmount(keep=keep)
+    assert PlaceDatabase(keep, read_only=True).merged_base_points("lab") == [0, 1]  # nothing lost
+
+
+def test_a_released_database_whose_file_went_is_not_created_again(tmp_path):
+    from spm.database import DatabaseError
+
+    db = PlaceDatabase(tmp_path / "places.db")
+    db.save("lab", graph(3), base_point=0)
+    db.release()
+    assert db.merged_base_points("lab") == [0]  # opened again at the next use
+    db.release()
+    for f in tmp_path.glob("places.db*"):  # as a disk unmounted leaves its empty mount point
+        f.unlink()
+    with pytest.raises(DatabaseError, match="not created again"):
+        db.save("lab", graph(3), base_point=1)
+    assert not (tmp_path / "places.db").exists()
+    db.close()
+
+
 def test_the_clock_read_from_rostopic_echo():
     assert _clock_s("clock: \n  secs: 1766649600\n  nsecs: 500000000\n---\n") == 1766649600.5
     assert _clock_s("") is None and _clock_s("clock:\n  secs: x\n  nsecs: 0\n") is None
+
+
+def test_the_learners_records_count_a_cluster_learned_twice_and_a_bundle_that_does_not_load(tmp_path):
+    import json
+
+    from object_recognition.bundle import DEFAULT_BUNDLE
+
+    lines = [
+        {"cluster": 0, "name": "new_object_1", "accepted": True, "bundle": str(DEFAULT_BUNDLE)},
+        {"cluster": 1, "name": "new_object_2", "accepted": False, "bundle": str(tmp_path / "rejected")},
+        {"cluster": 2, "name": "new_object_2", "accepted": True, "bundle": str(tmp_path / "gone")},
+        {"cluster": 0, "name": "new_object_3", "accepted": True, "bundle": str(DEFAULT_BUNDLE)},
+    ]
+    (tmp_path / "ledger.jsonl").write_text("".join(json.dumps(e) + "\n" for e in lines) + '{"cluster": 3, "na')
+    assert learning_records(tmp_path) == {"learned": 3, "refused": 1, "clusters_twice": 1, "bundles_unloadable": 1}
+    assert learning_records(tmp_path / "none") == {
+        "learned": 0,
+        "refused": 0,
+        "clusters_twice": 0,
+        "bundles_unloadable": 0,
+    }

@@ -72,16 +72,18 @@ def write_bag(path, n=12, big=2, unsure=3):
                 P=np.zeros(12), binning_x=0, binning_y=0, roi=roi,
             )  # fmt: skip
             rgb = np.full((120, 160, 3), 100 + 10 * (k % 2), np.uint8)
+            # the camera frame came a moment before the fixation; the recogniser stamps the labels with its stamp
+            shot = Header(seq=k, stamp=Time(sec=int(t) - 1, nanosec=950_000_000), frame_id="camera_optical_frame")
             fix = Fix(
                 header=header, index=k, base_point=0, pan=0.0, tilt=0.0, source="apf",
-                uninhibited_ids=np.zeros(0, np.uint32), candidates=cands, image=image(header, rgb), camera_info=info,
+                uninhibited_ids=np.zeros(0, np.uint32), candidates=cands, image=image(shot, rgb), camera_info=info,
             )  # fmt: skip
             feature = axes[k % 2] + rng.normal(0, 0.05, F).astype(np.float32)
             labelled = [LC(candidate=cands[0], label="unknown", probability=0.9, feature=feature),
                         LC(candidate=cands[1], label="chair", probability=0.9, feature=feature)]  # fmt: skip
             if k < unsure:  # the chair called unknown, the model unsure between classes: not stored
                 labelled.append(LC(candidate=cands[1], label="unknown", probability=0.4, feature=feature))
-            msg = LCA(header=header, fixation_index=k, base_point=0, backbone="mobilenet_v2", candidates=labelled)
+            msg = LCA(header=shot, fixation_index=k, base_point=0, backbone="mobilenet_v2", candidates=labelled)
             w.write(c_fix, int(t * 1e9), ts.serialize_ros1(fix, Fix.__msgtype__))
             w.write(c_lab, int(t * 1e9) + 1000, ts.serialize_ros1(msg, LCA.__msgtype__))
 

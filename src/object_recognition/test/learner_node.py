@@ -41,7 +41,8 @@ def fixation(i):
     img, (x, y, w, h) = novel_image(i)
     msg = Fixation(index=i, base_point=0, pan=0.0, tilt=0.0)
     msg.header.stamp, msg.header.frame_id = rospy.Time.now(), "base_link"
-    msg.image = image_msg(img, "rgb8", msg.header.stamp, "camera_optical_frame")
+    # the camera frame came a moment before the fixation, as in the exploration node's (the labels carry its stamp)
+    msg.image = image_msg(img, "rgb8", msg.header.stamp - rospy.Duration(0.05), "camera_optical_frame")
     # no range: the size rule keeps it (a candidate without depth)
     cand = ObjectCandidate(id=i, bbox=RegionOfInterest(x_offset=x, y_offset=y, width=w, height=h), range=float("nan"))
     msg.candidates.append(cand)

@@ -11,10 +11,15 @@ again while the faults of a seeded schedule are injected from outside, as they h
 - camera_stalled, recognizer_slow, spm_stalled, exploration_stalled, discovery_stalled: the process stopped
   (SIGSTOP) for a few seconds, then continued;
 - corrupt_bundle_reload: recognizer/load_bundle asked to load a truncated bundle: refused, the old model serves;
+- learner_killed_learning: the learner SIGKILLed as it takes up a complete cluster (its "learning" event) and
+  trains: back, it learns that cluster again, once (one ledger line), and the recogniser serves on;
 - database_full: the place database's disk filled up from before the next base point's end until 15 s after
   it, then freed: the base point's merge is stored, on the full disk where SQLite finds room, else once it has
-  room (the faulted run's database lies on a small tmpfs of its own for this, so root only; elsewhere the kind is
-  reported as skipped, with why);
+  room (the faulted run's database lies on a small ext4 image of its own for this, so root and a loop device
+  only; elsewhere the kind is reported as skipped, with why);
+- database_read_only: the place database's disk fails into read-only (ext4 on an I/O error) before the next base
+  point's end; once the spm node, its save refused, has let go of the file, the disk is unmounted, checked and
+  mounted again (as an operator does): the merge must then be stored (the same volume, root and a loop device);
 - corrupt_bag: the mission's bag truncated and replayed offline (./apes eval spm --bag): a one-line error, exit 2;
 - clock_jump: the mission's bag replayed (replay.launch, simulated time) while /clock is set a minute back for a
   second, mid-replay (as a bag replayed with --loop does): the replay merges every base point the bag ends, and
@@ -24,7 +29,8 @@ A fault is recovered when what it hit is alive again (a killed node under a new 
 still ends with every base point merged, for the two refusals the refusal is clean, and for the full disk the
 merge lands in the database. Records: the base points the reference stored in its place database; lost_records
 are those the faulted run's database lacks, corrupted_records those it holds but cannot load, or 1 when its
-integrity check fails.
+integrity check fails, plus the learner's: clusters the faulted run's ledger holds twice and accepted bundles of it
+that do not load (both runs learn, LEARNING_ARGS; "learning" in the result has each run's classes).
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ NODES = (
     "head_controller",
     "arduino_bridge",
     "robot_state_publisher",
+    "learner",
 )
 STALLS = {  # kind -> the node stopped
     "camera_stalled": "sim_camera",
@@ -63,13 +70,17 @@ STALLS = {  # kind -> the node stopped
     "discovery_stalled": "discovery",
 }
 LIVE_KINDS = ("firmware_reset", "serial_port_vanished", "serial_garbage", "host_silent", "corrupt_bundle_reload")
-DISK_KINDS = ("database_full",)  # need a volume of their own for the database (DatabaseVolume)
+LEARNER_KIND = "learner_killed_learning"  # at the learner's first retraining, beside the schedule's faults
+DISK_KINDS = ("database_full", "database_read_only")  # need a volume of their own for the database (DatabaseVolume)
 OFFLINE_KINDS = ("corrupt_bag", "clock_jump")  # on the faulted mission's bag, after it
-KINDS = ("node_killed", *LIVE_KINDS, *STALLS, *DISK_KINDS, *OFFLINE_KINDS)
+KINDS = ("node_killed", *LIVE_KINDS, LEARNER_KIND, *STALLS, *DISK_KINDS, *OFFLINE_KINDS)
 SIMULATOR = "simavr_head/pantilt_sim"  # the simulated Arduino: simavr running the firmware, under its node
 FULL_AFTER_DONE_S = 15.0  # the disk stays full this long after a base point's end: its merge's save fails
 VOLUME_MB = 64
 CLOCK_BACK_S = 60  # the clock jump's size
+# both runs learn (the learner among the nodes); clusters of 12 complete early in the lab's first mission, so the
+# learner killed at its first retraining has the rest of the run to learn that cluster again
+LEARNING_ARGS = ("learning:=true", "cluster_min_size:=12")
 GARBAGE = b"\x00\xffnoise!" + b"$PTTGT,-8000,80" + b"$PTTGT," + b"9" * 120 + b"\r\n" + b"$PTSTOP*00\r\n"
 
 
@@ -138,26 +149,54 @@ def compare(reference: Path, faulted: Path) -> dict[str, Any]:
 
 
 class DatabaseVolume:
-    """A small tmpfs of the faulted run's own for its place database, so that its disk can be filled without
-    filling the machine's. Mounting needs root: mount() gives None and why where it cannot."""
+    """A small ext4 file system of the faulted run's own (an image on a loop device) for its place database, so that
+    its disk can be filled, or fail into read-only as ext4 does on an I/O error (errors=remount-ro), without
+    touching the machine's. Mounting needs root and a loop device: mount() gives None and why where it cannot."""
 
-    def __init__(self, folder: Path):
-        self.folder = folder
+    def __init__(self, folder: Path, image: Path, device: str):
+        self.folder, self.image, self.device = folder, image, device
         self.filler = folder / "filler"
 
     @classmethod
     def mount(cls, folder: Path) -> tuple[DatabaseVolume | None, str]:
         folder.mkdir(parents=True, exist_ok=True)
         if os.geteuid() != 0:
-            return None, "mounting a tmpfs for the database needs root"
-        proc = subprocess.run(
-            ["mount", "-t", "tmpfs", "-o", f"size={VOLUME_MB}m", "apes_faults", str(folder)],
-            capture_output=True,
-            text=True,
-        )
-        if proc.returncode != 0:
-            return None, f"cannot mount a tmpfs: {proc.stderr.strip() or proc.returncode}"
-        return cls(folder), ""
+            return None, "mounting a file system for the database needs root"
+        image = folder.with_name(folder.name + ".img")
+        with image.open("wb") as f:
+            f.truncate(VOLUME_MB << 20)
+        for cmd in (["mkfs.ext4", "-q", "-F", "-m", "0", str(image)], cls._mount_cmd(image, folder)):
+            try:
+                proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+            except (OSError, subprocess.TimeoutExpired) as err:
+                return None, f"{cmd[0]}: {err}"
+            if proc.returncode != 0:
+                image.unlink(missing_ok=True)
+                return None, f"{' '.join(cmd[:2])}: {proc.stderr.strip() or proc.returncode}"
+        device = subprocess.run(["findmnt", "-n", "-o", "SOURCE", str(folder)], capture_output=True, text=True)
+        return cls(folder, image, device.stdout.strip()), ""
+
+    @staticmethod
+    def _mount_cmd(image: Path, folder: Path) -> list[str]:
+        return ["mount", "-o", "loop,errors=remount-ro", str(image), str(folder)]
+
+    def read_only(self) -> None:
+        """The file system fails as on an I/O error: ext4 makes it read-only at once (emergency_ro), open files
+        included; only unmounting, repairing and mounting it again (repair) makes it writable."""
+        Path("/sys/fs/ext4", Path(self.device).name, "trigger_fs_error").write_text("apes faults: read-only\n")
+
+    def repair(self, timeout_s: float) -> float | None:
+        """What an operator does for a failed disk: unmount it once no process holds a file on it (retried until
+        timeout_s), check it (e2fsck) and mount it again. Seconds until it unmounted; None when it stayed busy."""
+        t0 = time.monotonic()
+        while subprocess.run(["umount", str(self.folder)], capture_output=True).returncode != 0:
+            if time.monotonic() - t0 > timeout_s:
+                return None
+            time.sleep(0.5)
+        unmounted_s = time.monotonic() - t0
+        subprocess.run(["e2fsck", "-f", "-y", str(self.image)], capture_output=True)
+        subprocess.run(self._mount_cmd(self.image, self.folder), capture_output=True, check=True)
+        return unmounted_s
 
     def fill(self) -> int:
         """Write the volume full (until ENOSPC); returns the bytes written."""
@@ -185,10 +224,14 @@ class DatabaseVolume:
 
     def unmount(self, keep: Path) -> None:
         """The database's files copied to keep (places.db and its -wal, -shm), then the volume unmounted."""
-        self.free()
+        try:
+            self.free()
+        except OSError:  # read-only: the filler stays on the image, which goes
+            pass
         for f in self.folder.glob("places.db*"):
             shutil.copy2(f, keep.parent / f.name.replace("places.db", keep.name, 1))
         subprocess.run(["umount", str(self.folder)], capture_output=True)
+        self.image.unlink(missing_ok=True)
 
 
 def merged_count(db_path: Path) -> int:
@@ -231,6 +274,13 @@ def _disk_full(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover
     # SQLite may take a save on a full disk (its write-ahead log reuses its pages after a checkpoint): then the
     # merge is stored already; else it must be once the disk has room
     fault.details.update(saved_while_full=during > before)
+    _await_merge_stored(launch, fault, db, before, spm, recover_s, "of room")
+
+
+def _await_merge_stored(
+    launch: DemoLaunch, fault: Fault, db: Path, before: int, spm: list[int], recover_s: float, since: str
+) -> None:
+    """fault recovered once db holds more merged base points than before, within recover_s."""
     deadline = time.monotonic() + recover_s
     while time.monotonic() < deadline:
         if merged_count(db) > before:
@@ -239,7 +289,107 @@ def _disk_full(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover
             fault.recovered = True
             return
         time.sleep(1.0)
-    fault.recovered, fault.note = False, f"the base point's merge not stored within {recover_s:.0f} s of room"
+    fault.recovered, fault.note = False, f"the base point's merge not stored within {recover_s:.0f} s {since}"
+
+
+def _disk_read_only(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover_s: float) -> None:
+    """The database's disk fails read-only before the next base point's end; once the spm node, refused, has let
+    go of its files, the disk is repaired and mounted again: the merge must then land in the database."""
+    db = volume.folder / "places.db"
+    spm = launch.pids("spm")
+    before = merged_count(db)
+    t0 = time.monotonic()
+    volume.read_only()
+    done = _next_done(launch, timeout_s=300.0)
+    unmounted_s = volume.repair(timeout_s=120.0)  # busy until the node's save failed and it released the file
+    fault.details = {"base_point_ended": done, "read_only_s": round(time.monotonic() - t0, 1)}
+    if unmounted_s is None:
+        fault.recovered, fault.note = False, "the database's files still held 120 s after the base point's end"
+        return
+    if not done:
+        fault.recovered, fault.note = bool(spm) and launch.pids("spm") == spm, "no base point ended while read-only"
+        return
+    fault.details.update(unmounted_after_s=round(unmounted_s, 1))
+    _await_merge_stored(launch, fault, db, before, spm, recover_s, "of the repair")
+
+
+def _learner_killed_learning(launch: DemoLaunch, fault: Fault, recover_s: float, wait_s: float = 400.0) -> None:
+    """SIGKILL the learner at its next "learning" event (it trains a class then), then wait for it to be back and
+    for the ledger to hold that cluster once."""
+    from object_recognition.learning import read_ledger
+
+    folder = launch.out / "learning"
+    t0 = time.monotonic()
+    while launch.alive() and time.monotonic() - t0 < 60.0:  # the launch's master up
+        try:
+            if launch.ros("rostopic", "list", timeout=5.0).returncode == 0:
+                break
+        except subprocess.TimeoutExpired:
+            pass
+        time.sleep(1.0)
+    watch = subprocess.Popen(
+        ["rostopic", "echo", "-p", "/learning/events"], env=launch.env, stdout=subprocess.PIPE, text=True
+    )
+    timer = threading.Timer(wait_s, watch.kill)
+    timer.start()
+    cluster, killed = None, []
+    try:
+        for line in watch.stdout:
+            if '"event": "learning"' in line:
+                killed = launch.pids("learner")
+                for pid in killed:
+                    _kill(pid)
+                cluster = json.loads(line.split(",", 1)[1])["cluster"]  # -p: stamp,data
+                fault.at_s = round(time.monotonic() - launch.t0, 1)
+                break
+    finally:
+        timer.cancel()
+        watch.kill()
+        watch.wait()
+    if cluster is None or not killed:
+        fault.recovered, fault.note = False, f"the learner took up no cluster within {wait_s:.0f} s"
+        return
+    fault.target = f"learner (cluster {cluster})"
+    # a training done before the kill landed would pass for one done again: say so
+    learned_before = any(int(e["cluster"]) == int(cluster) for e in read_ledger(folder))
+    t0 = time.monotonic()
+    deadline = t0 + recover_s
+    while time.monotonic() < deadline:
+        back = launch.pids("learner")
+        lines = [e for e in read_ledger(folder) if int(e["cluster"]) == int(cluster)]
+        if back and not set(back) & set(killed) and lines:
+            fault.details = {"learned_after_s": round(time.monotonic() - t0, 1), "ledger_lines": len(lines)}
+            fault.details.update(accepted=bool(lines[0]["accepted"]), learned_before_the_kill=learned_before)
+            fault.recovered = len(lines) == 1
+            fault.note = "" if fault.recovered else f"cluster {cluster} in {len(lines)} ledger lines"
+            return
+        time.sleep(0.5)
+    fault.recovered, fault.note = False, f"cluster {cluster} not learned again within {recover_s:.0f} s"
+
+
+def learning_records(folder: Path) -> dict[str, Any]:
+    """What a run's learner stored (its learning folder's ledger and bundles): classes learned and refused, clusters
+    in more than one ledger line, accepted bundles that do not load."""
+    from collections import Counter
+
+    from object_recognition.bundle import BundleError, load_bundle
+    from object_recognition.learning import read_ledger
+
+    entries = read_ledger(folder)
+    unloadable = 0
+    for e in entries:
+        if e["accepted"]:
+            try:
+                load_bundle(e["bundle"])
+            except (BundleError, OSError, ValueError):
+                unloadable += 1
+    per_cluster = Counter(int(e["cluster"]) for e in entries)
+    return {
+        "learned": sum(bool(e["accepted"]) for e in entries),
+        "refused": sum(not e["accepted"] for e in entries),
+        "clusters_twice": sum(n > 1 for n in per_cluster.values()),
+        "bundles_unloadable": unloadable,
+    }
 
 
 def _kill(pid: int) -> None:
@@ -276,10 +426,10 @@ def _inject(
     launch: DemoLaunch, fault: Fault, recover_s: float, stall_s: float, work: Path, volume: DatabaseVolume | None
 ) -> None:
     kind, target = fault.kind, fault.target
-    if kind == "database_full":
+    if kind in DISK_KINDS:
         if volume is None:
-            raise ValueError("database_full needs the database's own volume")
-        _disk_full(launch, fault, volume, recover_s)
+            raise ValueError(f"{kind} needs the database's own volume")
+        (_disk_full if kind == "database_full" else _disk_read_only)(launch, fault, volume, recover_s)
         return
     if kind in ("node_killed", "serial_port_vanished", "firmware_reset"):
         name = {"serial_port_vanished": "simavr_head", "firmware_reset": SIMULATOR}.get(kind, target)
@@ -327,6 +477,8 @@ def _inject(
         off = launch.ros("rostopic", "pub", "-1", "/head/mute", "std_msgs/Bool", "data: false")
         fault.recovered = on.returncode == 0 and off.returncode == 0
         fault.note = "" if fault.recovered else (on.stderr or off.stderr).strip()[-200:]
+    elif kind == "learner_killed_learning":
+        _learner_killed_learning(launch, fault, recover_s)
     elif kind == "corrupt_bundle_reload":
         bundle = _corrupt_bundle(work / "corrupt_bundle")
         reply = launch.ros("rosservice", "call", "/recognizer/load_bundle", f"bundle: '{bundle}'")
@@ -440,7 +592,7 @@ def run_faults(
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.monotonic()
     progress(f"faults: the fault-free reference ({missions} missions) in {out / 'reference'}")
-    ref = DemoLaunch(out / "reference", scene, missions, record=False)
+    ref = DemoLaunch(out / "reference", scene, missions, record=False, args=LEARNING_ARGS)
     ref_status = ref.wait(timeout_s)
     ref.stop()
     ref_missions = ref.missions()
@@ -456,7 +608,11 @@ def run_faults(
     for skip in skipped:
         progress(f"faults: {skip['kind']} skipped: {skip['why']}")
     faulted_db = out / "faulted" / "places.db"
-    run = DemoLaunch(out / "faulted", scene, missions, record=True, database=volume and volume.folder / "places.db")
+    database = volume and volume.folder / "places.db"
+    run = DemoLaunch(out / "faulted", scene, missions, record=True, database=database, args=LEARNING_ARGS)
+    learner_fault = Fault(0.0, LEARNER_KIND, "learner")
+    learner_worker = threading.Thread(target=inject, args=(run, learner_fault, recover_s, stall_s, work, volume))
+    learner_worker.start()
     try:
         for fault in faults:
             while time.monotonic() - run.t0 < fault.at_s and run.alive():
@@ -470,7 +626,10 @@ def run_faults(
             worker.join(recover_s + stall_s + 330.0)
         status = run.wait(max(timeout_s - (time.monotonic() - run.t0), 1.0))
     finally:
+        learner_worker.join(recover_s)  # the learner's cluster learned again before the launch stops
         run.stop()
+        learner_worker.join()
+        faults.append(learner_fault)
         if volume:
             volume.unmount(keep=faulted_db)
     got = run.missions()
@@ -483,6 +642,9 @@ def run_faults(
     progress("faults: the bag replayed with a jump back in simulated time")
     faults.append(clock_jump_fault(out / "faulted" / "mission.bag", work))
     figures = compare(out / "reference" / "places.db", faulted_db)
+    learning = {"reference": learning_records(out / "reference" / "learning")}
+    learning["faulted"] = learning_records(out / "faulted" / "learning")
+    broken_learning = learning["faulted"]["clusters_twice"] + learning["faulted"]["bundles_unloadable"]
     result = {
         "seed": seed,
         "scene": scene,
@@ -491,10 +653,11 @@ def run_faults(
         "kinds": len({f.kind for f in faults}),
         "recovered": sum(bool(f.recovered) for f in faults),
         "lost_records": figures["lost_records"],
-        "corrupted_records": figures["corrupted_records"],
+        "corrupted_records": figures["corrupted_records"] + broken_learning,
         "faulted_missions_ended": ended,
         "skipped": skipped,
         "records": {"reference": figures["reference"], "faulted": figures["faulted"]},
+        "learning": learning,
         "faults": [asdict(f) for f in faults],
         "wall_s": round(time.monotonic() - t_start, 1),
     }

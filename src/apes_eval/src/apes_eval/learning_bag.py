@@ -58,7 +58,8 @@ def learn_from_bag(
         raise ValueError(f"{bundle_of(info, bundle)}: no calibrated cluster_threshold")
     out = Path(out_dir)
     store = UnknownStore(out / "store", float(threshold), int(cluster_min_size))
-    images = {_stamp(msg.header): msg.image for _, msg in got[FIXATIONS]}  # converted when a crop needs one
+    # by the image's stamp, as the recogniser stamps a fixation's labelled candidates; converted when a crop needs one
+    images = {_stamp(msg.image.header): msg.image for _, msg in got[FIXATIONS]}
     margin = float(b.meta.get("crop_margin", 0.15))
     rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)
     stats = {

@@ -15,7 +15,7 @@ import socket
 import subprocess
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from apes_common.processes import interrupt
@@ -52,8 +52,9 @@ class DemoLaunch:
         head: str = "simavr",
         log_name="launch.log",
         database: Path | None = None,
+        args: Sequence[str] = (),
     ):
-        """database: the place database (None: out/places.db)."""
+        """database: the place database (None: out/places.db); args: more of demo.launch's (name:=value)."""
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
         port = free_port()
@@ -62,6 +63,7 @@ class DemoLaunch:
         self.cmd += [f"missions:={missions}", f"record:={'true' if record else 'false'}", f"head:={head}"]
         if database is not None:
             self.cmd.append(f"database:={database}")
+        self.cmd += list(args)
         self.log = open(self.out / log_name, "w")  # noqa: SIM115 (closed in stop)
         self.proc = subprocess.Popen(self.cmd, stdout=self.log, stderr=subprocess.STDOUT, env=self.env)
         self.t0 = time.monotonic()

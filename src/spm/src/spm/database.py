@@ -205,6 +205,11 @@ def check_file(path: str | Path, schema_version: int = SCHEMA_VERSION) -> int:
     return version
 
 
+# SQLite's primary result codes after which a write connection lets go of its files (PlaceDatabase.release):
+# SQLITE_READONLY, SQLITE_IOERR, SQLITE_CANTOPEN
+RELEASE_ON = (8, 10, 14)
+
+
 class PlaceDatabase:
     """Semantic place models stored in one SQLite file (WAL). Use as a context manager or call close()."""
 
@@ -217,31 +222,62 @@ class PlaceDatabase:
         self.migrations = list(MIGRATIONS if migrations is None else migrations)
         self.schema_version = len(self.migrations)
         self.read_only = read_only
+        self._handle: sqlite3.Connection | None = None
+        self._released = False  # let go of after a write the disk refused: opened again at the next use
         if read_only:
-            self._conn = self._open_read_only()
+            self._handle = self._open_read_only()
             return
+        self._open_for_writing(create=True)
+
+    def _open_for_writing(self, create: bool) -> None:
         if self.path.exists():
             check_file(self.path, self.schema_version)  # raises before anything is written
+        elif not create:  # a disk unmounted meanwhile leaves its mount point: a new database there hides the places
+            raise DatabaseError(self.path, "no such file any more: not created again")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            self._conn = sqlite3.connect(str(self.path), isolation_level=None, check_same_thread=False)
+            conn = sqlite3.connect(str(self.path), isolation_level=None, check_same_thread=False)
         except sqlite3.Error as e:
             raise DatabaseError(self.path, f"cannot open: {e}") from None
+        self._handle = conn
         try:
-            mode = self._conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
+            mode = conn.execute("PRAGMA journal_mode=WAL").fetchone()[0]
             if str(mode).lower() != "wal":
                 raise DatabaseError(self.path, f"cannot switch to WAL mode (journal_mode={mode})")
-            self._conn.execute("PRAGMA synchronous=FULL")
-            self._conn.execute("PRAGMA foreign_keys=ON")
-            self._conn.execute("PRAGMA busy_timeout=5000")
+            conn.execute("PRAGMA synchronous=FULL")
+            conn.execute("PRAGMA foreign_keys=ON")
+            conn.execute("PRAGMA busy_timeout=5000")
             self._migrate()
         except sqlite3.DatabaseError as e:  # damage quick_check let through shows when the schema is first parsed
-            self._conn.close()
+            conn.close()
+            self._handle = None
             raise DatabaseError(self.path, f"cannot open: {e}") from None
         except BaseException:
-            self._conn.close()
+            conn.close()
+            self._handle = None
             raise
+
+    @property
+    def _conn(self) -> sqlite3.Connection | None:
+        """The connection; one released after a refused write is opened again first (DatabaseError while the disk
+        still refuses)."""
+        if self._handle is None and self._released:
+            self._open_for_writing(create=False)
+            self._released = False
+        return self._handle
+
+    def release(self) -> None:
+        """Let go of the database's files without a checkpoint, after a write the disk refused (an I/O error, a
+        read-only disk): a disk that failed can then be unmounted, repaired and mounted again, and the next use
+        opens the file again. Nothing committed is lost: the file and its -wal hold every commit."""
+        if self._handle is not None:
+            try:
+                self._handle.close()
+            except sqlite3.Error:
+                pass
+            self._handle = None
+            self._released = True
 
     def _open_read_only(self) -> sqlite3.Connection:
         if not self.path.is_file():
@@ -281,8 +317,13 @@ class PlaceDatabase:
             conn.execute("COMMIT")
         except BaseException as e:
             if conn.in_transaction:
-                conn.execute("ROLLBACK")
+                try:
+                    conn.execute("ROLLBACK")
+                except sqlite3.Error:  # a failed disk: SQLite rolls back itself when it opens the file again
+                    pass
             if isinstance(e, sqlite3.Error):  # disk full, I/O error, locked: one line, nothing written
+                if getattr(e, "sqlite_errorcode", 0) & 0xFF in RELEASE_ON:
+                    self.release()
                 raise DatabaseError(self.path, f"not written: {e}") from None
             raise
         try:
@@ -306,18 +347,16 @@ class PlaceDatabase:
     def close(self) -> None:
         """Checkpoint the write-ahead log into the database file and close: the .db file alone then holds every
         place (a copy of it is whole). Closing twice does nothing."""
-        if self._conn is None:
+        self._released = False
+        conn, self._handle = self._handle, None
+        if conn is None:
             return
-        if self.read_only:
-            self._conn.close()
-            self._conn = None
-            return
-        try:
-            self._conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
-        except sqlite3.Error:  # a reader holds the log: SQLite checkpoints it when the last connection closes
-            pass
-        self._conn.close()
-        self._conn = None
+        if not self.read_only:
+            try:
+                conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            except sqlite3.Error:  # a reader holds the log: SQLite checkpoints it when the last connection closes
+                pass
+        conn.close()
 
     def __enter__(self) -> PlaceDatabase:
         return self
