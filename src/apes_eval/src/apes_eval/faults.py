@@ -603,7 +603,8 @@ def run_faults(
     work.mkdir(exist_ok=True)
     volume, why_not = DatabaseVolume.mount(out / "faulted_db")
     skipped = [] if volume else [{"kind": k, "why": why_not} for k in DISK_KINDS]
-    faults = schedule(seed, (25.0, 25.0 + missions * mission_s * 0.85), rounds=missions, disk=volume is not None)
+    # the faulted missions may run faster than the reference's slowest: the faults end well before they do
+    faults = schedule(seed, (25.0, 25.0 + missions * mission_s * 0.75), rounds=missions, disk=volume is not None)
     progress(f"faults: {len(faults)} live faults over ~{missions * mission_s:.0f} s, then the offline ones")
     for skip in skipped:
         progress(f"faults: {skip['kind']} skipped: {skip['why']}")
@@ -613,8 +614,9 @@ def run_faults(
     learner_fault = Fault(0.0, LEARNER_KIND, "learner")
     learner_worker = threading.Thread(target=inject, args=(run, learner_fault, recover_s, stall_s, work, volume))
     learner_worker.start()
-    try:
-        for fault in faults:
+
+    def inject_in_turn(kinds_here: list[Fault]) -> None:
+        for fault in kinds_here:
             while time.monotonic() - run.t0 < fault.at_s and run.alive():
                 time.sleep(0.2)
             if not run.alive():
@@ -624,11 +626,19 @@ def run_faults(
             worker = threading.Thread(target=inject, args=(run, fault, recover_s, stall_s, work, volume))
             worker.start()
             worker.join(recover_s + stall_s + 330.0)
+
+    # the disk faults last a base point or more: in turn on a thread of their own, so the others keep their moments
+    disk_worker = threading.Thread(target=inject_in_turn, args=([f for f in faults if f.kind in DISK_KINDS],))
+    disk_worker.start()
+    try:
+        inject_in_turn([f for f in faults if f.kind not in DISK_KINDS])
         status = run.wait(max(timeout_s - (time.monotonic() - run.t0), 1.0))
     finally:
-        learner_worker.join(recover_s)  # the learner's cluster learned again before the launch stops
+        for worker in (learner_worker, disk_worker):  # their merge or cluster landed before the launch stops
+            worker.join(recover_s)
         run.stop()
         learner_worker.join()
+        disk_worker.join()
         faults.append(learner_fault)
         if volume:
             volume.unmount(keep=faulted_db)
