@@ -124,7 +124,7 @@ def test_a_database_on_a_disk_that_fails_read_only_saves_again_once_it_is_repair
         assert db.merged_base_points("lab") == [0, 1]
         db.close()
         volume.read_only()
-        with pytest.raises(DatabaseError) as err:  # a read-only disk: a read-write open fails, in one line
+        with pytest.raises(DatabaseError, match="not opened for writing") as err:  # a read-only disk: one line
             PlaceDatabase(db_path)
         assert "\n" not in str(err.value)
     finally:

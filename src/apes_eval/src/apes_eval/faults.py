@@ -48,6 +48,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from apes_eval.replay import DemoLaunch
 
@@ -118,7 +119,9 @@ def stored_records(db_path: Path) -> tuple[dict[str, list[int]], bool, dict[str,
 
     if not db_path.is_file():
         return {}, True, {}
-    conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+    # immutable without a -wal beside it, as PlaceDatabase's read-only opens: a reading creates no -wal, no -shm
+    immutable = "" if Path(f"{db_path}-wal").exists() else "&immutable=1"
+    conn = sqlite3.connect(f"file:{quote(str(db_path.resolve()))}?mode=ro{immutable}", uri=True)
     try:
         ok = conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
     except sqlite3.Error:

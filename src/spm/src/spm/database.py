@@ -236,6 +236,13 @@ class PlaceDatabase:
             raise DatabaseError(self.path, "no such file any more: not created again")
         else:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+        # SQLite opens a file it cannot write read-only without a word: a read-only disk or file said here instead
+        # (opened for writing and closed, nothing written: ext4 failed into read-only shows only so)
+        if self.path.exists():
+            try:
+                os.close(os.open(self.path, os.O_WRONLY))
+            except OSError as e:
+                raise DatabaseError(self.path, f"not opened for writing: {e.strerror}") from None
         try:
             conn = sqlite3.connect(str(self.path), isolation_level=None, check_same_thread=False)
         except sqlite3.Error as e:
