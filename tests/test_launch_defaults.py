@@ -39,6 +39,9 @@ INTENDED = {
     ("apes_eval/launch/demo.launch", "max_movements"): (
         "0 leaves the exploration's configured value: the parameter is set only when the argument is not 0"
     ),
+    ("apes_eval/launch/demo.launch", "cluster_min_size"): (
+        "0 leaves learning.yaml's value: the parameter is set only when the argument is not 0"
+    ),
     ("apes_eval/launch/replay.launch", "database"): "a replay merges into a database of its own, in out_dir",
     ("apes_eval/launch/replay.launch", "place"): "a replay builds a place of its own, beside the recorded one",
     ("spm/launch/explore_place.launch", "head"): "the robot's head on its Arduino; head.launch's default is simulation",

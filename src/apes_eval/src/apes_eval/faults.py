@@ -76,6 +76,7 @@ DISK_KINDS = ("database_full", "database_read_only")  # need a volume of their o
 OFFLINE_KINDS = ("corrupt_bag", "clock_jump")  # on the faulted mission's bag, after it
 KINDS = ("node_killed", *LIVE_KINDS, LEARNER_KIND, *STALLS, *DISK_KINDS, *OFFLINE_KINDS)
 SIMULATOR = "simavr_head/pantilt_sim"  # the simulated Arduino: simavr running the firmware, under its node
+EXPLORE_AGAIN_S = 240.0  # a base point explored again: the mission's wait for its merge (60 s) and the exploration
 FULL_AFTER_DONE_S = 15.0  # the disk stays full this long after a base point's end: its merge's save fails
 VOLUME_MB = 64
 CLOCK_BACK_S = 60  # the clock jump's size
@@ -283,16 +284,21 @@ def _disk_full(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover
 def _await_merge_stored(
     launch: DemoLaunch, fault: Fault, db: Path, before: int, spm: list[int], recover_s: float, since: str
 ) -> None:
-    """fault recovered once db holds more merged base points than before, within recover_s."""
-    deadline = time.monotonic() + recover_s
-    while time.monotonic() < deadline:
+    """fault recovered once db holds more merged base points than before, within recover_s plus the time to explore
+    a base point again (a merge whose labels a restarted spm node lost is explored again: explore_again)."""
+    wait_s = recover_s + EXPLORE_AGAIN_S
+    t0 = time.monotonic()
+    while True:
+        ended = not launch.alive()
         if merged_count(db) > before:
-            fault.details.update(stored_after_s=round(recover_s - (deadline - time.monotonic()), 1))
+            fault.details.update(stored_after_s=round(time.monotonic() - t0, 1))
             fault.details.update(spm_restarted=launch.pids("spm") != spm)
             fault.recovered = True
             return
+        if ended or time.monotonic() - t0 > wait_s:
+            break
         time.sleep(1.0)
-    fault.recovered, fault.note = False, f"the base point's merge not stored within {recover_s:.0f} s {since}"
+    fault.recovered, fault.note = False, f"the base point's merge not stored within {wait_s:.0f} s {since}"
 
 
 def _disk_read_only(launch: DemoLaunch, fault: Fault, volume: DatabaseVolume, recover_s: float) -> None:
