@@ -3,16 +3,14 @@ with the message definition the bag carries; a bag whose state is another type (
 one-line error."""
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_types import typestore
 from rosbags.rosbag1 import Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from apes_eval.bag_eval import BagError, canonical_topics, eval_exploration_bag, exploring_base_point, open_bag
 
-MSG_DIR = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
 # (bag time s, state name, base point, fixations)
 STATES = [(1.0, "IDLE", 0, 0), (2.0, "EXPLORING", 1, 0), (2.5, "EXPLORING", 1, 1), (3.5, "DONE", 1, 2)]
 START_PAN_DEG = 10.0  # the head's pan when base point 1 starts
@@ -20,12 +18,7 @@ FIXATION_PANS_DEG = (20.0, 30.0)
 
 
 def _typestore():
-    ts = get_typestore(Stores.ROS1_NOETIC)
-    types = {}
-    for name in ("ObjectCandidate", "Fixation", "ExplorationState"):
-        types.update(get_types_from_msg((MSG_DIR / f"{name}.msg").read_text(), f"attentive_robot/msg/{name}"))
-    ts.register(types)
-    return ts
+    return typestore("attentive_robot/ObjectCandidate", "attentive_robot/Fixation", "attentive_robot/ExplorationState")
 
 
 def _header(ts, t):

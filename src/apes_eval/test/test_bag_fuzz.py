@@ -10,10 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_types import typestore as bag_typestore
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rosbags.rosbag1 import Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 import spm
 from apes_eval.bag_eval import (
@@ -31,19 +31,15 @@ from attentive_robot.discovery.pipeline import DiscoveryParams
 # bag_report reads spm/SceneGraph through spm.msg, in the devel space: the conftest's src path hides that half of spm
 spm.__path__ = pkgutil.extend_path(spm.__path__, "spm")
 
-MSG_DIR = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
 FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
 W, H = 40, 30  # the camera images, px
 INFO = {"scene": "lab", "topics": {}, "parameters": {"exploration": {"inhibition_radius_deg": 25.0}}}
 
 
 def typestore():
-    ts = get_typestore(Stores.ROS1_NOETIC)
-    types = {}
-    for name in ("ObjectCandidate", "Fixation", "ExplorationState"):
-        types.update(get_types_from_msg((MSG_DIR / f"{name}.msg").read_text(), f"attentive_robot/msg/{name}"))
-    ts.register(types)
-    return ts
+    return bag_typestore(
+        "attentive_robot/ObjectCandidate", "attentive_robot/Fixation", "attentive_robot/ExplorationState"
+    )
 
 
 def write_bag(path: Path, mission_info: str = json.dumps(INFO)) -> None:

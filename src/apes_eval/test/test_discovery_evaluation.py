@@ -314,18 +314,6 @@ def test_a_video_read_as_if_the_head_panned_moves_the_directions(tmp_path):
     assert panned["id_switches"] <= 2 and panned["mean_lifespan"] > 10
 
 
-def _register_candidate_types(ts):
-    """attentive_robot's ObjectCandidate(Array) and ExplorationState in a rosbags typestore, from the package's .msg
-    files."""
-    from rosbags.typesys import get_types_from_msg
-
-    msg_dir = Path(__file__).resolve().parents[2] / "attentive_robot" / "msg"
-    types = {}
-    for name in ("ObjectCandidate", "ObjectCandidateArray", "ExplorationState"):
-        types.update(get_types_from_msg((msg_dir / f"{name}.msg").read_text(), f"attentive_robot/msg/{name}"))
-    ts.register(types)
-
-
 def _write_mission_bag(
     path,
     frames,
@@ -345,15 +333,16 @@ def _write_mission_bag(
     None: a frame the node dropped), /discovery/candidates as the live node published them, their ranges
     live_ranges[i] (default: 1.5 m with depth images, NaN without); camera_ns: the camera driver's namespace (its
     topics rgb/image_raw, rgb/camera_info, depth_registered/image_raw under it)."""
+    from bag_types import typestore
     from rosbags.rosbag1 import Writer
-    from rosbags.typesys import Stores, get_typestore
 
-    ts = get_typestore(Stores.ROS1_NOETIC)
+    ts = typestore(
+        "attentive_robot/ObjectCandidate", "attentive_robot/ObjectCandidateArray", "attentive_robot/ExplorationState"
+    )
     Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
     Image, Info = ts.types["sensor_msgs/msg/Image"], ts.types["sensor_msgs/msg/CameraInfo"]
     Joints = ts.types["sensor_msgs/msg/JointState"]
     Roi = ts.types["sensor_msgs/msg/RegionOfInterest"]
-    _register_candidate_types(ts)
     State = ts.types["attentive_robot/msg/ExplorationState"]
     if candidates is not None:
         Cand, CandArray = (

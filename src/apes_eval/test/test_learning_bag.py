@@ -6,31 +6,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_types import typestore as bag_typestore
 from rosbags.rosbag1 import Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from apes_eval.learning_bag import learn_from_bag
 from object_recognition.bundle import DEFAULT_BUNDLE, load_bundle
 
-SRC = Path(__file__).resolve().parents[2]
 F = load_bundle(DEFAULT_BUNDLE).feature_size
 
 
-MESSAGES = [
-    ("attentive_robot", "ObjectCandidate"),
-    ("attentive_robot", "Fixation"),
-    ("object_recognition", "LabelledCandidate"),
-    ("object_recognition", "LabelledCandidateArray"),
-]
+MESSAGES = (
+    "attentive_robot/ObjectCandidate",
+    "attentive_robot/Fixation",
+    "object_recognition/LabelledCandidate",
+    "object_recognition/LabelledCandidateArray",
+)
 
 
 def typestore():
-    ts = get_typestore(Stores.ROS1_NOETIC)
-    types = {}
-    for pkg, name in MESSAGES:
-        types.update(get_types_from_msg((SRC / pkg / "msg" / f"{name}.msg").read_text(), f"{pkg}/msg/{name}"))
-    ts.register(types)
-    return ts
+    return bag_typestore(*MESSAGES)
 
 
 def write_bag(path, n=12, big=2, unsure=3):

@@ -48,7 +48,6 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
-from urllib.parse import quote
 
 from apes_eval.replay import DemoLaunch
 
@@ -120,18 +119,10 @@ def stored_records(db_path: Path) -> tuple[dict[str, list[int]], bool, dict[str,
 
     if not db_path.is_file():
         return {}, True, {}
-    # immutable without a -wal beside it, as PlaceDatabase's read-only opens: a reading creates no -wal, no -shm
-    immutable = "" if Path(f"{db_path}-wal").exists() else "&immutable=1"
-    conn = sqlite3.connect(f"file:{quote(str(db_path.resolve()))}?mode=ro{immutable}", uri=True)
-    try:
-        ok = conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
-    except sqlite3.Error:
-        ok = False
-    finally:
-        conn.close()
     records, broken = {}, {}
     try:
-        with PlaceDatabase(db_path, read_only=True) as db:
+        with PlaceDatabase(db_path, read_only=True) as db:  # creates nothing beside the file
+            ok = db.integrity_ok()
             for p in db.places():
                 records[p["name"]] = db.merged_base_points(p["name"])
                 try:
@@ -486,7 +477,7 @@ def _inject(
         off = launch.ros("rostopic", "pub", "-1", "/head/mute", "std_msgs/Bool", "data: false")
         fault.recovered = on.returncode == 0 and off.returncode == 0
         fault.note = "" if fault.recovered else (on.stderr or off.stderr).strip()[-200:]
-    elif kind == "learner_killed_learning":
+    elif kind == LEARNER_KIND:
         _learner_killed_learning(launch, fault, recover_s)
     elif kind == "corrupt_bundle_reload":
         bundle = _corrupt_bundle(work / "corrupt_bundle")

@@ -232,17 +232,16 @@ class PlaceDatabase:
     def _open_for_writing(self, create: bool) -> None:
         if self.path.exists():
             check_file(self.path, self.schema_version)  # raises before anything is written
-        elif not create:  # a disk unmounted meanwhile leaves its mount point: a new database there hides the places
-            raise DatabaseError(self.path, "no such file any more: not created again")
-        else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-        # SQLite opens a file it cannot write read-only without a word: a read-only disk or file said here instead
-        # (opened for writing and closed, nothing written: ext4 failed into read-only shows only so)
-        if self.path.exists():
+            # SQLite opens a file it cannot write read-only without a word: a read-only disk or file said here
+            # instead (opened for writing and closed, nothing written: ext4 failed into read-only shows only so)
             try:
                 os.close(os.open(self.path, os.O_WRONLY))
             except OSError as e:
                 raise DatabaseError(self.path, f"not opened for writing: {e.strerror}") from None
+        elif not create:  # a disk unmounted meanwhile leaves its mount point: a new database there hides the places
+            raise DatabaseError(self.path, "no such file any more: not created again")
+        else:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             conn = sqlite3.connect(str(self.path), isolation_level=None, check_same_thread=False)
         except sqlite3.Error as e:
@@ -399,6 +398,13 @@ class PlaceDatabase:
             raise UnknownPlaceError(place, known)
         return row
 
+    def integrity_ok(self) -> bool:
+        """SQLite's full integrity check of the file (slower than the quick check at open)."""
+        try:
+            return self._conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+        except sqlite3.Error:
+            return False
+
     def places(self) -> list[dict]:
         """Every stored place: name, nodes, edges, scene_models (merged into it), updated (Unix time), by name."""
         with self._reading("the places"):
@@ -446,15 +452,15 @@ class PlaceDatabase:
                 # checked before the array is made: a corrupt feature_dim must not allocate without bound
                 if not isinstance(feature_dim, int) or not 0 <= feature_dim <= MAX_FEATURE_DIM:
                     raise DatabaseError(self.path, f"place {place!r}: feature size {feature_dim!r}")
+                features = np.zeros((n, feature_dim))
                 for k, row in enumerate(nodes):
-                    if row[6] is not None and (not isinstance(row[6], bytes) or len(row[6]) != 4 * feature_dim):
+                    if row[6] is None:
+                        continue
+                    if not isinstance(row[6], bytes) or len(row[6]) != 4 * feature_dim:
                         raise DatabaseError(
                             self.path, f"place {place!r}: node {k}'s feature is not {feature_dim} floats"
                         )
-                features = np.zeros((n, feature_dim))
-                for k, row in enumerate(nodes):
-                    if row[6] is not None:
-                        features[k] = np.frombuffer(row[6], dtype="<f4")
+                    features[k] = np.frombuffer(row[6], dtype="<f4")
             return SceneGraph(
                 np.array([[r[1], r[2]] for r in nodes], dtype=float).reshape(n, 2),
                 np.array([r[3] for r in nodes], dtype=str),
