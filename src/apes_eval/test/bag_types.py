@@ -9,7 +9,7 @@ SRC = Path(__file__).resolve().parents[2]
 
 
 def typestore(*messages: str):
-    """Noetic's types plus each "pkg/Name" of messages, read from src/pkg/msg/Name.msg."""
+    """Noetic's types plus each "pkg/Name" of messages, read from that package's msg folder."""
     ts = get_typestore(Stores.ROS1_NOETIC)
     types = {}
     for message in messages:
