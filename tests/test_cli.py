@@ -456,6 +456,14 @@ def test_scene_random_writes_a_scene_that_loads_and_refuses_a_bad_seed(tmp_path)
     bad = apes("scene", "random", "--out", str(tmp_path / "x.yaml"))
     assert bad.returncode == 2 and bad.stdout == "" and "--seed" in bad.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "x.yaml").exists()
+    # an existing file is replaced only with --force
+    kept = tmp_path / "notes.txt"
+    kept.write_text("a user's notes\n")
+    refused = apes("scene", "random", "--seed", "11", "--out", str(kept))
+    assert refused.returncode == 2 and "exists: --force replaces it" in refused.stderr.strip().splitlines()[-1]
+    assert kept.read_text() == "a user's notes\n"
+    assert apes("scene", "random", "--seed", "11", "--out", str(kept), "--force").returncode == 0
+    assert kept.read_text() == out.read_text()
 
 
 @pytest.mark.parametrize(

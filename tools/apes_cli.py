@@ -649,6 +649,10 @@ def cmd_scene(args: argparse.Namespace) -> int:
     if args.seed is None or args.seed < 0:
         raise UsageError(f"scene random needs --seed N >= 0, got {args.seed}")
     out = Path(args.out) if args.out else ROOT / "out" / "scenes" / f"random_{args.seed}.yaml"
+    if args.out and out.is_dir():
+        raise UsageError(f"--out {args.out} is a folder: give the scene file to write")
+    if args.out and out.exists() and not args.force:  # the default file is this command's own: written again
+        raise UsageError(f"--out {args.out} exists: --force replaces it")
     summary = write_random_scene(args.seed, out)
     log(f"apes scene: {summary['objects']} objects of {len(summary['classes'])} classes in {summary['scene']}")
     return emit(summary)
@@ -1387,6 +1391,7 @@ def parser() -> argparse.ArgumentParser:
     sc.add_argument("action", choices=["random"])
     sc.add_argument("--seed", type=int, help="the place's seed (the same seed gives the same place)")
     sc.add_argument("--out", help="the scene file to write (default out/scenes/random_<seed>.yaml)")
+    sc.add_argument("--force", action="store_true", help="replace an existing --out file")
     sc.set_defaults(func=cmd_scene)
 
     ln = sub.add_parser(
