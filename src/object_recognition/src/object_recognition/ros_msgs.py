@@ -47,3 +47,50 @@ def unknown_inputs(rgb: np.ndarray, labelled, margin: float, feature_size: int) 
         raise ValueError("the feature has non-finite values")
     b = labelled.candidate.bbox
     return crop(rgb, (b.x_offset, b.y_offset, b.width, b.height), margin), vec.astype(np.float32)
+
+
+def fixation_geometry(msg, shape) -> tuple[tuple[float, float], object] | None:
+    """The head angles (pan, tilt, rad) and the camera (apes_common.geometry.PinholeCamera, scaled to an image of
+    shape) of a Fixation's image, what learning.covers_named projects with; None where its camera_info is no
+    camera's or the angles are not finite."""
+    from apes_common.geometry import PinholeCamera
+
+    info = msg.camera_info
+    try:
+        camera = PinholeCamera.from_camera_info(info.width, info.height, list(info.K))
+    except (ValueError, TypeError):
+        return None
+    if not (np.isfinite(msg.pan) and np.isfinite(msg.tilt)):
+        return None
+    if (camera.height, camera.width) != tuple(shape[:2]):
+        camera = camera.scaled(int(shape[1]), int(shape[0]))
+    return (float(msg.pan), float(msg.tilt)), camera
+
+
+def covering_named(msg, nearby, geometry, range_tolerance: float, unknown_label: str) -> set[int]:
+    """The indices of a LabelledCandidateArray's unknown candidates that cover the direction of a candidate named
+    earlier at its base point (learning.covers_named, nearby a learning.NamedNearby; geometry: fixation_geometry's,
+    None: no candidate covers one); then this message's named candidates join nearby. A candidate without a mask,
+    or whose mask does not decode, covers none."""
+    from object_recognition.learning import covers_named  # learning imports torch: the learner's alone
+
+    covered = set()
+    for i, c in enumerate(msg.candidates):
+        cand = c.candidate
+        if c.label != unknown_label or geometry is None or cand.mask.width == 0 or cand.mask.height == 0:
+            continue
+        try:
+            mask = image_to_numpy(cand.mask)
+        except (ImageEncodingError, ValueError):
+            continue
+        if mask.ndim != 2:
+            continue
+        named = nearby.at(int(msg.base_point))
+        (pan, tilt), camera = geometry
+        r = float(cand.range)
+        if covers_named(mask > 0, cand.bbox.x_offset, cand.bbox.y_offset, camera, pan, tilt, r, named, range_tolerance):
+            covered.add(i)
+    for c in msg.candidates:
+        if c.label != unknown_label:
+            nearby.observe(int(msg.base_point), c.candidate.pan, c.candidate.tilt, float(c.candidate.range))
+    return covered
