@@ -221,7 +221,6 @@ def _eval_learning(args: argparse.Namespace) -> int:
 
     if not args.novel:
         raise UsageError("eval learning needs --novel LABEL[,LABEL...]: the labels the first model never sees")
-    _learner_rules(args)
     scene = args.scene or "lab"
     novel = [n.strip() for n in args.novel.split(",") if n.strip()]
     labels = {o.label for o in load_scene(scene).objects}
@@ -241,7 +240,6 @@ def _eval_learning(args: argparse.Namespace) -> int:
             min_unknown_probability=args.min_unknown_probability,
             min_height_m=args.min_height_m,
             max_below_floor_m=args.max_below_floor_m,
-            named_range_tolerance=args.named_range_tolerance,
             quick=args.quick,
             progress=True,
             first_bundle=args.first_bundle,
@@ -672,7 +670,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
         if args.action or not args.out:
             raise UsageError("learn --bag FILE takes --out DIR and no action")
-        _learner_rules(args)
         out = learn_from_bag(
             args.bag,
             args.out,
@@ -682,7 +679,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
             min_height_m=args.min_height_m,
             head_height_m=args.head_height_m,
             max_below_floor_m=args.max_below_floor_m,
-            named_range_tolerance=args.named_range_tolerance,
         )
         log(f"apes learn: {len(out['clusters'])} clusters ({out['complete']} complete) of {out['stored']} candidates")
         return emit(out)
@@ -1095,26 +1091,9 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
     return emit(result)
 
 
-def _learner_rules(args: argparse.Namespace):
-    """The learner's storage rules the arguments give (object_recognition.learning.StorageRules), checked before
-    anything is read or written."""
-    from object_recognition.learning import StorageRules
-
-    try:
-        return StorageRules(
-            getattr(args, "max_size_m", LearnerNodeParams.max_size_m),
-            args.min_unknown_probability,
-            args.min_height_m,
-            args.max_below_floor_m,
-            args.named_range_tolerance,
-        )
-    except ValueError as err:
-        raise UsageError(str(err)) from None
-
-
 def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
-    """--cluster-min-size, --min-unknown-probability, --min-height-m, --max-below-floor-m and --named-range-tolerance
-    with the learner node's defaults (LearnerNodeParams)."""
+    """--cluster-min-size, --min-unknown-probability, --min-height-m and --max-below-floor-m with the learner node's
+    defaults (LearnerNodeParams)."""
     p.add_argument(
         "--cluster-min-size",
         type=int,
@@ -1138,13 +1117,6 @@ def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:
         type=float,
         default=LearnerNodeParams.max_below_floor_m,
         help=f"{scope}: nor those whose lower edge, upright at their range, lies more below the floor (0: off)",
-    )
-    p.add_argument(
-        "--named-range-tolerance",
-        type=float,
-        default=LearnerNodeParams.named_range_tolerance,
-        help=f"{scope}: nor those whose mask covers a named candidate's direction at a range within this share of "
-        "theirs (0: off)",
     )
 
 

@@ -8,8 +8,6 @@ max_size_m: 1.5                      # larger unknown candidates are walls and f
 min_unknown_probability: 0.7         # less sure unknowns (parts of known objects, most often) are not stored
 min_height_m: 0.05                   # unknowns whose point lies lower above the floor are the floor, not stored (0: off)
 max_below_floor_m: 0.1               # ... and those whose lower edge, upright at their range, lies lower below it
-named_range_tolerance: 0.0           # unknowns whose mask covers a named candidate's direction at a range within
-                                     # this share of theirs show that object (or it and more): not stored (0: off)
 floor_frame: base_footprint          # the head's height above the floor: head_frame's origin in floor_frame on tf,
 head_frame: head_tilt_link           # ... the centre of the candidates' directions
 head_height_m: 0.6                   # ... or this where tf has no transform (apes.urdf: 0.6 m)

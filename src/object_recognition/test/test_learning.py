@@ -11,10 +11,8 @@ import pytest
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
 from object_recognition.learning import (
     LearningParams,
-    NamedNearby,
     StorageRules,
     angular_half_height,
-    covers_named,
     height_above_floor_m,
     learn_class,
     left_out,
@@ -288,80 +286,3 @@ def test_the_storage_rules_of_a_candidate_as_the_message_gives_it():
     assert rules.why(2000, 100, 4000, 0.004, 2.0, tilt, 0.9, 1.0) == "too_large"
     off = StorageRules(max_size_m=1.5, min_unknown_probability=0.7, min_height_m=0.05, max_below_floor_m=0.0)
     assert off.why(100, 400, 4000, 0.004, 2.0, tilt, 0.9, 1.0) is None
-
-
-def test_a_segment_covering_a_named_objects_direction_is_that_object_or_more():
-    from apes_common.geometry import PinholeCamera
-
-    camera = PinholeCamera(100, 80, 100.0, 100.0, 50.0, 40.0)
-    mask = np.zeros((20, 20), dtype=bool)
-    mask[:, :15] = True  # image pixels x 30..44, y 30..49
-    ahead = (0.0, 0.0)  # pixel (50, 40): right of the mask
-    left = (np.arctan(0.1), 0.0)  # 10 px left of the centre: pixel (40, 40), inside it
-
-    def named(*rows):
-        return np.array(rows, dtype=float).reshape(-1, 3)
-
-    assert not covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((*ahead, 2.0)), 0.25)
-    assert covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((*ahead, 2.0), (*left, 2.4)), 0.25)  # 0.4 <= 0.5
-    assert not covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((*left, 2.6)), 0.25)  # 0.6 m behind it
-    assert covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((*left, np.nan)), 0.25)  # no range: direction
-    assert covers_named(mask, 30, 30, camera, 0.0, 0.0, np.nan, named((*left, 9.0)), 0.25)
-    assert not covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((*left, 2.0)), 0.0)  # off
-    # the head turned 0.1 rad left: the direction ahead now projects 10 px right of the centre, the left one at it
-    assert not covers_named(mask, 30, 30, camera, np.arctan(0.1), 0.0, 2.0, named((*left, 2.0)), 0.25)
-    assert covers_named(mask, 40, 30, camera, np.arctan(0.1), 0.0, 2.0, named((*left, 2.0)), 0.25)
-    assert not covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named((np.pi, 0.0, 2.0)), 0.25)  # behind the camera
-    assert not covers_named(mask, 30, 30, camera, 0.0, 0.0, 2.0, named(), 0.25)
-
-
-def test_named_directions_are_kept_per_base_point_and_bounded():
-    nearby = NamedNearby(max_kept=2)
-    nearby.observe(0, 0.1, 0.0, 2.0)
-    nearby.observe(0, 0.2, 0.0, 0.0)  # no range: NaN
-    nearby.observe(0, np.nan, 0.0, 2.0)  # no direction: not kept
-    assert nearby.at(0).tolist()[0] == [0.1, 0.0, 2.0] and np.isnan(nearby.at(0)[1, 2])
-    nearby.observe(0, 0.3, 0.1, 1.0)
-    assert nearby.at(0)[:, 0].tolist() == [0.2, 0.3]  # the latest max_kept
-    assert nearby.at(1).shape == (0, 3)
-    nearby.observe(1, 0.5, 0.0, 1.0)  # another base point: the directions of the one before are not its
-    assert nearby.at(1).tolist() == [[0.5, 0.0, 1.0]] and nearby.at(0).shape == (0, 3)
-    with pytest.raises(ValueError, match="max_kept"):
-        NamedNearby(max_kept=0)
-
-
-def test_a_labelled_message_s_unknowns_covering_candidates_named_before_are_found():
-    from types import SimpleNamespace as Msg
-
-    from apes_common.image_conversion import numpy_to_image
-    from object_recognition.ros_msgs import covering_named, fixation_geometry
-
-    k = [100.0, 0.0, 50.0, 0.0, 100.0, 40.0, 0.0, 0.0, 1.0]
-    fixation = Msg(pan=0.0, tilt=0.0, camera_info=Msg(width=100, height=80, K=k))
-    geometry = fixation_geometry(fixation, (80, 100, 3))
-    assert geometry[0] == (0.0, 0.0) and geometry[1].fx == 100.0
-    assert fixation_geometry(fixation, (160, 200, 3))[1].fx == 200.0  # scaled to the image
-    assert fixation_geometry(Msg(pan=0.0, tilt=0.0, camera_info=Msg(width=0, height=0, K=[0.0] * 9)), (8, 8)) is None
-
-    def candidate(label, pan, x0, mask=None, range_m=2.0):
-        m = numpy_to_image(mask.astype(np.uint8) * 255, "mono8") if mask is not None else Msg(width=0, height=0)
-        bbox = Msg(x_offset=x0, y_offset=30)
-        return Msg(label=label, candidate=Msg(pan=pan, tilt=0.0, range=range_m, mask=m, bbox=bbox))
-
-    block = np.ones((20, 15), dtype=bool)  # image pixels x0..x0+14, y 30..49
-    left = float(np.arctan(0.1))  # pixel (40, 40)
-    teddy = candidate("teddy", left, 0)
-    joined = candidate("unknown", 0.5, 30, block)  # its mask covers pixel (40, 40)
-    apart = candidate("unknown", -0.5, 60, block)
-    nearby = NamedNearby()
-    # the teddy named in the same message does not count: its segment is not the unknown one
-    assert (
-        covering_named(Msg(base_point=0, candidates=[teddy, joined, apart]), nearby, geometry, 0.25, "unknown") == set()
-    )
-    assert nearby.at(0).shape == (1, 3)
-    # the next fixation: the segment joining the teddy and what it sits on is found; the other one is not
-    msg = Msg(base_point=0, candidates=[apart, joined, candidate("unknown", 0.5, 30)])  # the last: no mask
-    assert covering_named(msg, nearby, geometry, 0.25, "unknown") == {1}
-    assert covering_named(msg, nearby, geometry, 0.0, "unknown") == set()  # off
-    assert covering_named(msg, nearby, None, 0.25, "unknown") == set()  # no image geometry
-    assert covering_named(Msg(base_point=1, candidates=[joined]), nearby, geometry, 0.25, "unknown") == set()

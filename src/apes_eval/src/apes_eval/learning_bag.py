@@ -4,9 +4,8 @@ the bag's labelled candidates that the recogniser called unknown, each with its 
 recorded image as the recogniser cut it, leaving out what the learner leaves out (object_recognition.learning
 .StorageRules: larger than max_size_m, walls and floors; less than min_height_m above the floor or reaching more
 than max_below_floor_m below it; called unknown with less than min_unknown_probability, parts of known objects most
-often; covering the direction of a candidate named at that base point, learning.covers_named). DIR gets the store
-(store/: crops, features, journal) and a montage PNG of each cluster (cluster_<k>.png), for a user to name them
-and train a bundle for the robot with `./apes train` (docs/learning.md).
+often). DIR gets the store (store/: crops, features, journal) and a montage PNG of each cluster (cluster_<k>.png),
+for a user to name them and train a bundle for the robot with `./apes train` (docs/learning.md).
 """
 
 from __future__ import annotations
@@ -22,9 +21,8 @@ from apes_common.image_conversion import ImageEncodingError, to_rgb8
 from apes_eval.bag_eval import FIXATIONS, LABELLED, BagError, _read, _stamp, bundle_of
 from object_recognition.bundle import load_bundle
 from object_recognition.crops import crop
-from object_recognition.learning import NamedNearby, StorageRules
+from object_recognition.learning import StorageRules
 from object_recognition.node_params import LearnerNodeParams
-from object_recognition.ros_msgs import covering_named, fixation_geometry
 from object_recognition.unknown_store import UnknownStore, montage
 
 
@@ -46,13 +44,11 @@ def learn_from_bag(
     min_height_m: float = LearnerNodeParams.min_height_m,
     head_height_m: float = LearnerNodeParams.head_height_m,
     max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
-    named_range_tolerance: float = LearnerNodeParams.named_range_tolerance,
 ) -> dict[str, Any]:
     """The clusters of a bag's unknown candidates (module docstring); bundle: the one whose threshold, crop and
     unknown label apply (default: the recorded recogniser's, else the shipped one); head_height_m: the head's
     centre above the floor on the robot that recorded it, for the floor rules. A run again over the same bag
     and DIR adds nothing twice (a candidate's key is its fixation's stamp and its index)."""
-    rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m, named_range_tolerance)
     info, got = _read(Path(path), [LABELLED, FIXATIONS])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} recorded: nothing was labelled")
@@ -62,25 +58,21 @@ def learn_from_bag(
         raise ValueError(f"{bundle_of(info, bundle)}: no calibrated cluster_threshold")
     out = Path(out_dir)
     store = UnknownStore(out / "store", float(threshold), int(cluster_min_size))
-    # by the image's stamp, as the recogniser stamps a fixation's labelled candidates
-    fixations = {_stamp(msg.image.header): msg for _, msg in got[FIXATIONS]}
+    # by the image's stamp, as the recogniser stamps a fixation's labelled candidates; converted when a crop needs one
+    images = {_stamp(msg.image.header): msg.image for _, msg in got[FIXATIONS]}
     margin = float(b.meta.get("crop_margin", 0.15))
+    rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)
     stats = {
         "unknown": 0,
         "stored": 0,
         "too_large": 0,
         "on_floor": 0,
         "unsure": 0,
-        "covers_named": 0,
         "without_image": 0,
         "stored_before": 0,
     }
-    nearby = NamedNearby()
     for _, msg in got[LABELLED]:
-        fixation = fixations.get(_stamp(msg.header))
-        rgb = _rgb(fixation.image if fixation is not None else None)
-        geometry = fixation_geometry(fixation, rgb.shape) if rgb is not None else None
-        covered = covering_named(msg, nearby, geometry, rules.named_range_tolerance, b.unknown_label)
+        rgb = None
         for i, c in enumerate(msg.candidates):
             if c.label != b.unknown_label or not len(c.feature):
                 continue
@@ -90,10 +82,11 @@ def learn_from_bag(
                 cand.bbox.width, cand.bbox.height, cand.area_px, cand.solid_angle, getattr(cand, "range", np.nan),
                 cand.tilt, c.probability, head_height_m,
             )  # fmt: skip
-            why = why or ("covers_named" if i in covered else None)
             if why:
                 stats[why] += 1
                 continue
+            if rgb is None:
+                rgb = _rgb(images.get(_stamp(msg.header)))
             if rgb is None:
                 stats["without_image"] += 1
                 continue

@@ -48,8 +48,6 @@ from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
 from object_recognition.learning import (
     LearningParams,
-    NamedNearby,
-    covers_named,
     height_above_floor_m,
     learn_class,
     left_out,
@@ -63,20 +61,16 @@ TEST_START_PAN_DEG = 45.0  # the test mission's head starts here: other fixation
 
 class _Recorder(MissionScorer):
     """A MissionScorer that keeps every labelled candidate: label, feature, true label, metric size, range, tilt and
-    angular half-height, and its fixation, base point, direction, mask (bbox crop) and image geometry (the learner's
-    storage rules)."""
+    angular half-height (the learner's storage rules)."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.views: list[dict] = []
-        self.fixations = 0
 
     def fixation(self, base_point, directions, labels, probabilities, features, truth, *rest, **kwargs):
-        names = ("second_look", "ranges", "extents", "under", "masks", "camera", "head")
+        names = ("second_look", "ranges", "extents", "under")
         given = dict(zip(names, rest, strict=False)) | kwargs
         ranges, extents, under = given.get("ranges"), given.get("extents"), given.get("under")
-        masks, camera, head = given.get("masks"), given.get("camera"), given.get("head")
-        self.fixations += 1
         for i, label in enumerate(labels):
             whole = int(truth[i])
             on = whole if under is None else int(under[i])
@@ -85,26 +79,19 @@ class _Recorder(MissionScorer):
             size = math.nan
             if ranges is not None and extents is not None:
                 size = float(ranges[i]) * 2.0 * math.tan(float(np.max(extents[i])))
-            view = {
-                "label": str(label),
-                "probability": float(probabilities[i]),
-                "feature": np.asarray(features[i], dtype=np.float32),
-                "truth": truth_label,
-                "whole": whole != NONE,
-                "size_m": size,
-                "range_m": float(ranges[i]) if ranges is not None else math.nan,
-                "pan": float(directions[i][0]),
-                "tilt": float(directions[i][1]),
-                "half_height": float(extents[i][1]) if extents is not None else math.nan,
-                "fixation": self.fixations,
-                "base_point": int(base_point),
-            }
-            if masks is not None and camera is not None and head is not None and np.any(masks[i]):
-                rows, cols = np.nonzero(masks[i])
-                y0, x0 = int(rows.min()), int(cols.min())
-                crop = np.asarray(masks[i][y0 : rows.max() + 1, x0 : cols.max() + 1], dtype=bool)
-                view.update(mask=crop, box=(x0, y0), camera=camera, head=(float(head[0]), float(head[1])))
-            self.views.append(view)
+            self.views.append(
+                {
+                    "label": str(label),
+                    "probability": float(probabilities[i]),
+                    "feature": np.asarray(features[i], dtype=np.float32),
+                    "truth": truth_label,
+                    "whole": whole != NONE,
+                    "size_m": size,
+                    "range_m": float(ranges[i]) if ranges is not None else math.nan,
+                    "tilt": float(directions[i][1]),
+                    "half_height": float(extents[i][1]) if extents is not None else math.nan,
+                }
+            )
         return super().fixation(base_point, directions, labels, probabilities, features, truth, *rest, **kwargs)
 
 
@@ -148,7 +135,6 @@ def eval_learning(
     min_unknown_probability: float = LearnerNodeParams.min_unknown_probability,
     min_height_m: float = LearnerNodeParams.min_height_m,
     max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
-    named_range_tolerance: float = LearnerNodeParams.named_range_tolerance,
     quick: bool = False,
     progress: bool = False,
     first_bundle: str | Path | None = None,
@@ -192,7 +178,6 @@ def eval_learning(
             "min_unknown_probability": min_unknown_probability,
             "min_height_m": min_height_m,
             "max_below_floor_m": max_below_floor_m,
-            "named_range_tolerance": named_range_tolerance,
         }
         out = learn_and_score(
             first, stream, test, novel, cluster_min_size, max_size_m, tmp, head_height_m=head.height_m, **rules
@@ -213,14 +198,12 @@ def learn_and_score(
     min_height_m: float = LearnerNodeParams.min_height_m,
     head_height_m: float = LearnerNodeParams.head_height_m,
     max_below_floor_m: float = LearnerNodeParams.max_below_floor_m,
-    named_range_tolerance: float = LearnerNodeParams.named_range_tolerance,
 ) -> dict[str, Any]:
     """Steps 2-4 of the module docstring on recorded views (record_views) with the first model; tmp: a folder for
     the learned bundles (written and loaded, as the learner does); the learner's storage rules (learning.left_out):
     min_unknown_probability (0: every one), min_height_m above the floor with the head head_height_m above it and
     the lower edge at most max_below_floor_m below it (0: off; views without range_m, tilt or half_height have no
-    height or lower edge and are kept); named_range_tolerance: learning.covers_named's (0: off; views without a
-    mask are kept)."""
+    height or lower edge and are kept)."""
     novel = sorted(novel)
     unk = first.unknown_label
     novel_views = [v for v in stream if v["truth"] in novel and v["whole"]]
@@ -229,15 +212,8 @@ def learn_and_score(
     params = LearningParams()
     current, learned, learn_s, complete_info = first, [], 0.0, []
     stored: list[dict] = []
-    named_by_learned = covering_named = 0
-    nearby, named_here, fixation = NamedNearby(), [], None
+    named_by_learned = 0
     for v in stream:  # in the order the mission saw them, learning as the learner does while it runs
-        if v.get("fixation") != fixation:  # a fixation's named candidates count from the next one on, as the node's
-            for n in named_here:
-                nearby.observe(n["base_point"], n["pan"], n["tilt"], n["range_m"])
-            named_here, fixation = [], v.get("fixation")
-        if v["label"] != unk and "base_point" in v:
-            named_here.append(v)
         range_m, tilt = v.get("range_m", math.nan), v.get("tilt", math.nan)
         if v["label"] != unk or left_out(
             v["size_m"],
@@ -253,13 +229,7 @@ def learn_and_score(
         if current is not first:  # a class learned earlier in the stream names it now: it is not unknown any more
             if int(current.decide(current.probabilities(v["feature"][None]))[0]) >= len(first.labels):
                 named_by_learned += 1
-                named_here.append(v)
                 continue
-        if "mask" in v and covers_named(
-            v["mask"], *v["box"], v["camera"], *v["head"], range_m, nearby.at(v["base_point"]), named_range_tolerance
-        ):
-            covering_named += 1
-            continue
         stored.append(v)
         k, complete = clusters.add(v["feature"], len(stored) - 1)
         if not complete:
@@ -328,7 +298,6 @@ def learn_and_score(
         "min_unknown_probability": min_unknown_probability,
         "min_height_m": min_height_m,
         "max_below_floor_m": max_below_floor_m,
-        "named_range_tolerance": named_range_tolerance,
         "novel_to_unknown": novel_to_unknown,
         "unsupervised_precision": mean(c["precision"] for c in unsup.values()),
         "supervised_precision": mean(c["precision"] for c in sup.values()),
@@ -344,7 +313,6 @@ def learn_and_score(
         "stream_candidates": len(stream),
         "stored_unknown": len(stored),
         "named_by_learned": named_by_learned,
-        "covering_named": covering_named,
         "novel_candidates": len(novel_views),
         "test_candidates": len(test),
     }

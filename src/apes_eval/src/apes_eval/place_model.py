@@ -216,15 +216,11 @@ class MissionScorer:
         ranges=None,
         extents=None,
         under=None,
-        masks=None,
-        camera=None,
-        head=None,
     ):
         """One fixation's labelled candidates and their true objects (NONE where none); ranges: metres (the depth
         image's, NaN or None where unknown); extents: their angular half-extents (PlaceModel.add_fixation); under:
         the object each candidate shows whole or is a part of (apes_eval.recognition.object_under; None: truth),
-        for the recognition figures; masks (full-image), camera and head (pan, tilt rad): the candidates' image,
-        for a subclass that needs them (apes_eval.learning_eval)."""
+        for the recognition figures."""
         if not len(labels):
             return
         count = self._fixations.setdefault(base_point, [0, 0])
@@ -418,9 +414,6 @@ def eval_place_model(
                         [c.solid_angle for c in cands],
                     ),
                     under,
-                    masks=masks,
-                    camera=frame.camera,
-                    head=(frame.pan, frame.tilt),
                 )
 
             explore_world(

@@ -60,9 +60,7 @@ class RecordingScorer(MissionScorer):
         self.calls: list[tuple[str, tuple, dict]] = []
 
     def fixation(self, *args, **kwargs):
-        # the image's masks and geometry do not build the place model: not kept (a mission's masks are gigabytes)
-        kept = {k: v for k, v in kwargs.items() if k not in ("masks", "camera", "head")}
-        self.calls.append(("fixation", args, kept))
+        self.calls.append(("fixation", args, kwargs))
         return super().fixation(*args, **kwargs)
 
     def end_base_point(self, base_point: int):

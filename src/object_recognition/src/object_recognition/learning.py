@@ -31,7 +31,6 @@ from typing import Any
 
 import numpy as np
 
-from apes_common.geometry import directions_to_pixels
 from object_recognition.bundle import BundleError, ModelBundle, load_bundle, save_bundle
 from object_recognition.training import REHEARSAL_PER_CLASS, TrainParams, class_weights
 
@@ -159,84 +158,16 @@ def left_out(
     return None
 
 
-class NamedNearby:
-    """The viewing directions and ranges of the candidates the model named with a known class at the base point the
-    robot stands at, the latest max_kept: what covers_named looks through. Directions are the base's, so a new base
-    point forgets them."""
-
-    def __init__(self, max_kept: int = 300):
-        if max_kept < 1:
-            raise ValueError(f"max_kept must be at least 1, got {max_kept}")
-        self.max_kept = int(max_kept)
-        self.base_point = None
-        self.directions: list[tuple[float, float, float]] = []  # (pan rad, tilt rad, range m or NaN)
-
-    def observe(self, base_point: int, pan: float, tilt: float, range_m: float) -> None:
-        if base_point != self.base_point:
-            self.base_point, self.directions = base_point, []
-        if np.isfinite(pan) and np.isfinite(tilt):
-            self.directions.append((float(pan), float(tilt), float(range_m) if range_m and range_m > 0 else np.nan))
-            del self.directions[: -self.max_kept]
-
-    def at(self, base_point: int) -> np.ndarray:
-        """(n, 3) pan, tilt, range of the named candidates seen at base_point (none at another)."""
-        rows = self.directions if base_point == self.base_point else []
-        return np.array(rows, dtype=float).reshape(-1, 3)
-
-
-def covers_named(
-    mask: np.ndarray,
-    x0: int,
-    y0: int,
-    camera,
-    head_pan: float,
-    head_tilt: float,
-    range_m: float,
-    named: np.ndarray,
-    range_tolerance: float,
-) -> bool:
-    """The learner's rule against segments of more than one object: an unknown candidate whose mask (a bbox crop at
-    x0, y0 in the image of camera, an apes_common.geometry.PinholeCamera, seen with the head at head_pan, head_tilt)
-    covers the direction of a candidate the model named at this base point (named: NamedNearby.at), at a range within
-    range_tolerance x range_m of its own, shows that known object: a part or an odd view of it, or it and what
-    touches it joined by discovery (a teddy and the sofa it sits on). Either would spoil a new class. A named
-    direction without a range, or a candidate without one, is compared by direction alone; 0 turns the rule off."""
-    if not range_tolerance or not len(named):
-        return False
-    u, v, front = directions_to_pixels(camera, named[:, 0], named[:, 1], head_pan, head_tilt)
-    m = np.asarray(mask, dtype=bool)
-    for uj, vj, fj, rj in zip(u, v, front, named[:, 2], strict=True):
-        if not fj:
-            continue
-        col, row = int(np.floor(uj)) - int(x0), int(np.floor(vj)) - int(y0)
-        if not (0 <= row < m.shape[0] and 0 <= col < m.shape[1] and m[row, col]):
-            continue
-        if np.isfinite(rj) and np.isfinite(range_m) and range_m > 0 and abs(rj - range_m) > range_tolerance * range_m:
-            continue  # behind or in front of it: another object seen past or through it
-        return True
-    return False
-
-
 @dataclass(frozen=True)
 class StorageRules:
     """The learner's rules for which unknown candidates it stores (left_out; LearnerNodeParams documents each):
-    max_size_m, min_unknown_probability, min_height_m, max_below_floor_m, and named_range_tolerance
-    (covers_named, which needs the candidates named before); 0 turns a rule off. The defaults are the node's
-    (LearnerNodeParams.storage_rules). ValueError (one line) for a bound that is negative or not finite."""
+    max_size_m, min_unknown_probability, min_height_m, max_below_floor_m; 0 turns a rule off. The defaults are the
+    node's (LearnerNodeParams.storage_rules)."""
 
     max_size_m: float
     min_unknown_probability: float
     min_height_m: float
     max_below_floor_m: float
-    named_range_tolerance: float = 0.0
-
-    def __post_init__(self):
-        for name in ("max_size_m", "min_height_m", "max_below_floor_m", "named_range_tolerance"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be finite and >= 0 (0: off), got {value}")
-        if not 0.0 <= self.min_unknown_probability <= 1.0:
-            raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {self.min_unknown_probability}")
 
     def why(
         self, width_px, height_px, area_px, solid_angle, range_m, tilt, unknown_probability, head_height_m

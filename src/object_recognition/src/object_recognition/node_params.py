@@ -30,9 +30,7 @@ class LearnerNodeParams:
     object, most often; 0: every one; learning.unsure); min_height_m: an unknown candidate whose point (its range
     along its direction) lies less than this above the floor is the floor, not stored (0: off; learning.on_floor);
     max_below_floor_m: nor is one whose lower edge, put upright at its range, lies more than this below the floor:
-    a patch of floor seen at a slant (0: off; learning.lower_edge_height_m); named_range_tolerance: nor is one whose
-    mask covers the direction of a candidate the model named at this base point, at a range within this share of its
-    own: that object, a part or an odd view of it, or it and what touches it joined (0: off; learning.covers_named);
+    a patch of floor seen at a slant (0: off; learning.lower_edge_height_m);
     floor_frame, head_frame: the head's height above the floor is head_frame's origin (the pan and tilt axes, the
     centre of the candidates' directions) in floor_frame on tf at the candidates' stamp, head_height_m where tf has
     none; load_service: the recogniser's LoadBundle service;
@@ -47,7 +45,6 @@ class LearnerNodeParams:
     min_unknown_probability: float = 0.7
     min_height_m: float = 0.05
     max_below_floor_m: float = 0.1
-    named_range_tolerance: float = 0.0
     floor_frame: str = "base_footprint"
     head_frame: str = "head_tilt_link"
     head_height_m: float = 0.6
@@ -62,9 +59,7 @@ class LearnerNodeParams:
                 f"cluster_threshold is a chord distance in [0, 2] (0: the bundle's), got {self.cluster_threshold}"
             )
         require_at_least(self, ("cluster_min_size",), minimum=2)
-        require_at_least(
-            self, ("max_size_m", "min_height_m", "max_below_floor_m", "named_range_tolerance", "head_height_m")
-        )
+        require_at_least(self, ("max_size_m", "min_height_m", "max_below_floor_m", "head_height_m"))
         require_at_least(self, ("images_kept",), minimum=1)
         if not self.floor_frame or not self.head_frame:
             raise ValueError("floor_frame and head_frame must name tf frames")
@@ -75,10 +70,4 @@ class LearnerNodeParams:
         """The rules of which unknown candidates are stored (object_recognition.learning.StorageRules)."""
         from object_recognition.learning import StorageRules  # learning imports torch: not for every reader of params
 
-        return StorageRules(
-            self.max_size_m,
-            self.min_unknown_probability,
-            self.min_height_m,
-            self.max_below_floor_m,
-            self.named_range_tolerance,
-        )
+        return StorageRules(self.max_size_m, self.min_unknown_probability, self.min_height_m, self.max_below_floor_m)
