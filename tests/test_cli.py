@@ -311,6 +311,9 @@ def test_progress_of_the_libraries_is_logged_on_stderr_as_plain_lines(cli, capsy
         (["sweep", "--set", "spm.max_edges=x"], "max_edges takes an integer"),
         (["sweep", "--edge-radii", "15,0"], "tau_d > 0 deg"),
         (["sweep", "--max-edges", "4,a"], "--max-edges 4,a: expected comma-separated integers"),
+        (["learn", "--bag", "x.bag", "--out", "y", "--min-height-m", "-1"], "min_height_m must be finite and >= 0"),
+        (["eval", "learning", "--novel", "sofa", "--max-below-floor-m", "nan"], "max_below_floor_m must be finite"),
+        (["eval", "learning", "--novel", "sofa", "--min-unknown-probability", "2"], "a probability in [0, 1]"),
     ],
 )
 def test_usage_and_input_errors_exit_2_with_one_line(cli, capsys, args, message):

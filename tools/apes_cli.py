@@ -221,6 +221,7 @@ def _eval_learning(args: argparse.Namespace) -> int:
 
     if not args.novel:
         raise UsageError("eval learning needs --novel LABEL[,LABEL...]: the labels the first model never sees")
+    _learner_rules(args)
     scene = args.scene or "lab"
     novel = [n.strip() for n in args.novel.split(",") if n.strip()]
     labels = {o.label for o in load_scene(scene).objects}
@@ -670,6 +671,7 @@ def cmd_learn(args: argparse.Namespace) -> int:
 
         if args.action or not args.out:
             raise UsageError("learn --bag FILE takes --out DIR and no action")
+        _learner_rules(args)
         out = learn_from_bag(
             args.bag,
             args.out,
@@ -1089,6 +1091,22 @@ def cmd_rehearse(args: argparse.Namespace) -> int:
         )
     log(f"apes rehearse: {summary['base_points_merged']} of {len(bps)} base points merged; files in {out}")
     return emit(result)
+
+
+def _learner_rules(args: argparse.Namespace):
+    """The learner's storage rules the arguments give (object_recognition.learning.StorageRules), checked before
+    anything is read or written."""
+    from object_recognition.learning import StorageRules
+
+    try:
+        return StorageRules(
+            getattr(args, "max_size_m", LearnerNodeParams.max_size_m),
+            args.min_unknown_probability,
+            args.min_height_m,
+            args.max_below_floor_m,
+        )
+    except ValueError as err:
+        raise UsageError(str(err)) from None
 
 
 def add_learner_rules(p: argparse.ArgumentParser, scope: str) -> None:

@@ -286,3 +286,8 @@ def test_the_storage_rules_of_a_candidate_as_the_message_gives_it():
     assert rules.why(2000, 100, 4000, 0.004, 2.0, tilt, 0.9, 1.0) == "too_large"
     off = StorageRules(max_size_m=1.5, min_unknown_probability=0.7, min_height_m=0.05, max_below_floor_m=0.0)
     assert off.why(100, 400, 4000, 0.004, 2.0, tilt, 0.9, 1.0) is None
+    for bad in ({"max_size_m": -1.0}, {"min_height_m": np.nan}, {"max_below_floor_m": np.inf}):
+        with pytest.raises(ValueError, match=f"{next(iter(bad))} must be finite and >= 0"):
+            StorageRules(**{**vars(off), **bad})
+    with pytest.raises(ValueError, match=r"probability in \[0, 1\]"):
+        StorageRules(**{**vars(off), "min_unknown_probability": 1.5})

@@ -49,6 +49,7 @@ def learn_from_bag(
     unknown label apply (default: the recorded recogniser's, else the shipped one); head_height_m: the head's
     centre above the floor on the robot that recorded it, for the floor rules. A run again over the same bag
     and DIR adds nothing twice (a candidate's key is its fixation's stamp and its index)."""
+    rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)  # checked first
     info, got = _read(Path(path), [LABELLED, FIXATIONS])
     if not got[LABELLED]:
         raise BagError(path, f"no {LABELLED} recorded: nothing was labelled")
@@ -61,7 +62,6 @@ def learn_from_bag(
     # by the image's stamp, as the recogniser stamps a fixation's labelled candidates; converted when a crop needs one
     images = {_stamp(msg.image.header): msg.image for _, msg in got[FIXATIONS]}
     margin = float(b.meta.get("crop_margin", 0.15))
-    rules = StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)
     stats = {
         "unknown": 0,
         "stored": 0,

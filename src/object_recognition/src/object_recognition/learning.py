@@ -162,12 +162,20 @@ def left_out(
 class StorageRules:
     """The learner's rules for which unknown candidates it stores (left_out; LearnerNodeParams documents each):
     max_size_m, min_unknown_probability, min_height_m, max_below_floor_m; 0 turns a rule off. The defaults are the
-    node's (LearnerNodeParams.storage_rules)."""
+    node's (LearnerNodeParams.storage_rules). ValueError (one line) for a bound that is negative or not finite."""
 
     max_size_m: float
     min_unknown_probability: float
     min_height_m: float
     max_below_floor_m: float
+
+    def __post_init__(self):
+        for name in ("max_size_m", "min_height_m", "max_below_floor_m"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be finite and >= 0 (0: off), got {value}")
+        if not 0.0 <= self.min_unknown_probability <= 1.0:
+            raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {self.min_unknown_probability}")
 
     def why(
         self, width_px, height_px, area_px, solid_angle, range_m, tilt, unknown_probability, head_height_m
