@@ -9,6 +9,7 @@ import argparse
 import json
 import logging
 import os
+import shutil
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -724,8 +725,6 @@ def cmd_learn(args: argparse.Namespace) -> int:
 def _learn_export(args: argparse.Namespace) -> int:
     """./apes learn export K NAME --store DIR --data DATASET: cluster K's crops into DATASET/NAME/, a class of an
     ImageFolder dataset for ./apes train (a cluster the user named; crops there already are kept)."""
-    import shutil
-
     from object_recognition.unknown_store import StoreError, UnknownStore
 
     if len(args.names) != 2 or not args.data:
@@ -889,7 +888,10 @@ def cmd_soak(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for old in ("missions.jsonl", "soak.json", "soak.csv", "soak.png", "summary.json"):
         (out / old).unlink(missing_ok=True)
-    launch = DemoLaunch(out, args.scene, missions=0, record=False, head=args.head, log_name="soak.log")
+    for old in ("unknown", "learning"):  # an earlier soak's learner: this one starts from the shipped model
+        shutil.rmtree(out / old, ignore_errors=True)
+    more = ["learning:=true"] if args.learning else []
+    launch = DemoLaunch(out, args.scene, missions=0, record=False, head=args.head, log_name="soak.log", args=more)
     log(f"apes soak: {' '.join(launch.cmd)} (output in {out / 'soak.log'})")
     samples: list = []
     try:
@@ -912,6 +914,7 @@ def cmd_soak(args: argparse.Namespace) -> int:
     result = {
         "minutes": args.minutes,
         "scene": args.scene,
+        "learning": bool(args.learning),
         "missions": len(missions),
         "mission_errors": sum(len(m.get("errors") or []) for m in missions),
         "samples": len(samples),
@@ -932,8 +935,6 @@ def cmd_faults(args: argparse.Namespace) -> int:
     load_scene(args.scene)  # a bad scene: exit 2 before anything starts
     out = Path(args.out).resolve()
     _check_output_folder(args.out, [], True, lambda p: (p / "faults.json").is_file() or (p / "reference").is_dir())
-    import shutil
-
     for old in ("reference", "faulted", "work", "faults.json"):  # an earlier run's must not pass for this one's
         target = out / old
         shutil.rmtree(target) if target.is_dir() else target.unlink(missing_ok=True)
@@ -1004,8 +1005,6 @@ def _run_launch(cmd: list[str], env: dict, timeout: float) -> int | None:
 def _bag_replayable(out: Path, merges: int) -> tuple[bool, dict]:
     """Whether OUT/mission.bag replayed (apes_eval.replay.replay_bag into OUT/replay) gives the rehearsal's stored
     place model (OUT/places.db, place "rehearsal") again; with the node counts of both."""
-    import shutil
-
     from apes_eval.replay import replay_bag, same_place_model
     from spm.database import PlaceDatabase
 
@@ -1171,6 +1170,9 @@ def parser() -> argparse.ArgumentParser:
     sk.add_argument("--out", default=str(ROOT / "out" / "soak"), help="output folder (soak.json, soak.csv, soak.png)")
     sk.add_argument("--head", default="simavr", choices=["simavr", "ideal"], help="the firmware in simavr or ideal")
     sk.add_argument("--sample-s", type=float, default=5.0, help="seconds between samples")
+    sk.add_argument(
+        "--learning", action="store_true", help="the learner runs too (demo.launch learning:=true): classes learned"
+    )
     sk.set_defaults(func=cmd_soak)
 
     fl = sub.add_parser("faults", help="faults injected into a simulated mission against a fault-free one")
