@@ -205,14 +205,24 @@ def test_replay_of_the_bag_rebuilds_the_same_place_model(demo, tmp_path):
     assert sorted({str(x) for x in stored.labels}) == sorted(summary["spm"]["labels"])
 
 
-def _kill(node: str) -> bool:
-    """SIGKILL the node's process (its roslaunch name); whether one was found."""
+def _kill(root: int, node: str) -> bool:
+    """SIGKILL the node's process (its roslaunch name) among the processes under root, and no other (another launch
+    on this machine keeps its nodes); whether one was found."""
     import os
     import signal
 
-    pids = subprocess.run(["pgrep", "-f", f"__name:={node}( |$)"], capture_output=True, text=True).stdout.split()
+    from apes_eval.soak import descendants
+
+    pids = []
+    for pid in descendants(root):
+        try:
+            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if f"__name:={node}".encode() in argv:
+            pids.append(pid)
     for pid in pids:
-        os.kill(int(pid), signal.SIGKILL)
+        os.kill(pid, signal.SIGKILL)
     return bool(pids)
 
 
@@ -240,9 +250,9 @@ def test_nodes_killed_in_the_middle_of_a_mission_respawn_and_the_mission_goes_on
                     merged = {p["name"]: p["scene_models"] for p in db.places()}
             except (DatabaseError, FileNotFoundError):
                 continue
-            if merged.get("lab") == 1 and _kill("spm"):
+            if merged.get("lab") == 1 and _kill(demo.pid, "spm"):
                 killed.add("spm")
-        elif "base point 1: movement 1 " in progress and _kill("exploration"):  # base point 1 half explored
+        elif "base point 1: movement 1 " in progress and _kill(demo.pid, "exploration"):  # base point 1 half explored
             killed.add("exploration")
     stdout, _ = demo.communicate(timeout=240)
     log.close()

@@ -287,3 +287,14 @@ def test_base_points_merged_already_are_skipped_and_the_robot_stands_at_the_firs
     assert plan.todo == (2,) and not plan.here
     plan = plan_mission([1], merged=[1], stored=None)
     assert plan.todo == () and plan.over == "finished"
+
+
+def test_a_shutdown_mid_base_point_says_stopped_and_ends_the_mission():
+    robot = FakeRobot(never_done={0})
+    io = robot.io()
+    io.shutdown = lambda: robot.t >= 0.5  # Ctrl-C half a second into base point 0, whose exploration never ends
+    result = run_mission(io, [0, 1], MissionParams(timeout_s=900.0))
+    assert result.done == [] and result.errors == ["base point 0: stopped before it was done (shutdown)"]
+    assert robot.t < 1.0  # not the 900 s of the time-out
+    assert robot.commands == [("start", 0)] and not any("not done within" in line for line in robot.logs)
+    assert robot.arrivals == [(0, True)]  # base point 1 is never asked for

@@ -119,11 +119,16 @@ def run_mission(io: MissionIO, base_points: Sequence[int], params: MissionParams
         if error is not None:
             result.errors.append(f"base point {b}: {error}")
             io.log(result.errors[-1])
+            if io.shutdown():
+                break
             continue
         result.done.append(int(b))
         io.merged_into(b)
         io.log(f"base point {b}: merged ({io.merged()} base points in the place)")
     return result
+
+
+STOPPED = "stopped before it was done (shutdown)"
 
 
 def _explore_and_merge(io: MissionIO, b: int, p: MissionParams) -> str | None:
@@ -132,16 +137,18 @@ def _explore_and_merge(io: MissionIO, b: int, p: MissionParams) -> str | None:
     io.log(f"base point {b}: exploring")
     io.start(b)
     if not _wait(io, lambda: _started(io.state(), b), p.start_wait_s):
-        return "the exploration did not start"
+        return STOPPED if io.shutdown() else "the exploration did not start"
     restarts: list[float] = []
     if not _wait(io, lambda: _done(io.state(), b) or _restart_if_idle(io, b, restarts), p.timeout_s):
+        if io.shutdown():  # Ctrl-C: every node stops anyway
+            return STOPPED
         io.stop()
         return f"not done within {p.timeout_s:.0f} s"
     io.explored(b)
     state = io.state()
     io.log(f"base point {b}: explored ({state.fixations} fixations, {state.reason}); merging it into the place model")
     if not _wait(io, lambda: (io.merged() or 0) > before, p.merge_wait_s):
-        return _not_merged(p)
+        return STOPPED if io.shutdown() else _not_merged(p)
     return None
 
 
