@@ -211,16 +211,9 @@ def _kill(root: int, node: str) -> bool:
     import os
     import signal
 
-    from apes_eval.soak import descendants
+    from apes_eval.soak import descendants, process_name
 
-    pids = []
-    for pid in descendants(root):
-        try:
-            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if f"__name:={node}".encode() in argv:
-            pids.append(pid)
+    pids = [pid for pid in descendants(root) if process_name(pid) == node]
     for pid in pids:
         os.kill(pid, signal.SIGKILL)
     return bool(pids)

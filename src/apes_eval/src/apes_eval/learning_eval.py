@@ -48,6 +48,7 @@ from object_recognition.bundle import load_bundle, save_bundle
 from object_recognition.clustering import IncrementalClusters
 from object_recognition.learning import (
     LearningParams,
+    StorageRules,
     height_above_floor_m,
     learn_class,
     left_out,
@@ -152,8 +153,7 @@ def eval_learning(
         raise ValueError("--novel needs at least one label")
     if cluster_min_size < 2:
         raise ValueError(f"cluster_min_size must be at least 2, got {cluster_min_size}")
-    if not 0.0 <= min_unknown_probability <= 1.0:
-        raise ValueError(f"min_unknown_probability is a probability in [0, 1], got {min_unknown_probability}")
+    StorageRules(max_size_m, min_unknown_probability, min_height_m, max_below_floor_m)  # ValueError for a bad bound
     t_start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="apes_learning_") as tmp:
         if first_bundle is None or not Path(first_bundle).exists():
